@@ -117,7 +117,7 @@ static double libcsv_strtod(const char *path, double *sum)
 static double time_read(const char *path, int force, double fs, double *sum)
 {
     mrs_io_options o;
-    mrs_io_options_init(&o);
+    mrs_io_options_default(&o);
     o.csv_force_libcsv = force;
     o.fs = fs;
     mrs_recording *r = NULL;

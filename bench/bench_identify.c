@@ -333,7 +333,7 @@ int main(int argc, char **argv)
     stages best = {INFINITY, INFINITY, INFINITY, INFINITY, INFINITY, INFINITY};
     for (int r = 0; r < reps; r++) {
         mrs_error e;
-        mrs_ident_result_destroy(res);
+        mrs_ident_result_free(res);
         res = NULL;
         double c0 = cpu_now(), t0 = now();
         if (mrs_identify(rec, &p, &s, &res, &e) != MRS_OK) {
@@ -551,7 +551,7 @@ int main(int argc, char **argv)
 done:
     cJSON_Delete(js);
     free(pyout);
-    mrs_ident_result_destroy(res);
+    mrs_ident_result_free(res);
     mrs_recording_destroy(rec);
     if (gen_path[0]) {
         if (keep) {

@@ -50,7 +50,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         if (size == 0)
             fgetc(f); /* fmemopen needs a size > 0: consume the placeholder */
         mrs_io_options o;
-        mrs_io_options_init(&o);
+        mrs_io_options_default(&o);
         o.csv_force_libcsv = pass;
         /* Keep memory bounded under the fuzzer: rows grow by 4096 per channel. */
         o.max_samples = 1u << 20;

@@ -44,7 +44,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (!path)
         return 0;
     mrs_io_options o;
-    mrs_io_options_init(&o);
+    mrs_io_options_default(&o);
     o.max_samples = 1u << 20;
     o.split_matrix = size > 0 && (data[size - 1] & 1); /* both matrix policies */
     mrs_recording *rec = NULL;

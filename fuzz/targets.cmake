@@ -7,8 +7,8 @@
 # binaries, with the library objects instrumented for coverage feedback.
 option(MRS_FUZZ "Build the libFuzzer harnesses (clang; see fuzz/build.sh)" OFF)
 
-# Every subcommand but main.c's dispatch; the study module (with its closure)
-# brings ident_output.c, the fit, load-study, reproduce and damper code.
+# Every subcommand but main.c's dispatch; the report module's closure brings
+# every other module.
 set(MRS_FUZZ_CLI_SRCS src/cli/cli.c src/cli/cmd_simulate.c src/cli/cmd_identify.c
     src/cli/cmd_params.c src/cli/cmd_fit.c src/cli/cmd_load_study.c src/cli/cmd_reproduce.c
     src/cli/cmd_damper.c)
@@ -55,4 +55,4 @@ endif()
 mrs_fuzz_harness(csv MODULES io)
 mrs_fuzz_harness(mat MODULES io)
 mrs_fuzz_harness(params MODULES model)
-mrs_fuzz_harness(cli SOURCES ${MRS_FUZZ_CLI_SRCS} MODULES study)
+mrs_fuzz_harness(cli SOURCES ${MRS_FUZZ_CLI_SRCS} MODULES report)

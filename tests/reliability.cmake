@@ -3,9 +3,8 @@
 include(${PROJECT_SOURCE_DIR}/fuzz/targets.cmake)
 mrs_test(test_reliability_malformed SOURCES tests/test_reliability_malformed.c MODULES io model
          LABELS reliability TIMEOUT 60)
-# ident_output.c directly: the rest of the study module is not needed here.
-mrs_test(test_reliability_alloc SOURCES tests/test_reliability_alloc.c src/study/ident_output.c
-         MODULES io model sim ident plot LABELS reliability TIMEOUT 120)
+mrs_test(test_reliability_alloc SOURCES tests/test_reliability_alloc.c
+         MODULES frf sim LABELS reliability TIMEOUT 120)
 mrs_test(test_reliability_paths SOURCES tests/test_reliability_paths.c MODULES io model
          LABELS reliability TIMEOUT 60)
 mrs_cli_test(cli_reliability SCRIPT tests/cli_reliability.sh TIMEOUT 240)

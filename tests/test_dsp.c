@@ -411,7 +411,8 @@ static void test_decimate_10k_to_1k(void **state)
     }
 
     /* causal mode: same filter, no state carried between channels */
-    mrs_decimator_opts o = mrs_decimator_opts_default();
+    mrs_decimator_options o;
+    mrs_decimator_options_default(&o);
     o.zero_phase = 0;
     mrs_decimator *dc = mrs_decimator_create(fs, 10, 100.0, &o, &e);
     assert_non_null(dc);
@@ -885,7 +886,7 @@ static void test_bad_input(void **state)
     assert_int_equal(e.code, MRS_ERANGE);
     assert_null(mrs_decimator_create(-1.0, 10, 10.0, NULL, &e));
     assert_int_equal(e.code, MRS_EINVAL);
-    mrs_decimator_opts o = {0, 1};
+    mrs_decimator_options o = {0, 1};
     assert_null(mrs_decimator_create(1000.0, 10, 10.0, &o, &e));
     assert_int_equal(e.code, MRS_ERANGE);
     assert_non_null(strstr(e.msg, "decimator: butterworth: order 0"));

@@ -214,14 +214,14 @@ static void test_target_read(void **state)
     assert_true(tg->f[1] == 1.5 && tg->absH[1] == 3e-3 && tg->absH[3 + 2] == 6e-3);
     assert_int_equal(tg->valid[1], 0);
     assert_int_equal(tg->valid[2], 1);
-    mrs_fit_target_destroy(tg);
+    mrs_fit_target_free(tg);
     tg = NULL;
 
     /* Other input names: the b-th absH_* column; no valid column: all valid. */
     write_text(path, "f_Hz [Hz],absH_ForceR,absH_ForceL\n1,1,2\n2,3,4\n");
     assert_int_equal(mrs_fit_target_read(path, &s, &tg, &err), MRS_OK);
     assert_true(tg->absH[0] == 1 && tg->absH[2 + 1] == 4 && tg->valid[0] == 1);
-    mrs_fit_target_destroy(tg);
+    mrs_fit_target_free(tg);
     tg = NULL;
 
     /* No overlap with 1-25 Hz: a clear error stating the range. */
@@ -439,7 +439,7 @@ static void test_recovery(void **state)
         assert_int_equal(access(path, R_OK), 0);
     }
     tmp_remove(&t, names);
-    mrs_fit_result_destroy(r);
+    mrs_fit_result_free(r);
     mrs_recording_destroy(rec);
 }
 
@@ -475,7 +475,7 @@ static void test_frf_target_lbfgs(void **state)
         fprintf(f, "%.17g,%.17g,%.17g,%d\n", ir->h1->f[k], cabs(ir->h1->H[k]),
                 cabs(ir->h1->H[nf + k]), ir->h1->valid[k]);
     fclose(f);
-    mrs_ident_result_destroy(ir);
+    mrs_ident_result_free(ir);
     mrs_fit_target *tg = NULL;
     assert_int_equal(mrs_fit_target_read(path, &s, &tg, &err), MRS_OK);
     /* The recording now only drives the model. */
@@ -499,9 +499,9 @@ static void test_frf_target_lbfgs(void **state)
     printf("  error at the true parameters %.6g, fitted %.6g\n", rt->error_before, r->error_after);
     assert_true(r->error_after <= rt->error_before * 1.001);
     assert_true(r->error_before > 1.2 * rt->error_before);
-    mrs_fit_result_destroy(rt);
-    mrs_fit_result_destroy(r);
-    mrs_fit_target_destroy(tg);
+    mrs_fit_result_free(rt);
+    mrs_fit_result_free(r);
+    mrs_fit_target_free(tg);
     const char *names[] = {"frf.csv", NULL};
     tmp_remove(&t, names);
     mrs_recording_destroy(rec);
@@ -530,7 +530,7 @@ static void test_sim_decimate(void **state)
     static const char *const keys[] = {"k_t_fr"};
     static const double fac[] = {0.8};
     check_recovery(r, keys, fac, 1, 1);
-    mrs_fit_result_destroy(r);
+    mrs_fit_result_free(r);
     s.sim_decimate = 0;
     assert_int_equal(mrs_fit_validate(rec, &start, NULL, &s, &err), MRS_EINVAL);
     assert_non_null(strstr(err.msg, "decimation"));
@@ -576,8 +576,8 @@ static void test_determinism_interrupt(void **state)
     assert_true(g1->error_after == g2->error_after && g1->evaluations == g2->evaluations);
     assert_true(g1->evaluations <= 1 + 8 + 6);
     assert_true(g1->error_after <= g1->error_before);
-    mrs_fit_result_destroy(g1);
-    mrs_fit_result_destroy(g2);
+    mrs_fit_result_free(g1);
+    mrs_fit_result_free(g2);
     s.global = MRS_FIT_GLOBAL_NONE;
 
     /* Interrupt after 5 evaluations: MRS_EINTERRUPTED with the best so far. */
@@ -601,7 +601,7 @@ static void test_determinism_interrupt(void **state)
     assert_string_equal(r5->stop_reason, "MAXTIME_REACHED");
     assert_false(r5->interrupted);
     assert_true(r5->evaluations <= 3);
-    mrs_fit_result_destroy(r5);
+    mrs_fit_result_free(r5);
     s.maxtime = 0.0;
     s.progress = stop_cb;
 
@@ -610,9 +610,9 @@ static void test_determinism_interrupt(void **state)
     sa.n = 0;
     assert_int_equal(mrs_fit_run(rec, &start, NULL, &s, &r4, &err), MRS_EINTERRUPTED);
     assert_null(r4);
-    mrs_fit_result_destroy(r1);
-    mrs_fit_result_destroy(r2);
-    mrs_fit_result_destroy(r3);
+    mrs_fit_result_free(r1);
+    mrs_fit_result_free(r2);
+    mrs_fit_result_free(r3);
     mrs_recording_destroy(rec);
 }
 
@@ -639,7 +639,7 @@ static void test_recovery_full(void **state)
     check_recovery(r, keys, fac, 6, 1);
     for (size_t i = 0; i < r->n_vars; i++)
         printf("  %-9s factor %.5f\n", r->vars[i].key, r->vars[i].factor);
-    mrs_fit_result_destroy(r);
+    mrs_fit_result_free(r);
     mrs_recording_destroy(rec);
 }
 

@@ -225,7 +225,7 @@ static void test_two_paths_recovered(void **state)
         if (fabs(r->peaks[1][j].f - 6.0) < 0.5)
             found = 1;
     assert_true(found);
-    mrs_ident_result_destroy(r);
+    mrs_ident_result_free(r);
     mrs_recording_destroy(S.rec);
 }
 
@@ -244,16 +244,16 @@ static void test_f0_sources(void **state)
     assert_int_equal(mrs_identify(S.rec, NULL, &s, &r, &e), MRS_OK);
     assert_true(fabs(r->f0 - 11.937) < 1e-9);
     assert_int_equal(r->q, 1);
-    mrs_ident_result_destroy(r);
+    mrs_ident_result_free(r);
     s.f0_source = MRS_F0_SPECTRUM;
     assert_int_equal(mrs_identify(S.rec, NULL, &s, &r, &e), MRS_OK);
     assert_true(fabs(r->f0 - 11.937) < 0.01);
-    mrs_ident_result_destroy(r);
+    mrs_ident_result_free(r);
     s.f0_source = MRS_F0_NONE;
     assert_int_equal(mrs_identify(S.rec, NULL, &s, &r, &e), MRS_OK);
     assert_true(isnan(r->f0));
     assert_int_equal(r->n_bands, 0);
-    mrs_ident_result_destroy(r);
+    mrs_ident_result_free(r);
     mrs_recording_destroy(S.rec);
 }
 
@@ -313,7 +313,7 @@ static void test_errors(void **state)
         assert_true(isfinite(creal(r->h1->H[k])) && isfinite(r->h1->coherence[k]));
         assert_false(r->h1->valid[k]);
     }
-    mrs_ident_result_destroy(r);
+    mrs_ident_result_free(r);
     mrs_recording_destroy(S.rec);
 }
 
@@ -325,7 +325,7 @@ static void check_f16(const char *path, const char *const outs[3], int split)
     mrs_recording *rec = NULL;
     mrs_error e;
     mrs_io_options io;
-    mrs_io_options_init(&io);
+    mrs_io_options_default(&io);
     io.split_matrix = split;
     mrs_status st = mrs_recording_read(path, &io, &rec, &e);
     if (st)
@@ -400,7 +400,7 @@ static void check_f16(const char *path, const char *const outs[3], int split)
                       path, outs[o], nl, 100 * med);
         assert_true(med < 0.02);
         free(rel);
-        mrs_ident_result_destroy(r);
+        mrs_ident_result_free(r);
     }
     free(U);
     free(Y);
@@ -429,7 +429,7 @@ static void test_f16_mat_equals_csv(void **state)
     assert_int_equal(mrs_recording_read("../shared/data/f16-gvt/F16Data_FullMSine_Level1.csv",
                                         NULL, &a, &e), MRS_OK);
     mrs_io_options io;
-    mrs_io_options_init(&io);
+    mrs_io_options_default(&io);
     io.split_matrix = 1;
     assert_int_equal(mrs_recording_read("../shared/data/f16-gvt/F16Data_FullMSine_Level1.mat",
                                         &io, &b, &e), MRS_OK);
@@ -456,8 +456,8 @@ static void test_f16_mat_equals_csv(void **state)
     }
     print_message("F-16 CSV vs MAT: worst relative H difference %.3g\n", worst);
     assert_true(worst < 1e-3); /* the CSV prints 5 significant digits */
-    mrs_ident_result_destroy(ra);
-    mrs_ident_result_destroy(rb);
+    mrs_ident_result_free(ra);
+    mrs_ident_result_free(rb);
     mrs_recording_destroy(a);
     mrs_recording_destroy(b);
 }

@@ -60,7 +60,7 @@ static void test_f16_level1(void **state)
 {
     (void)state;
     mrs_io_options o;
-    mrs_io_options_init(&o);
+    mrs_io_options_default(&o);
     for (int force = 0; force < 2; force++) {
         o.csv_force_libcsv = force;
         mrs_recording *r = read_ok("../shared/data/f16-gvt/F16Data_FullMSine_Level1.csv", &o);
@@ -123,7 +123,7 @@ static void test_quirks_fixture(void **state)
 {
     (void)state;
     mrs_io_options o;
-    mrs_io_options_init(&o);
+    mrs_io_options_default(&o);
     for (int force = 0; force < 2; force++) {
         o.csv_force_libcsv = force;
         mrs_recording *r = read_ok("tests/fixtures/io/quirks_all.csv", &o);
@@ -203,7 +203,7 @@ static void test_quirks_single(void **state)
         for (int force = 0; force < 2; force++) {
             write_bytes(path, q[i].text, q[i].len ? q[i].len : strlen(q[i].text));
             mrs_io_options o;
-            mrs_io_options_init(&o);
+            mrs_io_options_default(&o);
             o.fs = q[i].opt_fs;
             o.csv_force_libcsv = force;
             mrs_recording *r = NULL;
@@ -298,7 +298,7 @@ static void test_malformed(void **state)
         write_bytes(path, b[i].text, b[i].len ? b[i].len : strlen(b[i].text));
         for (int force = 0; force < 2; force++) {
             mrs_io_options o;
-            mrs_io_options_init(&o);
+            mrs_io_options_default(&o);
             o.fs = b[i].opt_fs;
             o.max_samples = b[i].max_samples;
             o.csv_force_libcsv = force;
@@ -569,7 +569,7 @@ static void test_round_trip(void **state)
     mrs_recording *b = NULL;
     for (int force = 0; force < 2; force++) {
         mrs_io_options o;
-        mrs_io_options_init(&o);
+        mrs_io_options_default(&o);
         o.csv_force_libcsv = force;
         assert_int_equal(mrs_recording_read(path, &o, &b, &e), MRS_OK);
         assert_same(a, b, 1);
@@ -578,7 +578,7 @@ static void test_round_trip(void **state)
     }
     /* fewer digits: values within the rounding, not exact */
     mrs_io_options o;
-    mrs_io_options_init(&o);
+    mrs_io_options_default(&o);
     o.significant_digits = 6;
     assert_int_equal(mrs_recording_write(a, path, &o, &e), MRS_OK);
     assert_int_equal(mrs_recording_read(path, NULL, &b, &e), MRS_OK);
@@ -645,7 +645,7 @@ static void test_alloc_failures(void **state)
     for (size_t fi = 0; fi < 2; fi++) {
         for (int force = 0; force < 2; force++) {
             mrs_io_options o;
-            mrs_io_options_init(&o);
+            mrs_io_options_default(&o);
             o.csv_force_libcsv = force;
             /* fail allocation n = 0, 1, ... until a run never reaches n */
             long failures = 0;
@@ -730,7 +730,7 @@ static void test_mutations(void **state)
             write_bytes(path, buf, len);
             for (int force = 0; force < 2; force++) {
                 mrs_io_options o;
-                mrs_io_options_init(&o);
+                mrs_io_options_default(&o);
                 o.csv_force_libcsv = force;
                 mrs_recording *r = NULL;
                 mrs_error e;

@@ -45,7 +45,7 @@ static void test_f16_mat_vs_csv(void **state)
     assert_int_equal(mrs_recording_read(mat, NULL, &r, &e), MRS_EFORMAT);
     assert_non_null(strstr(e.msg, "variable 'Acceleration' is a 3x73728 matrix, not a vector"));
     mrs_io_options o;
-    mrs_io_options_init(&o);
+    mrs_io_options_default(&o);
     o.split_matrix = 1;
     r = read_ok(mat, &o);
     mrs_recording *c = read_ok("../shared/data/f16-gvt/F16Data_FullMSine_Level1.csv", NULL);
@@ -78,7 +78,7 @@ static void test_boucwen_needs_fs(void **state)
     assert_non_null(strstr(e.msg, "no sample rate"));
     assert_non_null(strstr(e.msg, "--fs"));
     mrs_io_options o;
-    mrs_io_options_init(&o);
+    mrs_io_options_default(&o);
     o.fs = 750.0;
     r = read_ok(f, &o);
     assert_int_equal(mrs_recording_length(r), 8192);
@@ -133,7 +133,7 @@ static void test_round_trip(void **state)
         char path[128];
         path_in(path, sizeof path, v == 2 ? "rt73.MAT" : "rt.mat");
         mrs_io_options o;
-        mrs_io_options_init(&o);
+        mrs_io_options_default(&o);
         o.mat_version = vers[v];
         mrs_error e;
         if (mrs_recording_write(a, path, &o, &e))
@@ -286,7 +286,7 @@ static void test_malformed(void **state)
         expect_fail(p, NULL, MRS_EFORMAT, "variable 'M' is a 2x3 matrix, not a vector");
         /* split: the longer dimension (3 columns) is time, 2 channels */
         mrs_io_options o;
-        mrs_io_options_init(&o);
+        mrs_io_options_default(&o);
         o.split_matrix = 1;
         mrs_recording *r = read_ok(p, &o);
         assert_int_equal(mrs_recording_channel_count(r), 2);
@@ -324,7 +324,7 @@ static void test_malformed(void **state)
         matvar_t *x[2] = {vec("a", 1, 6, d), vec("fs", 1, 1, &fs)};
         write_vars(p, x, 2);
         mrs_io_options o;
-        mrs_io_options_init(&o);
+        mrs_io_options_default(&o);
         o.fs = 200;
         expect_fail(p, &o, MRS_EFORMAT,
                     "contradictory sample rates: variable 'fs' gives 100 Hz, the --fs option gives 200");
@@ -384,7 +384,7 @@ static void test_truncated(void **state)
     path_in(p, sizeof p, "trunc.mat");
     const size_t cuts[] = {100, 128, 200, 1000, 100000, 1000000, 2000000, 2790000};
     mrs_io_options o;
-    mrs_io_options_init(&o);
+    mrs_io_options_default(&o);
     o.split_matrix = 1;
     for (size_t k = 0; k < sizeof cuts / sizeof cuts[0]; k++) {
         FILE *f = fopen(p, "wb");

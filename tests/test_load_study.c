@@ -370,8 +370,8 @@ static void test_linear_sweep(void **state)
     assert_int_equal(mrs_load_study_run(&p, &o1, NULL, &r1, &err), MRS_OK);
     assert_close(r1->lin_cmp[0].max_abs_phase_change_deg[0],
                        r->lin_cmp[2].max_abs_phase_change_deg[0], 0.0);
-    mrs_load_study_result_destroy(r1);
-    mrs_load_study_result_destroy(r);
+    mrs_load_study_result_free(r1);
+    mrs_load_study_result_free(r);
 }
 
 /* ---- files: summary.json and the CSV consistent with the result ---------------- */
@@ -531,7 +531,7 @@ static void test_files_linear(void **state)
     assert_int_not_equal(mrs_load_study_write(r, path, &oo, &err), MRS_OK);
     assert_non_null(strstr(err.msg, "paths_linear.csv/sub"));
     rm_rf(dir);
-    mrs_load_study_result_destroy(r);
+    mrs_load_study_result_free(r);
 }
 
 /* ---- the experiment against the linearised model ---------------------------------- */
@@ -686,7 +686,7 @@ static void test_experiment_short(void **state)
     snprintf(path, sizeof path, "%s/coherence.csv", dir);
     assert_int_equal(access(path, R_OK), 0);
     rm_rf(dir);
-    mrs_load_study_result_destroy(r);
+    mrs_load_study_result_free(r);
 }
 
 /* Full paper protocol (LABELS slow). */
@@ -705,7 +705,7 @@ static void test_experiment_paper(void **state)
     assert_int_equal(st, MRS_OK);
     assert_int_equal(o.sim.protocol, MRS_PROTOCOL_PAPER);
     check_experiment_vs_linear(r);
-    mrs_load_study_result_destroy(r);
+    mrs_load_study_result_free(r);
 }
 
 /* ---- determinism, progress, interruption ------------------------------------------ */
@@ -758,9 +758,9 @@ static void test_deterministic_and_progress(void **state)
     assert_int_equal(mrs_load_study_run(&p, &o, NULL, &c, &err), MRS_OK);
     assert_true(memcmp(a->exp_unloaded.H, c->exp_unloaded.H,
                        2 * a->exp_unloaded.nf * sizeof(double complex)) != 0);
-    mrs_load_study_result_destroy(c);
-    mrs_load_study_result_destroy(b);
-    mrs_load_study_result_destroy(a);
+    mrs_load_study_result_free(c);
+    mrs_load_study_result_free(b);
+    mrs_load_study_result_free(a);
     /* Interrupted in the second simulation: MRS_EINTERRUPTED, no result. */
     o.sim.seed = 1;
     prog stop = {0.0, 0, 1, 150};

@@ -223,7 +223,7 @@ static void test_two_input_iir_with_delay(void **state)
     assert_true(fabs(m2 / (2.0 / SYS_FS) - 1.0) < 0.02);
     for (size_t k = 0; k < nf; k++)
         assert_true(r->cond[k] >= 1.0 && r->cond[k] < 1e3 && r->valid[k]);
-    mrs_h1_result_destroy(r);
+    mrs_h1_result_free(r);
     system_free(&s);
 }
 
@@ -274,7 +274,7 @@ static void test_two_input_matlab_defaults(void **state)
     assert_true(worst_ph < 3.0);
     assert_true(rms < 0.01);
     check_memoryless_output(r);
-    mrs_h1_result_destroy(r);
+    mrs_h1_result_free(r);
     system_free(&s);
 }
 
@@ -312,7 +312,7 @@ static void test_eight_inputs(void **state)
     print_message("  m = 8: |H - gain| <= %.3g, |coherence - 1| <= %.3g\n", worst, worst_c);
     assert_true(worst < 1e-9);
     assert_true(worst_c < 1e-6);
-    mrs_h1_result_destroy(r);
+    mrs_h1_result_free(r);
     /* Fewer segments than inputs: S is singular at every bin. */
     wo.nperseg = 5000; /* 7 segments < 8 inputs */
     wo.noverlap = 2500;
@@ -321,7 +321,7 @@ static void test_eight_inputs(void **state)
                      MRS_OK);
     assert_int_equal(r->n_invalid, r->nf);
     assert_true(all_finite(r));
-    mrs_h1_result_destroy(r);
+    mrs_h1_result_free(r);
     for (size_t b = 0; b < m; b++)
         free(u[b]);
     free(y);
@@ -360,7 +360,7 @@ static void test_coherence_snr(void **state)
                       snrs[s], mean, expect, worst);
         assert_true(fabs(mean - expect) < 0.02); /* stated tolerance */
         assert_true(worst < 0.1);                /* per bin: > 7 standard deviations */
-        mrs_h1_result_destroy(r);
+        mrs_h1_result_free(r);
     }
     free(u1);
     free(u2);
@@ -391,7 +391,7 @@ static void test_identical_inputs_flagged(void **state)
         assert_true(r->psd_out[k] > 0.0 && isfinite(r->psd_in[k]));
     }
     print_message("  identical inputs: %zu of %zu bins flagged\n", r->n_invalid, r->nf);
-    mrs_h1_result_destroy(r);
+    mrs_h1_result_free(r);
 
     /* The threshold is an option: 1 + 1e-9 flags (almost) every bin of
      * independent inputs, whose estimated S is never exactly diagonal. */
@@ -402,12 +402,12 @@ static void test_identical_inputs_flagged(void **state)
     assert_true(ho.cond_max == 1e12);
     assert_int_equal(mrs_h1_from_signals(n, 100.0, uu, 2, yy, 1, NULL, &ho, &r, &e), MRS_OK);
     assert_int_equal(r->n_invalid, 0);
-    mrs_h1_result_destroy(r);
+    mrs_h1_result_free(r);
     ho.cond_max = 1.0 + 1e-9;
     assert_int_equal(mrs_h1_from_signals(n, 100.0, uu, 2, yy, 1, NULL, &ho, &r, &e), MRS_OK);
     assert_true(r->n_invalid > r->nf - 3);
     assert_true(all_finite(r));
-    mrs_h1_result_destroy(r);
+    mrs_h1_result_free(r);
     free(u1);
     free(u2);
     free(y);
@@ -458,7 +458,7 @@ static void test_single_input_matches_scipy(void **state)
     print_message("  m = 1 vs scipy csd/welch and coherence: worst relative deviation %.3g\n",
                   worst);
     assert_true(worst < 1e-10);
-    mrs_h1_result_destroy(r);
+    mrs_h1_result_free(r);
 }
 
 /* ---- errors ----------------------------------------------------------------------- */
@@ -494,7 +494,7 @@ static void test_bad_input(void **state)
     assert_int_equal(mrs_h1_estimate(w, in, 1, &out, 1, &ho, &r, NULL), MRS_EINVAL);
     assert_null(r);
     assert_int_equal(mrs_h1_estimate(w, in, 1, &out, 1, NULL, &r, &e), MRS_OK);
-    mrs_h1_result_destroy(r);
+    mrs_h1_result_free(r);
     mrs_welch_destroy(w);
 
     /* Convenience path: NaN in input 1 sample 17, short record, NULLs. */
@@ -517,7 +517,7 @@ static void test_bad_input(void **state)
                      MRS_EINVAL);
     assert_int_equal(mrs_h1_from_signals(n, 10.0, u, 0, y, 1, NULL, NULL, &r, &e), MRS_EINVAL);
     assert_int_equal(mrs_h1_from_signals(n, 10.0, u, 1, y, 0, NULL, NULL, &r, &e), MRS_EINVAL);
-    mrs_h1_result_destroy(NULL);
+    mrs_h1_result_free(NULL);
     free(a);
     free(b);
 }
@@ -539,7 +539,7 @@ static void test_allocation_failures(void **state)
         fail_alloc_end();
         if (st == MRS_OK) {
             assert_non_null(r);
-            mrs_h1_result_destroy(r);
+            mrs_h1_result_free(r);
             succeeded_at = k;
             break;
         }

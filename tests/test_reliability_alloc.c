@@ -145,7 +145,7 @@ static mrs_status run_identify(void *ctx, mrs_error *err)
     mrs_status st = mrs_identify(rec, &p, &s, &res, err);
     if ((st == MRS_OK) != (res != NULL))
         fail_msg("identify: status %d with result %p", (int)st, (void *)res);
-    mrs_ident_result_destroy(res);
+    mrs_ident_result_free(res);
     return st;
 }
 
@@ -269,7 +269,7 @@ static void test_write_outputs(void **state)
     out_ctx o = {rec, res, dir};
     scenario sc = {"mrs_ident_write_outputs", run_outputs, &o};
     inject(&sc);
-    mrs_ident_result_destroy(res);
+    mrs_ident_result_free(res);
     mrs_recording_destroy(rec);
     char cmd[256];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);

@@ -54,14 +54,14 @@ static void test_csv_paths(void **state)
     expect_msg(mrs_csv_read(NULL, NULL, &rec, &e), MRS_EINVAL, &e, "NULL argument");
     expect_msg(mrs_csv_read_stream(NULL, "x", NULL, &rec, &e), MRS_EINVAL, &e, "NULL argument");
     mrs_io_options o;
-    mrs_io_options_init(&o);
+    mrs_io_options_default(&o);
     o.fs = -5;
     const char *p = path_in("a.csv");
     write_text(p, "a\n1\n");
     expect_msg(mrs_csv_read(p, &o, &rec, &e), MRS_EINVAL, &e, "--fs must be a positive number");
     write_text(p, "fs\n100\n");
     expect_msg(mrs_csv_read(p, NULL, &rec, &e), MRS_EFORMAT, &e, ":1:1: the header names no channel");
-    mrs_io_options_init(&o);
+    mrs_io_options_default(&o);
     o.max_channels = 2;
     write_text(p, "# fs = 1\na,b,c\n1,2,3\n");
     expect_msg(mrs_csv_read(p, &o, &rec, &e), MRS_ERANGE, &e,
@@ -101,10 +101,10 @@ static void test_mat_paths(void **state)
     put(m, "fs", 1, 1, &fs);
     Mat_Close(m);
     mrs_io_options o;
-    mrs_io_options_init(&o);
+    mrs_io_options_default(&o);
     o.max_samples = 4;
     expect_msg(mrs_mat_read(p, &o, &rec, &e), MRS_ERANGE, &e, "variable 'a' claims 8 elements, over the reader's limit 4");
-    mrs_io_options_init(&o);
+    mrs_io_options_default(&o);
     o.split_matrix = 1;
     expect_msg(mrs_mat_read(p, &o, &rec, &e), MRS_EFORMAT, &e,
                "vectors of different lengths: 'a' has 8 samples, 'M_1' has 4");
@@ -125,7 +125,7 @@ static void test_mat_paths(void **state)
     assert_non_null(empty);
     expect_msg(mrs_mat_write(empty, p, NULL, &e), MRS_EINVAL, &e, "the recording has no channels");
     mrs_recording_destroy(empty);
-    mrs_io_options_init(&o);
+    mrs_io_options_default(&o);
     o.mat_version = (mrs_mat_version)42;
     expect_msg(mrs_mat_write(rec, p, &o, &e), MRS_EINVAL, &e, "unknown MAT version 42");
     assert_int_equal(mrs_recording_rename(rec, "M_1", "units", &e), MRS_OK);

@@ -377,7 +377,7 @@ static void test_delay_phase_convention(void **state)
     double slope = sfx / sff; /* least-squares slope through the origin [rad/Hz] */
     print_message("  H phase slope %.6f rad/Hz, expected %.6f\n", slope, -TWO_PI * tau);
     assert_true(fabs(slope + TWO_PI * tau) < 0.01 * TWO_PI * tau);
-    mrs_h1_result_destroy(r);
+    mrs_h1_result_free(r);
     free(sxy);
     free(syx);
     mrs_welch_destroy(w);

@@ -139,14 +139,14 @@ mrs_status mrs_butter_response(const mrs_butter *bw, const double *f, size_t nf,
 /* Decimation (SPEC §5.1)                                                    */
 /* ------------------------------------------------------------------------- */
 
-/** Options of ::mrs_decimator; mrs_decimator_opts_default() gives the defaults. */
-typedef struct mrs_decimator_opts {
+/** Options of ::mrs_decimator; mrs_decimator_options_default() gives the defaults. */
+typedef struct mrs_decimator_options {
     unsigned order; /**< Butterworth order of the anti-alias low-pass, 1..20 (default 8) */
     int zero_phase; /**< non-zero: forward-backward (default 1); 0: causal sosfilt */
-} mrs_decimator_opts;
+} mrs_decimator_options;
 
 /** Default options: order 8, zero-phase. */
-mrs_decimator_opts mrs_decimator_opts_default(void);
+void mrs_decimator_options_default(mrs_decimator_options *o);
 
 /**
  * Integer decimator: anti-alias Butterworth low-pass, then every q-th sample
@@ -162,10 +162,10 @@ typedef struct mrs_decimator mrs_decimator;
  * @param q     decimation factor, >= 1 (output rate fs/q)
  * @param fc    anti-alias cut-off [Hz], 0 < fc < fs/(2 q) (below the new
  *              Nyquist frequency; SPEC default 100 Hz for 10 kHz -> 1 kHz)
- * @param opts  options, NULL for mrs_decimator_opts_default()
+ * @param opts  options, NULL for mrs_decimator_options_default()
  */
 mrs_decimator *mrs_decimator_create(double fs, unsigned q, double fc,
-                                    const mrs_decimator_opts *opts, mrs_error *err);
+                                    const mrs_decimator_options *opts, mrs_error *err);
 /** NULL-safe. */
 void mrs_decimator_destroy(mrs_decimator *d);
 /** Release the work buffer (kept between calls to avoid reallocation). NULL-safe. */

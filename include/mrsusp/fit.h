@@ -79,9 +79,9 @@ extern "C" {
 /** Most fitted keys, excluded bands, and characters of a key (with NUL). */
 #define MRS_FIT_MAX_PARAMS 32
 #define MRS_FIT_MAX_BANDS 32
-#define MRS_FIT_KEY_SIZE 32
+#define MRS_FIT_KEY_SIZE MRS_PARAMS_KEY_SIZE
 /** Most members of one fitted variable (a corner group has 4). */
-#define MRS_FIT_MAX_MEMBERS 4
+#define MRS_FIT_MAX_MEMBERS MRS_PARAMS_MAX_MEMBERS
 
 /** One fitted key with optional bounds in the parameter's unit. */
 typedef struct mrs_fit_spec {
@@ -244,7 +244,7 @@ typedef struct mrs_fit_target {
 } mrs_fit_target;
 
 /** NULL-safe. */
-void mrs_fit_target_destroy(mrs_fit_target *t);
+void mrs_fit_target_free(mrs_fit_target *t);
 
 /**
  * Read a target from a frf.csv as `mrsusp identify` writes it (SPEC §11):
@@ -268,7 +268,7 @@ typedef struct mrs_fit_var {
     int at_bound;                                     /**< -1 lower, +1 upper, 0 inside */
 } mrs_fit_var;
 
-/** Result. Free with mrs_fit_result_destroy(). */
+/** Result. Free with mrs_fit_result_free(). */
 typedef struct mrs_fit_result {
     mrs_params start;        /**< start parameter set */
     mrs_params fitted;       /**< best parameter set found */
@@ -304,7 +304,7 @@ typedef struct mrs_fit_result {
 } mrs_fit_result;
 
 /** NULL-safe. */
-void mrs_fit_result_destroy(mrs_fit_result *r);
+void mrs_fit_result_free(mrs_fit_result *r);
 
 /**
  * Check everything that can be checked without simulating — the settings,

@@ -100,7 +100,7 @@ typedef struct mrs_ident_extremum {
 
 #define MRS_IDENT_MAX_EXTREMA 16
 
-/** Everything the pipeline found. Free with mrs_ident_result_destroy(). */
+/** Everything the pipeline found. Free with mrs_ident_result_free(). */
 typedef struct mrs_ident_result {
     size_t m;                                 /**< inputs */
     char *input_names[MRS_IDENT_MAX_INPUTS];  /**< as given */
@@ -152,7 +152,7 @@ typedef struct mrs_ident_result {
 } mrs_ident_result;
 
 /** NULL-safe. */
-void mrs_ident_result_destroy(mrs_ident_result *res);
+void mrs_ident_result_free(mrs_ident_result *res);
 
 /**
  * Run the pipeline on @p rec. @p p gives k_sa for spring compensation (may be

@@ -28,7 +28,7 @@ typedef enum mrs_mat_version {
     MRS_MAT_V73              /**< MATLAB 7.3 (HDF5) */
 } mrs_mat_version;
 
-/** Reader/writer options. Initialise with mrs_io_options_init(); NULL means defaults. */
+/** Reader/writer options. Initialise with mrs_io_options_default(); NULL means defaults. */
 typedef struct mrs_io_options {
     /** Sample rate given by the caller (`--fs`) [Hz]; 0 = not given. If the file
      *  also states one (metadata, fs column/variable, t column) they must agree. */
@@ -49,7 +49,7 @@ typedef struct mrs_io_options {
     int csv_force_libcsv;
 } mrs_io_options;
 
-void mrs_io_options_init(mrs_io_options *opt);
+void mrs_io_options_default(mrs_io_options *opt);
 
 /* ---- Recordings: dispatch by extension (.csv, .mat; case-insensitive) ---- */
 
@@ -121,6 +121,45 @@ mrs_status mrs_atomic_file_commit(mrs_atomic_file *af, mrs_error *err);
 void mrs_atomic_file_abort(mrs_atomic_file *af);
 /** Abort if not committed, then free. NULL-safe. */
 void mrs_atomic_file_destroy(mrs_atomic_file *af);
+
+/* ---- Folders ---- */
+
+/** "dir/name" into @p out (@p cap bytes) without a doubled slash; MRS_EINVAL
+ *  naming the path when it does not fit. */
+mrs_status mrs_path_join(char *out, size_t cap, const char *dir, const char *name,
+                         mrs_error *err);
+
+/** Create folder @p path and its parents (an existing folder is fine) and
+ *  check that it can be written; errors name the folder. */
+mrs_status mrs_make_dir(const char *path, mrs_error *err);
+
+/**
+ * An output folder that appears all at once. The results are written into a
+ * temporary folder `PATH.XXXXXX.tmp` beside @p path (mrs_output_dir_path());
+ * mrs_output_dir_commit() renames it onto @p path, so a run that fails, is
+ * interrupted, or whose figures cannot be drawn leaves no half-written folder
+ * (mrs_output_dir_abort() removes the temporary one).
+ *
+ * An existing @p path: an empty folder is replaced; a folder that mrsusp
+ * wrote (it holds `command.txt`) is replaced only when @p replace is non-zero
+ * (`--force`), its old contents then removed after the new ones are in place;
+ * anything else is refused (MRS_EEXIST naming the folder), so a user's own
+ * files are never deleted. Parents of @p path are created.
+ */
+typedef struct mrs_output_dir mrs_output_dir;
+
+mrs_output_dir *mrs_output_dir_create(const char *path, int replace, mrs_error *err);
+/** Where to write now (the temporary folder). */
+const char *mrs_output_dir_path(const mrs_output_dir *od);
+/** The folder the results will have. */
+const char *mrs_output_dir_final(const mrs_output_dir *od);
+/** Move the results into place (once). On failure the temporary folder is
+ *  removed and an old folder kept. */
+mrs_status mrs_output_dir_commit(mrs_output_dir *od, mrs_error *err);
+/** Remove the temporary folder and everything in it (no-op after commit). */
+void mrs_output_dir_abort(mrs_output_dir *od);
+/** Abort if not committed, then free. NULL-safe. */
+void mrs_output_dir_destroy(mrs_output_dir *od);
 
 /* ---- summary.json (cJSON) ---- */
 

@@ -142,7 +142,7 @@ typedef struct mrs_load_compare {
     int fxlms_condition_met[2];         /**< |Δφ| < 90° at every analysed bin */
 } mrs_load_compare;
 
-/** Everything the study found. Free with mrs_load_study_result_destroy(). */
+/** Everything the study found. Free with mrs_load_study_result_free(). */
 typedef struct mrs_load_study_result {
     mrs_load_study_options options;   /**< as run */
     mrs_params params_unloaded;
@@ -159,7 +159,7 @@ typedef struct mrs_load_study_result {
 } mrs_load_study_result;
 
 /** NULL-safe. */
-void mrs_load_study_result_destroy(mrs_load_study_result *r);
+void mrs_load_study_result_free(mrs_load_study_result *r);
 
 /**
  * Run the study for the unloaded parameter set @p p (validated) with options

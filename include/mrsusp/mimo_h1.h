@@ -46,7 +46,7 @@ void mrs_h1_options_default(mrs_h1_options *opt);
 
 /**
  * Result. All arrays are owned by the result (free with
- * mrs_h1_result_destroy()). Index conventions, with k the bin (0 <= k < nf),
+ * mrs_h1_result_free()). Index conventions, with k the bin (0 <= k < nf),
  * b the input (0 <= b < m), o the output (0 <= o < p):
  */
 typedef struct mrs_h1_result {
@@ -66,7 +66,7 @@ typedef struct mrs_h1_result {
 } mrs_h1_result;
 
 /** NULL-safe. */
-void mrs_h1_result_destroy(mrs_h1_result *res);
+void mrs_h1_result_free(mrs_h1_result *res);
 
 /**
  * Estimate H and γ² from channels already transformed in @p w: inputs are the

@@ -16,15 +16,12 @@
 #include <stddef.h>
 #include <stdio.h>
 
+#include "mrsusp/core.h"
 #include "mrsusp/status.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
-
-enum { MRS_FR = 0, MRS_FL = 1, MRS_RR = 2, MRS_RL = 3 };   /* corner index */
-enum { MRS_FRONT = 0, MRS_REAR = 1 };                      /* axle index */
-enum { MRS_RIGHT = 0, MRS_LEFT = 1 };                      /* exciter index */
 
 typedef struct mrs_params {
     /* Exciters (eqs. 1-2). */
@@ -89,6 +86,21 @@ mrs_status mrs_params_get(const mrs_params *p, const char *key, double *value, m
 /** Address of the field a scalar or suffixed key names (NULL if unknown);
  *  used by fitting to vary parameters by name. */
 double *mrs_params_ref(mrs_params *p, const char *key);
+
+/** Longest key, including the terminating NUL. */
+#define MRS_PARAMS_KEY_SIZE 32
+/** Most members of a group key (corners, polynomial coefficients). */
+#define MRS_PARAMS_MAX_MEMBERS 4
+
+/**
+ * The scalar or suffixed keys that @p key stands for: the key itself for a
+ * scalar or suffixed key ("m_s", "k_t_fr"), its members for a group key
+ * ("c_us" → c_us_fr .. c_us_rl, "g_z" → g_z_f, g_z_r, "bw_gamma" →
+ * bw_gamma_0 .. bw_gamma_3). *n receives 1..MRS_PARAMS_MAX_MEMBERS.
+ * MRS_ENOTFOUND naming an unknown key.
+ */
+mrs_status mrs_params_members(const char *key, char members[][MRS_PARAMS_KEY_SIZE], size_t *n,
+                              mrs_error *err);
 
 /**
  * Apply "KEY=VALUE" (VALUE a number, or for list keys "a,b,c,d" or

@@ -32,6 +32,7 @@ typedef enum mrs_status {
     MRS_EINTERRUPTED, /**< stopped on request (e.g. SIGINT) */
     MRS_ENOCONV,      /**< an iterative method did not converge */
     MRS_EUNSUPPORTED, /**< valid input that this version cannot handle */
+    MRS_EEXIST,       /**< an output would replace results that must be kept */
     MRS_STATUS_COUNT
 } mrs_status;
 

@@ -11,13 +11,13 @@
 #include <string.h>
 
 #include "cli.h"
+#include "mrsusp/core.h"
 #include "mrsusp/alloc.h"
 #include "mrsusp/damper.h"
 #include "mrsusp/io.h"
 #include "mrsusp/plot.h"
 #include "mrsusp/recording.h"
 
-#define CPI 3.14159265358979323846
 
 static const char *const HELP =
     "usage: mrsusp damper loops|modulation|benchmark|fit [OPTIONS] -o DIR\n\n"
@@ -355,7 +355,7 @@ static int cmd_loops(int argc, char **argv, int full_argc, char **full_argv)
         mrs_json_num(&j, o, "force_gap_n", loops[k].force_gap_n);
         mrs_json_num(&j, o, "energy_per_cycle_j", loops[k].energy_j);
         mrs_json_num(&j, o, "peak_velocity_mps",
-                     cases[k].amplitude_m * 2 * CPI * cases[k].frequency_hz);
+                     cases[k].amplitude_m * 2 * MRS_PI * cases[k].frequency_hz);
         mrs_json_num(&j, o, "p_max", loops[k].p_max);
         mrs_json_num(&j, o, "periods_to_steady_state", loops[k].periods);
     }
@@ -825,10 +825,10 @@ static mrs_status synth_direct(const mrs_params *p, double noise, unsigned long 
         const double tt = (double)k / fsf;
         double vv = 0.0;
         for (int q = 0; q < 3; q++)
-            vv += xa[q] * 2 * CPI * xf[q] * cos(2 * CPI * xf[q] * tt + q);
+            vv += xa[q] * 2 * MRS_PI * xf[q] * cos(2 * MRS_PI * xf[q] * tt + q);
         vf[k] = vv;
-        double uu = im * (0.5 + 0.32 * sin(2 * CPI * 0.9 * tt) + 0.21 * sin(2 * CPI * 2.3 * tt + 1.0) +
-                          0.11 * sin(2 * CPI * 5.1 * tt + 2.0));
+        double uu = im * (0.5 + 0.32 * sin(2 * MRS_PI * 0.9 * tt) + 0.21 * sin(2 * MRS_PI * 2.3 * tt + 1.0) +
+                          0.11 * sin(2 * MRS_PI * 5.1 * tt + 2.0));
         uf[k] = uu < 0.0 ? 0.0 : (uu > im ? im : uu);
     }
     if ((st = mrs_damper_simulate(p, nf, fsf, vf, uf, 0.0, Ff, NULL, NULL, err)) != MRS_OK)
@@ -1026,7 +1026,7 @@ static int cmd_fit(int argc, char **argv, int full_argc, char **full_argv)
     for (int f = 0; f < nfiles && st == MRS_OK; f++) {
         const char *path = argv[optind + f];
         mrs_io_options io;
-        mrs_io_options_init(&io);
+        mrs_io_options_default(&io);
         io.fs = fs_opt;
         mrs_recording *rec = NULL;
         st = mrs_recording_read(path, &io, &rec, &err);

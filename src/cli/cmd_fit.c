@@ -161,7 +161,7 @@ int mrs_cmd_fit(int argc, char **argv)
     mrs_fit_output_options oo;
     mrs_fit_output_options_default(&oo);
     mrs_io_options io;
-    mrs_io_options_init(&io);
+    mrs_io_options_default(&io);
     cli_model_opts mo = {0};
     const char *maps[64], *bounds[MRS_FIT_MAX_PARAMS * 2];
     size_t nmaps = 0, nbounds = 0;
@@ -394,8 +394,8 @@ int mrs_cmd_fit(int argc, char **argv)
         code = cli_fail(cmd, &err);
     }
     mrs_free(cl);
-    mrs_fit_result_destroy(res);
-    mrs_fit_target_destroy(target);
+    mrs_fit_result_free(res);
+    mrs_fit_target_free(target);
     mrs_recording_destroy(rec);
     mrs_free(s);
     return code;

@@ -105,7 +105,7 @@ int mrs_cmd_identify(int argc, char **argv)
     mrs_ident_output_options oo;
     mrs_ident_output_options_default(&oo);
     mrs_io_options io;
-    mrs_io_options_init(&io);
+    mrs_io_options_default(&io);
     cli_model_opts mo = {0};
     const char *maps[64];
     size_t nmaps = 0;
@@ -241,7 +241,7 @@ int mrs_cmd_identify(int argc, char **argv)
             cli_warn(cmd, "%zu of %zu frequencies have an ill-conditioned input spectrum "
                      "(flagged invalid in frf.csv)", res->h1->n_invalid, res->h1->nf);
     }
-    mrs_ident_result_destroy(res);
+    mrs_ident_result_free(res);
     mrs_recording_destroy(rec);
     return code;
 }

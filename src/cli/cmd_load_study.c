@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include "cli.h"
+#include "mrsusp/core.h"
 #include "mrsusp/alloc.h"
 #include "mrsusp/load_study.h"
 
@@ -272,11 +273,10 @@ int mrs_cmd_load_study(int argc, char **argv)
         st = cli_write_run_info(outdir, argc, argv, &p, &err);
     mrs_free(cl);
     if (st) {
-        mrs_load_study_result_destroy(res);
+        mrs_load_study_result_free(res);
         return cli_fail(cmd, &err);
     }
     if (res->has_experiment) {
-        static const char *const corner[2] = {"fr", "fl"};
         for (size_t c2 = 0; c2 <= res->n_masses; c2++) {
             const mrs_load_paths *pa = c2 == 0 ? &res->exp_unloaded : &res->exp_loaded[c2 - 1];
             for (size_t k = 0; k < MRS_SENS_COUNT; k++)
@@ -287,9 +287,9 @@ int mrs_cmd_load_study(int argc, char **argv)
             for (int k = 0; k < 2; k++)
                 if (pa->sim_report.lifted[k])
                     cli_warn(cmd, "m_s = %g kg: the %s tire lifted off in %zu samples", pa->m_s,
-                             corner[k], pa->sim_report.lifted[k]);
+                             mrs_corner_name((size_t)k), pa->sim_report.lifted[k]);
         }
     }
-    mrs_load_study_result_destroy(res);
+    mrs_load_study_result_free(res);
     return CLI_EXIT_OK;
 }

@@ -6,6 +6,7 @@
 #include <strings.h>
 
 #include "cli.h"
+#include "mrsusp/core.h"
 #include "mrsusp/alloc.h"
 #include "mrsusp/io.h"
 #include "mrsusp/sim.h"
@@ -151,7 +152,7 @@ int mrs_cmd_simulate(int argc, char **argv)
     mrs_sim_config cfg;
     mrs_sim_config_default(&cfg);
     mrs_io_options io;
-    mrs_io_options_init(&io);
+    mrs_io_options_default(&io);
     cli_model_opts mo = {0};
     const char *out = NULL;
     int rc = 0;
@@ -260,11 +261,10 @@ int mrs_cmd_simulate(int argc, char **argv)
         mrs_recording_destroy(rec);
         return cli_fail(cmd, &err);
     }
-    static const char *const corner[4] = {"fr", "fl", "rr", "rl"};
     for (int k = 0; k < 4; k++)
         if (rep.current_clamped[k])
             cli_warn(cmd, "%zu samples of the %s current were clamped to [0, %g A] (the model's "
-                     "range)", rep.current_clamped[k], corner[k], p.i_max);
+                     "range)", rep.current_clamped[k], mrs_corner_name((size_t)k), p.i_max);
     for (size_t k = 0; k < MRS_SENS_COUNT; k++)
         if (rep.clipped[k])
             cli_warn(cmd, "%zu samples of sensor channel %s clipped at its range", rep.clipped[k],

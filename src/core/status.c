@@ -23,6 +23,7 @@ const char *mrs_strerror(mrs_status code)
     case MRS_EINTERRUPTED: return "interrupted";
     case MRS_ENOCONV: return "did not converge";
     case MRS_EUNSUPPORTED: return "unsupported";
+    case MRS_EEXIST: return "already exists";
     case MRS_STATUS_COUNT: break;
     }
     return "unknown status";

@@ -13,15 +13,18 @@ struct mrs_decimator {
     size_t work_cap;
 };
 
-mrs_decimator_opts mrs_decimator_opts_default(void)
+void mrs_decimator_options_default(mrs_decimator_options *o)
 {
-    return (mrs_decimator_opts){.order = 8, .zero_phase = 1};
+    *o = (mrs_decimator_options){.order = 8, .zero_phase = 1};
 }
 
 mrs_decimator *mrs_decimator_create(double fs, unsigned q, double fc,
-                                    const mrs_decimator_opts *opts, mrs_error *err)
+                                    const mrs_decimator_options *opts, mrs_error *err)
 {
-    mrs_decimator_opts o = opts ? *opts : mrs_decimator_opts_default();
+    mrs_decimator_options o;
+    mrs_decimator_options_default(&o);
+    if (opts)
+        o = *opts;
     if (!isfinite(fs) || fs <= 0.0) {
         mrs_error_set(err, MRS_EINVAL, "decimator: sample rate fs = %g Hz must be finite and > 0",
                       fs);

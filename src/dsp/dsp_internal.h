@@ -5,9 +5,8 @@
 #include <stddef.h>
 
 #include "mrsusp/dsp.h"
+#include "mrsusp/core.h"
 
-/* M_PI is not in strict C11/POSIX. */
-#define MRS_PI 3.14159265358979323846264338327950288
 
 /* MRS_OK, or MRS_ENUMERIC naming the first non-finite sample of @p what. */
 mrs_status mrs_dsp_check_finite(const double *x, size_t n, const char *what, mrs_error *err);

@@ -5,6 +5,7 @@
 #include <stddef.h>
 
 #include "mrsusp/fit.h"
+#include "mrsusp/core.h"
 
 /* OpenMP pragmas that vanish without OpenMP (no -Wunknown-pragmas). */
 #ifdef _OPENMP
@@ -13,7 +14,6 @@
 #define MRS_OMP(...)
 #endif
 
-#define FIT_PI 3.14159265358979323846
 
 /* A fitted key resolved to its members: byte offsets of the double fields
  * inside mrs_params, and their suffixed key names. */

@@ -11,12 +11,12 @@
 static mrs_status exciter_phase(const double *z, const double *f, size_t n, double fs,
                                 const char *name, const char *src, double *e, mrs_error *err)
 {
-    double theta = -FIT_PI / 2.0;
+    double theta = -MRS_PI / 2.0;
     double scc = 0, sss = 0, scs = 0, szc = 0, szs = 0;
     size_t used = 0;
     for (size_t i = 0; i < n; i++) {
         if (i > 0)
-            theta += 2.0 * FIT_PI * 0.5 * (f[i - 1] + f[i]) / fs; /* exact for linear f */
+            theta += 2.0 * MRS_PI * 0.5 * (f[i - 1] + f[i]) / fs; /* exact for linear f */
         if (!(f[i] > 1.0) || !isfinite(z[i]))
             continue;
         double c = cos(theta), s = sin(theta);
@@ -65,9 +65,9 @@ mrs_status mrs_fit_estimate_phase_offset(const mrs_recording *rec, double *delta
         if (st)
             return st;
     }
-    double d = remainder(e[1] - e[0], 2.0 * FIT_PI); /* (−π, π] up to the tie */
-    if (d <= -FIT_PI)
-        d += 2.0 * FIT_PI;
+    double d = remainder(e[1] - e[0], 2.0 * MRS_PI); /* (−π, π] up to the tie */
+    if (d <= -MRS_PI)
+        d += 2.0 * MRS_PI;
     *delta = d;
     return MRS_OK;
 }

@@ -15,6 +15,7 @@
 #endif
 
 #include "fit_internal.h"
+#include "mrsusp/core.h"
 #include "mrsusp/alloc.h"
 #include "mrsusp/fit.h"
 
@@ -50,13 +51,6 @@ typedef struct fit_ctx {
     int start_known;
 } fit_ctx;
 
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 static int get_stop(fit_ctx *c)
 {
     return atomic_load(&c->stop);
@@ -71,7 +65,7 @@ static void ctx_free(fit_ctx *c)
 {
     for (int k = 0; k < 6; k++)
         mrs_free(c->drive[k]);
-    mrs_fit_target_destroy(c->own_target);
+    mrs_fit_target_free(c->own_target);
     memset(c->drive, 0, sizeof c->drive);
     c->own_target = NULL;
 }
@@ -536,7 +530,7 @@ static mrs_status evaluate(fit_ctx *c, const double *x, eval_out *o, mrs_error *
     mrs_status st = simulate_identify(c, x, &res, err);
     if (!st)
         st = error_of(c, res, o, err);
-    mrs_ident_result_destroy(res);
+    mrs_ident_result_free(res);
     return st;
 }
 
@@ -619,7 +613,7 @@ static void record(fit_run *r, const double *x, const eval_out *o, mrs_status st
     }
     if (rc)
         set_stop(c, 1);
-    if (c->s->maxtime > 0.0 && now_s() - c->t0 > c->s->maxtime && !get_stop(c))
+    if (c->s->maxtime > 0.0 && mrs_clock_seconds() - c->t0 > c->s->maxtime && !get_stop(c))
         set_stop(c, 2);
 }
 
@@ -819,7 +813,7 @@ static void run_opt(fit_run *r, nlopt_algorithm alg, double *x0, size_t maxeval)
 
 /* ---- the fit -------------------------------------------------------------- */
 
-void mrs_fit_result_destroy(mrs_fit_result *r)
+void mrs_fit_result_free(mrs_fit_result *r)
 {
     if (!r)
         return;
@@ -856,8 +850,8 @@ static mrs_status own_target(fit_ctx *c, mrs_error *err)
         t->source = mrs_strdup(src_name(c->rec));
     }
     if (!t || !t->f || !t->absH || !t->valid || !t->source) {
-        mrs_fit_target_destroy(t);
-        mrs_ident_result_destroy(res);
+        mrs_fit_target_free(t);
+        mrs_ident_result_free(res);
         return mrs_error_set(err, MRS_ENOMEM, "out of memory");
     }
     memcpy(t->f, res->h1->f, nf * sizeof *t->f);
@@ -874,7 +868,7 @@ static mrs_status own_target(fit_ctx *c, mrs_error *err)
         c->ident.f0_source = MRS_F0_FIXED;
         c->ident.f0 = res->f0;
     }
-    mrs_ident_result_destroy(res);
+    mrs_ident_result_free(res);
     return check_target(t, c->s, err);
 }
 
@@ -931,7 +925,7 @@ mrs_status mrs_fit_run(const mrs_recording *rec, const mrs_params *start,
     if (!c)
         return mrs_error_set(err, MRS_ENOMEM, "out of memory");
     mrs_status st = prepare(c, rec, start, target, s, err);
-    c->t0 = now_s();
+    c->t0 = mrs_clock_seconds();
     c->prog.best_error = NAN;
     c->prog.start_error = NAN;
     c->prog.max_evaluations =
@@ -990,7 +984,7 @@ mrs_status mrs_fit_run(const mrs_recording *rec, const mrs_params *start,
         else
             memcpy(R->bands, res0->bands, res0->n_bands * sizeof *R->bands);
     }
-    mrs_ident_result_destroy(res0);
+    mrs_ident_result_free(res0);
     if (!st) {
         record(&r0, x0, &r0.work, MRS_OK, NULL);
         c->start_E = r0.work.E;
@@ -1081,7 +1075,7 @@ mrs_status mrs_fit_run(const mrs_recording *rec, const mrs_params *start,
         R->evaluations = c->evals;
         R->failed_evaluations = c->failed;
         snprintf(R->failure_msg, sizeof R->failure_msg, "%s", c->failure_msg);
-        R->time_s = now_s() - c->t0;
+        R->time_s = mrs_clock_seconds() - c->t0;
         R->interrupted = get_stop(c) == 1;
         if (get_stop(c) == 2)
             R->stop_reason = "MAXTIME_REACHED";
@@ -1095,7 +1089,7 @@ mrs_status mrs_fit_run(const mrs_recording *rec, const mrs_params *start,
                                "fit interrupted after %zu evaluations (best error %.6g, start %.6g)",
                                R->evaluations, R->error_after, R->error_before);
         } else {
-            mrs_fit_result_destroy(R);
+            mrs_fit_result_free(R);
             R = NULL;
             st = mrs_error_set(err, MRS_EINTERRUPTED, "fit interrupted before the start point was "
                                                       "evaluated");
@@ -1113,7 +1107,7 @@ mrs_status mrs_fit_run(const mrs_recording *rec, const mrs_params *start,
     ctx_free(c);
     mrs_free(c);
     if (st && st != MRS_EINTERRUPTED) {
-        mrs_fit_result_destroy(R);
+        mrs_fit_result_free(R);
         return st;
     }
     *out = R;

@@ -98,14 +98,6 @@ const char *mrs_fit_global_name(mrs_fit_global g)
 
 /* ---- keys ----------------------------------------------------------------- */
 
-/* Suffix sets of the group keys (SPEC §3.9), tried in order. */
-static const char *const SUF_SETS[][MRS_FIT_MAX_MEMBERS] = {
-    {"fr", "fl", "rr", "rl"}, /* corners */
-    {"f", "r", NULL, NULL},   /* axles */
-    {"r", "l", NULL, NULL},   /* exciters */
-    {"0", "1", "2", "3"},     /* Bouc-Wen polynomial coefficients */
-};
-
 mrs_status mrs_fit_resolve_key(const char *key, fit_key *out, mrs_error *err)
 {
     mrs_params p;
@@ -113,37 +105,21 @@ mrs_status mrs_fit_resolve_key(const char *key, fit_key *out, mrs_error *err)
     memset(out, 0, sizeof *out);
     if (!key || !key[0])
         return mrs_error_set(err, MRS_EINVAL, "empty parameter key");
-    if (strlen(key) + 4 >= MRS_FIT_KEY_SIZE)
-        return mrs_error_set(err, MRS_ENOTFOUND, "unknown parameter '%s'", key);
-    double *r = mrs_params_ref(&p, key);
-    if (r) {
-        out->n = 1;
-        out->offset[0] = (size_t)((char *)r - (char *)&p);
-        snprintf(out->member[0], sizeof out->member[0], "%s", key);
-        return MRS_OK;
+    char members[MRS_PARAMS_MAX_MEMBERS][MRS_PARAMS_KEY_SIZE];
+    size_t n = 0;
+    if (mrs_params_members(key, members, &n, NULL) != MRS_OK || n > MRS_FIT_MAX_MEMBERS)
+        return mrs_error_set(err, MRS_ENOTFOUND,
+                             "unknown parameter '%s' (see 'mrsusp params --keys' for the keys)",
+                             key);
+    for (size_t j = 0; j < n; j++) {
+        double *m = mrs_params_ref(&p, members[j]);
+        if (!m)
+            return mrs_error_set(err, MRS_ENOTFOUND, "unknown parameter '%s'", members[j]);
+        out->offset[j] = (size_t)((char *)m - (char *)&p);
+        snprintf(out->member[j], sizeof out->member[j], "%s", members[j]);
     }
-    for (size_t set = 0; set < sizeof SUF_SETS / sizeof SUF_SETS[0]; set++) {
-        size_t n = 0;
-        int ok = 1;
-        for (size_t j = 0; j < MRS_FIT_MAX_MEMBERS && SUF_SETS[set][j]; j++) {
-            char name[MRS_FIT_KEY_SIZE];
-            snprintf(name, sizeof name, "%s_%s", key, SUF_SETS[set][j]);
-            double *m = mrs_params_ref(&p, name);
-            if (!m) {
-                ok = 0;
-                break;
-            }
-            out->offset[n] = (size_t)((char *)m - (char *)&p);
-            snprintf(out->member[n], sizeof out->member[n], "%s", name);
-            n++;
-        }
-        if (ok && n > 0) {
-            out->n = n;
-            return MRS_OK;
-        }
-    }
-    return mrs_error_set(err, MRS_ENOTFOUND,
-                         "unknown parameter '%s' (see 'mrsusp params --keys' for the keys)", key);
+    out->n = n;
+    return MRS_OK;
 }
 
 static mrs_status check_overlap(const mrs_fit_settings *s, mrs_error *err)

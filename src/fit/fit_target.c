@@ -14,7 +14,7 @@
 #include "mrsusp/alloc.h"
 #include "mrsusp/fit.h"
 
-void mrs_fit_target_destroy(mrs_fit_target *t)
+void mrs_fit_target_free(mrs_fit_target *t)
 {
     if (!t)
         return;
@@ -335,7 +335,7 @@ mrs_status mrs_fit_target_read(const char *path, const mrs_fit_settings *s, mrs_
         *out = t;
         t = NULL;
     }
-    mrs_fit_target_destroy(t);
+    mrs_fit_target_free(t);
     for (size_t j = 0; j < r->ncol; j++)
         mrs_free(r->names[j]);
     for (size_t b = 0; b < MRS_IDENT_MAX_INPUTS; b++)

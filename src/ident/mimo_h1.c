@@ -18,7 +18,7 @@ void mrs_h1_options_default(mrs_h1_options *opt)
         opt->cond_max = 1e12;
 }
 
-void mrs_h1_result_destroy(mrs_h1_result *res)
+void mrs_h1_result_free(mrs_h1_result *res)
 {
     if (!res)
         return;
@@ -48,7 +48,7 @@ static mrs_h1_result *result_alloc(size_t m, size_t p, size_t nf)
     r->psd_in = mrs_calloc(m * nf, sizeof *r->psd_in);
     r->psd_out = mrs_calloc(p * nf, sizeof *r->psd_out);
     if (!r->f || !r->H || !r->coherence || !r->cond || !r->valid || !r->psd_in || !r->psd_out) {
-        mrs_h1_result_destroy(r);
+        mrs_h1_result_free(r);
         return NULL;
     }
     return r;
@@ -181,7 +181,7 @@ done:
     if (S)
         gsl_matrix_complex_free(S);
     if (st != MRS_OK) {
-        mrs_h1_result_destroy(r);
+        mrs_h1_result_free(r);
         return st;
     }
     *out = r;

@@ -1,5 +1,6 @@
 /* The identification pipeline, SPEC §5 (paper sec. 3.4–4.2). */
 #include "mrsusp/ident.h"
+#include "mrsusp/core.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -35,7 +36,7 @@ void mrs_ident_settings_default(mrs_ident_settings *s)
     s->peak_prominence_db = 3.0;
 }
 
-void mrs_ident_result_destroy(mrs_ident_result *r)
+void mrs_ident_result_free(mrs_ident_result *r)
 {
     if (!r)
         return;
@@ -43,7 +44,7 @@ void mrs_ident_result_destroy(mrs_ident_result *r)
         mrs_free(r->input_names[b]);
     mrs_free(r->output_name);
     mrs_free(r->bands);
-    mrs_h1_result_destroy(r->h1);
+    mrs_h1_result_free(r->h1);
     mrs_free(r->psd_before);
     mrs_free(r->signal);
     mrs_free(r);
@@ -75,13 +76,6 @@ int mrs_ident_bin_removed(const mrs_ident_result *r, size_t k)
 }
 
 /* ---- helpers ------------------------------------------------------------ */
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 static mrs_status check_settings(const mrs_ident_settings *s, mrs_error *err)
 {
@@ -128,13 +122,8 @@ static const char *mr_corner(const char *name)
 
 static mrs_status corner_index(const char *corner, int *idx)
 {
-    static const char *const C[4] = {"fr", "fl", "rr", "rl"};
-    for (int k = 0; k < 4; k++)
-        if (strcmp(corner, C[k]) == 0) {
-            *idx = k;
-            return MRS_OK;
-        }
-    return MRS_ENOTFOUND;
+    *idx = mrs_corner_index(corner);
+    return *idx < 0 ? MRS_ENOTFOUND : MRS_OK;
 }
 
 static mrs_status require_finite(const mrs_recording *rec, const char *name, const double **d,
@@ -441,7 +430,8 @@ mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
     if (!st && (!r->signal || !tmp))
         st = mrs_error_set(err, MRS_ENOMEM, "out of memory for %zu channels of %zu samples", nch, n);
     if (!st && q >= 2) {
-        mrs_decimator_opts dopt = mrs_decimator_opts_default();
+        mrs_decimator_options dopt;
+        mrs_decimator_options_default(&dopt);
         dopt.order = s.aa_order;
         dopt.zero_phase = s.aa_zero_phase;
         dec = mrs_decimator_create(fs_in, q, s.aa_cutoff, &dopt, err);
@@ -457,7 +447,7 @@ mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
             st = mrs_error_set(err, MRS_ENOMEM, "out of memory");
     }
 
-    double t0 = now_s(), t1;
+    double t0 = mrs_clock_seconds(), t1;
     /* 1.-3.: spring-compensate at the recording's rate (linear, so it commutes
      * with the filter: one channel to filter instead of two), decimate, window. */
     for (size_t b = 0; b < m && !st; b++) {
@@ -499,7 +489,7 @@ mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
             mrs_error_prefix(err, "%s: output '%s': ", src, s.output);
     }
 
-    t1 = now_s();
+    t1 = mrs_clock_seconds();
     r->time_filter = t1 - t0;
     t0 = t1;
     /* 5. Correlations before harmonic removal. */
@@ -513,7 +503,7 @@ mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
                               r->xcorr_lag_before, err);
     }
 
-    t1 = now_s();
+    t1 = mrs_clock_seconds();
     r->time_correlation = t1 - t0;
     t0 = t1;
     /* 6. Welch object (one for both passes), PSDs before removal. */
@@ -536,7 +526,7 @@ mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
         }
     }
 
-    t1 = now_s();
+    t1 = mrs_clock_seconds();
     r->time_spectra = t1 - t0;
     t0 = t1;
     /* 4. Harmonic removal. */
@@ -601,7 +591,7 @@ mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
         }
     }
 
-    t1 = now_s();
+    t1 = mrs_clock_seconds();
     r->time_harmonic = t1 - t0;
     t0 = t1;
     /* 5. Correlations after. */
@@ -609,7 +599,7 @@ mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
         st = correlations(r->signal, n, m, xc, &s, r->corr_after, r->xcorr_after,
                           r->xcorr_lag_after, err);
 
-    t1 = now_s();
+    t1 = mrs_clock_seconds();
     r->time_correlation += t1 - t0;
     t0 = t1;
     /* 6.-7. Welch of the processed signals, H1 and multiple coherence. */
@@ -655,7 +645,7 @@ mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
         mrs_free(absh);
     }
 
-    r->time_spectra += now_s() - t0;
+    r->time_spectra += mrs_clock_seconds() - t0;
     mrs_decimator_destroy(dec);
     mrs_xcorr_destroy(xc);
     mrs_welch_destroy(w);
@@ -664,7 +654,7 @@ mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
     mrs_free(tmp);
     mrs_free(truth);
     if (st) {
-        mrs_ident_result_destroy(r);
+        mrs_ident_result_free(r);
         return st;
     }
     *out = r;

@@ -14,6 +14,7 @@
 
 #include "mrsusp/alloc.h"
 #include "mrsusp/io.h"
+#include "io_internal.h"
 
 struct mrs_atomic_file {
     char *path;
@@ -85,19 +86,11 @@ mrs_atomic_file *mrs_atomic_file_create(const char *path, mrs_error *err)
     }
     /* Own mkstemp-like loop with O_EXCL, so the file gets 0666 & ~umask (mkstemp
      * would give 0600, and fixing that needs the process-wide umask). */
-    static const char al[] = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789";
-    struct timespec ts;
-    clock_gettime(CLOCK_REALTIME, &ts);
-    uint64_t x = (uint64_t)ts.tv_nsec ^ ((uint64_t)ts.tv_sec << 20) ^
-                 ((uint64_t)getpid() << 40) ^ (uint64_t)(uintptr_t)af;
     int fd = -1, e = 0;
     for (int attempt = 0; attempt < 100 && fd < 0; attempt++) {
         memcpy(tmp, path, n);
         tmp[n] = '.';
-        for (int i = 0; i < 6; i++) {
-            x = x * 6364136223846793005u + 1442695040888963407u; /* LCG step */
-            tmp[n + 1 + (size_t)i] = al[(x >> 33) % (sizeof al - 1)];
-        }
+        mrs_io_random_letters(tmp + n + 1, 7, af);
         memcpy(tmp + n + 7, ".tmp", 5);
         fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
         e = errno;

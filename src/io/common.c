@@ -3,10 +3,29 @@
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
+#include <time.h>
+#include <unistd.h>
 
 #include "io_internal.h"
 
-void mrs_io_options_init(mrs_io_options *opt)
+void mrs_io_random_letters(char *out, size_t size, const void *salt)
+{
+    /* Names only need to differ between concurrent writers (processes, threads,
+     * objects): time, pid and the caller's address, stirred by an LCG. */
+    static const char al[] = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789";
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    uint64_t x = (uint64_t)ts.tv_nsec ^ ((uint64_t)ts.tv_sec << 20) ^
+                 ((uint64_t)getpid() << 40) ^ (uint64_t)(uintptr_t)salt;
+    for (size_t i = 0; i + 1 < size; i++) {
+        x = x * 6364136223846793005u + 1442695040888963407u;
+        out[i] = al[(x >> 33) % (sizeof al - 1)];
+    }
+    if (size)
+        out[size - 1] = '\0';
+}
+
+void mrs_io_options_default(mrs_io_options *opt)
 {
     if (!opt)
         return;
@@ -19,7 +38,7 @@ void mrs_io_options_resolve(const mrs_io_options *opt, mrs_io_options *dst)
     if (opt)
         *dst = *opt;
     else
-        mrs_io_options_init(dst);
+        mrs_io_options_default(dst);
     if (dst->max_samples == 0)
         dst->max_samples = (size_t)1 << 31;
     if (dst->max_channels == 0)

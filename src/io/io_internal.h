@@ -32,6 +32,10 @@ int mrs_io_parse_number(const char *s, size_t len, double *out);
  */
 int mrs_io_format_exact(char *buf, double v);
 
+/** @p size − 1 random letters and digits and a NUL into @p out, for temporary
+ *  names; @p salt (any address of the caller's) separates concurrent callers. */
+void mrs_io_random_letters(char *out, size_t size, const void *salt);
+
 /** Fill defaults into *dst from opt (NULL = defaults). */
 void mrs_io_options_resolve(const mrs_io_options *opt, mrs_io_options *dst);
 

@@ -1,6 +1,7 @@
 /* Linearisation of the vehicle model: Jacobians, static equilibrium, modes,
  * force paths (SPEC §3, §7, §9). The choices are documented in linearize.h. */
 #include "mrsusp/linearize.h"
+#include "mrsusp/core.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -18,7 +19,6 @@
 #include "mrsusp/alloc.h"
 #include "mrsusp/bouc_wen.h"
 
-static const double PI = 3.14159265358979323846;
 
 void mrs_vehicle_ext_default(mrs_vehicle_ext *e)
 {
@@ -143,8 +143,6 @@ enum { NEQ = 10 };
 static const size_t EQ_X[NEQ] = {0, 1, 2, 3, 4, 5, 6, 7, 8, MRS_X_ZRES};
 static const size_t EQ_F[NEQ] = {9, 10, 11, 12, 13, 14, 15, 16, 17, MRS_X_VRES};
 
-static const char *const CORNER_NAMES[4] = {"fr", "fl", "rr", "rl"};
-
 mrs_status mrs_linearize_equilibrium(const mrs_vehicle *v, const mrs_vehicle_ext *ext,
                                      const double U0[MRS_NU], double X_eq[MRS_NX],
                                      mrs_error *err)
@@ -223,7 +221,7 @@ mrs_status mrs_linearize_equilibrium(const mrs_vehicle *v, const mrs_vehicle_ext
             st = mrs_error_set(err, MRS_ERANGE,
                                "equilibrium: tire %s lifted off at the static equilibrium "
                                "(deflection %g m >= 0; g = %g)",
-                               CORNER_NAMES[k], d, mrs_vehicle_params(v)->g);
+                               mrs_corner_name((size_t)k), d, mrs_vehicle_params(v)->g);
             goto done;
         }
     }
@@ -281,8 +279,8 @@ mrs_status mrs_linearize_modes(const mrs_vehicle *v, const mrs_vehicle_ext *ext,
         const double re = GSL_REAL(l), im = GSL_IMAG(l);
         if (im > 0.0 && n < MRS_N_MECH_MODES) {
             const double mag = hypot(re, im);
-            modes[n].f_n = mag / (2.0 * PI);
-            modes[n].f_d = im / (2.0 * PI);
+            modes[n].f_n = mag / (2.0 * MRS_PI);
+            modes[n].f_d = im / (2.0 * MRS_PI);
             modes[n].zeta = -re / mag;
             n++;
         }
@@ -369,7 +367,7 @@ mrs_status mrs_linearize_force_paths(const mrs_params *p, const mrs_force_path_o
     for (int k = 0; k < 4; k++)
         if (!isfinite(opt.i_op[k]))
             return mrs_error_set(err, MRS_EINVAL, "force paths: operating current i_op_%s is %g",
-                                 CORNER_NAMES[k], opt.i_op[k]);
+                                 mrs_corner_name((size_t)k), opt.i_op[k]);
     mrs_error local;
     if (!err)
         err = &local;
@@ -438,7 +436,7 @@ mrs_status mrs_linear_model_frf(const mrs_linear_model *lm, const double *f_hz, 
         goto done;
     }
     for (size_t k = 0; k < nf; k++) {
-        const double w = 2.0 * PI * f_hz[k];
+        const double w = 2.0 * MRS_PI * f_hz[k];
         for (size_t i = 0; i < MRS_NX; i++)
             for (size_t j = 0; j < MRS_NX; j++)
                 gsl_matrix_complex_set(M, i, j,

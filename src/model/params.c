@@ -114,7 +114,7 @@ static const key_def KEYS[] = {
 #undef F
 #define NKEYS (sizeof KEYS / sizeof KEYS[0])
 
-static const char *const SUF_CORNER_NAMES[4] = {"fr", "fl", "rr", "rl"};
+static const char *const SUF_CORNER_NAMES[4] = {"fr", "fl", "rr", "rl"}; /* core.h order */
 static const char *const SUF_AXLE_NAMES[2] = {"f", "r"};
 static const char *const SUF_EXC_NAMES[2] = {"r", "l"};
 static const char *const SUF_POLY_NAMES[4] = {"0", "1", "2", "3"};
@@ -238,6 +238,26 @@ double *mrs_params_ref(mrs_params *p, const char *key)
     if (member < 0 && k->suf != SUF_NONE)
         return NULL;
     return field(p, k) + (member >= 0 ? member : 0);
+}
+
+mrs_status mrs_params_members(const char *key, char members[][MRS_PARAMS_KEY_SIZE], size_t *n,
+                              mrs_error *err)
+{
+    *n = 0;
+    int member;
+    const key_def *k = key ? lookup(key, &member) : NULL;
+    if (!k || strlen(key) + 3 >= MRS_PARAMS_KEY_SIZE)
+        return unknown_key(key ? key : "", err);
+    if (member >= 0 || k->suf == SUF_NONE) {
+        snprintf(members[0], MRS_PARAMS_KEY_SIZE, "%s", key);
+        *n = 1;
+        return MRS_OK;
+    }
+    const char *const *names = suffix_names(k->suf);
+    for (size_t m = 0; m < suffix_count(k->suf); m++)
+        snprintf(members[m], MRS_PARAMS_KEY_SIZE, "%s_%s", key, names[m]);
+    *n = suffix_count(k->suf);
+    return MRS_OK;
 }
 
 mrs_status mrs_params_get(const mrs_params *p, const char *key, double *value, mrs_error *err)

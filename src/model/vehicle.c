@@ -1,5 +1,6 @@
 /* The 24-state vehicle + diagnostic-station model, Ẋ = F_X(X, U) (SPEC §3). */
 #include "mrsusp/vehicle.h"
+#include "mrsusp/core.h"
 
 #include <math.h>
 #include <string.h>
@@ -8,8 +9,6 @@
 #include "mrsusp/bouc_wen.h"
 #include "mrsusp/linearize.h"
 
-/* PI is not in strict C11. */
-static const double PI = 3.14159265358979323846;
 
 #if defined(__GNUC__)
 #define MRS_ALWAYS_INLINE inline __attribute__((always_inline))
@@ -48,7 +47,7 @@ mrs_vehicle *mrs_vehicle_create(const mrs_params *p, mrs_error *err)
         return NULL;
     }
     v->p = *p;
-    const double deg = PI / 180.0;
+    const double deg = MRS_PI / 180.0;
     for (int e = 0; e < 2; e++)
         v->inv_me[e] = 1.0 / p->m_ef[e];
     for (int k = 0; k < 4; k++) {
@@ -62,7 +61,7 @@ mrs_vehicle *mrs_vehicle_create(const mrs_params *p, mrs_error *err)
     v->inv_ms = 1.0 / p->m_s;
     v->inv_Isp = 1.0 / p->I_sp;
     v->inv_Isr = 1.0 / p->I_sr;
-    const double w_res = 2.0 * PI * p->f_res;
+    const double w_res = 2.0 * MRS_PI * p->f_res;
     v->w2_res = w_res * w_res;
     v->c_res = 2.0 * p->zeta_res * w_res;
     v->b_res = p->g_res * v->gFs[MRS_FR];

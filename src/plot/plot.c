@@ -8,9 +8,11 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "mrsusp/alloc.h"
+#include "mrsusp/io.h"
 #include "plot_internal.h"
 
 #define PLOT_DEFAULT_WIDTH 1000u
@@ -443,12 +445,30 @@ static void csv_quote_cell(FILE *f, size_t panel, const plot_series *s, size_t k
     fprintf(f, ":%c\"", axis);
 }
 
+/* dir/name through io's atomic writer. */
+static mrs_atomic_file *open_output(const char *dir, const char *name, mrs_error *err)
+{
+    char path[PATH_MAX];
+    if (mrs_path_join(path, sizeof path, dir, name, err) != MRS_OK)
+        return NULL;
+    return mrs_atomic_file_create(path, err);
+}
+
+/* Commit (or, after a failure, abort) and free. */
+static mrs_status close_output(mrs_atomic_file *af, mrs_status st, mrs_error *err)
+{
+    if (st == MRS_OK)
+        st = mrs_atomic_file_commit(af, err);
+    mrs_atomic_file_destroy(af);
+    return st;
+}
+
 static mrs_status write_csv(mrs_plot *plot, const char *dir, const char *name, mrs_error *err)
 {
-    plot_atomic a;
-    mrs_status st = mrs_plotp_atomic_open(&a, dir, name, err);
-    if (st != MRS_OK)
-        return st;
+    mrs_atomic_file *af = open_output(dir, name, err);
+    if (!af)
+        return err->code;
+    FILE *fp = mrs_atomic_file_stream(af);
     size_t rows = 0, k = 0;
     int first = 1;
     for (size_t pi = 0; pi < plot->n_panels; pi++) {
@@ -456,16 +476,16 @@ static mrs_status write_csv(mrs_plot *plot, const char *dir, const char *name, m
         for (size_t si = 0; si < p->n_series; si++, k++) {
             const plot_series *s = &p->series[si];
             if (!first)
-                fputc(',', a.fp);
+                fputc(',', fp);
             first = 0;
-            csv_quote_cell(a.fp, pi, s, si, 'x');
-            fputc(',', a.fp);
-            csv_quote_cell(a.fp, pi, s, si, 'y');
+            csv_quote_cell(fp, pi, s, si, 'x');
+            fputc(',', fp);
+            csv_quote_cell(fp, pi, s, si, 'y');
             if (s->n > rows)
                 rows = s->n;
         }
     }
-    fputc('\n', a.fp);
+    fputc('\n', fp);
     plot->skipped_nonfinite = plot->skipped_nonpos = 0;
     for (size_t r = 0; r < rows; r++) {
         first = 1;
@@ -475,24 +495,24 @@ static mrs_status write_csv(mrs_plot *plot, const char *dir, const char *name, m
             for (size_t si = 0; si < p->n_series; si++) {
                 const plot_series *s = &p->series[si];
                 if (!first)
-                    fputc(',', a.fp);
+                    fputc(',', fp);
                 first = 0;
                 int c = r < s->n ? point_class(s->x[r], s->y[r], lx, p->log_y) : -1;
                 if (c == 0)
-                    fprintf(a.fp, "%.17g,%.17g", s->x[r], s->y[r]);
+                    fprintf(fp, "%.17g,%.17g", s->x[r], s->y[r]);
                 else if (c > 0) /* NaN breaks a gnuplot line; an empty cell would not */
-                    fputs("NaN,NaN", a.fp);
+                    fputs("NaN,NaN", fp);
                 else
-                    fputc(',', a.fp); /* past the end of a shorter series */
+                    fputc(',', fp); /* past the end of a shorter series */
                 if (c == 1)
                     plot->skipped_nonfinite++;
                 else if (c == 2)
                     plot->skipped_nonpos++;
             }
         }
-        fputc('\n', a.fp);
+        fputc('\n', fp);
     }
-    return mrs_plotp_atomic_commit(&a, err);
+    return close_output(af, MRS_OK, err);
 }
 
 /* Range of the drawable x data of one panel. */
@@ -718,11 +738,10 @@ static void gp_panel(FILE *f, const mrs_plot *plot, size_t pi, size_t *col,
 static mrs_status write_script(mrs_plot *plot, const char *dir, const char *base,
                                const char *gp_name, mrs_error *err)
 {
-    plot_atomic a;
-    mrs_status st = mrs_plotp_atomic_open(&a, dir, gp_name, err);
-    if (st != MRS_OK)
-        return st;
-    FILE *f = a.fp;
+    mrs_atomic_file *af = open_output(dir, gp_name, err);
+    if (!af)
+        return err->code;
+    FILE *f = mrs_atomic_file_stream(af);
     unsigned w = plot->width ? plot->width : PLOT_DEFAULT_WIDTH;
     unsigned h = plot->height ? plot->height
                               : PLOT_PANEL_HEIGHT * (unsigned)plot->n_panels + PLOT_EXTRA_HEIGHT;
@@ -813,7 +832,7 @@ static mrs_status write_script(mrs_plot *plot, const char *dir, const char *base
           "  set output\n"
           "}\n",
           f);
-    return mrs_plotp_atomic_commit(&a, err);
+    return close_output(af, MRS_OK, err);
 }
 
 /* "<base><ext>" in a new string. */
@@ -857,11 +876,24 @@ static char *render_assignments(const char *png, const char *svg)
     return s;
 }
 
-/* Name part of a temporary made for dir/name: "<name>.tmp.XXXXXX". */
-static const char *tmp_relative(const char *tmp, const char *name)
+/* The file-name part of a path (gnuplot runs inside DIR). */
+static const char *base_name(const char *path)
 {
-    size_t nt = strlen(tmp), nn = strlen(name) + strlen(".tmp.XXXXXX");
-    return nt >= nn ? tmp + (nt - nn) : tmp;
+    const char *sl = strrchr(path, '/');
+    return sl ? sl + 1 : path;
+}
+
+/* Commit a figure gnuplot wrote into the temporary file of @p af: an empty
+ * file (gnuplot exited 0 but drew nothing) is refused. */
+static mrs_status commit_figure(mrs_atomic_file *af, mrs_error *err)
+{
+    struct stat sb;
+    if (stat(mrs_atomic_file_temp_path(af), &sb) == 0 && sb.st_size == 0) {
+        mrs_atomic_file_abort(af);
+        return mrs_error_set(err, MRS_EIO, "cannot write '%s': gnuplot produced an empty file",
+                             mrs_atomic_file_path(af));
+    }
+    return mrs_atomic_file_commit(af, err);
 }
 
 static mrs_status check_write_args(const mrs_plot *plot, const char *dir, const char *basename,
@@ -905,16 +937,14 @@ static mrs_status check_write_args(const mrs_plot *plot, const char *dir, const 
 static mrs_status render(const mrs_plot *plot, const char *dir, const char *gp_name,
                          const char *png_name, const char *svg_name, mrs_error *err)
 {
-    char *tmp_png = NULL, *tmp_svg = NULL, *assign = NULL, *png_final = NULL, *svg_final = NULL;
-    mrs_status st = mrs_plotp_tmpfile_create(dir, png_name, &tmp_png, err);
-    if (st == MRS_OK)
-        st = mrs_plotp_tmpfile_create(dir, svg_name, &tmp_svg, err);
+    char *assign = NULL;
+    mrs_atomic_file *png = open_output(dir, png_name, err);
+    mrs_atomic_file *svg = png ? open_output(dir, svg_name, err) : NULL;
+    mrs_status st = svg ? MRS_OK : err->code;
     if (st == MRS_OK) {
-        assign = render_assignments(tmp_relative(tmp_png, png_name),
-                                    tmp_relative(tmp_svg, svg_name));
-        png_final = mrs_plotp_path_join(dir, png_name);
-        svg_final = mrs_plotp_path_join(dir, svg_name);
-        if (!assign || !png_final || !svg_final)
+        assign = render_assignments(base_name(mrs_atomic_file_temp_path(png)),
+                                    base_name(mrs_atomic_file_temp_path(svg)));
+        if (!assign)
             st = mrs_error_set(err, MRS_ENOMEM, "out of memory to run gnuplot");
     }
     char prog_abs[PATH_MAX];
@@ -935,33 +965,22 @@ static mrs_status render(const mrs_plot *plot, const char *dir, const char *gp_n
                           "with gnuplot from that folder)",
                           dir, gp_name, e.msg);
     }
-    if (st == MRS_OK) {
-        st = mrs_plotp_tmpfile_commit(tmp_png, png_final, err);
-        mrs_free(tmp_png); /* committed or removed by the commit */
-        tmp_png = NULL;
-    }
-    if (st == MRS_OK) {
-        st = mrs_plotp_tmpfile_commit(tmp_svg, svg_final, err);
-        mrs_free(tmp_svg);
-        tmp_svg = NULL;
-    }
-    if (tmp_png) {
-        unlink(tmp_png);
-        mrs_free(tmp_png);
-    }
-    if (tmp_svg) {
-        unlink(tmp_svg);
-        mrs_free(tmp_svg);
-    }
+    if (st == MRS_OK)
+        st = commit_figure(png, err);
+    if (st == MRS_OK)
+        st = commit_figure(svg, err);
+    mrs_atomic_file_destroy(png); /* removes what was not committed */
+    mrs_atomic_file_destroy(svg);
     mrs_free(assign);
-    mrs_free(png_final);
-    mrs_free(svg_final);
     return st;
 }
 
 mrs_status mrs_plot_write(mrs_plot *plot, const char *dir, const char *basename,
                           mrs_error *err)
 {
+    mrs_error local;
+    if (!err)
+        err = &local; /* the helpers below read err->code */
     mrs_status st = check_write_args(plot, dir, basename, err);
     if (st != MRS_OK)
         return st;

@@ -17,11 +17,10 @@
 #include <gsl/gsl_rng.h>
 
 #include "mrsusp/alloc.h"
+#include "mrsusp/core.h"
 #include "mrsusp/bouc_wen.h"
 #include "sim_internal.h"
 #include "sim_rng.h"
-
-static const char *const CORNER[4] = {"fr", "fl", "rr", "rl"};
 
 /* Sensor ranges (SPEC §4): ±2 A, ±5 kN, ±30 mm (60 mm LVDT about the settled
  * position), ±10 g. */
@@ -118,20 +117,20 @@ static mrs_status write_meta(mrs_recording *r, const mrs_sim_config *c, const mr
     TRY(meta_u(r, "record_truth", (unsigned long)(c->record_truth != 0), err));
     TRY(meta_u(r, "record_tires", (unsigned long)(c->record_tires != 0), err));
     for (int k = 0; k < 4; k++) {
-        snprintf(key, sizeof key, "ext_current_%s", CORNER[k]);
+        snprintf(key, sizeof key, "ext_current_%s", mrs_corner_name((size_t)k));
         TRY(meta_str(r, key, c->ext_current[k] ? "given" : "none", err));
     }
     TRY(meta_str(r, "ext_f_exc", c->ext_f_exc[0] ? "given" : "none", err));
     for (int k = 0; k < 4; k++) {
-        snprintf(key, sizeof key, "z_sa_static_%s", CORNER[k]);
+        snprintf(key, sizeof key, "z_sa_static_%s", mrs_corner_name((size_t)k));
         TRY(meta_d(r, key, rep->z_sa_static[k], err));
     }
     for (int k = 0; k < 4; k++) {
-        snprintf(key, sizeof key, "F_sa_static_%s", CORNER[k]);
+        snprintf(key, sizeof key, "F_sa_static_%s", mrs_corner_name((size_t)k));
         TRY(meta_d(r, key, rep->F_sa_static[k], err));
     }
     for (int k = 0; k < 4; k++) {
-        snprintf(key, sizeof key, "current_clamped_%s", CORNER[k]);
+        snprintf(key, sizeof key, "current_clamped_%s", mrs_corner_name((size_t)k));
         TRY(meta_u(r, key, (unsigned long)rep->current_clamped[k], err));
     }
     for (size_t k = 0; k < MRS_SENS_COUNT; k++) {
@@ -139,7 +138,7 @@ static mrs_status write_meta(mrs_recording *r, const mrs_sim_config *c, const mr
         TRY(meta_u(r, key, (unsigned long)rep->clipped[k], err));
     }
     for (int k = 0; k < 4; k++) {
-        snprintf(key, sizeof key, "lifted_%s", CORNER[k]);
+        snprintf(key, sizeof key, "lifted_%s", mrs_corner_name((size_t)k));
         TRY(meta_u(r, key, (unsigned long)rep->lifted[k], err));
     }
     TRY(meta_d(r, "settle_residual", rep->settle_residual, err));

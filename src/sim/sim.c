@@ -3,11 +3,11 @@
 #include <string.h>
 
 #include "mrsusp/alloc.h"
+#include "mrsusp/core.h"
 #include "mrsusp/bouc_wen.h"
 #include "sim_internal.h"
 
 static const double TWO_PI = 6.283185307179586476925286766559;
-#define M_PI_VALUE 3.141592653589793238462643383280
 
 void mrs_sim_config_default(mrs_sim_config *c)
 {
@@ -162,7 +162,6 @@ mrs_status mrs_sim_config_validate(const mrs_sim_config *c, const mrs_params *p,
     for (int k = 0; k < 4; k++)
         any_ext |= c->ext_current[k] != NULL;
     if (any_ext) {
-        static const char *const cn[4] = {"fr", "fl", "rr", "rl"};
         CHECK(c->ext_n >= 2, "ext_n", "%zu samples: external inputs need at least 2", c->ext_n);
         for (int k = 0; k < 4; k++) {
             if (!c->ext_current[k])
@@ -171,7 +170,7 @@ mrs_status mrs_sim_config_validate(const mrs_sim_config *c, const mrs_params *p,
                 if (!isfinite(c->ext_current[k][n]))
                     return mrs_error_set(err, MRS_EINVAL,
                                          "ext_current_%s: sample %zu (t = %.6f s) is not finite",
-                                         cn[k], n, (double)n / c->fs);
+                                         mrs_corner_name((size_t)k), n, (double)n / c->fs);
         }
         for (int b = 0; b < 2 && c->ext_f_exc[0]; b++)
             for (size_t n = 0; n < c->ext_n; n++)
@@ -284,8 +283,8 @@ mrs_status mrs_sim_reset(mrs_sim *s, const double X0[MRS_NX], const double i0[4]
         s->f[b] = f0 ? f0[b] : 0.0;
     /* Θ_r(0) = −π/2: the eccentric starts (and settles) at mid stroke, z_r = 0,
      * so settling with the road at rest and spinning up join without a step. */
-    s->th[0] = -0.5 * M_PI_VALUE;
-    s->th[1] = -0.5 * M_PI_VALUE + s->phase_offset;
+    s->th[0] = -0.5 * MRS_PI;
+    s->th[1] = -0.5 * MRS_PI + s->phase_offset;
     update_cs(s);
     mrs_vehicle_dampers_at(s->veh, s->i, &s->d);
     s->n = 0;

@@ -5,8 +5,8 @@
 #include <stddef.h>
 
 #include "mrsusp/damper.h"
+#include "mrsusp/core.h"
 
-#define DAMPER_PI 3.14159265358979323846264338327950288
 
 /* Hysteretic variable p at the samples for velocity v [m/s] and λ given per
  * sample (both linearly interpolated between samples), ε, n, s: eq. 7 with

@@ -311,7 +311,7 @@ mrs_status mrs_damper_sine_loop(const mrs_params *par, const mrs_damper_sine_cas
     sine_ode o;
     mrs_mr_damper_at(par, c->current_a, &o.bw, NULL);
     o.X = c->amplitude_m;
-    o.w = 2.0 * DAMPER_PI * c->frequency_hz;
+    o.w = 2.0 * MRS_PI * c->frequency_hz;
     const double T = 1.0 / c->frequency_hz;
     gsl_odeiv2_system sys = {sine_rhs, NULL, 1, &o};
     gsl_odeiv2_driver *d =

@@ -1,6 +1,7 @@
 /* Load study (SPEC §7, paper sec. 4.4): unloaded vs loaded paths from the
  * simulated experiment + pipeline and from the linearised model. */
 #include "mrsusp/load_study.h"
+#include "mrsusp/core.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -8,7 +9,6 @@
 
 #include "mrsusp/alloc.h"
 
-#define RAD2DEG (180.0 / 3.14159265358979323846)
 
 void mrs_load_study_options_default(mrs_load_study_options *o)
 {
@@ -107,7 +107,7 @@ double mrs_load_phase_change_deg(double complex a, double complex b)
     if (a == 0.0 || b == 0.0 || !isfinite(creal(a)) || !isfinite(cimag(a)) ||
         !isfinite(creal(b)) || !isfinite(cimag(b)))
         return NAN;
-    double d = carg(b * conj(a)) * RAD2DEG; /* in [-180, 180] */
+    double d = carg(b * conj(a)) * MRS_DEG_PER_RAD; /* in [-180, 180] */
     if (d <= -180.0)
         d += 360.0; /* (-180, 180]: -180 is reported as +180 */
     return d;
@@ -322,11 +322,11 @@ static void paths_free(mrs_load_paths *pa)
     mrs_free(pa->H);
     mrs_free(pa->coherence);
     mrs_free(pa->valid);
-    mrs_ident_result_destroy(pa->ident);
+    mrs_ident_result_free(pa->ident);
     memset(pa, 0, sizeof *pa);
 }
 
-void mrs_load_study_result_destroy(mrs_load_study_result *r)
+void mrs_load_study_result_free(mrs_load_study_result *r)
 {
     if (!r)
         return;
@@ -634,7 +634,7 @@ mrs_status mrs_load_study_run(const mrs_params *p, const mrs_load_study_options 
             coherence_drops(&r->exp_loaded[i], &r->lin_loaded[i], r);
     }
     if (st) {
-        mrs_load_study_result_destroy(r);
+        mrs_load_study_result_free(r);
         return st;
     }
     *out = r;

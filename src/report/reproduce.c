@@ -4,6 +4,7 @@
  * file only chooses the paper's settings, keeps each step's files in its own
  * folder, draws the overlay figures and extracts the numbers of SPEC §9. */
 #include "mrsusp/reproduce.h"
+#include "mrsusp/core.h"
 
 #include <complex.h>
 #include <errno.h>
@@ -165,13 +166,6 @@ void mrs_reproduce_note(mrs_reproduce_result *res, const char *fmt, ...)
 }
 
 /* ---- small helpers ---------------------------------------------------------- */
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 static mrs_status make_dir(const char *path, mrs_error *err)
 {
@@ -799,7 +793,7 @@ static void step_load_study(const mrs_params *p, const mrs_reproduce_options *o,
 {
     mrs_reproduce_load *L = &res->load;
     L->available = 1;
-    double t0 = now_s();
+    double t0 = mrs_clock_seconds();
     mrs_error e = {0};
     char sub[PATH_CAP];
     mrs_load_study_options lo;
@@ -856,8 +850,8 @@ static void step_load_study(const mrs_params *p, const mrs_reproduce_options *o,
             L->lin_fxlms_ok[b] = c->fxlms_condition_met[b];
         }
     }
-    mrs_load_study_result_destroy(lr);
-    L->time = now_s() - t0;
+    mrs_load_study_result_free(lr);
+    L->time = mrs_clock_seconds() - t0;
 }
 #endif
 
@@ -945,7 +939,7 @@ static void step_damper(const mrs_params *p, const mrs_reproduce_options *o, con
 {
     mrs_reproduce_damper *D = &res->damper;
     D->available = 1;
-    double t0 = now_s();
+    double t0 = mrs_clock_seconds();
     mrs_error e = {0};
     mrs_damper_sine_case cases[10];
     size_t n = mrs_damper_default_cases(cases, 10);
@@ -1017,7 +1011,7 @@ static void step_damper(const mrs_params *p, const mrs_reproduce_options *o, con
         mrs_reproduce_note(res, "damper modulation (Fig. 8) failed: %s", e.msg);
     mrs_damper_mod_result_free(&mr);
     progress_report(pg, 1.0);
-    D->time = now_s() - t0;
+    D->time = mrs_clock_seconds() - t0;
 }
 #endif
 
@@ -1099,9 +1093,9 @@ static mrs_status run_case(const mrs_params *p, const mrs_reproduce_options *o, 
     mrs_sim_callbacks cb = {sim_progress_cb, pg};
     mrs_recording *rec = NULL;
     mrs_sim_report rep;
-    double t0 = now_s();
+    double t0 = mrs_clock_seconds();
     st = mrs_sim_run(p, &cfg, &cb, &rec, &rep, err);
-    c->time_sim = now_s() - t0;
+    c->time_sim = mrs_clock_seconds() - t0;
     if (st) {
         mrs_error_prefix(err, "%s: simulate: ", c->name);
         return st;
@@ -1143,7 +1137,7 @@ static mrs_status run_case(const mrs_params *p, const mrs_reproduce_options *o, 
     progress_begin(pg, step, 0.25);
     mrs_ident_result *ir = NULL;
     mrs_error e = {0};
-    t0 = now_s();
+    t0 = mrs_clock_seconds();
     mrs_status ist = mrs_identify(rec, p, &is, &ir, &e);
     if (!ist) {
         st = join(path, sizeof path, err, "%s/ident", sub);
@@ -1157,7 +1151,7 @@ static mrs_status run_case(const mrs_params *p, const mrs_reproduce_options *o, 
             ist = mrs_ident_write_outputs(ir, &is, rec, path, &oo, &e);
         }
     }
-    c->time_ident = now_s() - t0;
+    c->time_ident = mrs_clock_seconds() - t0;
     if (!st && ist) {
         mrs_reproduce_note(res, "%s: identification failed: %s", c->name, e.msg);
     } else if (!st) {
@@ -1170,7 +1164,7 @@ static mrs_status run_case(const mrs_params *p, const mrs_reproduce_options *o, 
         if (fk)
             st = keep_frf(ir, fk, err);
     }
-    mrs_ident_result_destroy(ir);
+    mrs_ident_result_free(ir);
     progress_end(pg);
     if (!st)
         *out_rec = rec;
@@ -1190,7 +1184,7 @@ static mrs_status write_case_recording(const mrs_recording *rec, const char *dir
     if (st)
         return st;
     mrs_io_options io;
-    mrs_io_options_init(&io);
+    mrs_io_options_default(&io);
     io.mat_version = MRS_MAT_V5;
     st = mrs_recording_write(rec, path, &io, err);
     if (st)
@@ -1260,7 +1254,7 @@ static void step_fit(const mrs_params *p, const mrs_reproduce_options *o, const 
                      const mrs_recording *rec, mrs_reproduce_result *res, progress *pg)
 {
     mrs_reproduce_fit *F = &res->fit;
-    double t0 = now_s();
+    double t0 = mrs_clock_seconds();
     mrs_error e = {0};
     mrs_status st = MRS_OK;
     const mrs_reproduce_case *c2 = &res->cases[2];
@@ -1354,9 +1348,9 @@ static void step_fit(const mrs_params *p, const mrs_reproduce_options *o, const 
             mrs_reproduce_note(res, "model fit: %zu of %zu evaluations failed (first: %s)",
                                fr->failed_evaluations, fr->evaluations, fr->failure_msg);
     }
-    mrs_fit_result_destroy(fr);
+    mrs_fit_result_free(fr);
     mrs_recording_destroy(crop);
-    F->time = now_s() - t0;
+    F->time = mrs_clock_seconds() - t0;
 }
 #endif
 
@@ -1368,7 +1362,7 @@ mrs_status mrs_reproduce_run(const mrs_params *p_in, const mrs_reproduce_options
     if (!res || !dir || !*dir)
         return mrs_error_set(err, MRS_EINVAL, "reproduce: NULL result or empty folder name");
     mrs_library_init();
-    double t_start = now_s();
+    double t_start = mrs_clock_seconds();
     mrs_reproduce_options o;
     if (o_in)
         o = *o_in;
@@ -1530,6 +1524,6 @@ mrs_status mrs_reproduce_run(const mrs_params *p_in, const mrs_reproduce_options
 #endif
     if (!st && pg.stopped)
         st = mrs_error_set(err, MRS_EINTERRUPTED, "reproduce: interrupted");
-    res->time_total = now_s() - t_start;
+    res->time_total = mrs_clock_seconds() - t_start;
     return st;
 }

@@ -162,7 +162,7 @@ mrs_status mrs_damper_modulation(const mrs_params *par, const mrs_damper_mod_opt
         goto done;
     }
     memcpy(out->freq, fw, nf * sizeof(double));
-    const double om = 2.0 * DAMPER_PI * o.piston_frequency_hz;
+    const double om = 2.0 * MRS_PI * o.piston_frequency_hz;
     for (size_t k = 0; k < n; k++)
         v[k] = o.piston_amplitude_m * om * cos(om * (double)k / o.fs);
 

@@ -135,7 +135,7 @@ mrs_status mrs_bw_sdof_simulate(const mrs_bw_sdof *s, size_t n, double fs, const
     memcpy(ext, u, n * sizeof(double));
     for (size_t k = n; k < np; k++) {
         const size_t j = k - n + 1;
-        ext[k] = j < ntaper ? u[n - 1] * 0.5 * (1.0 + cos(DAMPER_PI * (double)j / (double)ntaper))
+        ext[k] = j < ntaper ? u[n - 1] * 0.5 * (1.0 + cos(MRS_PI * (double)j / (double)ntaper))
                             : 0.0;
     }
     mrs_status st = MRS_OK;
@@ -237,7 +237,7 @@ void mrs_bw_benchmark_result_free(mrs_bw_benchmark_result *r)
 static mrs_status read_vector(const char *path, double **out, size_t *n, mrs_error *err)
 {
     mrs_io_options io;
-    mrs_io_options_init(&io);
+    mrs_io_options_default(&io);
     io.fs = MRS_BW_BENCHMARK_FS;
     mrs_recording *rec = NULL;
     mrs_status st = mrs_mat_read(path, &io, &rec, err);

@@ -9,12 +9,12 @@
 #include <sys/stat.h>
 
 #include "mrsusp/alloc.h"
+#include "mrsusp/core.h"
 #include "mrsusp/ident_output.h"
 #include "mrsusp/io.h"
 #include "mrsusp/load_study.h"
 #include "mrsusp/plot.h"
 
-#define DEG_PER_RAD (180.0 / 3.14159265358979323846)
 
 static const char *const SIDE[2] = {"right", "left"};
 static const char *const SIDE_CH[2] = {"r", "l"};
@@ -387,7 +387,7 @@ static mrs_status write_paths_csv(const mrs_load_study_result *r, int experiment
         for (int s = 0; s < 2; s++) {
             double complex z = u->H[(size_t)s * u->nf + k];
             put_num(f, u->valid[k] ? cabs(z) : NAN);
-            put_num(f, u->valid[k] ? carg(z) * DEG_PER_RAD : NAN);
+            put_num(f, u->valid[k] ? carg(z) * MRS_DEG_PER_RAD : NAN);
         }
         if (experiment)
             put_num(f, u->coherence[k]);
@@ -396,7 +396,7 @@ static mrs_status write_paths_csv(const mrs_load_study_result *r, int experiment
             for (int s = 0; s < 2; s++) {
                 double complex z = l->H[(size_t)s * l->nf + k];
                 put_num(f, l->valid[k] ? cabs(z) : NAN);
-                put_num(f, l->valid[k] ? carg(z) * DEG_PER_RAD : NAN);
+                put_num(f, l->valid[k] ? carg(z) * MRS_DEG_PER_RAD : NAN);
             }
             if (experiment)
                 put_num(f, l->coherence[k]);
@@ -439,7 +439,7 @@ static void quantity(const mrs_load_paths *u, const mrs_load_paths *l, int s, in
         }
         switch (q) {
         case Q_MAG: y[k] = cabs(zl); break;
-        case Q_PHASE: y[k] = carg(zl) * DEG_PER_RAD; break;
+        case Q_PHASE: y[k] = carg(zl) * MRS_DEG_PER_RAD; break;
         default: y[k] = mrs_load_phase_change_deg(u->H[(size_t)s * u->nf + k], zl); break;
         }
     }

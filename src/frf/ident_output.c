@@ -1,5 +1,6 @@
 /* Files and figures of an identification (SPEC §5.8, §11). */
 #include "mrsusp/ident_output.h"
+#include "mrsusp/core.h"
 
 #include <cjson/cJSON.h>
 #include <complex.h>
@@ -11,7 +12,6 @@
 #include "mrsusp/io.h"
 #include "mrsusp/plot.h"
 
-#define DEG_PER_RAD 57.295779513082320876798
 
 void mrs_ident_output_options_default(mrs_ident_output_options *o)
 {
@@ -73,7 +73,7 @@ mrs_status mrs_ident_write_frf(const mrs_ident_result *r, const mrs_recording *r
         fprintf(f, "%.17g", h->f[k]);
         for (size_t b = 0; b < r->m; b++) {
             double complex z = h->H[b * h->nf + k];
-            fprintf(f, ",%.17g,%.17g,%.17g,%.17g", cabs(z), carg(z) * DEG_PER_RAD, creal(z),
+            fprintf(f, ",%.17g,%.17g,%.17g,%.17g", cabs(z), carg(z) * MRS_DEG_PER_RAD, creal(z),
                     cimag(z));
         }
         fprintf(f, ",%.17g,%d,", h->coherence[k], h->valid[k] ? 1 : 0);
@@ -314,7 +314,7 @@ static mrs_status figure_bode(const mrs_ident_result *r, const char *dir,
             double complex z = h->H[b * h->nf + k];
             int ok = h->valid[k] && !mrs_ident_bin_removed(r, k);
             mag[k] = ok ? cabs(z) : NAN;
-            ph[k] = ok ? carg(z) * DEG_PER_RAD : NAN;
+            ph[k] = ok ? carg(z) * MRS_DEG_PER_RAD : NAN;
         }
         char label[96];
         snprintf(label, sizeof label, "H from %s", r->input_names[b]);

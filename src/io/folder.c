@@ -1,0 +1,295 @@
+/* Folders: creation with parents, path joining, and output folders that
+ * appear all at once (a temporary folder renamed into place on commit), so a
+ * failed, interrupted or half-drawn run never leaves a partial result folder. */
+#define _GNU_SOURCE 1 /* nftw's FTW_PHYS */
+#include <errno.h>
+#include <fcntl.h>
+#include <ftw.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+#include <dirent.h>
+
+#include "mrsusp/alloc.h"
+#include "mrsusp/io.h"
+#include "io_internal.h"
+
+/* The file every mrsusp output folder holds (the command that made it): a
+ * folder without it was not written by mrsusp and is never replaced. */
+#define MRS_OUTPUT_MARKER "command.txt"
+
+mrs_status mrs_path_join(char *out, size_t cap, const char *dir, const char *name,
+                         mrs_error *err)
+{
+    if (!out || cap == 0 || !dir || !name)
+        return mrs_error_set(err, MRS_EINVAL, "path: NULL argument");
+    size_t nd = strlen(dir);
+    while (nd > 1 && dir[nd - 1] == '/')
+        nd--;
+    while (name[0] == '/')
+        name++;
+    int slash = nd > 0 && dir[nd - 1] != '/' && name[0];
+    size_t nn = strlen(name);
+    if (nd + (size_t)slash + nn + 1 > cap)
+        return mrs_error_set(err, MRS_EINVAL, "path too long: '%.*s/%s'", (int)nd, dir, name);
+    memmove(out, dir, nd);
+    if (slash)
+        out[nd] = '/';
+    memcpy(out + nd + (size_t)slash, name, nn + 1);
+    return MRS_OK;
+}
+
+mrs_status mrs_make_dir(const char *path, mrs_error *err)
+{
+    char buf[4096];
+    size_t len = path ? strlen(path) : 0;
+    if (len == 0 || len >= sizeof buf)
+        return mrs_error_set(err, MRS_EINVAL, "bad folder name '%s'", path ? path : "");
+    memcpy(buf, path, len + 1);
+    for (size_t i = 1; i <= len; i++) {
+        if (buf[i] != '/' && buf[i] != '\0')
+            continue;
+        char c = buf[i];
+        buf[i] = '\0';
+        if (mkdir(buf, 0777) != 0 && errno != EEXIST) {
+            int e = errno;
+            return mrs_error_set(err, MRS_EIO, "cannot create folder '%s': %s", buf,
+                                 strerror(e));
+        }
+        buf[i] = c;
+    }
+    struct stat sb;
+    if (stat(path, &sb) != 0 || !S_ISDIR(sb.st_mode))
+        return mrs_error_set(err, MRS_EIO, "'%s' exists and is not a folder", path);
+    if (access(path, W_OK) != 0) {
+        int e = errno;
+        return mrs_error_set(err, MRS_EIO, "cannot write into folder '%s': %s", path,
+                             strerror(e));
+    }
+    return MRS_OK;
+}
+
+/* 1: exists and holds something; 0: missing or empty; -1: cannot tell (errno). */
+static int dir_nonempty(const char *path)
+{
+    DIR *d = opendir(path);
+    if (!d)
+        return errno == ENOENT ? 0 : -1;
+    int any = 0;
+    struct dirent *e;
+    while (!any && (e = readdir(d)) != NULL)
+        any = strcmp(e->d_name, ".") != 0 && strcmp(e->d_name, "..") != 0;
+    closedir(d);
+    return any;
+}
+
+static int rm_entry(const char *p, const struct stat *sb, int flag, struct FTW *ftw)
+{
+    (void)sb;
+    (void)ftw;
+    return (flag == FTW_DP ? rmdir(p) : unlink(p)) != 0 && errno != ENOENT ? -1 : 0;
+}
+
+/* Remove a folder tree we made (never follows symbolic links). */
+static int remove_tree(const char *path)
+{
+    return nftw(path, rm_entry, 16, FTW_DEPTH | FTW_PHYS);
+}
+
+struct mrs_output_dir {
+    char *final;
+    char *tmp;
+    int replace;
+    int done;
+};
+
+/* Refuse what must not be replaced; *exists = 1 when final is a non-empty folder. */
+static mrs_status check_final(const char *final, int replace, int *exists, mrs_error *err)
+{
+    *exists = 0;
+    struct stat sb;
+    if (lstat(final, &sb) != 0) {
+        if (errno == ENOENT)
+            return MRS_OK;
+        int e = errno;
+        return mrs_error_set(err, MRS_EIO, "cannot use output folder '%s': %s", final,
+                             strerror(e));
+    }
+    if (!S_ISDIR(sb.st_mode))
+        return mrs_error_set(err, MRS_EIO, "output folder '%s' exists and is not a folder",
+                             final);
+    int ne = dir_nonempty(final);
+    if (ne < 0) {
+        int e = errno;
+        return mrs_error_set(err, MRS_EIO, "cannot read output folder '%s': %s", final,
+                             strerror(e));
+    }
+    if (!ne)
+        return MRS_OK;
+    char marker[4096];
+    if (mrs_path_join(marker, sizeof marker, final, MRS_OUTPUT_MARKER, err))
+        return MRS_EINVAL;
+    if (access(marker, F_OK) != 0)
+        return mrs_error_set(err, MRS_EEXIST,
+                             "output folder '%s' already holds files that mrsusp did not write; "
+                             "give a new or empty folder",
+                             final);
+    if (!replace)
+        return mrs_error_set(err, MRS_EEXIST,
+                             "output folder '%s' already holds results; give a new folder, or "
+                             "--force to replace them",
+                             final);
+    *exists = 1;
+    return MRS_OK;
+}
+
+static char *parent_of(const char *path)
+{
+    const char *sl = strrchr(path, '/');
+    if (!sl)
+        return mrs_strdup(".");
+    size_t n = sl == path ? 1 : (size_t)(sl - path);
+    char *d = mrs_malloc(n + 1);
+    if (d) {
+        memcpy(d, path, n);
+        d[n] = '\0';
+    }
+    return d;
+}
+
+/* "PATH.XXXXXX.tmp" (or ".old") with a fresh random part, as a new folder (0777 &
+ * ~umask) when @p make; returns 0 or an errno. */
+static int fresh_name(char *buf, size_t cap, const char *path, const char *suffix, int make,
+                      const void *salt)
+{
+    int e = EEXIST;
+    for (int attempt = 0; attempt < 100 && e == EEXIST; attempt++) {
+        char rnd[7];
+        mrs_io_random_letters(rnd, sizeof rnd, salt);
+        snprintf(buf, cap, "%s.%s%s", path, rnd, suffix);
+        if (!make)
+            return access(buf, F_OK) == 0 ? EEXIST : 0;
+        e = mkdir(buf, 0777) == 0 ? 0 : errno;
+    }
+    return e;
+}
+
+mrs_output_dir *mrs_output_dir_create(const char *path, int replace, mrs_error *err)
+{
+    if (!path || !path[0]) {
+        mrs_error_set(err, MRS_EINVAL, "empty output folder name");
+        return NULL;
+    }
+    size_t n = strlen(path);
+    while (n > 1 && path[n - 1] == '/')
+        n--;
+    mrs_output_dir *od = mrs_calloc(1, sizeof *od);
+    char *final = od ? mrs_malloc(n + 1) : NULL;
+    char *tmp = final ? mrs_malloc(n + 16) : NULL;
+    if (!tmp) {
+        mrs_free(final);
+        mrs_free(od);
+        mrs_error_set(err, MRS_ENOMEM, "%.*s: out of memory", (int)n, path);
+        return NULL;
+    }
+    memcpy(final, path, n);
+    final[n] = '\0';
+    od->final = final;
+    od->tmp = tmp;
+    od->replace = replace;
+    od->done = 1; /* nothing to remove until the folder exists */
+    int exists;
+    mrs_status st = check_final(final, replace, &exists, err);
+    char *parent = st ? NULL : parent_of(final);
+    if (!st && !parent)
+        st = mrs_error_set(err, MRS_ENOMEM, "%s: out of memory", final);
+    if (!st)
+        st = mrs_make_dir(parent, err);
+    mrs_free(parent);
+    if (!st) {
+        int e = fresh_name(tmp, n + 16, final, ".tmp", 1, od);
+        if (e)
+            st = mrs_error_set(err, MRS_EIO, "cannot create a folder beside '%s': %s", final,
+                               strerror(e));
+        else
+            od->done = 0;
+    }
+    if (st) {
+        mrs_output_dir_destroy(od);
+        return NULL;
+    }
+    return od;
+}
+
+const char *mrs_output_dir_path(const mrs_output_dir *od) { return od ? od->tmp : NULL; }
+const char *mrs_output_dir_final(const mrs_output_dir *od) { return od ? od->final : NULL; }
+
+mrs_status mrs_output_dir_commit(mrs_output_dir *od, mrs_error *err)
+{
+    if (!od)
+        return mrs_error_set(err, MRS_EINVAL, "output folder: NULL");
+    if (od->done)
+        return mrs_error_set(err, MRS_EINVAL, "%s: already committed or aborted", od->final);
+    int exists;
+    mrs_status st = check_final(od->final, od->replace, &exists, err);
+    if (st) {
+        mrs_output_dir_abort(od);
+        return st;
+    }
+    char *old = NULL;
+    if (exists) {
+        /* Move the old results aside first, so that a failing rename leaves
+         * them where they were. */
+        size_t n = strlen(od->final);
+        old = mrs_malloc(n + 16);
+        if (!old) {
+            mrs_output_dir_abort(od);
+            return mrs_error_set(err, MRS_ENOMEM, "%s: out of memory", od->final);
+        }
+        int e = fresh_name(old, n + 16, od->final, ".old", 0, od);
+        if (e || rename(od->final, old) != 0) {
+            e = e ? e : errno;
+            mrs_free(old);
+            mrs_output_dir_abort(od);
+            return mrs_error_set(err, MRS_EIO, "cannot replace output folder '%s': %s",
+                                 od->final, strerror(e));
+        }
+    } else {
+        (void)rmdir(od->final); /* an empty folder given by the user */
+    }
+    if (rename(od->tmp, od->final) != 0) {
+        int e = errno;
+        if (old)
+            (void)rename(old, od->final);
+        mrs_free(old);
+        mrs_output_dir_abort(od);
+        return mrs_error_set(err, MRS_EIO, "cannot move the results into '%s': %s", od->final,
+                             strerror(e));
+    }
+    od->done = 1;
+    if (old) {
+        (void)remove_tree(old);
+        mrs_free(old);
+    }
+    return MRS_OK;
+}
+
+void mrs_output_dir_abort(mrs_output_dir *od)
+{
+    if (!od || od->done)
+        return;
+    (void)remove_tree(od->tmp);
+    od->done = 1;
+}
+
+void mrs_output_dir_destroy(mrs_output_dir *od)
+{
+    if (!od)
+        return;
+    mrs_output_dir_abort(od);
+    mrs_free(od->final);
+    mrs_free(od->tmp);
+    mrs_free(od);
+}
