@@ -12,7 +12,7 @@ endif()
 option(MRS_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(MRS_WERROR "Treat warnings as errors" ON)
 option(MRS_COVERAGE "Build with gcov instrumentation" OFF)
-option(MRS_STRICT_TESTS "A declared test whose source is missing is an error" OFF)
+option(MRS_STRICT_TESTS "A declared test whose source is missing is an error" ON)
 
 # Warnings: the full set the brief asks for. Zero warnings is enforced with -Werror.
 set(MRS_WARN -Wall -Wextra -Wshadow -Wconversion -Wpedantic -Wstrict-prototypes
@@ -45,9 +45,10 @@ find_library(CSV_LIB csv REQUIRED)
 find_library(FFTW_THREADS_LIB fftw3_threads REQUIRED)
 find_library(M_LIB m REQUIRED)
 find_package(OpenMP COMPONENTS C)
+find_package(Threads REQUIRED)
 
 set(MRS_EXTERNAL PkgConfig::GSL ${FFTW_THREADS_LIB} PkgConfig::FFTW PkgConfig::NLOPT PkgConfig::LIBCONFIG
-    PkgConfig::MATIO PkgConfig::CJSON ${CSV_LIB} ${M_LIB})
+    PkgConfig::MATIO PkgConfig::CJSON ${CSV_LIB} Threads::Threads ${M_LIB})
 if(OpenMP_C_FOUND)
   list(APPEND MRS_EXTERNAL OpenMP::OpenMP_C)
 endif()

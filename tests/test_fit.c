@@ -338,12 +338,13 @@ typedef struct stop_after {
     size_t calls;
 } stop_after;
 
-static int stop_cb(const mrs_fit_progress *pr, void *user)
+static int stop_cb(const mrs_progress_info *pr, void *user)
 {
     stop_after *sa = user;
     sa->calls++;
-    assert_true(pr->max_evaluations > 0);
-    return pr->evaluations >= sa->n;
+    assert_true(pr->total > 0);
+    assert_non_null(strstr(pr->stage, "fit"));
+    return pr->done >= sa->n;
 }
 
 static void check_recovery(const mrs_fit_result *r, const char *const *keys, const double *truth,
@@ -582,8 +583,8 @@ static void test_determinism_interrupt(void **state)
 
     /* Interrupt after 5 evaluations: MRS_EINTERRUPTED with the best so far. */
     stop_after sa = {5, 0};
-    s.progress = stop_cb;
-    s.user = &sa;
+    s.progress.fn = stop_cb;
+    s.progress.user = &sa;
     s.starts = 1;
     s.maxeval = 100;
     assert_int_equal(mrs_fit_run(rec, &start, NULL, &s, &r3, &err), MRS_EINTERRUPTED);
@@ -595,7 +596,7 @@ static void test_determinism_interrupt(void **state)
     assert_non_null(strstr(err.msg, "interrupted"));
     /* A time limit stops without error, with the best point and the reason. */
     mrs_fit_result *r5 = NULL;
-    s.progress = NULL;
+    s.progress.fn = NULL;
     s.maxtime = 1e-9;
     assert_int_equal(mrs_fit_run(rec, &start, NULL, &s, &r5, &err), MRS_OK);
     assert_string_equal(r5->stop_reason, "MAXTIME_REACHED");
@@ -603,7 +604,7 @@ static void test_determinism_interrupt(void **state)
     assert_true(r5->evaluations <= 3);
     mrs_fit_result_free(r5);
     s.maxtime = 0.0;
-    s.progress = stop_cb;
+    s.progress.fn = stop_cb;
 
     /* Stopped during the start point: nothing to return. */
     mrs_fit_result *r4 = (mrs_fit_result *)(uintptr_t)1;

@@ -715,8 +715,9 @@ typedef struct prog {
     int calls, monotonic, stop_at;
 } prog;
 
-static int progress(double fraction, void *user)
+static int progress(const mrs_progress_info *info, void *user)
 {
+    const double fraction = info->fraction;
     prog *pr = user;
     if (fraction < pr->last || fraction < 0.0 || fraction > 1.0)
         pr->monotonic = 0;
@@ -738,7 +739,7 @@ static void test_deterministic_and_progress(void **state)
     mrs_load_study_result *a = NULL, *b = NULL;
     mrs_error err = {0};
     prog pr = {0.0, 0, 1, 0};
-    mrs_sim_callbacks cb = {progress, &pr};
+    mrs_progress cb = {progress, &pr};
     assert_int_equal(mrs_load_study_run(&p, &o, &cb, &a, &err), MRS_OK);
     assert_true(pr.monotonic);
     assert_true(pr.calls > 10);

@@ -396,9 +396,9 @@ static void test_failing_step(void **state)
     }
 }
 
-static int stop_third(double fraction, void *user)
+static int stop_third(const mrs_progress_info *info, void *user)
 {
-    (void)fraction;
+    assert_string_equal(info->stage, "simulate");
     int *calls = user;
     return ++*calls >= 3;
 }
@@ -411,7 +411,7 @@ static void test_interrupt(void **state)
     mrs_sim_config c;
     short_hold(&c, 0.5, 0.1);
     int calls = 0;
-    mrs_sim_callbacks cb = {stop_third, &calls};
+    mrs_progress cb = {stop_third, &calls};
     mrs_error e;
     mrs_recording *r = (mrs_recording *)&e;
     assert_int_equal(mrs_sim_run(&p, &c, &cb, &r, NULL, &e), MRS_EINTERRUPTED);

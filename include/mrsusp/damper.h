@@ -29,6 +29,7 @@
 #include <stddef.h>
 
 #include "mrsusp/bouc_wen.h"
+#include "mrsusp/core.h"
 #include "mrsusp/params.h"
 #include "mrsusp/status.h"
 
@@ -286,10 +287,9 @@ typedef struct mrs_damper_fit_options {
     double xtol_rel;      /**< NLopt relative parameter tolerance (1e-6) */
     double ftol_rel;      /**< NLopt relative loss tolerance (1e-8) */
     double level_tol;     /**< tests whose control differs less than this form a level (1e-6 A) */
-    /** Progress callback (fraction done, user); non-zero return stops with
-     *  MRS_EINTERRUPTED. May be NULL. */
-    int (*progress)(double fraction, void *user);
-    void *progress_user;
+    /** Progress (core.h), stage "damper fit"; a non-zero answer stops with
+     *  MRS_EINTERRUPTED. fn NULL: no reports. */
+    mrs_progress progress;
 } mrs_damper_fit_options;
 
 void mrs_damper_fit_options_default(mrs_damper_fit_options *o);

@@ -17,8 +17,10 @@
  * FFTW and threads: objects that own FFTW plans (::mrs_harmrem,
  * ::mrs_f0est, ::mrs_xcorr) make their plans once in `_create` with
  * FFTW_ESTIMATE (deterministic) and reuse them for every `_execute`.
- * FFTW's planner is NOT thread-safe: create and destroy these objects from
- * one thread at a time. `_execute` on distinct objects may run concurrently.
+ * Their `_create` calls mrs_library_init(), which makes FFTW's planner
+ * thread-safe (fftw_make_planner_thread_safe), so these objects may be
+ * created, used and destroyed from any thread; one object is used by one
+ * thread at a time.
  */
 #ifndef MRSUSP_DSP_H
 #define MRSUSP_DSP_H

@@ -56,10 +56,8 @@
  * give the same fitted values.
  *
  * Parallel evaluations: each runs mrs_sim_run() and mrs_identify() on its own
- * objects. FFTW plan creation is not thread-safe, so mrs_identify() runs
- * inside a named OpenMP critical section (`mrs_fftw_plan`); the simulation
- * with external currents and frequencies makes no FFTW plans and runs in
- * parallel.
+ * objects, fully in parallel (FFTW's planner is thread-safe after
+ * mrs_library_init(), status.h).
  */
 #ifndef MRSUSP_FIT_H
 #define MRSUSP_FIT_H
@@ -124,16 +122,6 @@ typedef enum mrs_fit_phase_source {
     MRS_FIT_PHASE_FIXED     /**< always mrs_fit_settings.phase_offset */
 } mrs_fit_phase_source;
 
-/** Progress, passed to the callback after every evaluation and, during a
- *  long simulation, about every 1 % of it. */
-typedef struct mrs_fit_progress {
-    size_t evaluations;      /**< finished objective evaluations so far */
-    size_t max_evaluations;  /**< the budget (global + starts × local) */
-    double best_error;       /**< best E so far (NaN before the first) */
-    double start_error;      /**< E at the start point (NaN before it is known) */
-    int stage;               /**< 0 start point, 1 global stage, 2 local stage */
-} mrs_fit_progress;
-
 typedef struct mrs_fit_settings {
     /* --- what is fitted --- */
     mrs_fit_spec params[MRS_FIT_MAX_PARAMS]; /**< default: the paper's subset (above) */
@@ -175,11 +163,15 @@ typedef struct mrs_fit_settings {
     unsigned long seed;        /**< random starts and NLopt's global methods; 1 */
     int threads;               /**< OpenMP threads, 0 = the OpenMP default; 0 */
 
-    /** Called as documented at ::mrs_fit_progress (from one thread at a time);
-     *  return non-zero to stop: mrs_fit_run() then returns MRS_EINTERRUPTED
-     *  with the best point found so far in *out. May be NULL. */
-    int (*progress)(const mrs_fit_progress *pr, void *user);
-    void *user;
+    /** Progress (core.h), after every evaluation and, during a long
+     *  simulation, about every 1 % of it, from one thread at a time: stage
+     *  "fit: start point", "fit: global" or "fit: local"; done/total the
+     *  evaluations and the budget (global + starts × local); value the best
+     *  E so far and reference E at the start point (NaN before they are
+     *  known). A non-zero answer stops: mrs_fit_run() then returns
+     *  MRS_EINTERRUPTED with the best point found so far in *out. fn NULL:
+     *  no reports. */
+    mrs_progress progress;
 } mrs_fit_settings;
 
 /** Fill @p s with the defaults documented above. */
@@ -208,16 +200,6 @@ mrs_status mrs_fit_add_band(mrs_fit_settings *s, const char *spec, mrs_error *er
 
 /** Add the paper's exclusions: > 21.5 Hz on the right, 14.5–18 Hz on the left. */
 mrs_status mrs_fit_add_paper_bands(mrs_fit_settings *s, mrs_error *err);
-
-/**
- * Copy the simulator settings a simulated recording's metadata states
- * (settle_time, integrator, substeps, rtol, atol, max_steps, sensor_clip)
- * into @p cfg, so a fit on a recording made by `mrsusp simulate` repeats its
- * numerics. Keys that are absent leave @p cfg unchanged; a present but
- * unreadable value is MRS_EFORMAT naming the key.
- */
-mrs_status mrs_fit_sim_config_from_meta(mrs_sim_config *cfg, const mrs_recording *rec,
-                                        mrs_error *err);
 
 /**
  * The phase shift δ = Θ_l − Θ_r of the exciters (SPEC §3.2, eq. 1) from the

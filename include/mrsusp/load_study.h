@@ -163,7 +163,7 @@ void mrs_load_study_result_free(mrs_load_study_result *r);
 
 /**
  * Run the study for the unloaded parameter set @p p (validated) with options
- * @p o (NULL: defaults). @p cb (may be NULL) gets the overall fraction done
+ * @p o (NULL: defaults). @p progress (may be NULL) gets the overall fraction done
  * over all simulations; a non-zero return stops the study (MRS_EINTERRUPTED).
  * Errors: bad options (MRS_EINVAL naming the field), anything mrs_sim_run,
  * mrs_identify or mrs_linearize_force_paths report (prefixed with the load
@@ -171,7 +171,7 @@ void mrs_load_study_result_free(mrs_load_study_result *r);
  * grids (MRS_EINVAL), MRS_ENOMEM. On error *out is NULL.
  */
 mrs_status mrs_load_study_run(const mrs_params *p, const mrs_load_study_options *o,
-                              const mrs_sim_callbacks *cb, mrs_load_study_result **out,
+                              const mrs_progress *progress, mrs_load_study_result **out,
                               mrs_error *err);
 
 /** Params of the loaded case: m_s = @p mass, I_sp, I_sr × mass/p->m_s when

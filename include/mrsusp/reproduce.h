@@ -44,6 +44,7 @@
 
 #include <stddef.h>
 
+#include "mrsusp/core.h"
 #include "mrsusp/params.h"
 #include "mrsusp/status.h"
 
@@ -72,10 +73,10 @@ typedef struct mrs_reproduce_options {
     int load_study;        /**< 1 (default): run the load study when available */
     int damper;            /**< 1 (default): run the damper figures when available */
     const char *command;   /**< command line recorded in the files (may be NULL) */
-    /** Progress: fraction done in [0, 1] and the step's name; non-zero return
-     *  stops the run (MRS_EINTERRUPTED). May be NULL. */
-    int (*progress)(double fraction, const char *step, void *user);
-    void *progress_user;
+    /** Progress (core.h): fraction of the whole run and the step's name
+     *  ("config2: simulate"); a non-zero answer stops the run
+     *  (MRS_EINTERRUPTED). fn NULL: no reports. */
+    mrs_progress progress;
 } mrs_reproduce_options;
 
 /** Fill @p o with the defaults above. */

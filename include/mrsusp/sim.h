@@ -29,6 +29,7 @@
 
 #include <stddef.h>
 
+#include "mrsusp/core.h"
 #include "mrsusp/params.h"
 #include "mrsusp/recording.h"
 #include "mrsusp/status.h"
@@ -175,15 +176,40 @@ double mrs_sim_config_hold_mean(const mrs_sim_config *cfg);
 /** Number of recorded samples the config produces (protocol or ext_n). */
 size_t mrs_sim_config_samples(const mrs_sim_config *cfg);
 
+/** Groups of configuration keys in a recording's metadata. */
+enum {
+    MRS_SIM_META_NUMERICS = 1u << 0, /**< integrator, rtol, atol, h_min, max_steps, substeps,
+                                          fast_max_step, settle_time, sensor_clip */
+    MRS_SIM_META_PROTOCOL = 1u << 1, /**< protocol, f_high .. sync_period, phase_offset */
+    MRS_SIM_META_CURRENTS = 1u << 2, /**< seed, current_mean/std/bandwidth, i_rear_rr/rl */
+    MRS_SIM_META_SENSORS = 1u << 3,  /**< noise_*, quant_bits, record_truth, record_tires */
+    MRS_SIM_META_ALL = 0xfu
+};
+
+/** Write every configuration value as metadata of @p rec (the key names are
+ *  the field names; i_rear as i_rear_rr, i_rear_rl; numbers with 17 digits,
+ *  so they read back exactly). mrs_sim_run() calls it. */
+mrs_status mrs_sim_config_to_meta(const mrs_sim_config *cfg, mrs_recording *rec,
+                                  mrs_error *err);
+
+/**
+ * Read back into @p cfg the keys of the groups in @p groups (OR of
+ * MRS_SIM_META_*) that @p rec's metadata holds — the same table
+ * mrs_sim_config_to_meta() writes with, so a recording made by
+ * `mrsusp simulate` gives back exactly its configuration. Absent keys leave
+ * @p cfg unchanged; an unreadable value is MRS_EFORMAT naming the source and
+ * the key, and @p cfg is then unchanged. Ranges are not checked here: call
+ * mrs_sim_config_validate() afterwards.
+ */
+mrs_status mrs_sim_config_from_meta(mrs_sim_config *cfg, const mrs_recording *rec,
+                                    unsigned groups, mrs_error *err);
+
+/** The metadata keys of the table above, for documentation and tests. */
+size_t mrs_sim_meta_key_count(void);
+const char *mrs_sim_meta_key_name(size_t i);
+
 /* ------------------------------------------------------------------------ */
 /* The whole experiment.                                                    */
-
-typedef struct mrs_sim_callbacks {
-    /** Called about every 1 % of the run with the fraction done in [0, 1];
-     *  return non-zero to stop (mrs_sim_run then returns MRS_EINTERRUPTED). */
-    int (*progress)(double fraction, void *user);
-    void *user;
-} mrs_sim_callbacks;
 
 typedef struct mrs_sim_report {
     size_t n_samples;                /**< recorded samples */
@@ -210,11 +236,12 @@ typedef struct mrs_sim_report {
  * then (record_tires) F_t_fr .. F_t_rl [N]; and metadata (fs, seed, protocol,
  * every config value, z_sa_static_fr/fl/rr/rl, F_sa_static_*, clamp and clip
  * counts, mrsusp_version). Deterministic: the same inputs give identical bytes.
- * @p cb and @p report may be NULL. On error *out is NULL; MRS_ENUMERIC names
+ * @p progress (reports about every 1 % with stage "simulate"; a non-zero
+ * answer stops the run) and @p report may be NULL. On error *out is NULL; MRS_ENUMERIC names
  * the time and state component, MRS_EINTERRUPTED when the callback stopped it.
  */
 mrs_status mrs_sim_run(const mrs_params *p, const mrs_sim_config *cfg,
-                       const mrs_sim_callbacks *cb, mrs_recording **out,
+                       const mrs_progress *progress, mrs_recording **out,
                        mrs_sim_report *report, mrs_error *err);
 
 /**

@@ -73,10 +73,22 @@ mrs_status mrs_error_prefix(mrs_error *err, const char *fmt, ...)
 void mrs_error_clear(mrs_error *err);
 
 /**
- * One-time process set-up for library users: turns off GSL's aborting error
- * handler, routes matio's log output into mrsusp's error path instead of
- * stderr, and makes FFTW's planner thread-safe. Idempotent; every mrsusp entry point that uses GSL or matio also
- * calls it, so calling it yourself is optional.
+ * @p err, or @p local (cleared) when @p err is NULL. Library functions start
+ * with `err = mrs_error_or(err, &local);` when they must read a callee's
+ * status back from err->code (a failed _create returns NULL and reports only
+ * there), so the status they return never depends on whether the caller
+ * asked for a message.
+ */
+mrs_error *mrs_error_or(mrs_error *err, mrs_error *local);
+
+/**
+ * One-time process set-up: turns off GSL's aborting error handler, routes
+ * matio's log output into mrsusp's error path instead of stderr, and makes
+ * FFTW's planner thread-safe. Runs once (pthread_once) however many threads
+ * call it; every mrsusp entry point that uses GSL, matio or FFTW calls it, so
+ * calling it yourself is optional. Thread safety of the library: objects and
+ * results are used by one thread at a time; distinct ones may be used from
+ * different threads concurrently.
  */
 void mrs_library_init(void);
 

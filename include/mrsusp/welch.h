@@ -36,8 +36,9 @@
  * lagging (negative) phase slope. Coherence |S_xy|²/(S_xx S_yy) is the same
  * in every convention.
  *
- * Not thread-safe while creating/destroying objects (FFTW's planner is
- * global); different objects may be used concurrently after creation.
+ * Threads: objects may be created, used and destroyed from any thread (the
+ * create calls mrs_library_init(), which makes FFTW's planner thread-safe);
+ * one object is used by one thread at a time.
  */
 #ifndef MRSUSP_WELCH_H
 #define MRSUSP_WELCH_H

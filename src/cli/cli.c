@@ -264,14 +264,25 @@ mrs_status cli_model_params(const cli_model_opts *o, mrs_params *p, mrs_error *e
 static int g_progress_shown = 0;
 static int g_last_permille = -1;
 
-int cli_progress(double fraction, void *label)
+int cli_progress(const mrs_progress_info *info, void *label)
 {
     if (isatty(STDERR_FILENO)) {
-        int pm = (int)(fraction * 1000.0);
+        int pm = (int)(info->fraction * 1000.0);
         if (pm != g_last_permille) {
             g_last_permille = pm;
-            fprintf(stderr, "\r%s %5.1f %%", label ? (const char *)label : "progress",
-                    fraction * 100.0);
+            char extra[96] = "";
+            if (info->total)
+                snprintf(extra, sizeof extra, ", %zu/%zu", info->done, info->total);
+            size_t k = strlen(extra);
+            if (!isnan(info->value))
+                snprintf(extra + k, sizeof extra - k, ", best %.4g", info->value);
+            k = strlen(extra);
+            if (!isnan(info->reference))
+                snprintf(extra + k, sizeof extra - k, " (start %.4g)", info->reference);
+            const char *what = info->stage && info->stage[0] ? info->stage
+                               : label                      ? (const char *)label
+                                                            : "progress";
+            fprintf(stderr, "\r\033[K%s %5.1f %%%s", what, info->fraction * 100.0, extra);
             fflush(stderr);
             g_progress_shown = 1;
         }
@@ -359,9 +370,11 @@ char *cli_command_line(int argc, char **argv)
 mrs_status cli_write_params_file(const char *path, const mrs_params *p, int argc, char **argv,
                                  mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     mrs_atomic_file *af = mrs_atomic_file_create(path, err);
     if (!af)
-        return err ? err->code : MRS_EIO;
+        return err->code;
     char *cl = cli_command_line(argc, argv);
     char header[8192];
     snprintf(header, sizeof header, "written by mrsusp %s\ncommand: %s", mrs_version(),
@@ -377,6 +390,8 @@ mrs_status cli_write_params_file(const char *path, const mrs_params *p, int argc
 mrs_status cli_write_run_info(const char *dir, int argc, char **argv, const mrs_params *p,
                               mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     char path[4096];
     snprintf(path, sizeof path, "%s/params.cfg", dir);
     mrs_status st = cli_write_params_file(path, p, argc, argv, err);
@@ -385,7 +400,7 @@ mrs_status cli_write_run_info(const char *dir, int argc, char **argv, const mrs_
     snprintf(path, sizeof path, "%s/command.txt", dir);
     mrs_atomic_file *af = mrs_atomic_file_create(path, err);
     if (!af)
-        return err ? err->code : MRS_EIO;
+        return err->code;
     char *cl = cli_command_line(argc, argv);
     fprintf(mrs_atomic_file_stream(af), "%s\n# mrsusp version %s\n", cl ? cl : "?",
             mrs_version());

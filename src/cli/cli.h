@@ -77,9 +77,11 @@ int cli_model_opts_add(const char *cmd, cli_model_opts *o, const char *value, in
 /* Defaults + every item in order, then validation. */
 mrs_status cli_model_params(const cli_model_opts *o, mrs_params *p, mrs_error *err);
 
-/* Progress on stderr, only when stderr is a terminal. Returns nonzero when
- * SIGINT was received (the library then stops with MRS_EINTERRUPTED). */
-int cli_progress(double fraction, void *label);
+/* Progress on stderr (the stage, or @p label when the report names none,
+ * the fraction and the stage's counters), only when stderr is a terminal.
+ * Returns nonzero when SIGINT was received (the library then stops with
+ * MRS_EINTERRUPTED). */
+int cli_progress(const mrs_progress_info *info, void *label);
 void cli_progress_done(void);
 /* Install the SIGINT/SIGTERM handler that sets the interrupt flag. */
 void cli_install_signals(void);

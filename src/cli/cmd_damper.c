@@ -593,9 +593,11 @@ static int cmd_modulation(int argc, char **argv, int full_argc, char **full_argv
 
 static mrs_status bench_csv(const mrs_bw_benchmark_result *b, const char *path, mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     mrs_recording *rec = mrs_recording_create(b->fs, b->n, err);
     if (!rec)
-        return err ? err->code : MRS_ENOMEM;
+        return err->code;
     double *e = NULL;
     mrs_status st;
     if ((st = mrs_recording_add_channel(rec, "u", "N", b->u, NULL, err)) == MRS_OK &&
@@ -1091,8 +1093,8 @@ static int cmd_fit(int argc, char **argv, int full_argc, char **full_argv)
             goto out;
         }
     }
-    fo.progress = cli_progress;
-    fo.progress_user = (void *)"fitting";
+    fo.progress.fn = cli_progress;
+    fo.progress.user = (void *)"fitting";
     st = mrs_damper_fit(tr, nt, &p, &fo, &res, &err);
     cli_progress_done();
     if (st == MRS_OK)

@@ -89,22 +89,6 @@ enum {
     O_NORENDER
 };
 
-typedef struct progress_state {
-    char label[96];
-} progress_state;
-
-static int fit_progress(const mrs_fit_progress *pr, void *user)
-{
-    progress_state *ps = user;
-    if (isnan(pr->best_error))
-        snprintf(ps->label, sizeof ps->label, "fit: start point");
-    else
-        snprintf(ps->label, sizeof ps->label, "fit: %zu evaluations, error %.4g (start %.4g)",
-                 pr->evaluations, pr->best_error, pr->start_error);
-    double fr = pr->max_evaluations ? (double)pr->evaluations / (double)pr->max_evaluations : 0;
-    return cli_progress(fr > 1 ? 1 : fr, ps->label);
-}
-
 int mrs_cmd_fit(int argc, char **argv)
 {
     const char *cmd = "fit";
@@ -342,7 +326,7 @@ int mrs_cmd_fit(int argc, char **argv)
         mrs_channel_map_destroy(map);
     }
     if (!st)
-        st = mrs_fit_sim_config_from_meta(&s->sim, rec, &err);
+        st = mrs_sim_config_from_meta(&s->sim, rec, MRS_SIM_META_NUMERICS, &err);
     if (!st) {
         if (have_settle)
             s->sim.settle_time = settle;
@@ -358,11 +342,9 @@ int mrs_cmd_fit(int argc, char **argv)
         st = mrs_fit_validate(rec, &p, target, s, &err);
     if (!st)
         st = cli_make_dir(outdir, &err);
-    progress_state ps;
-    memset(&ps, 0, sizeof ps);
     if (!st) {
-        s->progress = fit_progress;
-        s->user = &ps;
+        s->progress.fn = cli_progress;
+        s->progress.user = (void *)"fit";
         st = mrs_fit_run(rec, &p, target, s, &res, &err);
         cli_progress_done();
     }

@@ -257,7 +257,7 @@ int mrs_cmd_load_study(int argc, char **argv)
     if (rc)
         return rc;
 
-    mrs_sim_callbacks cb = {cli_progress, (void *)"load-study"};
+    mrs_progress cb = {cli_progress, (void *)"load-study"};
     mrs_load_study_result *res = NULL;
     mrs_status st = mrs_load_study_run(&p, &o, &cb, &res, &err);
     cli_progress_done();

@@ -38,13 +38,6 @@ static const char *const HELP =
 
 enum { O_QUICK = 256, O_SEED, O_PARAMS, O_SET, O_NOREC, O_NOFIT, O_NOLOAD, O_NODAMPER, O_NORENDER };
 
-static int progress_adapter(double fraction, const char *step, void *user)
-{
-    char *label = user;
-    snprintf(label, 64, "reproduce: %-32.32s", step ? step : "");
-    return cli_progress(fraction, label);
-}
-
 int mrs_cmd_reproduce(int argc, char **argv)
 {
     const char *cmd = "reproduce";
@@ -105,9 +98,8 @@ int mrs_cmd_reproduce(int argc, char **argv)
         return cli_fail(cmd, &err);
     char *cl = cli_command_line(argc, argv);
     o.command = cl;
-    char label[64] = "reproduce";
-    o.progress = progress_adapter;
-    o.progress_user = label;
+    o.progress.fn = cli_progress;
+    o.progress.user = (void *)"reproduce";
     cli_install_signals();
 
     mrs_reproduce_result *res = mrs_malloc(sizeof *res);

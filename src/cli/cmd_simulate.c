@@ -242,7 +242,7 @@ int mrs_cmd_simulate(int argc, char **argv)
         return cli_fail(cmd, &err);
     mrs_atomic_file_destroy(probe);
 
-    mrs_sim_callbacks cb = {cli_progress, (void *)"simulate"};
+    mrs_progress cb = {cli_progress, (void *)"simulate"};
     mrs_recording *rec = NULL;
     mrs_sim_report rep;
     mrs_status st = mrs_sim_run(&p, &cfg, &cb, &rec, &rep, &err);

@@ -3,6 +3,7 @@
 #include <fftw3.h>
 #include <gsl/gsl_errno.h>
 #include <matio.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
@@ -70,6 +71,14 @@ void mrs_error_clear(mrs_error *err)
     }
 }
 
+mrs_error *mrs_error_or(mrs_error *err, mrs_error *local)
+{
+    if (err)
+        return err;
+    mrs_error_clear(local);
+    return local;
+}
+
 /* matio reports problems through a log function; the default prints to stderr
  * and, for Mat_Critical, may abort. Swallow them here: every matio call site
  * checks return values and produces its own message. */
@@ -79,14 +88,19 @@ static void mrs_matio_log(int log_level, char *message)
     (void)message;
 }
 
-void mrs_library_init(void)
+static void library_init_once(void)
 {
-    /* Idempotent: each call only stores a pointer or sets a flag. */
     gsl_set_error_handler_off();
     Mat_LogInitFunc("mrsusp", mrs_matio_log);
     /* FFTW's planner is global; with this, objects that own plans may be
      * created from several threads (fit and reproduce run in parallel). */
     fftw_make_planner_thread_safe();
+}
+
+void mrs_library_init(void)
+{
+    static pthread_once_t once = PTHREAD_ONCE_INIT;
+    pthread_once(&once, library_init_once);
 }
 
 const char *mrs_version(void)

@@ -63,6 +63,7 @@ static mrs_status upsample_fft(const double *x, size_t np, size_t L, double *fin
         fftw_free(X);
         return mrs_error_set(err, MRS_ENOMEM, "benchmark: out of memory (FFT of %zu)", nf);
     }
+    mrs_library_init(); /* thread-safe FFTW planner */
     fftw_plan pf = fftw_plan_dft_r2c_1d((int)np, in, X, FFTW_ESTIMATE);
     fftw_plan pb = fftw_plan_dft_c2r_1d((int)nf, X, fine, FFTW_ESTIMATE);
     if (!pf || !pb) {

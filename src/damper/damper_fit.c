@@ -135,8 +135,7 @@ typedef struct fit_ctx {
     int nevals;
     mrs_status st;
     mrs_error *err;
-    int (*progress)(double, void *);
-    void *progress_user;
+    const mrs_progress *progress;
     double progress_base, progress_span;
     int maxeval_total;
 } fit_ctx;
@@ -201,10 +200,10 @@ static double objective(unsigned nx, const double *x, double *grad, void *data)
     if (c->st != MRS_OK)
         return HUGE_VAL;
     c->nevals++;
-    if (c->progress && c->nevals % 10 == 0 && c->maxeval_total > 0) {
+    if (c->progress && c->progress->fn && c->nevals % 10 == 0 && c->maxeval_total > 0) {
         double fr = c->progress_base +
                     c->progress_span * fmin(1.0, (double)c->nevals / (double)c->maxeval_total);
-        if (c->progress(fr, c->progress_user)) {
+        if (mrs_progress_report(c->progress, fr, "damper fit")) {
             c->st = mrs_error_set(c->err, MRS_EINTERRUPTED, "damper fit: interrupted");
             return HUGE_VAL;
         }
@@ -485,8 +484,7 @@ mrs_status mrs_damper_fit(const mrs_damper_test *tests, size_t ntests, const mrs
     c.eps_fixed = init->bw_eps;
     c.umax = init->i_max;
     c.err = err;
-    c.progress = o.progress;
-    c.progress_user = o.progress_user;
+    c.progress = &o.progress; /* o lives for the whole call */
     c.p = mrs_calloc(ntests, sizeof(double *));
     c.lam = mrs_calloc(ntests, sizeof(double *));
     c.uf = mrs_calloc(ntests, sizeof(double *));

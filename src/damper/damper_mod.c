@@ -84,6 +84,8 @@ mrs_status mrs_damper_modulation(const mrs_params *par, const mrs_damper_mod_opt
                                  const double *bandwidths, size_t n_bw,
                                  mrs_damper_mod_result *out, mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     if (!par || !out || (n_bw && !bandwidths))
         return mrs_error_set(err, MRS_EINVAL, "modulation: NULL argument");
     memset(out, 0, sizeof *out);
@@ -145,7 +147,7 @@ mrs_status mrs_damper_modulation(const mrs_params *par, const mrs_damper_mod_opt
     }
     w = mrs_welch_create(nrec, o.fs, 2, &wo, err);
     if (!w) {
-        st = err ? err->code : MRS_ENOMEM;
+        st = err->code;
         goto done;
     }
     const double *fw = mrs_welch_freq(w);

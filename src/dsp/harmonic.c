@@ -22,6 +22,7 @@ struct mrs_harmrem {
 
 mrs_harmrem *mrs_harmrem_create(size_t n, double fs, mrs_error *err)
 {
+    mrs_library_init(); /* thread-safe FFTW planner */
     if (n < 2 || n > (size_t)INT32_MAX) {
         mrs_error_set(err, MRS_ERANGE, "harmonic removal: window length %zu outside 2..%d", n,
                       (int)INT32_MAX);
@@ -174,6 +175,7 @@ struct mrs_f0est {
 
 mrs_f0est *mrs_f0est_create(size_t n, double fs, unsigned pad, mrs_error *err)
 {
+    mrs_library_init(); /* thread-safe FFTW planner */
     if (pad == 0)
         pad = 8;
     if (n < 16 || n > (size_t)INT32_MAX / 64) {

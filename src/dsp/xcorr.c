@@ -68,6 +68,7 @@ struct mrs_xcorr {
 
 mrs_xcorr *mrs_xcorr_create(size_t n, size_t maxlag, mrs_error *err)
 {
+    mrs_library_init(); /* thread-safe FFTW planner */
     if (n < 2 || n > (size_t)INT32_MAX / 2) {
         mrs_error_set(err, MRS_ERANGE, "cross-correlation: length %zu outside 2..%d", n,
                       (int)(INT32_MAX / 2));

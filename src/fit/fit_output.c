@@ -22,6 +22,8 @@ void mrs_fit_output_options_default(mrs_fit_output_options *o)
 static mrs_status write_cfg(const mrs_fit_result *r, const char *dir,
                             const mrs_fit_output_options *o, mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     char path[4096], header[8192];
     snprintf(path, sizeof path, "%s/fitted.cfg", dir);
     snprintf(header, sizeof header,
@@ -32,7 +34,7 @@ static mrs_status write_cfg(const mrs_fit_result *r, const char *dir,
              r->interrupted ? " (interrupted)" : "");
     mrs_atomic_file *af = mrs_atomic_file_create(path, err);
     if (!af)
-        return err ? err->code : MRS_EIO;
+        return err->code;
     mrs_status st = mrs_params_write(&r->fitted, mrs_atomic_file_stream(af), header, err);
     if (!st)
         st = mrs_atomic_file_commit(af, err);
@@ -190,9 +192,11 @@ static const char *path_name(size_t b)
 static mrs_status write_figure(const mrs_fit_result *r, const mrs_fit_settings *s, const char *dir,
                                const mrs_fit_output_options *o, mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     mrs_plot *pl = mrs_plot_create("Measured and fitted |H| (paper Fig. 12)", err);
     if (!pl)
-        return err ? err->code : MRS_ENOMEM;
+        return err->code;
     mrs_status st = MRS_OK;
     size_t np = r->m < MRS_PLOT_MAX_PANELS ? r->m : MRS_PLOT_MAX_PANELS;
     double fmaxp = o->f_max_plot > 0 ? o->f_max_plot : 30.0;

@@ -44,7 +44,8 @@ typedef struct fit_ctx {
     atomic_int stop;          /* 1 callback, 2 time limit */
     size_t evals, failed;
     char failure_msg[MRS_ERROR_MSG_SIZE];
-    mrs_fit_progress prog;
+    mrs_progress_info prog; /* done = evaluations, total = budget, value = best E */
+    int stage;              /* 0 start point, 1 global stage, 2 local stage */
     double t0;
     double penalty;
     double start_E;
@@ -479,17 +480,28 @@ static mrs_status error_of(const fit_ctx *c, const mrs_ident_result *res, eval_o
     return MRS_OK;
 }
 
-static int sim_progress(double fraction, void *user)
+static const char *const STAGE_NAMES[3] = {"fit: start point", "fit: global", "fit: local"};
+
+/* The fit's report (call inside critical(mrs_fit_state)). */
+static int report_progress(fit_ctx *c)
 {
-    (void)fraction;
+    c->prog.stage = STAGE_NAMES[c->stage < 0 || c->stage > 2 ? 0 : c->stage];
+    c->prog.fraction =
+        c->prog.total ? fmin(1.0, (double)c->prog.done / (double)c->prog.total) : 0.0;
+    return mrs_progress_report_info(&c->s->progress, &c->prog);
+}
+
+static int sim_progress(const mrs_progress_info *info, void *user)
+{
+    (void)info;
     fit_ctx *c = user;
     if (get_stop(c))
         return 1;
     int rc = 0;
-    if (c->s->progress) {
+    if (c->s->progress.fn) {
         MRS_OMP(omp critical(mrs_fit_state))
         {
-            rc = c->s->progress(&c->prog, c->s->user);
+            rc = report_progress(c);
         }
         if (rc)
             set_stop(c, 1);
@@ -506,17 +518,13 @@ static mrs_status simulate_identify(fit_ctx *c, const double *x, mrs_ident_resul
     mrs_status st = mrs_params_validate(&p, err);
     if (st)
         return st;
-    mrs_sim_callbacks cb = {sim_progress, c};
+    mrs_progress cb = {sim_progress, c};
     mrs_recording *rec = NULL;
     st = mrs_sim_run(&p, &c->sim, &cb, &rec, NULL, err);
     if (st)
         return st;
     mrs_ident_result *res = NULL;
-    /* FFTW plan creation is not thread-safe (see fit.h). */
-    MRS_OMP(omp critical(mrs_fftw_plan))
-    {
-        st = mrs_identify(rec, &p, &c->ident, &res, err);
-    }
+    st = mrs_identify(rec, &p, &c->ident, &res, err);
     mrs_recording_destroy(rec);
     if (st)
         return mrs_error_prefix(err, "identification of the simulated recording: ");
@@ -604,12 +612,11 @@ static void record(fit_run *r, const double *x, const eval_out *o, mrs_status st
             if (c->failed++ == 0 && e)
                 snprintf(c->failure_msg, sizeof c->failure_msg, "%s", e->msg);
         }
-        c->prog.evaluations = c->evals;
-        c->prog.stage = r->stage;
-        if (!st && (isnan(c->prog.best_error) || E < c->prog.best_error))
-            c->prog.best_error = E;
-        if (c->s->progress)
-            rc = c->s->progress(&c->prog, c->s->user);
+        c->prog.done = c->evals;
+        c->stage = r->stage;
+        if (!st && (isnan(c->prog.value) || E < c->prog.value))
+            c->prog.value = E;
+        rc = report_progress(c);
     }
     if (rc)
         set_stop(c, 1);
@@ -832,11 +839,7 @@ void mrs_fit_result_free(mrs_fit_result *r)
 static mrs_status own_target(fit_ctx *c, mrs_error *err)
 {
     mrs_ident_result *res = NULL;
-    mrs_status st;
-    MRS_OMP(omp critical(mrs_fftw_plan))
-    {
-        st = mrs_identify(c->rec, &c->start, &c->s->ident, &res, err);
-    }
+    mrs_status st = mrs_identify(c->rec, &c->start, &c->s->ident, &res, err);
     if (st)
         return mrs_error_prefix(err, "fit: identification of the target recording: ");
     mrs_fit_target *t = mrs_calloc(1, sizeof *t);
@@ -926,10 +929,11 @@ mrs_status mrs_fit_run(const mrs_recording *rec, const mrs_params *start,
         return mrs_error_set(err, MRS_ENOMEM, "out of memory");
     mrs_status st = prepare(c, rec, start, target, s, err);
     c->t0 = mrs_clock_seconds();
-    c->prog.best_error = NAN;
-    c->prog.start_error = NAN;
-    c->prog.max_evaluations =
-        1 + s->starts * s->maxeval + (s->global != MRS_FIT_GLOBAL_NONE ? s->global_maxeval : 0);
+    c->prog.value = NAN;
+    c->prog.reference = NAN;
+    if (!st) /* s may be NULL when prepare() refused it */
+        c->prog.total = 1 + s->starts * s->maxeval +
+                        (s->global != MRS_FIT_GLOBAL_NONE ? s->global_maxeval : 0);
     if (!st && !target)
         st = own_target(c, err);
 
@@ -953,7 +957,7 @@ mrs_status mrs_fit_run(const mrs_recording *rec, const mrs_params *start,
     if (!st) {
         r0.c = c;
         r0.stage = 0;
-        c->prog.stage = 0;
+        c->stage = 0;
         st = simulate_identify(c, x0, &res0, err);
         if (st && st != MRS_EINTERRUPTED)
             mrs_error_prefix(err, "fit: at the start point: ");
@@ -990,7 +994,7 @@ mrs_status mrs_fit_run(const mrs_recording *rec, const mrs_params *start,
         c->start_E = r0.work.E;
         c->start_known = 1;
         c->penalty = 10.0 * (1.0 + c->start_E);
-        c->prog.start_error = c->start_E;
+        c->prog.reference = c->start_E;
         R->error_before = r0.work.E;
         memcpy(R->error_before_path, r0.work.Ep, sizeof R->error_before_path);
         memcpy(R->absH_start, r0.work.curve, mn * sizeof *R->absH_start);

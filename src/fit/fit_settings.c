@@ -52,8 +52,8 @@ void mrs_fit_settings_default(mrs_fit_settings *s)
     s->initial_step = 0.2;
     s->seed = 1;
     s->threads = 0;
-    s->progress = NULL;
-    s->user = NULL;
+    s->progress.fn = NULL;
+    s->progress.user = NULL;
 }
 
 /* ---- names ---------------------------------------------------------------- */
@@ -292,67 +292,3 @@ mrs_status mrs_fit_add_paper_bands(mrs_fit_settings *s, mrs_error *err)
 
 /* ---- simulator settings from a simulated recording ------------------------ */
 
-static mrs_status meta_num(const mrs_recording *rec, const char *key, double *out, int *found,
-                           mrs_error *err)
-{
-    *found = 0;
-    const char *v = mrs_recording_meta(rec, key);
-    if (!v)
-        return MRS_OK;
-    double x;
-    if (parse_num(v, strlen(v), &x) || isnan(x) || isinf(x))
-        return mrs_error_set(err, MRS_EFORMAT, "%s: metadata '%s' = '%s' is not a number",
-                             mrs_recording_source(rec) ? mrs_recording_source(rec) : "recording",
-                             key, v);
-    *out = x;
-    *found = 1;
-    return MRS_OK;
-}
-
-mrs_status mrs_fit_sim_config_from_meta(mrs_sim_config *cfg, const mrs_recording *rec,
-                                        mrs_error *err)
-{
-    mrs_sim_config c = *cfg;
-    double x;
-    int found;
-    mrs_status st;
-    if ((st = meta_num(rec, "settle_time", &x, &found, err)))
-        return st;
-    if (found)
-        c.settle_time = x;
-    if ((st = meta_num(rec, "rtol", &x, &found, err)))
-        return st;
-    if (found)
-        c.rtol = x;
-    if ((st = meta_num(rec, "atol", &x, &found, err)))
-        return st;
-    if (found)
-        c.atol = x;
-    if ((st = meta_num(rec, "substeps", &x, &found, err)))
-        return st;
-    if (found) {
-        if (!(x >= 1 && x <= 1000))
-            return mrs_error_set(err, MRS_EFORMAT, "metadata 'substeps' = %g is outside 1..1000", x);
-        c.substeps = (unsigned)x;
-    }
-    if ((st = meta_num(rec, "max_steps", &x, &found, err)))
-        return st;
-    if (found) {
-        if (!(x >= 1 && x < 1e12))
-            return mrs_error_set(err, MRS_EFORMAT, "metadata 'max_steps' = %g is not >= 1", x);
-        c.max_steps = (unsigned long)x;
-    }
-    if ((st = meta_num(rec, "sensor_clip", &x, &found, err)))
-        return st;
-    if (found)
-        c.sensor_clip = x != 0.0;
-    const char *integ = mrs_recording_meta(rec, "integrator");
-    if (integ) {
-        const mrs_integrator_type *t = mrs_integrator_lookup(integ);
-        if (!t)
-            return mrs_error_set(err, MRS_EFORMAT, "metadata 'integrator' = '%s' is unknown", integ);
-        c.integrator = t;
-    }
-    *cfg = c;
-    return MRS_OK;
-}

@@ -47,9 +47,11 @@ static const char *window_name(mrs_window_type w)
 mrs_status mrs_ident_write_frf(const mrs_ident_result *r, const mrs_recording *rec,
                                const char *path, const char *command, mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     mrs_atomic_file *af = mrs_atomic_file_create(path, err);
     if (!af)
-        return err ? err->code : MRS_EIO;
+        return err->code;
     FILE *f = mrs_atomic_file_stream(af);
     const mrs_h1_result *h = r->h1;
     fprintf(f, "# mrsusp_version = %s\n", mrs_version());
@@ -291,6 +293,8 @@ static mrs_status add_bands(mrs_plot *pl, size_t panel, const mrs_ident_result *
 static mrs_status figure_bode(const mrs_ident_result *r, const char *dir,
                               const mrs_ident_output_options *o, mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     const mrs_h1_result *h = r->h1;
     size_t nf = 0;
     while (nf < h->nf && h->f[nf] <= o->f_max_plot)
@@ -299,7 +303,7 @@ static mrs_status figure_bode(const mrs_ident_result *r, const char *dir,
     double *ph = mrs_malloc((nf ? nf : 1) * sizeof *ph);
     mrs_plot *pl = mrs_plot_create("Control-related paths H_b = A_sf / F_b (two-input H1)", err);
     mrs_status st = (!mag || !ph) ? mrs_error_set(err, MRS_ENOMEM, "out of memory")
-                                  : (pl ? MRS_OK : (err ? err->code : MRS_ENOMEM));
+                                  : (pl ? MRS_OK : (err->code));
     size_t p0 = 0, p1 = 1;
     if (!st) st = mrs_plot_add_panel(pl, &p0, err);
     if (!st) st = mrs_plot_add_panel(pl, &p1, err);
@@ -335,13 +339,15 @@ static mrs_status figure_bode(const mrs_ident_result *r, const char *dir,
 static mrs_status figure_coherence(const mrs_ident_result *r, const char *dir,
                                    const mrs_ident_output_options *o, mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     const mrs_h1_result *h = r->h1;
     size_t nf = 0;
     while (nf < h->nf && h->f[nf] <= o->f_max_plot)
         nf++;
     mrs_plot *pl = mrs_plot_create("Multiple coherence of the inputs to the output", err);
     if (!pl)
-        return err ? err->code : MRS_ENOMEM;
+        return err->code;
     size_t p0 = 0;
     mrs_status st = mrs_plot_add_panel(pl, &p0, err);
     if (!st) st = mrs_plot_set_labels(pl, p0, "frequency [Hz]", "coherence gamma^2 [-]", err);
@@ -359,13 +365,15 @@ static mrs_status figure_coherence(const mrs_ident_result *r, const char *dir,
 static mrs_status figure_psd(const mrs_ident_result *r, const char *dir,
                              const mrs_ident_output_options *o, mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     const mrs_h1_result *h = r->h1;
     size_t nf = 0;
     while (nf < h->nf && h->f[nf] <= o->f_max_plot)
         nf++;
     mrs_plot *pl = mrs_plot_create("PSDs before and after harmonic removal", err);
     if (!pl)
-        return err ? err->code : MRS_ENOMEM;
+        return err->code;
     size_t p0 = 0, p1 = 1;
     mrs_status st = mrs_plot_add_panel(pl, &p0, err);
     if (!st) st = mrs_plot_add_panel(pl, &p1, err);

@@ -277,6 +277,8 @@ static mrs_status correlations(const double *sig, size_t n, size_t m, mrs_xcorr 
 mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
                         const mrs_ident_settings *s_in, mrs_ident_result **out, mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     if (!rec || !out)
         return mrs_error_set(err, MRS_EINVAL, "identify: NULL recording or result");
     *out = NULL;
@@ -437,7 +439,7 @@ mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
         dec = mrs_decimator_create(fs_in, q, s.aa_cutoff, &dopt, err);
         work = mrs_malloc(n_dec * sizeof *work);
         if (!dec)
-            st = err ? err->code : MRS_EINVAL;
+            st = err->code;
         else if (!work)
             st = mrs_error_set(err, MRS_ENOMEM, "out of memory");
     }
@@ -497,7 +499,7 @@ mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
         size_t maxlag = s.maxlag < 0 ? n - 1 : (size_t)fmin((double)(n - 1), s.maxlag * fs);
         xc = mrs_xcorr_create(n, maxlag, err);
         if (!xc)
-            st = err ? err->code : MRS_ENOMEM;
+            st = err->code;
         else
             st = correlations(r->signal, n, m, xc, &s, r->corr_before, r->xcorr_before,
                               r->xcorr_lag_before, err);
@@ -510,7 +512,7 @@ mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
     if (!st) {
         w = mrs_welch_create(n, fs, nch, &s.welch, err);
         if (!w) {
-            st = err ? err->code : MRS_ENOMEM;
+            st = err->code;
             mrs_error_prefix(err, "%s: window of %zu samples: ", src, n);
         }
     }
@@ -554,7 +556,7 @@ mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
         } else if (s.f0_source == MRS_F0_SPECTRUM) {
             mrs_f0est *fe = mrs_f0est_create(n, fs, 8, err);
             if (!fe)
-                st = err ? err->code : MRS_ENOMEM;
+                st = err->code;
             else
                 /* On the first input: the road tone dominates a damper force,
                  * while the acceleration may peak at a body resonance. */
@@ -573,7 +575,7 @@ mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
             r->f0 = f0;
             hr = mrs_harmrem_create(n, fs, err);
             if (!hr)
-                st = err ? err->code : MRS_ENOMEM;
+                st = err->code;
         }
         for (size_t c = 0; c < nch && !st; c++)
             st = mrs_harmrem_execute(hr, r->signal + c * n, r->signal + c * n, f0,

@@ -161,6 +161,7 @@ static mrs_status resolve_options(size_t n, const mrs_welch_options *in, mrs_wel
 mrs_welch *mrs_welch_create(size_t n, double fs, size_t nchannels, const mrs_welch_options *opt,
                             mrs_error *err)
 {
+    mrs_library_init(); /* thread-safe FFTW planner */
     if (!(fs > 0.0) || !isfinite(fs)) {
         mrs_error_set(err, MRS_EINVAL, "welch: sample rate fs = %g Hz must be finite and > 0",
                       fs);

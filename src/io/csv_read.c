@@ -700,7 +700,7 @@ static mrs_status finish(ctx *c, mrs_recording **out)
         return st;
     mrs_recording *rec = mrs_recording_create(fs, c->n, err);
     if (!rec)
-        return err ? err->code : MRS_ENOMEM;
+        return err->code;
     st = mrs_recording_set_source(rec, c->src, err);
     for (size_t k = 0; k < c->nch && !st; k++) {
         double *d = c->data[k];
@@ -733,6 +733,8 @@ static int is_blank_line(const char *s, size_t len)
 mrs_status mrs_csv_read_stream(FILE *f, const char *name, const mrs_io_options *opt,
                                mrs_recording **out, mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     if (out)
         *out = NULL;
     if (!f || !out)
@@ -761,7 +763,7 @@ mrs_status mrs_csv_read_stream(FILE *f, const char *name, const mrs_io_options *
         size_t len;
         int rc = lr_next(&r, c.src, c.lineno + 1, &line, &len, err);
         if (rc < 0) {
-            c.st = err ? err->code : MRS_EIO;
+            c.st = err->code;
             break;
         }
         if (rc == 0)

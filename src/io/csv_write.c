@@ -130,9 +130,11 @@ mrs_status mrs_csv_write_stream(const mrs_recording *rec, FILE *f, const char *n
 mrs_status mrs_csv_write(const mrs_recording *rec, const char *path, const mrs_io_options *opt,
                          mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     mrs_atomic_file *af = mrs_atomic_file_create(path, err);
     if (!af)
-        return err ? err->code : MRS_EIO;
+        return err->code;
     mrs_status st = mrs_csv_write_stream(rec, mrs_atomic_file_stream(af), path, opt, err);
     if (!st)
         st = mrs_atomic_file_commit(af, err);

@@ -10,13 +10,15 @@
 
 mrs_status mrs_json_write(const cJSON *root, const char *path, mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     if (!root || !path)
         return mrs_error_set(err, MRS_EINVAL, "mrs_json_write: NULL argument");
     char *text = cJSON_Print(root);
     if (!text)
         return mrs_error_set(err, MRS_ENOMEM, "%s: out of memory printing JSON", path);
     mrs_atomic_file *af = mrs_atomic_file_create(path, err);
-    mrs_status st = af ? MRS_OK : (err ? err->code : MRS_EIO);
+    mrs_status st = af ? MRS_OK : (err->code);
     if (af) {
         FILE *f = mrs_atomic_file_stream(af);
         if (fputs(text, f) == EOF || fputc('\n', f) == EOF)

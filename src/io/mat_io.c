@@ -267,6 +267,8 @@ static mrs_status check_v5_complete(FILE *f, const char *path, size_t *count, mr
 mrs_status mrs_mat_read(const char *path, const mrs_io_options *opt, mrs_recording **out,
                         mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     if (out)
         *out = NULL;
     if (!path || !out)
@@ -447,7 +449,7 @@ mrs_status mrs_mat_read(const char *path, const mrs_io_options *opt, mrs_recordi
     if (!st) {
         rec = mrs_recording_create(fs, n, err);
         if (!rec)
-            st = err ? err->code : MRS_ENOMEM;
+            st = err->code;
     }
     if (!st)
         st = mrs_recording_set_source(rec, path, err);
@@ -573,6 +575,8 @@ static mrs_status verify_written(const char *tmp, const char *path, size_t nvars
 mrs_status mrs_mat_write(const mrs_recording *rec, const char *path, const mrs_io_options *opt,
                          mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     if (!rec || !path)
         return mrs_error_set(err, MRS_EINVAL, "mrs_mat_write: NULL argument");
     mrs_library_init();
@@ -613,7 +617,7 @@ mrs_status mrs_mat_write(const mrs_recording *rec, const char *path, const mrs_i
     if (!af) {
         mrs_free(a);
         mrs_free(b);
-        return (a && b) ? (err ? err->code : MRS_EIO)
+        return (a && b) ? (err->code)
                         : mrs_error_set(err, MRS_ENOMEM, "%s: out of memory", path);
     }
     enum mat_ft ft = o.mat_version == MRS_MAT_V73 ? MAT_FT_MAT73 : MAT_FT_MAT5;

@@ -418,26 +418,16 @@ static mrs_status linear_case(const mrs_params *p, const mrs_load_study_options 
     return st;
 }
 
-/* Progress across all simulations: run r of nruns. */
-typedef struct progress_ctx {
-    const mrs_sim_callbacks *user;
-    size_t run, nruns;
-} progress_ctx;
-
-static int progress_cb(double fraction, void *u)
-{
-    progress_ctx *pc = u;
-    if (!pc->user || !pc->user->progress)
-        return 0;
-    return pc->user->progress(((double)pc->run + fraction) / (double)pc->nruns, pc->user->user);
-}
-
+/* Simulation @p run of @p nruns: its share of the whole study's progress. */
 static mrs_status experiment_case(const mrs_params *p, const mrs_load_study_options *o,
-                                  progress_ctx *pc, mrs_load_paths *pa, mrs_error *err)
+                                  const mrs_progress *progress, size_t run, size_t nruns,
+                                  mrs_load_paths *pa, mrs_error *err)
 {
-    mrs_sim_callbacks cb = {progress_cb, pc};
+    mrs_progress_part part;
+    const mrs_progress *cb = mrs_progress_part_init(&part, progress, (double)run / (double)nruns,
+                                                    1.0 / (double)nruns, "load-study: simulate");
     mrs_recording *rec = NULL;
-    mrs_status st = mrs_sim_run(p, &o->sim, &cb, &rec, &pa->sim_report, err);
+    mrs_status st = mrs_sim_run(p, &o->sim, cb, &rec, &pa->sim_report, err);
     if (!st)
         st = mrs_identify(rec, p, &o->ident, &pa->ident, err);
     mrs_recording_destroy(rec);
@@ -573,7 +563,7 @@ static mrs_status collect_bands(mrs_load_study_result *r, mrs_error *err)
 }
 
 mrs_status mrs_load_study_run(const mrs_params *p, const mrs_load_study_options *o,
-                              const mrs_sim_callbacks *cb, mrs_load_study_result **out,
+                              const mrs_progress *progress, mrs_load_study_result **out,
                               mrs_error *err)
 {
     mrs_library_init();
@@ -608,13 +598,12 @@ mrs_status mrs_load_study_run(const mrs_params *p, const mrs_load_study_options 
         st = linear_case(&r->params_loaded[i], o, &r->lin_loaded[i], err);
 
     if (!st && r->has_experiment) {
-        progress_ctx pc = {cb, 0, 1 + o->n_masses};
-        st = experiment_case(&r->params_unloaded, o, &pc, &r->exp_unloaded, err);
-        for (size_t i = 0; i < o->n_masses && !st; i++) {
-            pc.run = i + 1;
-            st = experiment_case(&r->params_loaded[i], o, &pc, &r->exp_loaded[i], err);
-        }
-        if (!st && cb && cb->progress && cb->progress(1.0, cb->user))
+        const size_t nruns = 1 + o->n_masses;
+        st = experiment_case(&r->params_unloaded, o, progress, 0, nruns, &r->exp_unloaded, err);
+        for (size_t i = 0; i < o->n_masses && !st; i++)
+            st = experiment_case(&r->params_loaded[i], o, progress, i + 1, nruns,
+                                 &r->exp_loaded[i], err);
+        if (!st && mrs_progress_report(progress, 1.0, "load-study"))
             st = mrs_error_set(err, MRS_EINTERRUPTED, "load study: interrupted");
     }
     if (!st)

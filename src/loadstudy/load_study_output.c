@@ -353,11 +353,13 @@ static void put_num(FILE *f, double x)
 static mrs_status write_paths_csv(const mrs_load_study_result *r, int experiment,
                                   const char *path, const char *command, mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     const mrs_load_paths *u = experiment ? &r->exp_unloaded : &r->lin_unloaded;
     const mrs_load_paths *ls = experiment ? r->exp_loaded : r->lin_loaded;
     mrs_atomic_file *af = mrs_atomic_file_create(path, err);
     if (!af)
-        return err ? err->code : MRS_EIO;
+        return err->code;
     FILE *f = mrs_atomic_file_stream(af);
     fprintf(f, "# mrsusp_version = %s\n", mrs_version());
     if (command)
@@ -497,6 +499,8 @@ static mrs_status figure_paths(const mrs_load_study_result *r, const char *dir, 
                                const mrs_load_study_output_options *o, double *y,
                                mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     static const char *const title[3] = {
         "Load study: |H_r|, |H_l| unloaded vs loaded (paper Fig. 13)",
         "Load study: arg H_r, arg H_l unloaded vs loaded (paper Fig. 14)",
@@ -506,7 +510,7 @@ static mrs_status figure_paths(const mrs_load_study_result *r, const char *dir, 
                                         "phase change [deg]"};
     mrs_plot *pl = mrs_plot_create(title[q], err);
     if (!pl)
-        return err ? err->code : MRS_ENOMEM;
+        return err->code;
     mrs_status st = MRS_OK;
     double f_max = o->f_max_plot;
     for (int s = 0; s < 2 && !st; s++) {
@@ -536,9 +540,11 @@ static mrs_status figure_coherence(const mrs_load_study_result *r, const char *d
                                    const mrs_load_study_output_options *o, double *y,
                                    mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     mrs_plot *pl = mrs_plot_create("Load study: multiple coherence of the experiment", err);
     if (!pl)
-        return err ? err->code : MRS_ENOMEM;
+        return err->code;
     size_t panel = 0;
     char label[96];
     mrs_status st = mrs_plot_add_panel(pl, &panel, err);

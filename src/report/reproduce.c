@@ -206,21 +206,21 @@ typedef struct progress {
 
 static int progress_report(progress *pg, double frac)
 {
-    if (!pg->o->progress)
+    if (!pg->o->progress.fn)
         return 0;
     double x = (pg->done + pg->weight * frac) / pg->total;
     if (x > 1.0)
         x = 1.0;
-    if (pg->o->progress(x, pg->step, pg->o->progress_user)) {
+    if (mrs_progress_report(&pg->o->progress, x, pg->step)) {
         pg->stopped = 1;
         return 1;
     }
     return 0;
 }
 
-static int sim_progress_cb(double fraction, void *user)
+static int sim_progress_cb(const mrs_progress_info *info, void *user)
 {
-    return progress_report((progress *)user, fraction);
+    return progress_report((progress *)user, info->fraction);
 }
 
 static void progress_begin(progress *pg, const char *step, double weight)
@@ -650,12 +650,14 @@ static mrs_plot *new_plot(const mrs_reproduce_options *o, const char *title, siz
 static mrs_status fig07(const mrs_reproduce_options *o, const char *figdir,
                         const force_keep *kc, const force_keep *kr, mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     mrs_status st = MRS_OK;
     mrs_plot *pl = new_plot(o, "Fig. 7: F_sa,fl with the static offset removed, constant 0.36 A "
                                "vs random 0.36/0.15 A",
                             3, err);
     if (!pl)
-        return err ? err->code : MRS_ENOMEM;
+        return err->code;
     TRY(mrs_plot_set_size(pl, 1100, 1000, err));
     TRY(mrs_plot_set_labels(pl, 0, "t [s]", "(a) F_sa,fl [N]", err));
     TRY(mrs_plot_set_labels(pl, 1, "t [s]", "(b) F_sa,fl [N]", err));
@@ -699,6 +701,8 @@ static mrs_status fig10_11(const mrs_reproduce_options *o, const char *figdir,
                            const mrs_reproduce_result *res, const frf_keep *keep,
                            mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     mrs_status st = MRS_OK;
     const frf_keep *ref = NULL;
     for (int k = 1; k <= 4; k++)
@@ -709,7 +713,7 @@ static mrs_status fig10_11(const mrs_reproduce_options *o, const char *figdir,
     mrs_plot *pl = new_plot(o, "Fig. 10: multiple coherence, inputs F_mr,fr and F_mr,fl, output a_sf",
                             1, err);
     if (!pl)
-        return err ? err->code : MRS_ENOMEM;
+        return err->code;
     char lab[96];
     TRY(mrs_plot_set_labels(pl, 0, "f [Hz]", "coherence γ²", err));
     TRY(mrs_plot_set_xrange(pl, 0, 0.0, 25.0, err));
@@ -726,7 +730,7 @@ static mrs_status fig10_11(const mrs_reproduce_options *o, const char *figdir,
     mrs_plot_destroy(pl);
     pl = new_plot(o, "Fig. 11: |H_r| (a) and |H_l| (b) identified per configuration", 2, err);
     if (!pl)
-        return err ? err->code : MRS_ENOMEM;
+        return err->code;
     TRY(mrs_plot_set_labels(pl, 0, "f [Hz]", "(a) |H_r| [m s^-2 N^-1]", err));
     TRY(mrs_plot_set_labels(pl, 1, "f [Hz]", "(b) |H_l| [m s^-2 N^-1]", err));
     for (size_t p = 0; p < 2; p++) {
@@ -802,7 +806,7 @@ static void step_load_study(const mrs_params *p, const mrs_reproduce_options *o,
     mrs_sim_config_paper_currents(&lo.sim, 2, NULL);
     lo.sim.seed = o->seed + 2; /* the same realisation as config 2 */
     ident_settings(o, &lo.ident);
-    mrs_sim_callbacks cb = {sim_progress_cb, pg};
+    mrs_progress cb = {sim_progress_cb, pg};
     mrs_load_study_result *lr = NULL;
     mrs_status st = mrs_load_study_run(p, &lo, &cb, &lr, &e);
     if (!st)
@@ -859,10 +863,12 @@ static void step_load_study(const mrs_params *p, const mrs_reproduce_options *o,
 static mrs_status fig04(const mrs_reproduce_options *o, const char *figdir,
                         const mrs_damper_loop *loops, size_t n, mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     mrs_status st = MRS_OK;
     mrs_plot *pl = new_plot(o, "Fig. 4: Bouc-Wen damper force-velocity loops", 2, err);
     if (!pl)
-        return err ? err->code : MRS_ENOMEM;
+        return err->code;
     TRY(mrs_plot_set_size(pl, 1000, 800, err));
     TRY(mrs_plot_set_labels(pl, 0, "v [m/s]", "(a) 6 Hz, 5 mm: F_mr [N]", err));
     TRY(mrs_plot_set_labels(pl, 1, "v [m/s]", "(b) 1.4 A: F_mr [N]", err));
@@ -904,11 +910,13 @@ done:
 static mrs_status fig08(const mrs_reproduce_options *o, const char *figdir,
                         const mrs_damper_mod_result *m, mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     mrs_status st = MRS_OK;
     mrs_plot *pl = new_plot(o, "Fig. 8: modulation, piston 12 Hz / 1 mm, current 0.36/0.15 A", 2,
                             err);
     if (!pl)
-        return err ? err->code : MRS_ENOMEM;
+        return err->code;
     TRY(mrs_plot_set_size(pl, 1000, 800, err));
     TRY(mrs_plot_set_labels(pl, 0, "f [Hz]", "(a) PSD of i_mr [A^2/Hz]", err));
     TRY(mrs_plot_set_labels(pl, 1, "f [Hz]", "(b) PSD of F_mr [N^2/Hz]", err));
@@ -1024,13 +1032,15 @@ static mrs_status write_case_info(const char *sub, const mrs_params *p, const mr
                                   const mrs_ident_settings *is, const char *command,
                                   mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     char path[PATH_CAP];
     mrs_status st = join(path, sizeof path, err, "%s/params.cfg", sub);
     if (st)
         return st;
     mrs_atomic_file *af = mrs_atomic_file_create(path, err);
     if (!af)
-        return err ? err->code : MRS_EIO;
+        return err->code;
     st = mrs_params_write(p, mrs_atomic_file_stream(af), "parameters of this case (mrsusp reproduce)",
                           err);
     if (!st)
@@ -1043,7 +1053,7 @@ static mrs_status write_case_info(const char *sub, const mrs_params *p, const mr
         return st;
     af = mrs_atomic_file_create(path, err);
     if (!af)
-        return err ? err->code : MRS_EIO;
+        return err->code;
     FILE *f = mrs_atomic_file_stream(af);
     fprintf(f, "%s\n# mrsusp version %s\n", command ? command : "mrsusp reproduce", mrs_version());
     fprintf(f, "# The same step with the single commands, run in this folder:\n");
@@ -1090,7 +1100,7 @@ static mrs_status run_case(const mrs_params *p, const mrs_reproduce_options *o, 
     char step[64];
     snprintf(step, sizeof step, "%s: simulate", c->name);
     progress_begin(pg, step, 1.0);
-    mrs_sim_callbacks cb = {sim_progress_cb, pg};
+    mrs_progress cb = {sim_progress_cb, pg};
     mrs_recording *rec = NULL;
     mrs_sim_report rep;
     double t0 = mrs_clock_seconds();
@@ -1231,17 +1241,6 @@ static mrs_recording *crop_recording(const mrs_recording *rec, size_t i0, size_t
     return out;
 }
 
-typedef struct fit_pg {
-    progress *pg;
-} fit_pg;
-
-static int fit_progress_cb(const mrs_fit_progress *pr, void *user)
-{
-    fit_pg *f = user;
-    double frac = pr->max_evaluations ? (double)pr->evaluations / (double)pr->max_evaluations
-                                      : 0.0;
-    return progress_report(f->pg, frac);
-}
 
 /* The start of the fit: Table 2 with four values put off (the issue's
  * recovery check); the fit has to find Table 2 back from config 2. */
@@ -1300,7 +1299,7 @@ static void step_fit(const mrs_params *p, const mrs_reproduce_options *o, const 
         ident_settings(o, &fs_.ident);
         fs_.ident.window_start = w0 - a;
         fs_.ident.window_length = wl;
-        st = mrs_fit_sim_config_from_meta(&fs_.sim, crop, &e);
+        st = mrs_sim_config_from_meta(&fs_.sim, crop, MRS_SIM_META_NUMERICS, &e);
         fs_.sim.settle_time = o->quick ? 3.0 : 5.0;
         fs_.sim_decimate = fs > 4000.0 ? 5 : 1;
         fs_.starts = 2; /* the start point and one random start, in parallel */
@@ -1308,9 +1307,8 @@ static void step_fit(const mrs_params *p, const mrs_reproduce_options *o, const 
         fs_.maxtime = 0.0; /* a time limit would make the result machine-dependent */
         fs_.seed = o->seed;
     }
-    fit_pg fp = {pg};
-    fs_.progress = fit_progress_cb;
-    fs_.user = &fp;
+    fs_.progress.fn = sim_progress_cb; /* maps the fit's fraction into this step */
+    fs_.progress.user = pg;
     mrs_fit_result *fr = NULL;
     char sub[PATH_CAP];
     if (!st)

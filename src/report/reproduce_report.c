@@ -1078,11 +1078,13 @@ static mrs_status write_text(const char *dir, const char *name, writer_fn fn,
                              const mrs_reproduce_result *res, const table *t, const char *command,
                              mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     char path[4096];
     snprintf(path, sizeof path, "%s/%s", dir, name);
     mrs_atomic_file *af = mrs_atomic_file_create(path, err);
     if (!af)
-        return err ? err->code : MRS_EIO;
+        return err->code;
     fn(mrs_atomic_file_stream(af), res, t, dir, command);
     mrs_status st = mrs_atomic_file_commit(af, err);
     mrs_atomic_file_destroy(af);

@@ -78,44 +78,7 @@ static mrs_status write_meta(mrs_recording *r, const mrs_sim_config *c, const mr
     char key[64];
     TRY(meta_str(r, "mrsusp_version", mrs_version(), err));
     /* fs is the recording's own sample rate (written by every writer), not metadata. */
-    TRY(meta_u(r, "seed", c->seed, err));
-    TRY(meta_str(r, "protocol", mrs_protocol_name(c->protocol), err));
-    TRY(meta_str(r, "integrator", mrs_integrator_name(c->integrator ? c->integrator
-                                                                      : mrs_integrator_fast),
-                 err));
-    TRY(meta_d(r, "rtol", c->rtol, err));
-    TRY(meta_d(r, "atol", c->atol, err));
-    TRY(meta_d(r, "h_min", c->h_min, err));
-    TRY(meta_u(r, "max_steps", c->max_steps, err));
-    TRY(meta_u(r, "substeps", c->substeps, err));
-    TRY(meta_d(r, "fast_max_step", c->fast_max_step, err));
-    TRY(meta_d(r, "f_high", c->f_high, err));
-    TRY(meta_d(r, "t_ramp_up", c->t_ramp_up, err));
-    TRY(meta_d(r, "t_high", c->t_high, err));
-    TRY(meta_d(r, "t_ramp_down", c->t_ramp_down, err));
-    TRY(meta_d(r, "f_hold", c->f_hold, err));
-    TRY(meta_d(r, "t_hold", c->t_hold, err));
-    TRY(meta_d(r, "t_stop", c->t_stop, err));
-    TRY(meta_d(r, "t_idle", c->t_idle, err));
-    TRY(meta_d(r, "t_hold_ramp", c->t_hold_ramp, err));
-    TRY(meta_d(r, "phase_offset", c->phase_offset, err));
-    TRY(meta_d(r, "sync_dip", c->sync_dip, err));
-    TRY(meta_d(r, "sync_duration", c->sync_duration, err));
-    TRY(meta_d(r, "sync_period", c->sync_period, err));
-    TRY(meta_d(r, "current_mean", c->current_mean, err));
-    TRY(meta_d(r, "current_std", c->current_std, err));
-    TRY(meta_d(r, "current_bandwidth", c->current_bandwidth, err));
-    TRY(meta_d(r, "i_rear_rr", c->i_rear[0], err));
-    TRY(meta_d(r, "i_rear_rl", c->i_rear[1], err));
-    TRY(meta_d(r, "settle_time", c->settle_time, err));
-    TRY(meta_u(r, "sensor_clip", (unsigned long)(c->sensor_clip != 0), err));
-    TRY(meta_d(r, "noise_current", c->noise_current, err));
-    TRY(meta_d(r, "noise_force", c->noise_force, err));
-    TRY(meta_d(r, "noise_lvdt", c->noise_lvdt, err));
-    TRY(meta_d(r, "noise_accel", c->noise_accel, err));
-    TRY(meta_u(r, "quant_bits", c->quant_bits, err));
-    TRY(meta_u(r, "record_truth", (unsigned long)(c->record_truth != 0), err));
-    TRY(meta_u(r, "record_tires", (unsigned long)(c->record_tires != 0), err));
+    TRY(mrs_sim_config_to_meta(c, r, err));
     for (int k = 0; k < 4; k++) {
         snprintf(key, sizeof key, "ext_current_%s", mrs_corner_name((size_t)k));
         TRY(meta_str(r, key, c->ext_current[k] ? "given" : "none", err));
@@ -247,9 +210,11 @@ static void stats(const double *x, size_t n, double *mean, double *std)
 }
 
 mrs_status mrs_sim_run(const mrs_params *p, const mrs_sim_config *cfg,
-                       const mrs_sim_callbacks *cb, mrs_recording **out,
+                       const mrs_progress *progress, mrs_recording **out,
                        mrs_sim_report *report, mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
     mrs_library_init();
     if (!out)
         return mrs_error_set(err, MRS_EINVAL, "mrs_sim_run: NULL output pointer");
@@ -277,7 +242,7 @@ mrs_status mrs_sim_run(const mrs_params *p, const mrs_sim_config *cfg,
      * the channels are adopted uninitialised. */
     rec = mrs_recording_create(cfg->fs, N, err);
     if (!rec) {
-        st = err ? err->code : MRS_ENOMEM;
+        st = err->code;
         goto fail;
     }
     for (int c = 0; c < CH_COUNT; c++) {
@@ -342,7 +307,7 @@ mrs_status mrs_sim_run(const mrs_params *p, const mrs_sim_config *cfg,
     /* Settling (SPEC §3.7): X = 0, exciters at rest, mean currents. */
     sim = mrs_sim_create(p, cfg, err);
     if (!sim) {
-        st = err ? err->code : MRS_ENOMEM;
+        st = err->code;
         goto fail;
     }
     const double f_rest[2] = {0.0, 0.0};
@@ -384,8 +349,7 @@ mrs_status mrs_sim_run(const mrs_params *p, const mrs_sim_config *cfg,
     /* The recorded experiment: sample n, then step to n + 1. */
     const size_t chunk = N / 100 > 0 ? N / 100 : 1;
     for (size_t n = 0; n < N; n++) {
-        if (cb && cb->progress && n % chunk == 0 &&
-            cb->progress((double)n / (double)N, cb->user)) {
+        if (n % chunk == 0 && mrs_progress_report(progress, (double)n / (double)N, "simulate")) {
             st = mrs_error_set(err, MRS_EINTERRUPTED, "simulation interrupted at t = %.3f s",
                                (double)n / cfg->fs);
             goto fail;
@@ -434,8 +398,7 @@ mrs_status mrs_sim_run(const mrs_params *p, const mrs_sim_config *cfg,
     st = write_meta(rec, cfg, &rep, err);
     if (st != MRS_OK)
         goto fail;
-    if (cb && cb->progress)
-        (void)cb->progress(1.0, cb->user);
+    (void)mrs_progress_report(progress, 1.0, "simulate");
 
     mrs_sim_destroy(sim);
     *out = rec;
