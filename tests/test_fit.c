@@ -412,8 +412,8 @@ static void test_recovery(void **state)
     /* Outputs. */
     tmpdir t;
     tmp_make(&t);
-    mrs_fit_output_options oo;
-    mrs_fit_output_options_default(&oo);
+    mrs_output_options oo;
+    mrs_output_options_default(&oo);
     oo.render = 0;
     oo.command = "test";
     assert_int_equal(mrs_fit_write_outputs(r, &s, t.path, &oo, &err), MRS_OK);

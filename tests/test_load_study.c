@@ -503,8 +503,8 @@ static void test_files_linear(void **state)
     assert_int_equal(mrs_load_study_run(&p, &o, NULL, &r, &err), MRS_OK);
     char dir[64];
     make_tmpdir(dir, sizeof dir);
-    mrs_load_study_output_options oo;
-    mrs_load_study_output_options_default(&oo);
+    mrs_output_options oo;
+    mrs_output_options_default(&oo);
     oo.render = 0;
     assert_int_equal(mrs_load_study_write(r, dir, &oo, &err), MRS_OK);
     check_summary_against(dir, r);
@@ -675,8 +675,8 @@ static void test_experiment_short(void **state)
     /* Files. */
     char dir[64];
     make_tmpdir(dir, sizeof dir);
-    mrs_load_study_output_options oo;
-    mrs_load_study_output_options_default(&oo);
+    mrs_output_options oo;
+    mrs_output_options_default(&oo);
     oo.render = 0;
     assert_int_equal(mrs_load_study_write(r, dir, &oo, &err), MRS_OK);
     check_summary_against(dir, r);

@@ -22,7 +22,7 @@
 
 #include "mrsusp/alloc.h"
 #include "mrsusp/ident.h"
-#include "mrsusp/ident_output.h"
+#include "mrsusp/frf.h"
 #include "mrsusp/io.h"
 #include "mrsusp/params.h"
 #include "mrsusp/sim.h"
@@ -175,8 +175,8 @@ static mrs_status run_outputs(void *ctx, mrs_error *err)
     const out_ctx *o = ctx;
     mrs_ident_settings s;
     tiny_settings(&s);
-    mrs_ident_output_options oo;
-    mrs_ident_output_options_default(&oo);
+    mrs_output_options oo;
+    mrs_output_options_default(&oo);
     oo.figures = 0;
     oo.command = "mrsusp identify (allocation test)";
     mrs_status st = mrs_ident_write_outputs(o->res, &s, o->rec, o->dir, &oo, err);

@@ -326,6 +326,43 @@ void mrs_xcorr_reset(mrs_xcorr *xc);
 mrs_status mrs_xcorr_execute(mrs_xcorr *xc, const double *x, const double *y, double *rho,
                              double *maxabs, long *lag, mrs_error *err);
 
+/* ------------------------------------------------------------------------- */
+/* Extrema of a sampled curve (resonances and anti-resonances of |H|)        */
+/* ------------------------------------------------------------------------- */
+
+/** A local maximum or minimum of y(f). */
+typedef struct mrs_extremum {
+    double f;             /**< frequency [Hz]: of the bin, or parabola-refined */
+    double y;             /**< y at the bin */
+    double prominence_db; /**< topographic prominence [dB], > 0 */
+    size_t bin;           /**< index of the bin */
+} mrs_extremum;
+
+/** Which extrema mrs_find_extrema() keeps when there are more than fit. */
+typedef enum mrs_extrema_keep {
+    MRS_EXTREMA_FIRST = 0,     /**< the lowest-frequency ones */
+    MRS_EXTREMA_PROMINENT = 1  /**< the most prominent ones (still in frequency order) */
+} mrs_extrema_keep;
+
+/**
+ * The one extremum finder of the library: local maxima (@p sign = +1) or
+ * minima (@p sign = −1) of 20·log10 y over the usable bins — use[k] (NULL:
+ * all), lo <= f[k] <= hi, y[k] > 0 and finite — whose topographic
+ * prominence is at least @p prominence_db [dB]. A usable bin is an extremum
+ * when its level is above the previous usable bin's and not below the
+ * next's; its prominence is its level minus the higher of the lowest levels
+ * reached on each side before a higher usable bin or the end of the range
+ * (levels of minima counted as −dB). With @p refine the frequency is the
+ * vertex of the parabola through the extremum and its two usable neighbours
+ * in dB (clamped between them), else the bin's. @p f increasing, @p n bins.
+ * At most @p max are written to @p out (may be NULL when @p max is 0),
+ * chosen by @p keep and written in increasing frequency. Returns how many
+ * qualify (possibly more than @p max).
+ */
+size_t mrs_find_extrema(const double *f, const double *y, const unsigned char *use, size_t n,
+                        double lo, double hi, int sign, double prominence_db, int refine,
+                        mrs_extrema_keep keep, mrs_extremum *out, size_t max);
+
 /* ---- FFT sizes ---- */
 
 /** Smallest m >= @p n whose only prime factors are 2, 3, 5 and 7, the sizes

@@ -65,6 +65,7 @@
 #include <stddef.h>
 
 #include "mrsusp/ident.h"
+#include "mrsusp/io.h"
 #include "mrsusp/params.h"
 #include "mrsusp/recording.h"
 #include "mrsusp/sim.h"
@@ -316,16 +317,6 @@ mrs_status mrs_fit_run(const mrs_recording *rec, const mrs_params *start,
                        const mrs_fit_target *target, const mrs_fit_settings *s,
                        mrs_fit_result **out, mrs_error *err);
 
-/** Options of mrs_fit_write_outputs(). */
-typedef struct mrs_fit_output_options {
-    int figures;          /**< 1 (default): the overlay figure fit.{png,svg,csv,gp} */
-    int render;           /**< 1 (default): run gnuplot; 0: data and script only */
-    double f_max_plot;    /**< upper frequency of the figure [Hz]; 30 */
-    const char *command;  /**< command line for the files (may be NULL) */
-} mrs_fit_output_options;
-
-void mrs_fit_output_options_default(mrs_fit_output_options *o);
-
 /**
  * Write into the existing folder @p dir: fitted.cfg (the fitted parameter
  * set, loadable with --params), summary.json (error_before, error_after,
@@ -337,7 +328,7 @@ void mrs_fit_output_options_default(mrs_fit_output_options *o);
  * paper's Fig. 12): fit.png, fit.svg with fit.csv and fit.gp. Atomic files.
  */
 mrs_status mrs_fit_write_outputs(const mrs_fit_result *r, const mrs_fit_settings *s,
-                                 const char *dir, const mrs_fit_output_options *opt,
+                                 const char *dir, const mrs_output_options *opt,
                                  mrs_error *err);
 
 #ifdef __cplusplus

@@ -122,6 +122,25 @@ void mrs_atomic_file_abort(mrs_atomic_file *af);
 /** Abort if not committed, then free. NULL-safe. */
 void mrs_atomic_file_destroy(mrs_atomic_file *af);
 
+/* ---- Options of every result writer ---- */
+
+/** What the writers of a result folder take (identification, fit, load
+ *  study, damper, reproduction): one struct for all of them. */
+typedef struct mrs_output_options {
+    int figures;         /**< 1 (default): write the figures (data, script, and images
+                              when rendering) */
+    int render;          /**< 1 (default): run gnuplot for PNG/SVG; 0: data + script only */
+    int details;         /**< 1 (default): also the intermediate steps' own outputs (load
+                              study: each experiment's frf.csv and summary.json) */
+    double f_max_plot;   /**< upper frequency of frequency-axis figures [Hz]; 0 (default):
+                              the writer's own (30 Hz identification and fit, 25 Hz load
+                              study) */
+    const char *command; /**< command line recorded in the files; NULL: none */
+} mrs_output_options;
+
+/** Fill @p o with the defaults above. */
+void mrs_output_options_default(mrs_output_options *o);
+
 /* ---- Folders ---- */
 
 /** "dir/name" into @p out (@p cap bytes) without a doubled slash; MRS_EINVAL

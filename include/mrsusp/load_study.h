@@ -49,6 +49,7 @@
 
 #include "mrsusp/dsp.h"
 #include "mrsusp/ident.h"
+#include "mrsusp/io.h"
 #include "mrsusp/linearize.h"
 #include "mrsusp/params.h"
 #include "mrsusp/sim.h"
@@ -211,17 +212,6 @@ double mrs_load_find_extremum(const double *f, const double *y, const unsigned c
 
 /* ---- files and figures -------------------------------------------------- */
 
-typedef struct mrs_load_study_output_options {
-    int figures;          /**< 1 (default): write the figures */
-    int render;           /**< 1 (default): run gnuplot for PNG/SVG; 0: data + script only */
-    int ident_outputs;    /**< 1 (default): each experiment's pipeline outputs
-                               (frf.csv, summary.json, no figures) in DIR/ident_<case>/ */
-    double f_max_plot;    /**< upper frequency of the figures [Hz] (default 25) */
-    const char *command;  /**< command line recorded in the files (may be NULL) */
-} mrs_load_study_output_options;
-
-void mrs_load_study_output_options_default(mrs_load_study_output_options *o);
-
 /**
  * Write into the existing folder @p dir: summary.json (SPEC §7; keys in
  * docs and in the CLI help), paths_experiment.csv (when run),
@@ -230,7 +220,7 @@ void mrs_load_study_output_options_default(mrs_load_study_output_options *o);
  * coherence — each .png, .svg, .csv, .gp. Every file atomically.
  */
 mrs_status mrs_load_study_write(const mrs_load_study_result *r, const char *dir,
-                                const mrs_load_study_output_options *o, mrs_error *err);
+                                const mrs_output_options *o, mrs_error *err);
 
 #ifdef __cplusplus
 }

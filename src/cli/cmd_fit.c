@@ -142,8 +142,8 @@ int mrs_cmd_fit(int argc, char **argv)
         return CLI_EXIT_FAIL;
     }
     mrs_fit_settings_default(s);
-    mrs_fit_output_options oo;
-    mrs_fit_output_options_default(&oo);
+    mrs_output_options oo;
+    mrs_output_options_default(&oo);
     mrs_io_options io;
     mrs_io_options_default(&io);
     cli_model_opts mo = {0};

@@ -7,7 +7,7 @@
 #include "cli.h"
 #include "mrsusp/alloc.h"
 #include "mrsusp/ident.h"
-#include "mrsusp/ident_output.h"
+#include "mrsusp/frf.h"
 #include "mrsusp/io.h"
 
 static const char *const HELP =
@@ -102,8 +102,8 @@ int mrs_cmd_identify(int argc, char **argv)
         {NULL, 0, NULL, 0}};
     mrs_ident_settings s;
     mrs_ident_settings_default(&s);
-    mrs_ident_output_options oo;
-    mrs_ident_output_options_default(&oo);
+    mrs_output_options oo;
+    mrs_output_options_default(&oo);
     mrs_io_options io;
     mrs_io_options_default(&io);
     cli_model_opts mo = {0};

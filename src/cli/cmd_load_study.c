@@ -162,8 +162,8 @@ int mrs_cmd_load_study(int argc, char **argv)
         {NULL, 0, NULL, 0}};
     mrs_load_study_options o;
     mrs_load_study_options_default(&o);
-    mrs_load_study_output_options oo;
-    mrs_load_study_output_options_default(&oo);
+    mrs_output_options oo;
+    mrs_output_options_default(&oo);
     cli_model_opts mo = {0};
     const char *outdir = NULL;
     int window_given = 0, rc = 0;
@@ -233,7 +233,7 @@ int mrs_cmd_load_study(int argc, char **argv)
         case O_SET: rc = cli_model_opts_add(cmd, &mo, optarg, c == O_PARAMS); break;
         case O_NOFIG: oo.figures = 0; break;
         case O_NORENDER: oo.render = 0; break;
-        case O_NOIDENT: oo.ident_outputs = 0; break;
+        case O_NOIDENT: oo.details = 0; break;
         default: return cli_option_error(cmd, c, argv); /* ':' or unknown */
         }
         if (rc)

@@ -11,16 +11,8 @@
 #include "mrsusp/io.h"
 #include "mrsusp/plot.h"
 
-void mrs_fit_output_options_default(mrs_fit_output_options *o)
-{
-    o->figures = 1;
-    o->render = 1;
-    o->f_max_plot = 30.0;
-    o->command = NULL;
-}
-
 static mrs_status write_cfg(const mrs_fit_result *r, const char *dir,
-                            const mrs_fit_output_options *o, mrs_error *err)
+                            const mrs_output_options *o, mrs_error *err)
 {
     mrs_error err_local;
     err = mrs_error_or(err, &err_local);
@@ -57,7 +49,7 @@ static cJSON *var_value(const double *v, size_t n)
 }
 
 static mrs_status write_json(const mrs_fit_result *r, const mrs_fit_settings *s, const char *dir,
-                             const mrs_fit_output_options *o, mrs_error *err)
+                             const mrs_output_options *o, mrs_error *err)
 {
     cJSON *root = cJSON_CreateObject();
     if (!root)
@@ -190,7 +182,7 @@ static const char *path_name(size_t b)
 }
 
 static mrs_status write_figure(const mrs_fit_result *r, const mrs_fit_settings *s, const char *dir,
-                               const mrs_fit_output_options *o, mrs_error *err)
+                               const mrs_output_options *o, mrs_error *err)
 {
     mrs_error err_local;
     err = mrs_error_or(err, &err_local);
@@ -269,16 +261,18 @@ static mrs_status write_figure(const mrs_fit_result *r, const mrs_fit_settings *
 }
 
 mrs_status mrs_fit_write_outputs(const mrs_fit_result *r, const mrs_fit_settings *s,
-                                 const char *dir, const mrs_fit_output_options *opt,
+                                 const char *dir, const mrs_output_options *opt,
                                  mrs_error *err)
 {
     if (!r || !s || !dir)
         return mrs_error_set(err, MRS_EINVAL, "fit outputs: NULL argument");
-    mrs_fit_output_options o;
+    mrs_output_options o;
     if (opt)
         o = *opt;
     else
-        mrs_fit_output_options_default(&o);
+        mrs_output_options_default(&o);
+    if (!(o.f_max_plot > 0.0) || !isfinite(o.f_max_plot))
+        o.f_max_plot = 30.0; /* the fit's own default (io.h) */
     mrs_status st = write_cfg(r, dir, &o, err);
     if (!st)
         st = write_json(r, s, dir, &o, err);

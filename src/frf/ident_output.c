@@ -1,5 +1,5 @@
 /* Files and figures of an identification (SPEC §5.8, §11). */
-#include "mrsusp/ident_output.h"
+#include "mrsusp/frf.h"
 #include "mrsusp/core.h"
 
 #include <cjson/cJSON.h>
@@ -12,14 +12,6 @@
 #include "mrsusp/io.h"
 #include "mrsusp/plot.h"
 
-
-void mrs_ident_output_options_default(mrs_ident_output_options *o)
-{
-    o->figures = 1;
-    o->render = 1;
-    o->f_max_plot = 30.0;
-    o->command = NULL;
-}
 
 static const char *f0_source_name(mrs_f0_source s)
 {
@@ -291,7 +283,7 @@ static mrs_status add_bands(mrs_plot *pl, size_t panel, const mrs_ident_result *
 }
 
 static mrs_status figure_bode(const mrs_ident_result *r, const char *dir,
-                              const mrs_ident_output_options *o, mrs_error *err)
+                              const mrs_output_options *o, mrs_error *err)
 {
     mrs_error err_local;
     err = mrs_error_or(err, &err_local);
@@ -337,7 +329,7 @@ static mrs_status figure_bode(const mrs_ident_result *r, const char *dir,
 }
 
 static mrs_status figure_coherence(const mrs_ident_result *r, const char *dir,
-                                   const mrs_ident_output_options *o, mrs_error *err)
+                                   const mrs_output_options *o, mrs_error *err)
 {
     mrs_error err_local;
     err = mrs_error_or(err, &err_local);
@@ -363,7 +355,7 @@ static mrs_status figure_coherence(const mrs_ident_result *r, const char *dir,
 }
 
 static mrs_status figure_psd(const mrs_ident_result *r, const char *dir,
-                             const mrs_ident_output_options *o, mrs_error *err)
+                             const mrs_output_options *o, mrs_error *err)
 {
     mrs_error err_local;
     err = mrs_error_or(err, &err_local);
@@ -410,13 +402,15 @@ static mrs_status figure_psd(const mrs_ident_result *r, const char *dir,
 
 mrs_status mrs_ident_write_outputs(const mrs_ident_result *r, const mrs_ident_settings *s,
                                    const mrs_recording *rec, const char *dir,
-                                   const mrs_ident_output_options *opt, mrs_error *err)
+                                   const mrs_output_options *opt, mrs_error *err)
 {
-    mrs_ident_output_options o;
+    mrs_output_options o;
     if (opt)
         o = *opt;
     else
-        mrs_ident_output_options_default(&o);
+        mrs_output_options_default(&o);
+    if (!(o.f_max_plot > 0.0) || !isfinite(o.f_max_plot))
+        o.f_max_plot = 30.0; /* the identification's own default (io.h) */
     mrs_ident_settings sdef;
     if (!s) {
         mrs_ident_settings_default(&sdef);

@@ -20,6 +20,15 @@
  * folder without it was not written by mrsusp and is never replaced. */
 #define MRS_OUTPUT_MARKER "command.txt"
 
+void mrs_output_options_default(mrs_output_options *o)
+{
+    o->figures = 1;
+    o->render = 1;
+    o->details = 1;
+    o->f_max_plot = 0.0;
+    o->command = NULL;
+}
+
 mrs_status mrs_path_join(char *out, size_t cap, const char *dir, const char *name,
                          mrs_error *err)
 {

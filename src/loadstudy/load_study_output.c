@@ -10,7 +10,7 @@
 
 #include "mrsusp/alloc.h"
 #include "mrsusp/core.h"
-#include "mrsusp/ident_output.h"
+#include "mrsusp/frf.h"
 #include "mrsusp/io.h"
 #include "mrsusp/load_study.h"
 #include "mrsusp/plot.h"
@@ -18,15 +18,6 @@
 
 static const char *const SIDE[2] = {"right", "left"};
 static const char *const SIDE_CH[2] = {"r", "l"};
-
-void mrs_load_study_output_options_default(mrs_load_study_output_options *o)
-{
-    o->figures = 1;
-    o->render = 1;
-    o->ident_outputs = 1;
-    o->f_max_plot = 25.0;
-    o->command = NULL;
-}
 
 static void mass_tag(char *buf, size_t n, double m)
 {
@@ -217,7 +208,7 @@ static void case_params(mrs_json_builder *b, cJSON *parent, const char *name,
 }
 
 static mrs_status write_summary(const mrs_load_study_result *r, const char *path,
-                                const mrs_load_study_output_options *oo, mrs_error *err)
+                                const mrs_output_options *oo, mrs_error *err)
 {
     const mrs_load_study_options *o = &r->options;
     mrs_json_builder b;
@@ -496,7 +487,7 @@ static mrs_status add_case_series(mrs_plot *pl, size_t panel, const mrs_load_stu
 }
 
 static mrs_status figure_paths(const mrs_load_study_result *r, const char *dir, int q,
-                               const mrs_load_study_output_options *o, double *y,
+                               const mrs_output_options *o, double *y,
                                mrs_error *err)
 {
     mrs_error err_local;
@@ -537,7 +528,7 @@ static mrs_status figure_paths(const mrs_load_study_result *r, const char *dir, 
 }
 
 static mrs_status figure_coherence(const mrs_load_study_result *r, const char *dir,
-                                   const mrs_load_study_output_options *o, double *y,
+                                   const mrs_output_options *o, double *y,
                                    mrs_error *err)
 {
     mrs_error err_local;
@@ -571,7 +562,7 @@ static mrs_status figure_coherence(const mrs_load_study_result *r, const char *d
 
 static mrs_status write_ident_dir(const mrs_load_study_result *r, const mrs_load_paths *pa,
                                   const char *dir, const char *name,
-                                  const mrs_load_study_output_options *o, mrs_error *err)
+                                  const mrs_output_options *o, mrs_error *err)
 {
     char sub[4096];
     int len = snprintf(sub, sizeof sub, "%s/ident_%s", dir, name);
@@ -579,23 +570,26 @@ static mrs_status write_ident_dir(const mrs_load_study_result *r, const mrs_load
         return mrs_error_set(err, MRS_EINVAL, "output folder name too long: %s", dir);
     if (mkdir(sub, 0777) != 0 && errno != EEXIST)
         return mrs_error_set(err, MRS_EIO, "cannot create folder '%s': %s", sub, strerror(errno));
-    mrs_ident_output_options io;
-    mrs_ident_output_options_default(&io);
+    mrs_output_options io;
+    mrs_output_options_default(&io);
     io.figures = 0;
     io.command = o->command;
     return mrs_ident_write_outputs(pa->ident, &r->options.ident, NULL, sub, &io, err);
 }
 
 mrs_status mrs_load_study_write(const mrs_load_study_result *r, const char *dir,
-                                const mrs_load_study_output_options *o, mrs_error *err)
+                                const mrs_output_options *o, mrs_error *err)
 {
     if (!r || !dir)
         return mrs_error_set(err, MRS_EINVAL, "load study output: NULL argument");
-    mrs_load_study_output_options def;
-    if (!o) {
-        mrs_load_study_output_options_default(&def);
-        o = &def;
-    }
+    mrs_output_options def;
+    if (o)
+        def = *o;
+    else
+        mrs_output_options_default(&def);
+    if (def.f_max_plot == 0.0)
+        def.f_max_plot = 25.0; /* the load study's own default (io.h) */
+    o = &def;
     if (!(o->f_max_plot > 0.0) || !isfinite(o->f_max_plot))
         return mrs_error_set(err, MRS_EINVAL, "load study output: f_max_plot = %g must be > 0",
                              o->f_max_plot);
@@ -612,7 +606,7 @@ mrs_status mrs_load_study_write(const mrs_load_study_result *r, const char *dir,
         snprintf(path, sizeof path, "%s/paths_experiment.csv", dir);
         st = write_paths_csv(r, 1, path, o->command, err);
     }
-    if (!st && r->has_experiment && o->ident_outputs) {
+    if (!st && r->has_experiment && o->details) {
         st = write_ident_dir(r, &r->exp_unloaded, dir, "unloaded", o, err);
         for (size_t i = 0; i < r->n_masses && !st; i++) {
             char tag[64];

@@ -20,7 +20,7 @@
 
 #include "mrsusp/alloc.h"
 #include "mrsusp/ident.h"
-#include "mrsusp/ident_output.h"
+#include "mrsusp/frf.h"
 #include "mrsusp/io.h"
 #include "mrsusp/linearize.h"
 #include "mrsusp/plot.h"
@@ -814,8 +814,8 @@ static void step_load_study(const mrs_params *p, const mrs_reproduce_options *o,
     if (!st)
         st = make_dir(sub, &e);
     if (!st) {
-        mrs_load_study_output_options oo;
-        mrs_load_study_output_options_default(&oo);
+        mrs_output_options oo;
+        mrs_output_options_default(&oo);
         oo.render = o->render;
         oo.command = o->command;
         st = mrs_load_study_write(lr, sub, &oo, &e);
@@ -1154,8 +1154,8 @@ static mrs_status run_case(const mrs_params *p, const mrs_reproduce_options *o, 
         if (!st)
             st = make_dir(path, err);
         if (!st) {
-            mrs_ident_output_options oo;
-            mrs_ident_output_options_default(&oo);
+            mrs_output_options oo;
+            mrs_output_options_default(&oo);
             oo.render = o->render;
             oo.command = o->command;
             ist = mrs_ident_write_outputs(ir, &is, rec, path, &oo, &e);
@@ -1318,8 +1318,8 @@ static void step_fit(const mrs_params *p, const mrs_reproduce_options *o, const 
     if (!st)
         st = make_dir(sub, &e);
     if (!st) {
-        mrs_fit_output_options oo;
-        mrs_fit_output_options_default(&oo);
+        mrs_output_options oo;
+        mrs_output_options_default(&oo);
         oo.render = o->render;
         oo.command = o->command;
         st = mrs_fit_write_outputs(fr, &fs_, sub, &oo, &e);

@@ -1,5 +1,5 @@
 /**
- * @file ident_output.h
+ * @file frf.h
  * @brief Files and figures of an identification (SPEC §5.8, §11):
  *        DIR/frf.csv, DIR/summary.json and the figures of the paper's
  *        Figs. 9–11 (PNG + SVG, each with its CSV data and gnuplot script).
@@ -10,25 +10,17 @@
  * well conditioned at that bin) and cond_S (its 2-norm condition number,
  * empty when singular). Invalid bins carry H = 0 and γ² = 0.
  */
-#ifndef MRSUSP_IDENT_OUTPUT_H
-#define MRSUSP_IDENT_OUTPUT_H
+#ifndef MRSUSP_FRF_H
+#define MRSUSP_FRF_H
 
 #include "mrsusp/ident.h"
+#include "mrsusp/io.h"
 #include "mrsusp/recording.h"
 #include "mrsusp/status.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
-
-typedef struct mrs_ident_output_options {
-    int figures;          /**< 1 (default): write the figures */
-    int render;           /**< 1 (default): run gnuplot for PNG/SVG; 0: data + script only */
-    double f_max_plot;    /**< upper frequency of the figures [Hz] (default 30) */
-    const char *command;  /**< command line recorded in the files (may be NULL) */
-} mrs_ident_output_options;
-
-void mrs_ident_output_options_default(mrs_ident_output_options *o);
 
 /** Write DIR/frf.csv (atomically). */
 mrs_status mrs_ident_write_frf(const mrs_ident_result *res, const mrs_recording *rec,
@@ -41,7 +33,7 @@ mrs_status mrs_ident_write_frf(const mrs_ident_result *res, const mrs_recording 
  */
 mrs_status mrs_ident_write_outputs(const mrs_ident_result *res, const mrs_ident_settings *s,
                                    const mrs_recording *rec, const char *dir,
-                                   const mrs_ident_output_options *opt, mrs_error *err);
+                                   const mrs_output_options *opt, mrs_error *err);
 
 #ifdef __cplusplus
 }
