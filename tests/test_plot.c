@@ -1,6 +1,8 @@
 /* Tests of the plot module: the four output files, exact CSV round trip, the
  * script re-running on its own, escaping of hostile labels, gnuplot missing
- * or failing, unwritable folders, NaN/log skipping, allocation failures. */
+ * or failing, unwritable folders, NaN/log skipping, allocation failures, and
+ * drawing a folder's figures in parallel (same bytes as one at a time,
+ * failures, cancelling). */
 #define _GNU_SOURCE /* mkdtemp, setenv, posix_spawn_file_actions_addchdir_np */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -18,6 +20,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -684,6 +687,213 @@ static void test_invalid_arguments(void **state)
     assert_int_equal(nf, 0);
 }
 
+
+/* ------------------------------------------ drawing a folder in parallel */
+
+/* Files @p name of @p a and @p b have the same bytes. */
+static int same_file(const char *a, const char *b, const char *name)
+{
+    size_t na, nb;
+    char *x = read_all(path_in(a, name), &na);
+    char *y = read_all(path_in(b, name), &nb);
+    int same = na == nb && memcmp(x, y, na) == 0;
+    free(x);
+    free(y);
+    return same;
+}
+
+/* Entries of @p dir and its subfolders whose name contains @p needle. */
+static int count_tree(const char *dir, const char *needle)
+{
+    DIR *d = opendir(dir);
+    assert_non_null(d);
+    int n = 0;
+    struct dirent *e;
+    while ((e = readdir(d)) != NULL) {
+        if (strcmp(e->d_name, ".") == 0 || strcmp(e->d_name, "..") == 0)
+            continue;
+        n += strstr(e->d_name, needle) != NULL;
+        char sub[4096];
+        snprintf(sub, sizeof sub, "%s/%s", dir, e->d_name);
+        struct stat sb;
+        if (lstat(sub, &sb) == 0 && S_ISDIR(sb.st_mode))
+            n += count_tree(sub, needle);
+    }
+    closedir(d);
+    return n;
+}
+
+static void write_script_file(const char *path, const char *text)
+{
+    FILE *f = fopen(path, "w");
+    assert_non_null(f);
+    fputs(text, f);
+    fclose(f);
+    assert_int_equal(chmod(path, 0755), 0);
+}
+
+/* Three figures: a and b in @p dir, c in @p dir/sub; rendered or not. */
+static void three_figures(const char *dir, bool render)
+{
+    static bode_data d;
+    make_bode(&d);
+    mrs_error e;
+    char sub[4096];
+    snprintf(sub, sizeof sub, "%s/sub", dir);
+    assert_true(mkdir(sub, 0777) == 0 || errno == EEXIST);
+    const char *where[3] = {dir, dir, sub}, *names[3] = {"a", "b", "c"};
+    for (int k = 0; k < 3; k++) {
+        mrs_plot *p = build_bode(&d, names[k], &e);
+        assert_non_null(p);
+        mrs_plot_set_render(p, render);
+        if (mrs_plot_write(p, where[k], names[k], &e) != MRS_OK)
+            fail_msg("write %s: %s", names[k], e.msg);
+        mrs_plot_destroy(p);
+    }
+}
+
+static void test_render_dir_same_as_write(void **state)
+{
+    (void)state;
+    char *one = make_dir(), *later = make_dir();
+    three_figures(one, true);    /* drawn by mrs_plot_write, one at a time */
+    three_figures(later, false); /* data and scripts only, drawn below */
+    /* A script mrsusp did not write is not run. */
+    FILE *f = fopen(path_in(later, "foreign.gp"), "w");
+    assert_non_null(f);
+    fputs("set terminal png\nset output 'foreign.png'\nplot x\n", f);
+    fclose(f);
+
+    mrs_plot_render_options o;
+    mrs_plot_render_options_default(&o);
+    assert_int_equal(o.jobs, 0);
+    assert_null(o.gnuplot);
+    o.jobs = 3;
+    mrs_plot_render_report rep;
+    mrs_error e;
+    mrs_status st = mrs_plot_render_dir(later, &o, &rep, &e);
+    if (st != MRS_OK)
+        fail_msg("render: %s", e.msg);
+    assert_int_equal(rep.scripts, 3);
+    assert_int_equal(rep.rendered, 3);
+    assert_int_equal(rep.failed, 0);
+    assert_false(file_exists(later, "foreign.png"));
+    assert_int_equal(count_tree(later, ".tmp"), 0);
+
+    /* Data and scripts are the same bytes on both paths, and the images of
+     * both are drawn by the same command on the same script. */
+    static const char *const names[] = {"a.csv", "a.gp", "b.csv", "b.gp", "sub/c.csv",
+                                        "sub/c.gp", "a.svg", "b.svg", "sub/c.svg"};
+    for (size_t k = 0; k < sizeof names / sizeof names[0]; k++)
+        if (!same_file(one, later, names[k]))
+            fail_msg("%s differs between mrs_plot_write and mrs_plot_render_dir", names[k]);
+    unsigned w1, h1, w2, h2;
+    png_size(path_in(one, "sub/c.png"), &w1, &h1);
+    png_size(path_in(later, "sub/c.png"), &w2, &h2);
+    assert_int_equal(w1, w2);
+    assert_int_equal(h1, h2);
+    assert_true(file_exists(later, "a.png") && file_exists(later, "b.png"));
+
+    /* An empty folder: nothing to draw. */
+    char *empty = make_dir();
+    assert_int_equal(mrs_plot_render_dir(empty, NULL, &rep, &e), MRS_OK);
+    assert_int_equal(rep.scripts, 0);
+    remove_dir(empty);
+    remove_dir(one);
+    remove_dir(later);
+}
+
+static void test_render_dir_gnuplot_missing_or_failing(void **state)
+{
+    (void)state;
+    char *dir = make_dir(), *bin = make_dir();
+    three_figures(dir, false);
+    mrs_plot_render_options o;
+    mrs_plot_render_options_default(&o);
+    mrs_plot_render_report rep;
+    mrs_error e;
+
+    /* Missing: every figure fails, the first by name is reported. */
+    o.gnuplot = path_in(bin, "missing");
+    assert_int_equal(mrs_plot_render_dir(dir, &o, &rep, &e), MRS_EIO);
+    assert_int_equal(e.code, MRS_EIO);
+    assert_int_equal(rep.scripts, 3);
+    assert_int_equal(rep.failed, 3);
+    assert_int_equal(rep.rendered, 0);
+    assert_true(strncmp(e.msg, "a.gp: ", 6) == 0);
+    assert_non_null(strstr(e.msg, "not found"));
+    assert_int_equal(count_tree(dir, ".png"), 0);
+    assert_int_equal(count_tree(dir, ".tmp"), 0);
+
+    /* One script fails: the others are drawn, the failure is named with its
+     * folder and gnuplot's error line. */
+    char fake[8192];
+    snprintf(fake, sizeof fake,
+             "#!/bin/sh\ncase \"$3\" in c.gp) echo '\"c.gp\" line 3: boom' >&2; exit 1;; "
+             "esac\nexec gnuplot \"$@\"\n");
+    write_script_file(path_in(bin, "fakeplot"), fake);
+    o.gnuplot = path_in(bin, "fakeplot");
+    o.jobs = 1;
+    assert_int_equal(mrs_plot_render_dir(dir, &o, &rep, &e), MRS_EIO);
+    assert_int_equal(rep.failed, 1);
+    assert_int_equal(rep.rendered, 2);
+    assert_non_null(strstr(e.msg, "sub/c.gp: "));
+    assert_non_null(strstr(e.msg, "line 3: boom"));
+    assert_true(file_exists(dir, "a.png") && file_exists(dir, "b.svg"));
+    assert_false(file_exists(dir, "sub/c.png") || file_exists(dir, "sub/c.svg"));
+    assert_int_equal(count_tree(dir, ".tmp"), 0);
+
+    /* Bad arguments. */
+    assert_int_equal(mrs_plot_render_dir(NULL, NULL, NULL, NULL), MRS_EINVAL);
+    assert_int_equal(mrs_plot_render_dir(path_in(dir, "nothere"), NULL, &rep, &e), MRS_EIO);
+    assert_non_null(strstr(e.msg, "nothere"));
+    remove_dir(bin);
+    remove_dir(dir);
+}
+
+/* Stop after a few polls, once the fake gnuplots have started. */
+static int stop_soon(void *user)
+{
+    int *calls = user;
+    return ++*calls > 10;
+}
+
+static void test_render_dir_cancel_kills_gnuplot(void **state)
+{
+    (void)state;
+    char *dir = make_dir(), *bin = make_dir();
+    three_figures(dir, false);
+    char fake[8192];
+    snprintf(fake, sizeof fake, "#!/bin/sh\necho $$ >> '%s/pids'\nexec sleep 60\n", bin);
+    write_script_file(path_in(bin, "slowplot"), fake);
+    mrs_plot_render_options o;
+    mrs_plot_render_options_default(&o);
+    o.gnuplot = path_in(bin, "slowplot");
+    o.jobs = 2;
+    int calls = 0;
+    o.cancel = stop_soon;
+    o.cancel_user = &calls;
+    mrs_plot_render_report rep;
+    mrs_error e;
+    assert_int_equal(mrs_plot_render_dir(dir, &o, &rep, &e), MRS_EINTERRUPTED);
+    assert_int_equal(rep.rendered, 0);
+    assert_int_equal(count_tree(dir, ".png"), 0);
+    assert_int_equal(count_tree(dir, ".tmp"), 0);
+    /* Every gnuplot started is gone (killed and reaped, not left running). */
+    FILE *f = fopen(path_in(bin, "pids"), "r");
+    int n = 0, pid;
+    while (f && fscanf(f, "%d", &pid) == 1) {
+        n++;
+        assert_int_equal(kill(pid, 0), -1);
+        assert_int_equal(errno, ESRCH);
+    }
+    if (f)
+        fclose(f);
+    print_message("cancelled with %d fake gnuplot(s) started\n", n);
+    remove_dir(bin);
+    remove_dir(dir);
+}
+
 /* ------------------------------------------------- allocation failures */
 
 static void test_allocation_failure_every_n(void **state)
@@ -728,6 +938,9 @@ int main(void)
         cmocka_unit_test(test_small_four_panels),
         cmocka_unit_test(test_invalid_arguments),
         cmocka_unit_test(test_allocation_failure_every_n),
+        cmocka_unit_test(test_render_dir_same_as_write),
+        cmocka_unit_test(test_render_dir_gnuplot_missing_or_failing),
+        cmocka_unit_test(test_render_dir_cancel_kills_gnuplot),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -26,6 +26,12 @@
  * Every file is written atomically (temporary file in DIR, then rename), so
  * a failure never leaves a partial output or a temporary file behind.
  *
+ * Figures can also be drawn later, many at a time: write them with rendering
+ * off (mrs_plot_set_render(plot, false)), then mrs_plot_render_dir() runs
+ * every script of a folder tree in parallel gnuplot processes. The CSV and
+ * the script are the same bytes either way, and so is the way gnuplot is run
+ * (one code path), so the images are too.
+ *
  * User text (title, labels, legend entries) is shown literally: quotes,
  * backslashes, backquotes, `@`, `_`, `^`, braces are all safe (the script
  * uses gnuplot single-quoted strings, which interpret nothing, and
@@ -174,6 +180,59 @@ mrs_status mrs_plot_set_gnuplot(mrs_plot *plot, const char *program, mrs_error *
  */
 mrs_status mrs_plot_write(mrs_plot *plot, const char *dir, const char *basename,
                           mrs_error *err);
+
+/* ---- Drawing the figures of a folder, in parallel ---- */
+
+/** Options of mrs_plot_render_dir(); mrs_plot_render_options_default() gives
+ *  the defaults. */
+typedef struct mrs_plot_render_options {
+    /** gnuplot processes at a time, 1..64; 0 (default): the number of online
+     *  CPUs, at least 2. */
+    unsigned jobs;
+    /** gnuplot executable as for mrs_plot_set_gnuplot(); NULL (default):
+     *  "gnuplot" looked up in PATH. */
+    const char *gnuplot;
+    /** Polled about every 20 ms while gnuplot runs (NULL: never): non-zero
+     *  stops the run — every gnuplot still running is killed (SIGKILL) and
+     *  reaped, and its temporary images are removed. */
+    int (*cancel)(void *user);
+    void *cancel_user; /**< passed to @p cancel */
+} mrs_plot_render_options;
+
+/** Fill @p o with the defaults above. NULL-safe. */
+void mrs_plot_render_options_default(mrs_plot_render_options *o);
+
+/** What mrs_plot_render_dir() did. */
+typedef struct mrs_plot_render_report {
+    size_t scripts;  /**< figure scripts found */
+    size_t rendered; /**< drawn: PNG and SVG moved into place */
+    size_t failed;   /**< not drawn (gnuplot missing, failing, or drawing nothing) */
+} mrs_plot_render_report;
+
+/**
+ * Draw every figure script under @p dir: each regular file `NAME.gp` in
+ * @p dir or its subfolders (symbolic links are not followed; names starting
+ * with '.' are skipped) whose first line is the one mrs_plot_write() writes
+ * ("# Figure written by mrsusp ..."); other .gp files are left alone. Each
+ * runs as `gnuplot -e "out_png=...; out_svg=..." NAME.gp` inside its folder,
+ * into temporary files renamed onto NAME.png and NAME.svg when gnuplot exits
+ * 0 and wrote both — the same as mrs_plot_write() with rendering on — with
+ * up to @p opt->jobs processes at a time. A figure that fails does not stop
+ * the others.
+ *
+ * @param opt NULL: defaults.
+ * @param rep may be NULL; filled also on failure.
+ * @return MRS_OK (also when there is no script); MRS_EIO when some figure
+ *         was not drawn — the message is that of the first failing script in
+ *         name order, "sub/NAME.gp: <reason>" (gnuplot not found, its exit
+ *         status and first error line, an empty image), relative to @p dir;
+ *         the figures drawn stay, no temporary file is left; MRS_EINTERRUPTED
+ *         when @p opt->cancel asked to stop (checked once more at the end, as
+ *         a Ctrl-C kills gnuplot too); MRS_EIO when @p dir cannot be read;
+ *         MRS_EINVAL, MRS_ENOMEM.
+ */
+mrs_status mrs_plot_render_dir(const char *dir, const mrs_plot_render_options *opt,
+                               mrs_plot_render_report *rep, mrs_error *err);
 
 /**
  * Points skipped by the last mrs_plot_write(): @p nonfinite counts points with

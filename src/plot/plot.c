@@ -777,7 +777,7 @@ static mrs_status write_script(mrs_plot *plot, const char *dir, const char *base
         spacing = spacing < max_sp ? spacing : max_sp;
     }
 
-    fprintf(f, "# Figure written by mrsusp %s: '%s'.\n", mrs_version(), base);
+    fprintf(f, MRS_PLOTP_SCRIPT_MARK "%s: '%s'.\n", mrs_version(), base);
     fputs("# Data: one (x, y) column pair per series, header row first; NaN is a\n"
           "# point that is not drawn (the line breaks there), an empty cell is past\n"
           "# the end of a shorter series. Restyle freely and re-run from this\n"
@@ -847,55 +847,6 @@ static char *name_with(const char *base, const char *ext)
     return s;
 }
 
-/* "out_png='<png>'; out_svg='<svg>'" for gnuplot -e (quotes doubled). */
-static char *render_assignments(const char *png, const char *svg)
-{
-    size_t n = 40;
-    for (const char *c = png; *c; c++)
-        n += (*c == '\'') ? 2u : 1u;
-    for (const char *c = svg; *c; c++)
-        n += (*c == '\'') ? 2u : 1u;
-    char *s = mrs_malloc(n);
-    if (!s)
-        return NULL;
-    char *o = s;
-    const char *parts[2] = {png, svg};
-    const char *vars[2] = {"out_png='", "; out_svg='"};
-    for (int k = 0; k < 2; k++) {
-        size_t lv = strlen(vars[k]);
-        memcpy(o, vars[k], lv);
-        o += lv;
-        for (const char *c = parts[k]; *c; c++) {
-            if (*c == '\'')
-                *o++ = '\'';
-            *o++ = *c;
-        }
-        *o++ = '\'';
-    }
-    *o = '\0';
-    return s;
-}
-
-/* The file-name part of a path (gnuplot runs inside DIR). */
-static const char *base_name(const char *path)
-{
-    const char *sl = strrchr(path, '/');
-    return sl ? sl + 1 : path;
-}
-
-/* Commit a figure gnuplot wrote into the temporary file of @p af: an empty
- * file (gnuplot exited 0 but drew nothing) is refused. */
-static mrs_status commit_figure(mrs_atomic_file *af, mrs_error *err)
-{
-    struct stat sb;
-    if (stat(mrs_atomic_file_temp_path(af), &sb) == 0 && sb.st_size == 0) {
-        mrs_atomic_file_abort(af);
-        return mrs_error_set(err, MRS_EIO, "cannot write '%s': gnuplot produced an empty file",
-                             mrs_atomic_file_path(af));
-    }
-    return mrs_atomic_file_commit(af, err);
-}
-
 static mrs_status check_write_args(const mrs_plot *plot, const char *dir, const char *basename,
                                    mrs_error *err)
 {
@@ -934,44 +885,29 @@ static mrs_status check_write_args(const mrs_plot *plot, const char *dir, const 
     return MRS_OK;
 }
 
+/* Draw DIR/gp_name now, by the same code as mrs_plot_render_dir(). */
 static mrs_status render(const mrs_plot *plot, const char *dir, const char *gp_name,
-                         const char *png_name, const char *svg_name, mrs_error *err)
+                         mrs_error *err)
 {
-    char *assign = NULL;
-    mrs_atomic_file *png = open_output(dir, png_name, err);
-    mrs_atomic_file *svg = png ? open_output(dir, svg_name, err) : NULL;
-    mrs_status st = svg ? MRS_OK : err->code;
-    if (st == MRS_OK) {
-        assign = render_assignments(base_name(mrs_atomic_file_temp_path(png)),
-                                    base_name(mrs_atomic_file_temp_path(svg)));
-        if (!assign)
-            st = mrs_error_set(err, MRS_ENOMEM, "out of memory to run gnuplot");
-    }
-    char prog_abs[PATH_MAX];
-    const char *prog = plot->gnuplot ? plot->gnuplot : "gnuplot";
-    if (st == MRS_OK && strchr(prog, '/') && prog[0] != '/') {
-        /* gnuplot runs inside DIR: a relative program path must not be
-         * resolved there, but against our working directory. */
-        if (realpath(prog, prog_abs))
-            prog = prog_abs;
-    }
-    if (st == MRS_OK) {
-        char *argv[5] = {(char *)prog, (char *)"-e", assign, (char *)gp_name, NULL};
-        mrs_error e;
-        mrs_error_clear(&e);
-        st = mrs_plotp_run_program(argv, dir, &e);
-        if (st != MRS_OK)
-            mrs_error_set(err, st, "%s/%s: %s (the data and script are written; run the script "
-                          "with gnuplot from that folder)",
-                          dir, gp_name, e.msg);
-    }
+    char label[PATH_MAX];
+    mrs_status st = mrs_path_join(label, sizeof label, dir, gp_name, err);
+    plotp_render r;
     if (st == MRS_OK)
-        st = commit_figure(png, err);
-    if (st == MRS_OK)
-        st = commit_figure(svg, err);
-    mrs_atomic_file_destroy(png); /* removes what was not committed */
-    mrs_atomic_file_destroy(svg);
-    mrs_free(assign);
+        st = mrs_plotp_render_start(&r, dir, gp_name, label, plot->gnuplot, err);
+    if (st != MRS_OK && st != MRS_EIO)
+        return st;
+    if (st == MRS_OK) {
+        while (r.proc.fd >= 0)
+            mrs_plotp_read(&r.proc);
+        (void)mrs_plotp_reap(&r.proc, 1);
+        st = mrs_plotp_render_finish(&r, err);
+    }
+    if (st == MRS_EIO) {
+        size_t n = strlen(err->msg);
+        snprintf(err->msg + n, sizeof err->msg - n,
+                 " (the data and script are written; run the script with gnuplot from that "
+                 "folder)");
+    }
     return st;
 }
 
@@ -979,26 +915,21 @@ mrs_status mrs_plot_write(mrs_plot *plot, const char *dir, const char *basename,
                           mrs_error *err)
 {
     mrs_error local;
-    if (!err)
-        err = &local; /* the helpers below read err->code */
+    err = mrs_error_or(err, &local); /* the helpers below read err->code */
     mrs_status st = check_write_args(plot, dir, basename, err);
     if (st != MRS_OK)
         return st;
     char *csv = name_with(basename, ".csv");
     char *gp = name_with(basename, ".gp");
-    char *png = name_with(basename, ".png");
-    char *svg = name_with(basename, ".svg");
-    if (!csv || !gp || !png || !svg)
+    if (!csv || !gp)
         st = mrs_error_set(err, MRS_ENOMEM, "out of memory for the file names of '%s'", basename);
     if (st == MRS_OK)
         st = write_csv(plot, dir, csv, err);
     if (st == MRS_OK)
         st = write_script(plot, dir, basename, gp, err);
     if (st == MRS_OK && plot->render)
-        st = render(plot, dir, gp, png, svg, err);
+        st = render(plot, dir, gp, err);
     mrs_free(csv);
     mrs_free(gp);
-    mrs_free(png);
-    mrs_free(svg);
     return st;
 }

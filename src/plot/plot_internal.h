@@ -2,12 +2,67 @@
 #ifndef MRS_PLOT_INTERNAL_H
 #define MRS_PLOT_INTERNAL_H
 
+#include <stddef.h>
+#include <sys/types.h>
+
+#include "mrsusp/io.h"
 #include "mrsusp/status.h"
 
-/* Run @p argv (argv[0] looked up in PATH unless it contains '/') with working
- * directory @p dir, stdin from /dev/null, stdout+stderr captured. MRS_EIO if
- * it cannot be started or exits non-zero; the message then quotes the first
- * error line of its output. */
+/* First bytes of every script mrs_plot_write() makes: mrs_plot_render_dir()
+ * draws only the scripts that start with it. */
+#define MRS_PLOTP_SCRIPT_MARK "# Figure written by mrsusp "
+
+/* Bytes of a program's output kept for the error message; the rest is
+ * drained and dropped. */
+#define MRS_PLOTP_OUTPUT_KEEP 8192
+
+/* A program running with stdin from /dev/null and stdout+stderr into a pipe
+ * that we drain, so nothing reaches the caller's terminal. */
+typedef struct plotp_proc {
+    pid_t pid;                       /* -1 once reaped (or never started) */
+    int fd;                          /* read end of its output; -1 after EOF */
+    int status;                      /* waitpid status, once reaped */
+    size_t len;                      /* bytes kept in out */
+    char out[MRS_PLOTP_OUTPUT_KEEP]; /* the first bytes of its output */
+} plotp_proc;
+
+/* Start @p argv (argv[0] looked up in PATH unless it contains '/') with
+ * working directory @p dir. MRS_EIO naming argv[0] when it cannot start. */
+mrs_status mrs_plotp_spawn(plotp_proc *pr, char *const argv[], const char *dir, mrs_error *err);
+/* One read of the output pipe (call when poll() says it is readable); closes
+ * it at end of file. */
+void mrs_plotp_read(plotp_proc *pr);
+/* Collect the exit status: 1 when reaped (waiting for it when @p block). */
+int mrs_plotp_reap(plotp_proc *pr, int block);
+/* SIGKILL, then reap; the pipe is closed. */
+void mrs_plotp_kill(plotp_proc *pr);
+/* The reaped status: MRS_OK for exit 0, else MRS_EIO naming @p prog and
+ * quoting the most telling line of its output. */
+mrs_status mrs_plotp_result(const plotp_proc *pr, const char *prog, mrs_error *err);
+
+/* Run @p argv to completion (mrs_plotp_spawn, drain, reap, result). */
 mrs_status mrs_plotp_run_program(char *const argv[], const char *dir, mrs_error *err);
+
+/* One figure being drawn: gnuplot runs DIR/NAME.gp with out_png and out_svg
+ * preset to temporary files beside NAME.png and NAME.svg, which are renamed
+ * onto them only when gnuplot succeeded and wrote both. */
+typedef struct plotp_render {
+    mrs_atomic_file *png, *svg;
+    char *assign; /* "out_png='...'; out_svg='...'" for gnuplot -e */
+    char *label;  /* how messages name the script */
+    char prog[4096];
+    plotp_proc proc;
+} plotp_render;
+
+/* Start gnuplot (@p prog, NULL: "gnuplot") on @p dir/@p gp_name (a name
+ * ending in ".gp"); @p label names the script in messages. On failure
+ * nothing is left (no temporary file) and @p r needs no finish. */
+mrs_status mrs_plotp_render_start(plotp_render *r, const char *dir, const char *gp_name,
+                                  const char *label, const char *prog, mrs_error *err);
+/* After r->proc was reaped: move the images into place, or remove them and
+ * report "<label>: <reason>". Frees what start allocated. */
+mrs_status mrs_plotp_render_finish(plotp_render *r, mrs_error *err);
+/* Kill gnuplot, remove the temporary images, free. */
+void mrs_plotp_render_cancel(plotp_render *r);
 
 #endif

@@ -1,10 +1,12 @@
 /* Running gnuplot as a subprocess: posix_spawnp (no shell, fine under ASan,
  * unlike fork in a large address space), stdin from /dev/null so it can never
  * wait for a terminal, stdout+stderr into a pipe that we drain, so nothing
- * reaches the caller's terminal. */
+ * reaches the caller's terminal. The pieces (spawn, read, reap, kill) serve
+ * both one figure at a time and many in parallel (plot_render.c). */
 #define _GNU_SOURCE /* posix_spawn_file_actions_addchdir_np (glibc >= 2.29) */
 #include <errno.h>
 #include <fcntl.h>
+#include <signal.h>
 #include <spawn.h>
 #include <stdio.h>
 #include <string.h>
@@ -15,10 +17,6 @@
 #include "plot_internal.h"
 
 extern char **environ;
-
-/* Bytes of the program's output kept for the error message; the rest is
- * drained and dropped. */
-#define PLOT_OUTPUT_KEEP 8192
 
 static int is_blank_line(const char *s, size_t n)
 {
@@ -79,14 +77,19 @@ static void first_error_line(const char *buf, size_t len, char *out, size_t cap)
     out[k] = '\0';
 }
 
-mrs_status mrs_plotp_run_program(char *const argv[], const char *dir, mrs_error *err)
+mrs_status mrs_plotp_spawn(plotp_proc *pr, char *const argv[], const char *dir, mrs_error *err)
 {
+    pr->pid = -1;
+    pr->fd = -1;
+    pr->status = 0;
+    pr->len = 0;
     int fds[2];
     if (pipe(fds) != 0) {
         int e = errno;
         return mrs_error_set(err, MRS_EIO, "cannot run %s: pipe: %s", argv[0], strerror(e));
     }
-    /* Our ends must not leak into other children of the process. */
+    /* Our ends must not leak into other children of the process (figures
+     * drawn in parallel each have their own pipe). */
     (void)fcntl(fds[0], F_SETFD, FD_CLOEXEC);
     (void)fcntl(fds[1], F_SETFD, FD_CLOEXEC);
 
@@ -97,8 +100,7 @@ mrs_status mrs_plotp_run_program(char *const argv[], const char *dir, mrs_error 
         close(fds[1]);
         return mrs_error_set(err, MRS_EIO, "cannot run %s: %s", argv[0], strerror(rc));
     }
-    if (rc == 0)
-        rc = posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
+    rc = posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
     if (rc == 0)
         rc = posix_spawn_file_actions_adddup2(&fa, fds[1], 1);
     if (rc == 0)
@@ -117,45 +119,85 @@ mrs_status mrs_plotp_run_program(char *const argv[], const char *dir, mrs_error 
                                  strchr(argv[0], '/') ? "" : " in PATH");
         return mrs_error_set(err, MRS_EIO, "cannot run %s: %s", argv[0], strerror(rc));
     }
+    pr->pid = pid;
+    pr->fd = fds[0];
+    return MRS_OK;
+}
 
-    char buf[PLOT_OUTPUT_KEEP];
-    size_t len = 0;
-    for (;;) {
-        char chunk[1024];
-        ssize_t r = read(fds[0], chunk, sizeof chunk);
-        if (r < 0 && errno == EINTR)
-            continue;
-        if (r <= 0)
-            break;
-        size_t take = (size_t)r;
-        if (take > sizeof buf - len)
-            take = sizeof buf - len;
-        memcpy(buf + len, chunk, take);
-        len += take;
+void mrs_plotp_read(plotp_proc *pr)
+{
+    if (pr->fd < 0)
+        return;
+    char chunk[1024];
+    ssize_t r = read(pr->fd, chunk, sizeof chunk);
+    if (r < 0 && errno == EINTR)
+        return;
+    if (r <= 0) {
+        close(pr->fd);
+        pr->fd = -1;
+        return;
     }
-    close(fds[0]);
+    size_t take = (size_t)r;
+    if (take > sizeof pr->out - pr->len)
+        take = sizeof pr->out - pr->len;
+    memcpy(pr->out + pr->len, chunk, take);
+    pr->len += take;
+}
 
-    int status = 0;
+int mrs_plotp_reap(plotp_proc *pr, int block)
+{
+    if (pr->pid < 0)
+        return 1;
     pid_t w;
     do
-        w = waitpid(pid, &status, 0);
+        w = waitpid(pr->pid, &pr->status, block ? 0 : WNOHANG);
     while (w < 0 && errno == EINTR);
-    if (w < 0) {
-        int e = errno;
-        return mrs_error_set(err, MRS_EIO, "%s: cannot get its exit status: %s", argv[0],
-                             strerror(e));
+    if (w == 0)
+        return 0;
+    if (w < 0)
+        pr->status = -1; /* ECHILD: nothing left to wait for */
+    pr->pid = -1;
+    return 1;
+}
+
+void mrs_plotp_kill(plotp_proc *pr)
+{
+    if (pr->pid > 0)
+        (void)kill(pr->pid, SIGKILL);
+    if (pr->fd >= 0) {
+        close(pr->fd);
+        pr->fd = -1;
     }
+    (void)mrs_plotp_reap(pr, 1);
+}
+
+mrs_status mrs_plotp_result(const plotp_proc *pr, const char *prog, mrs_error *err)
+{
+    const int status = pr->status;
+    if (status == -1)
+        return mrs_error_set(err, MRS_EIO, "%s: cannot get its exit status", prog);
     if (WIFEXITED(status) && WEXITSTATUS(status) == 0)
         return MRS_OK;
-
     char line[300];
-    first_error_line(buf, len, line, sizeof line);
+    first_error_line(pr->out, pr->len, line, sizeof line);
     if (WIFSIGNALED(status))
-        return mrs_error_set(err, MRS_EIO, "%s killed by signal %d%s%s", argv[0],
-                             WTERMSIG(status), line[0] ? ": " : "", line);
+        return mrs_error_set(err, MRS_EIO, "%s killed by signal %d%s%s", prog, WTERMSIG(status),
+                             line[0] ? ": " : "", line);
     int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
     if (code == 127 && !line[0])
-        return mrs_error_set(err, MRS_EIO, "cannot run %s (exit status 127)", argv[0]);
-    return mrs_error_set(err, MRS_EIO, "%s failed (exit status %d)%s%s", argv[0], code,
+        return mrs_error_set(err, MRS_EIO, "cannot run %s (exit status 127)", prog);
+    return mrs_error_set(err, MRS_EIO, "%s failed (exit status %d)%s%s", prog, code,
                          line[0] ? ": " : "", line);
+}
+
+mrs_status mrs_plotp_run_program(char *const argv[], const char *dir, mrs_error *err)
+{
+    plotp_proc pr;
+    mrs_status st = mrs_plotp_spawn(&pr, argv, dir, err);
+    if (st != MRS_OK)
+        return st;
+    while (pr.fd >= 0)
+        mrs_plotp_read(&pr);
+    (void)mrs_plotp_reap(&pr, 1);
+    return mrs_plotp_result(&pr, argv[0], err);
 }
