@@ -22,12 +22,14 @@ fit_fails() {
     --set c_us=450 --set k_t_fr=60000 --set zeta_res=0.08 --set g_res=1.0946e-3 \
     -o "$T/alt.mat" 2> /dev/null && ok || bad "simulate"
 
-"$M" fit "$T/alt.mat" --window-length 10 --fit-params c_us,k_t_fr,zeta_res,g_res --no-render \
+# (the figure drawn too: the fit's figure code end to end)
+"$M" fit "$T/alt.mat" --window-length 10 --fit-params c_us,k_t_fr,zeta_res,g_res \
     -o "$T/fit" > "$T/stdout" 2> "$T/stderr" && ok || bad "fit exit $?: $(cat "$T/stderr")"
-for f in fitted.cfg summary.json fit.csv fit.gp params.cfg command.txt; do
-    [ -s "$T/fit/$f" ] && ok || bad "missing $T/fit/$f"
+for f in fitted.cfg summary.json fit.csv fit.gp fit.png fit.svg params.cfg command.txt; do
+    check "fit writes $f" test -s "$T/fit/$f"
 done
-/usr/bin/python3 - "$T/fit/summary.json" <<'EOF' && ok || bad "summary check"
+check "fit: its figure is drawn without a warning" eval '! grep -q "not drawn" "$T/stderr"'
+/usr/bin/python3 - "$T/fit/summary.json" <<'EOF' && ok || bad "fit recovers the altered parameters (summary.json)"
 import json, sys
 d = json.load(open(sys.argv[1]))
 truth = {"c_us": 450.0, "k_t_fr": 60000.0, "zeta_res": 0.08, "g_res": 1.0946e-3}
@@ -43,10 +45,10 @@ assert abs(d["drive"]["phase_offset_rad"] - 0.5) < 1e-6 and d["drive"]["phase_of
 assert d["interrupted"] is False
 EOF
 # fitted.cfg is a parameter file every command loads.
-"$M" params --params "$T/fit/fitted.cfg" > "$T/p.cfg" && ok || bad "params --params fitted.cfg"
-grep -q '^c_us' "$T/p.cfg" && ok || bad "c_us not in the loaded parameter file"
-"$M" identify "$T/alt.mat" --window-length 10 --params "$T/fit/fitted.cfg" --no-figures \
-    -o "$T/id" 2> /dev/null && ok || bad "identify --params fitted.cfg"
+check "params --params fitted.cfg" eval '"$M" params --params "$T/fit/fitted.cfg" > "$T/p.cfg"'
+check "c_us in the loaded parameter file" grep -q '^c_us' "$T/p.cfg"
+check "identify --params fitted.cfg" "$M" identify "$T/alt.mat" --window-length 10 \
+    --params "$T/fit/fitted.cfg" --no-figures -o "$T/id"
 
 # Bad input.
 printf 'f_Hz,absH_F_mr_fr,absH_F_mr_fl\n30,1,1\n40,1,1\n50,1,1\n' > "$T/far.csv"
@@ -56,12 +58,18 @@ awk 'BEGIN { print "# fs = 1000"; print "f_exc_r,f_exc_l,a_sf";
              for (i = 0; i < 3000; i++) printf "12,12,%g\n", sin(i / 10) }' > "$T/nocur.csv"
 fit_fails 1 "i_fr" "$T/b2" fit "$T/nocur.csv" -o "$T/b2"
 fit_fails 2 "unknown parameter 'nope'" "$T/b3" fit "$T/alt.mat" --fit-params c_us,nope -o "$T/b3"
-fit_fails 1 "exclude its start value 300" "$T/b4" \
+fit_fails 2 "--bounds c_us=400:900: bounds 400:900 of 'c_us'" "$T/b4" \
     fit "$T/alt.mat" --fit-params c_us --bounds c_us=400:900 -o "$T/b4"
 fit_fails 2 "not among the fitted" "$T/b5" \
     fit "$T/alt.mat" --fit-params c_us --bounds k_t_fr=1:2 -o "$T/b5"
 fit_fails 2 "missing -o" "$T/b6" fit "$T/alt.mat"
 fit_fails 1 "cannot open" "$T/b7" fit "$T/none.mat" -o "$T/b7"
+fit_fails 2 "--bound-factor 0.5: " "$T/b8" fit "$T/alt.mat" --bound-factor 0.5 -o "$T/b8"
+fit_fails 2 "--xtol 0: " "$T/b9" fit "$T/alt.mat" --xtol 0 -o "$T/b9"
+fit_fails 2 "unknown option '--fit-param'" "$T/b10" fit "$T/alt.mat" --fit-param c_us -o "$T/b10"
+# the recording's numerics are the defaults, the command line overrides them
+fit_fails 2 "--substeps 0: " "$T/b11" fit "$T/alt.mat" --substeps 0 -o "$T/b11"
+no_tmp "no temporary folders after refused fits" "$T"
 
 # Ctrl-C: the best point so far is written, exit status 130. (If the signal
 # comes before the start point is evaluated — a slow sanitizer build on a busy
@@ -77,10 +85,11 @@ for wait_s in 4 20; do
     grep -q "before the start point" "$T/stderr" || break
 done
 if [ $rc -eq 130 ]; then
-    [ -s "$T/int/fitted.cfg" ] && ok || bad "interrupted fit wrote no fitted.cfg: $(cat "$T/stderr")"
-    grep -q '"interrupted":[[:space:]]*true' "$T/int/summary.json" && ok || bad "summary not marked interrupted"
-    grep -q "best point so far" "$T/stderr" && ok || bad "interrupt message: $(cat "$T/stderr")"
-    [ "$(wc -l < "$T/stderr")" -eq 1 ] && ok || bad "interrupt: more than one stderr line"
+    check "interrupted fit writes fitted.cfg" test -s "$T/int/fitted.cfg"
+    check "summary marked interrupted" grep -q '"interrupted":[[:space:]]*true' "$T/int/summary.json"
+    check "interrupt message names the best point" grep -q "best point so far" "$T/stderr"
+    check "interrupt: one stderr line" test "$(wc -l < "$T/stderr")" -eq 1
+    no_tmp "interrupted fit leaves no temporary folder" "$T"
     echo "interrupted: $(tail -1 "$T/stderr")"
 else
     bad "interrupted fit exited $rc: $(cat "$T/stderr")"

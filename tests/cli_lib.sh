@@ -2,11 +2,15 @@
 # Gives $T, a temporary folder removed on exit, the pass/fail counters and
 #   ok                 count a passed check
 #   bad MESSAGE        count a failed check, MESSAGE on stderr
+#   check NAME CMD...  run CMD (a command or a shell function): status 0 passes,
+#                      anything else fails the check NAME (CMD may say why on
+#                      stderr), so a failure names the behaviour
 #   expect_fail NAME EXPECTED_EXIT STDERR_FRAGMENT -- command...
 #                      the command exits EXPECTED_EXIT with exactly one line on
 #                      stderr that contains STDERR_FRAGMENT (left in $T/err)
 #   expect_absent NAME PATH
 #                      PATH does not exist (a failed run left nothing behind)
+#   no_tmp NAME DIR    no temporary file or folder (*.tmp) under DIR
 #   summary NAME       the closing line "NAME: N passed, M failed"; status 0
 #                      when nothing failed (end the script with it)
 T=$(mktemp -d "${TMPDIR:-/tmp}/mrs_$(basename "$0" .sh).XXXXXX")
@@ -16,6 +20,11 @@ pass=0
 
 ok() { pass=$((pass + 1)); }
 bad() { echo "FAIL: $*" >&2; fails=$((fails + 1)); }
+
+check() {
+  local name=$1; shift
+  if "$@"; then ok; else bad "$name"; fi
+}
 
 expect_fail() {
   local name=$1 code=$2 frag=$3; shift 4
@@ -30,6 +39,11 @@ expect_fail() {
 
 expect_absent() {
   if [ -e "$2" ]; then bad "$1: $2 was created"; else ok; fi
+}
+
+no_tmp() {
+  local left; left=$(find "$2" -name '*.tmp' 2>/dev/null)
+  if [ -n "$left" ]; then bad "$1: temporary files left: $left"; else ok; fi
 }
 
 summary() {

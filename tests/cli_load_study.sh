@@ -8,8 +8,8 @@ PY=/usr/bin/python3
 . "$(dirname "$0")/cli_lib.sh"
 
 # --help
-"$BIN" load-study --help > "$T/help.txt" && ok || bad "--help exit code"
-grep -q -- '--mass' "$T/help.txt" && ok || bad "--help does not describe --mass"
+check "--help exit code" eval '"$BIN" load-study --help > "$T/help.txt"'
+check "--help describes --mass" grep -q -- '--mass' "$T/help.txt"
 
 # Experiment-based study, short hold protocol, rendered figures.
 if "$BIN" load-study -o "$T/exp" --protocol hold --hold 20 2> "$T/exp.err"; then
@@ -17,9 +17,10 @@ if "$BIN" load-study -o "$T/exp" --protocol hold --hold 20 2> "$T/exp.err"; then
              magnitude.png magnitude.svg magnitude.csv magnitude.gp phase.png phase.svg \
              phase_change.png phase_change.svg phase_change.gp coherence.png \
              ident_unloaded/frf.csv ident_m460/summary.json; do
-        [ -s "$T/exp/$f" ] && ok || bad "experiment run: missing $f"
+        check "experiment run writes $f" test -s "$T/exp/$f"
     done
-    ! ls "$T/exp" | grep -q '\.tmp$' && ok || bad "experiment run: temporary file left"
+    no_tmp "experiment run: no temporary file" "$T"
+    check "experiment run: figures drawn without a warning" eval '! grep -q "not drawn" "$T/exp.err"'
     $PY - "$T/exp/summary.json" <<'EOF' && ok || bad "experiment summary.json fields"
 import json, sys
 d = json.load(open(sys.argv[1]))
@@ -45,14 +46,13 @@ assert len(d["per_mass"]) == 1
 assert d["experiment"]["protocol"] == "hold" and d["experiment"]["seed"] == 1
 EOF
     # Determinism: the same command again gives the same bytes.
-    "$BIN" load-study -o "$T/exp2" --protocol hold --hold 20 --no-figures 2> /dev/null && ok ||
-        bad "second experiment run"
-    cmp -s <(grep -v '"command"' "$T/exp/summary.json") \
-           <(grep -v '"command"' "$T/exp2/summary.json") && ok ||
-        bad "summary.json differs between identical runs"
-    cmp -s <(grep -v '^# command' "$T/exp/paths_experiment.csv") \
-           <(grep -v '^# command' "$T/exp2/paths_experiment.csv") && ok ||
-        bad "paths_experiment.csv differs between identical runs"
+    check "second experiment run" "$BIN" load-study -o "$T/exp2" --protocol hold --hold 20 \
+        --no-figures
+    check "summary.json is the same in identical runs" \
+        cmp -s <(grep -v '"command"' "$T/exp/summary.json") <(grep -v '"command"' "$T/exp2/summary.json")
+    check "paths_experiment.csv is the same in identical runs" \
+        cmp -s <(grep -v '^# command' "$T/exp/paths_experiment.csv") \
+               <(grep -v '^# command' "$T/exp2/paths_experiment.csv")
 else
     bad "experiment run failed: $(cat "$T/exp.err")"
 fi
@@ -60,8 +60,9 @@ fi
 # A sweep with the linearised model only (no figures rendered).
 if "$BIN" load-study -o "$T/sweep" --linear-only --mass 380,460,540 --no-render \
         2> "$T/sweep.err"; then
-    [ ! -e "$T/sweep/paths_experiment.csv" ] && ok || bad "linear-only run wrote experiment files"
-    [ -s "$T/sweep/magnitude.gp" ] && ok || bad "sweep: missing magnitude.gp"
+    check "linear-only run writes no experiment files" test ! -e "$T/sweep/paths_experiment.csv"
+    check "sweep writes magnitude.gp" test -s "$T/sweep/magnitude.gp"
+    check "--no-render draws nothing" test ! -e "$T/sweep/magnitude.png"
     $PY - "$T/sweep/summary.json" <<'EOF' && ok || bad "sweep summary.json"
 import json, sys
 d = json.load(open(sys.argv[1]))
@@ -94,7 +95,7 @@ for b in range(2):
 assert d["magnitude_ratio"] == pm[0]["experiment"]["magnitude_ratio"]
 assert any("resolution" in n for n in d["notes"]), d["notes"]
 EOF
-    [ ! -e "$T/xsweep/ident_m380" ] && ok || bad "--no-ident-outputs wrote ident folders"
+    check "--no-ident-outputs writes no ident folders" test ! -e "$T/xsweep/ident_m380"
 else
     bad "experiment sweep failed: $(cat "$T/xsweep.err")"
 fi
@@ -109,25 +110,39 @@ bad_input() { # expected-exit needle args...
     expect_absent "load-study $*" "$T/bad"
     rm -rf "$T/bad"
 }
-bad_input 2 "--mass: 0 kg" --mass 0 --linear-only
-bad_input 2 "--mass: -460 kg" --mass -460
+# the library's range of the masses, reported against the option
+bad_input 2 "--mass 0: " --mass 0 --linear-only
+bad_input 2 "--mass -460: " --mass -460
 bad_input 2 "--mass: 'abc' is not a number" --mass abc
-bad_input 2 "--mass: -1 kg" --mass 460,-1
+bad_input 2 "--mass 460,-1: " --mass 460,-1
+check "the mass at fault is named" grep -q -- "-1 kg" "$T/err"
 bad_input 2 "listed twice" --mass 460,460 --linear-only
 bad_input 2 "unknown option '--bogus'" --bogus
 bad_input 2 "--band" --band 25,1.2
 bad_input 2 "--linear-hysteresis" --linear-hysteresis maybe
 bad_input 2 "unexpected argument" extra
-"$BIN" load-study --mass 460 > /dev/null 2> "$T/noout.err"
-[ $? -eq 2 ] && grep -q 'missing -o DIR' "$T/noout.err" && ok || bad "missing -o not reported"
+expect_fail "missing -o is reported" 2 "missing -o DIR" -- "$BIN" load-study --mass 460
 # Unwritable output: a folder below a regular file.
 touch "$T/plainfile"
 "$BIN" load-study -o "$T/plainfile/out" --linear-only > /dev/null 2> "$T/unw.err"
 rc=$?
-[ "$rc" -eq 1 ] && ok || bad "unwritable output: exit $rc"
-grep -q "plainfile" "$T/unw.err" && ok || bad "unwritable output: message does not name it: $(cat "$T/unw.err")"
+check "unwritable output: exit 1" test "$rc" -eq 1
+check "unwritable output: the message names it" grep -q "plainfile" "$T/unw.err"
 expect_absent "unwritable output" "$T/plainfile/out"
 # A window that does not fit the hold: the pipeline's error, no output.
 bad_input 1 "experiment, m_s = 300 kg" --protocol hold --hold 10 --window-length 48
+no_tmp "no temporary folder after the refused runs" "$T"
+
+# Ctrl-C during the computation: exit 130, nothing left.
+"$BIN" load-study -o "$T/int" --protocol hold --hold 300 --no-figures > /dev/null 2> "$T/int.err" &
+pid=$!
+sleep 1
+kill -INT "$pid"
+wait "$pid"
+rc=$?
+check "SIGINT: exit 130" test "$rc" -eq 130
+expect_absent "SIGINT: no output folder" "$T/int"
+no_tmp "SIGINT: no temporary folder" "$T"
+check "SIGINT: one line naming the interrupt" eval 'test "$(wc -l < "$T/int.err")" -eq 1 && grep -qi interrupt "$T/int.err"'
 
 summary "cli_load_study"

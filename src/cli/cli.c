@@ -9,7 +9,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 #include <unistd.h>
 
 #include "mrsusp/alloc.h"
@@ -20,12 +19,14 @@ static int isalnum_ascii(char c)
     return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9');
 }
 
+/* Signals received so far (SIGINT, SIGTERM); the handler only counts. */
 static volatile sig_atomic_t g_interrupted = 0;
 
 static void on_signal(int sig)
 {
     (void)sig;
-    g_interrupted = 1;
+    if (g_interrupted < 1000)
+        g_interrupted = g_interrupted + 1;
 }
 
 void cli_install_signals(void)
@@ -39,6 +40,8 @@ void cli_install_signals(void)
 }
 
 int cli_interrupted(void) { return g_interrupted != 0; }
+
+unsigned cli_interrupt_count(void) { return (unsigned)g_interrupted; }
 
 int cli_fail(const char *cmd, const mrs_error *err)
 {
@@ -302,31 +305,7 @@ void cli_progress_done(void)
 
 /* ---- files -------------------------------------------------------------- */
 
-mrs_status cli_make_dir(const char *path, mrs_error *err)
-{
-    char buf[4096];
-    size_t len = strlen(path);
-    if (len == 0 || len >= sizeof buf)
-        return mrs_error_set(err, MRS_EINVAL, "bad output folder name '%s'", path);
-    memcpy(buf, path, len + 1);
-    for (size_t i = 1; i <= len; i++) {
-        if (buf[i] == '/' || buf[i] == '\0') {
-            char c = buf[i];
-            buf[i] = '\0';
-            if (mkdir(buf, 0777) != 0 && errno != EEXIST)
-                return mrs_error_set(err, MRS_EIO, "cannot create folder '%s': %s", buf,
-                                     strerror(errno));
-            buf[i] = c;
-        }
-    }
-    struct stat st;
-    if (stat(path, &st) != 0 || !S_ISDIR(st.st_mode))
-        return mrs_error_set(err, MRS_EIO, "'%s' exists and is not a folder", path);
-    if (access(path, W_OK) != 0)
-        return mrs_error_set(err, MRS_EIO, "cannot write into folder '%s': %s", path,
-                             strerror(errno));
-    return MRS_OK;
-}
+mrs_status cli_make_dir(const char *path, mrs_error *err) { return mrs_make_dir(path, err); }
 
 char *cli_command_line(int argc, char **argv)
 {

@@ -86,8 +86,12 @@ void cli_progress_done(void);
 /* Install the SIGINT/SIGTERM handler that sets the interrupt flag. */
 void cli_install_signals(void);
 int cli_interrupted(void);
+/* How many SIGINT/SIGTERM arrived so far (fit: a second one after the fit
+ * was stopped also stops the drawing of its figures). */
+unsigned cli_interrupt_count(void);
 
-/* Create a folder (and its parents); error names the path. */
+/* Create a folder (and its parents); error names the path (mrs_make_dir).
+ * The result-folder commands use cli_output_open() (options.h) instead. */
 mrs_status cli_make_dir(const char *path, mrs_error *err);
 
 /* The command line as one shell-quoted string (for result files). */

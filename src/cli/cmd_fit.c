@@ -1,6 +1,4 @@
 /* mrsusp fit: model identification (SPEC §6, paper sec. 4.3, eq. 17). */
-#include <getopt.h>
-#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -9,376 +7,315 @@
 #include "mrsusp/alloc.h"
 #include "mrsusp/fit.h"
 #include "mrsusp/io.h"
+#include "options.h"
 
-static const char *const HELP[] = {
-    "usage: mrsusp fit REC.csv|REC.mat -o DIR [options]\n\n"
-    "Fit vehicle-model parameters so that the simulated control-related paths |H_r|,\n"
-    "|H_l| match the measured ones over 1-25 Hz (SPEC §6, paper sec. 4.3, eq. 17).\n"
-    "The model is driven like the experiment: the recording's measured front currents\n"
-    "i_fr, i_fl (rear i_rr, i_rl if present, else 0 A), its exciter frequencies\n"
-    "f_exc_r, f_exc_l and the phase shift between the exciters (from z_r_fr, z_r_fl\n"
-    "when present, else the metadata 'phase_offset', else --phase-offset). Every\n"
-    "simulated recording goes through the same identification pipeline, with the same\n"
-    "settings, as the target. The error is the mean squared difference of log10|H|\n"
-    "over both paths and the band, leaving out the removed road-harmonic bands, bins\n"
-    "where either estimate is invalid, and the bands given with --exclude.\n\n"
-    "Writes DIR/fitted.cfg (the fitted parameter set: load it with --params),\n"
-    "DIR/summary.json (error_before, error_after, fitted: key -> value, start values,\n"
-    "factors, bounds, evaluations, time), the overlay figure DIR/fit.png/.svg (with\n"
-    "fit.csv and fit.gp; the paper's Fig. 12), DIR/params.cfg (the start parameters)\n"
-    "and DIR/command.txt. Ctrl-C stops the fit and writes the best point so far\n"
-    "(exit status 130).\n\n",
-    "Target:\n"
-    "  --target FRF.csv      match the |H| of a frf.csv written by 'mrsusp identify'\n"
-    "                        (default: identify REC itself with the options below)\n\n"
-    "Fitted parameters (keys as in 'mrsusp params --keys'):\n"
-    "  --fit-params K,K,...  default: c_ge,c_re,c_t,c_us,k_t_fr,k_t_fl,f_res,zeta_res,g_res\n"
-    "                        (the paper's). A group key without its suffix (c_us, c_t,\n"
-    "                        k_t) is one common factor on all its members; list the\n"
-    "                        suffixed keys (c_us_fr,c_us_fl,...) to fit them one by one\n"
-    "  --bounds KEY=LO:HI    bounds of a fitted key in its unit (repeatable; for a group\n"
-    "                        every member stays inside; an empty side keeps the default)\n"
-    "  --bound-factor F      default bounds start/F .. start*F (default 3)\n\n"
-    "Error:\n"
-    "  --band LO,HI          band of the error [Hz] (default 1,25)\n"
-    "  --exclude LO:HI[@r|@l]  leave a band out, on both paths or on the right (r) or\n"
-    "                        left (l) path only; HI may be 'inf' (repeatable)\n"
-    "  --paper-bands         the paper's exclusions: above 21.5 Hz on the right and\n"
-    "                        14.5-18 Hz on the left\n"
-    "  --keep-harmonic-bands do not leave out the removed harmonic bands\n\n"
-    "Driving the model:\n"
-    "  --phase-offset RAD|auto  exciter phase shift (default auto, see above)\n"
-    "  --sim-decimate Q      simulate at fs/Q, taking every Q-th measured input sample\n"
-    "                        (default 1; e.g. 5 for a 10 kHz recording)\n"
-    "  --settle S            settling before the experiment (default: the recording's\n"
-    "                        'settle_time' metadata, else 10)\n"
-    "  --integrator fast|rkf45, --substeps N   as for simulate (default: the recording's\n"
-    "                        metadata, else fast with 1 substep)\n\n"
-    "Identification pipeline (as for 'mrsusp identify'; defaults: the paper's):\n"
-    "  --inputs A,B          inputs (default F_mr_fr,F_mr_fl), --output NAME (a_sf)\n"
-    "  --map TO=FROM[,...], --map-file FILE, --fs HZ, --no-spring-compensation\n"
-    "  --fs-target HZ, --window-start S|auto, --window-length S|all, --f0 HZ|exciter|\n"
-    "  auto|none, --band-halfwidth HZ, --nperseg N, --noverlap N, --nfft N\n\n",
-    "Optimiser (NLopt, in log-parameter space, bounded):\n"
-    "  --method M            bobyqa (default), sbplx, neldermead, cobyla (derivative-\n"
-    "                        free, sequential), lbfgs, mma (finite-difference gradient,\n"
-    "                        its n+1 evaluations in parallel)\n"
-    "  --global G            none (default), crs2, isres, direct: a global stage first\n"
-    "  --global-evals N      evaluations of the global stage (default 200)\n"
-    "  --starts N            local runs in parallel: the start point, then N-1 random\n"
-    "                        points inside the bounds (default 1)\n"
-    "  --max-evals N         evaluations per local run (default 400)\n"
-    "  --max-time S          stop after S seconds with the best point (default: none)\n"
-    "  --xtol X              tolerance on ln(value/start) (default 1e-4)\n"
-    "  --ftol X              relative tolerance on the error (default 1e-10)\n"
-    "  --seed N              random starts and global stage (default 1)\n"
-    "  --threads N           OpenMP threads (default: all)\n\n"
-    "Model:\n"
-    "  --params FILE, --set KEY=VALUE   the start parameters\n\n"
-    "Output:\n"
-    "  -o DIR                output folder (created)\n"
-    "  --no-figures, --no-render   skip the figure / do not run gnuplot\n"
-    "  -h, --help            this help\n",
-    NULL};
+typedef struct fit_ctx {
+    mrs_fit_settings s;
+    cli_recording rec;
+    cli_model_opts mo;
+    cli_output out;
+    const char *target, *fit_params;
+    const char *bounds[2 * MRS_FIT_MAX_PARAMS];
+    size_t n_bounds;
+    int paper_bands;
+} fit_ctx;
 
-enum {
-    O_TARGET = 256, O_FITP, O_BOUNDS, O_BFACT, O_BAND, O_EXCL, O_PAPERB, O_KEEPH, O_PHASE,
-    O_SIMDEC, O_SETTLE, O_INTEG, O_SUBST, O_INPUTS, O_OUTPUT, O_MAP, O_MAPFILE, O_FS, O_NOCOMP,
-    O_FST, O_WS, O_WL, O_F0, O_BHW, O_NPERSEG, O_NOVERLAP, O_NFFT, O_METHOD, O_GLOBAL, O_GEVALS,
-    O_STARTS, O_MAXEV, O_MAXT, O_XTOL, O_FTOL, O_SEED, O_THREADS, O_PARAMS, O_SET, O_NOFIG,
-    O_NORENDER
+/* @p user: the simulator numerics of the recording (its metadata), which
+ * the command line then overrides. */
+static void init(void *ctx, const void *user)
+{
+    fit_ctx *x = ctx;
+    mrs_fit_settings_default(&x->s);
+    if (user)
+        x->s.sim = *(const mrs_sim_config *)user;
+    cli_recording_default(&x->rec);
+    cli_output_default(&x->out);
+}
+
+/* The fitted subset first, then its bounds, then the paper's bands: the
+ * order the settings need, whatever the command line's. */
+static mrs_status finish(void *ctx, const cli_parsed *p, size_t skip, mrs_error *err)
+{
+    (void)p;
+    (void)skip;
+    fit_ctx *x = ctx;
+    mrs_error e;
+    mrs_error_clear(&e);
+    if (x->fit_params && mrs_fit_set_params(&x->s, x->fit_params, &e))
+        return mrs_error_set(err, MRS_EINVAL, "--fit-params: %s", e.msg);
+    for (size_t k = 0; k < x->n_bounds; k++)
+        if (mrs_fit_set_bounds(&x->s, x->bounds[k], &e))
+            return mrs_error_set(err, MRS_EINVAL, "--bounds: %s", e.msg);
+    if (x->paper_bands && mrs_fit_add_paper_bands(&x->s, &e))
+        return mrs_error_set(err, MRS_EINVAL, "--paper-bands: %s", e.msg);
+    return MRS_OK;
+}
+
+static mrs_status call_exclude(const cli_opt *o, const char *arg, void *base, mrs_error *err)
+{
+    mrs_error e;
+    mrs_error_clear(&e);
+    if (mrs_fit_add_band(&((fit_ctx *)base)->s, arg, &e))
+        return cli_refused(o, &e, err);
+    return MRS_OK;
+}
+
+static mrs_status call_phase(const cli_opt *o, const char *arg, void *base, mrs_error *err)
+{
+    mrs_fit_settings *s = &((fit_ctx *)base)->s;
+    if (strcmp(arg, "auto") == 0) {
+        s->phase_source = MRS_FIT_PHASE_AUTO;
+        return MRS_OK;
+    }
+    mrs_status st = cli_opt_number(o, arg, &s->phase_offset, err);
+    if (!st)
+        s->phase_source = MRS_FIT_PHASE_FIXED;
+    return st;
+}
+
+static mrs_status call_method(const cli_opt *o, const char *arg, void *base, mrs_error *err)
+{
+    mrs_error e;
+    mrs_error_clear(&e);
+    if (mrs_fit_method_parse(arg, &((fit_ctx *)base)->s.method, &e))
+        return cli_refused(o, &e, err);
+    return MRS_OK;
+}
+
+static mrs_status call_global(const cli_opt *o, const char *arg, void *base, mrs_error *err)
+{
+    mrs_error e;
+    mrs_error_clear(&e);
+    if (mrs_fit_global_parse(arg, &((fit_ctx *)base)->s.global, &e))
+        return cli_refused(o, &e, err);
+    return MRS_OK;
+}
+
+#define CTX(f) offsetof(fit_ctx, f)
+
+static const cli_opt TARGET_ROWS[] = {
+    {.kind = CLI_STRING, .name = "target", .offset = CTX(target), .arg = "FRF.csv",
+     .help = "match the |H| of a frf.csv written by 'mrsusp identify' (default: identify REC "
+             "itself with the pipeline options below)"},
+    {0}};
+
+static const cli_opt FITTED_ROWS[] = {
+    {.kind = CLI_STRING, .name = "fit-params", .offset = CTX(fit_params), .arg = "K,K,...",
+     .help = "default: c_ge,c_re,c_t,c_us,k_t_fr,k_t_fl,f_res,zeta_res,g_res (the paper's). A "
+             "group key without its suffix (c_us, c_t, k_t) is one common factor on all its "
+             "members; list the suffixed keys (c_us_fr,c_us_fl,...) to fit them one by one"},
+    {.kind = CLI_REPEAT, .name = "bounds", .offset = CTX(bounds), .offset2 = CTX(n_bounds),
+     .max = 2 * MRS_FIT_MAX_PARAMS, .arg = "KEY=LO:HI",
+     .help = "bounds of a fitted key in its unit (repeatable; for a group every member stays "
+             "inside; an empty side keeps the default)"},
+    {.kind = CLI_DOUBLE, .name = "bound-factor", .offset = CTX(s.bound_factor), .arg = "F",
+     .help = "default bounds start/F .. start*F (default 3)"},
+    {0}};
+
+static const cli_opt ERROR_ROWS[] = {
+    {.kind = CLI_PAIR, .name = "band", .offset = CTX(s.f_lo), .offset2 = CTX(s.f_hi),
+     .arg = "LO,HI", .help = "band of the error [Hz] (default 1,25)"},
+    {.kind = CLI_CALL, .name = "exclude", .arg = "LO:HI[@r|@l]", .call = call_exclude,
+     .help = "leave a band out [Hz], on both paths or on the right (r) or left (l) path only; "
+             "HI may be 'inf' (repeatable)"},
+    {.kind = CLI_FLAG, .name = "paper-bands", .offset = CTX(paper_bands), .ival = 1,
+     .help = "the paper's exclusions: above 21.5 Hz on the right and 14.5-18 Hz on the left"},
+    {.kind = CLI_FLAG, .name = "keep-harmonic-bands", .offset = CTX(s.exclude_harmonics),
+     .ival = 0, .help = "do not leave out the removed harmonic bands"},
+    {0}};
+
+static const cli_opt DRIVE_ROWS[] = {
+    {.kind = CLI_CALL, .name = "phase-offset", .arg = "RAD|auto", .call = call_phase,
+     .help = "exciter phase shift (default auto, see above)"},
+    {.kind = CLI_UINT, .name = "sim-decimate", .offset = CTX(s.sim_decimate), .arg = "Q",
+     .help = "simulate at fs/Q, taking every Q-th measured input sample (default 1; e.g. 5 for "
+             "a 10 kHz recording)"},
+    {0}};
+
+/* Seeds are recorded and read back as 31-bit numbers; 0 threads stands for
+ * the OpenMP default. */
+static const cli_opt OPTIMISER_ROWS[] = {
+    {.kind = CLI_CALL, .name = "method", .arg = "M", .call = call_method,
+     .help = "bobyqa (default), sbplx, neldermead, cobyla (derivative-free, sequential), "
+             "lbfgs, mma (finite-difference gradient, its n+1 evaluations in parallel)"},
+    {.kind = CLI_CALL, .name = "global", .arg = "G", .call = call_global,
+     .help = "none (default), crs2, isres, direct: a global stage first"},
+    {.kind = CLI_SIZE, .name = "global-evals", .offset = CTX(s.global_maxeval), .arg = "N",
+     .help = "evaluations of the global stage (default 200)"},
+    {.kind = CLI_SIZE, .name = "starts", .offset = CTX(s.starts), .arg = "N",
+     .help = "local runs in parallel: the start point, then N-1 random points inside the "
+             "bounds (default 1)"},
+    {.kind = CLI_SIZE, .name = "max-evals", .offset = CTX(s.maxeval), .arg = "N",
+     .help = "evaluations per local run (default 400)"},
+    {.kind = CLI_DOUBLE, .name = "max-time", .offset = CTX(s.maxtime), .arg = "S",
+     .help = "stop after S seconds with the best point (default 0: no limit)"},
+    {.kind = CLI_DOUBLE, .name = "xtol", .offset = CTX(s.xtol), .arg = "X",
+     .help = "tolerance on ln(value/start) (default 1e-4)"},
+    {.kind = CLI_DOUBLE, .name = "ftol", .offset = CTX(s.ftol), .arg = "X",
+     .help = "relative tolerance on the error (default 1e-10)"},
+    {.kind = CLI_ULONG, .name = "seed", .offset = CTX(s.seed), .arg = "N",
+     .check = CLI_MIN | CLI_MAX, .lo = 0, .hi = 2147483647.0,
+     .help = "random starts and global stage (default 1)"},
+    {.kind = CLI_INT, .name = "threads", .offset = CTX(s.threads), .arg = "N",
+     .check = CLI_MIN, .lo = 1, .help = "OpenMP threads (default: all)"},
+    {0}};
+
+static const cli_section SECTIONS[] = {
+    {"Target:", TARGET_ROWS, 0, NULL, NULL},
+    {"Fitted parameters (keys as in 'mrsusp params --keys'):", FITTED_ROWS, 0, NULL, NULL},
+    {"Error:", ERROR_ROWS, 0, NULL, NULL},
+    {"Driving the model:", DRIVE_ROWS, 0, NULL, NULL},
+    {NULL, CLI_SIM_INTEGRATION, CTX(s.sim), NULL,
+     "Integration and settling default to the recording's metadata (as 'mrsusp simulate' "
+     "wrote it), else to simulate's defaults."},
+    {"Identification pipeline (as for 'mrsusp identify'; defaults: the paper's):",
+     CLI_PIPELINE, CTX(s.ident), "inputs output", NULL},
+    {NULL, CLI_RECORDING, CTX(rec), NULL, NULL},
+    {NULL, CLI_PIPELINE, CTX(s.ident), "no-spring-compensation fs-target", NULL},
+    {NULL, CLI_WINDOW, CTX(s.ident), NULL, NULL},
+    {NULL, CLI_PIPELINE, CTX(s.ident), "f0 band-halfwidth nperseg noverlap nfft", NULL},
+    {"Optimiser (NLopt, in log-parameter space, bounded):", OPTIMISER_ROWS, 0, NULL, NULL},
+    {"Model:", CLI_MODEL_ROWS, CTX(mo), NULL, "The parameters are the start point."},
+    {"Output:", CLI_OUTPUT, CTX(out), NULL, CLI_OUTPUT_NOTE},
+    {0}};
+
+const cli_command CLI_FIT = {
+    .name = "fit",
+    .usage = "fit REC.csv|REC.mat -o DIR [options]",
+    .about =
+        "Fit vehicle-model parameters so that the simulated control-related paths\n"
+        "|H_r|, |H_l| match the measured ones over 1-25 Hz (SPEC §6, paper sec. 4.3,\n"
+        "eq. 17). The model is driven like the experiment: the recording's measured\n"
+        "front currents i_fr, i_fl (rear i_rr, i_rl if present, else 0 A), its exciter\n"
+        "frequencies f_exc_r, f_exc_l and the phase shift between the exciters (from\n"
+        "z_r_fr, z_r_fl when present, else the metadata 'phase_offset', else\n"
+        "--phase-offset). Every simulated recording goes through the same\n"
+        "identification pipeline, with the same settings, as the target. The error is\n"
+        "the mean squared difference of log10|H| over both paths and the band, leaving\n"
+        "out the removed road-harmonic bands, bins where either estimate is invalid,\n"
+        "and the bands given with --exclude.\n\n"
+        "Writes DIR/fitted.cfg (the fitted parameter set: load it with --params),\n"
+        "DIR/summary.json (error_before, error_after, fitted: key -> value, start\n"
+        "values, factors, bounds, evaluations, time), the overlay figure\n"
+        "DIR/fit.png/.svg (with fit.csv and fit.gp; the paper's Fig. 12),\n"
+        "DIR/params.cfg (the start parameters) and DIR/command.txt. Ctrl-C stops the\n"
+        "fit and writes DIR with the best point so far (exit status 130); a second\n"
+        "Ctrl-C while its figure is drawn removes DIR.\n",
+    .sections = SECTIONS,
+    .ctx_size = sizeof(fit_ctx),
+    .init = init,
+    .finish = finish,
+    .min_operands = 1,
+    .max_operands = 1,
+    .missing_operand = "missing the recording file",
 };
 
-int mrs_cmd_fit(int argc, char **argv)
+/* What the fit's check needs besides the settings. */
+typedef struct fit_inputs {
+    const mrs_recording *rec;
+    const mrs_params *p;
+    const mrs_fit_target *target;
+} fit_inputs;
+
+static mrs_status check(void *ctx, void *user, mrs_error *err)
+{
+    const fit_inputs *in = user;
+    return mrs_fit_validate(in->rec, in->p, in->target, &((fit_ctx *)ctx)->s, err);
+}
+
+static void warn_result(const mrs_fit_result *res)
+{
+    if (res->failed_evaluations)
+        cli_warn("fit", "%zu of %zu evaluations failed and were penalised (first: %s)",
+                 res->failed_evaluations, res->evaluations, res->failure_msg);
+    for (size_t i = 0; i < res->n_vars; i++)
+        if (res->vars[i].at_bound)
+            cli_warn("fit",
+                     "'%s' ended at its %s bound (factor %.4g of the start): widen --bounds "
+                     "or --bound-factor",
+                     res->vars[i].key, res->vars[i].at_bound < 0 ? "lower" : "upper",
+                     res->vars[i].factor);
+}
+
+/* The fit itself into the open folder @p od, its outputs, the end. */
+static int fit_and_write(fit_ctx *x, const fit_inputs *in, mrs_output_dir *od, int argc,
+                         char **argv)
 {
     const char *cmd = "fit";
-    static const struct option opts[] = {
-        {"target", required_argument, NULL, O_TARGET},
-        {"fit-params", required_argument, NULL, O_FITP},
-        {"bounds", required_argument, NULL, O_BOUNDS},
-        {"bound-factor", required_argument, NULL, O_BFACT},
-        {"band", required_argument, NULL, O_BAND},
-        {"exclude", required_argument, NULL, O_EXCL},
-        {"paper-bands", no_argument, NULL, O_PAPERB},
-        {"keep-harmonic-bands", no_argument, NULL, O_KEEPH},
-        {"phase-offset", required_argument, NULL, O_PHASE},
-        {"sim-decimate", required_argument, NULL, O_SIMDEC},
-        {"settle", required_argument, NULL, O_SETTLE},
-        {"integrator", required_argument, NULL, O_INTEG},
-        {"substeps", required_argument, NULL, O_SUBST},
-        {"inputs", required_argument, NULL, O_INPUTS},
-        {"output", required_argument, NULL, O_OUTPUT},
-        {"map", required_argument, NULL, O_MAP},
-        {"map-file", required_argument, NULL, O_MAPFILE},
-        {"fs", required_argument, NULL, O_FS},
-        {"no-spring-compensation", no_argument, NULL, O_NOCOMP},
-        {"fs-target", required_argument, NULL, O_FST},
-        {"window-start", required_argument, NULL, O_WS},
-        {"window-length", required_argument, NULL, O_WL},
-        {"f0", required_argument, NULL, O_F0},
-        {"band-halfwidth", required_argument, NULL, O_BHW},
-        {"nperseg", required_argument, NULL, O_NPERSEG},
-        {"noverlap", required_argument, NULL, O_NOVERLAP},
-        {"nfft", required_argument, NULL, O_NFFT},
-        {"method", required_argument, NULL, O_METHOD},
-        {"global", required_argument, NULL, O_GLOBAL},
-        {"global-evals", required_argument, NULL, O_GEVALS},
-        {"starts", required_argument, NULL, O_STARTS},
-        {"max-evals", required_argument, NULL, O_MAXEV},
-        {"max-time", required_argument, NULL, O_MAXT},
-        {"xtol", required_argument, NULL, O_XTOL},
-        {"ftol", required_argument, NULL, O_FTOL},
-        {"seed", required_argument, NULL, O_SEED},
-        {"threads", required_argument, NULL, O_THREADS},
-        {"params", required_argument, NULL, O_PARAMS},
-        {"set", required_argument, NULL, O_SET},
-        {"no-figures", no_argument, NULL, O_NOFIG},
-        {"no-render", no_argument, NULL, O_NORENDER},
-        {"help", no_argument, NULL, 'h'},
-        {NULL, 0, NULL, 0}};
-    mrs_fit_settings *s = mrs_malloc(sizeof *s);
-    if (!s) {
-        fprintf(stderr, "mrsusp fit: out of memory\n");
-        return CLI_EXIT_FAIL;
-    }
-    mrs_fit_settings_default(s);
-    mrs_output_options oo;
-    mrs_output_options_default(&oo);
-    mrs_io_options io;
-    mrs_io_options_default(&io);
-    cli_model_opts mo = {0};
-    const char *maps[64], *bounds[MRS_FIT_MAX_PARAMS * 2];
-    size_t nmaps = 0, nbounds = 0;
-    const char *mapfile = NULL, *outdir = NULL, *target_path = NULL, *fitp = NULL;
-    char inbuf[1024];
-    int rc = 0, paper_bands = 0;
-    int have_settle = 0, have_integ = 0, have_subst = 0;
-    double settle = 0, band[2], dv;
-    const mrs_integrator_type *integ = NULL;
-    unsigned substeps = 1;
-    long lv;
-    size_t nb;
     mrs_error err = {0};
-
-    optind = 0;
-    opterr = 0;
-    int c;
-    while (!rc && (c = getopt_long(argc, argv, ":o:h", opts, NULL)) != -1) {
-        switch (c) {
-        case 'o': outdir = optarg; break;
-        case 'h':
-            for (size_t k = 0; HELP[k]; k++)
-                fputs(HELP[k], stdout);
-            mrs_free(s);
-            return CLI_EXIT_OK;
-        case O_TARGET: target_path = optarg; break;
-        case O_FITP: fitp = optarg; break;
-        case O_BOUNDS:
-            if (nbounds >= sizeof bounds / sizeof bounds[0])
-                rc = cli_usage_error(cmd, "too many --bounds options");
-            else
-                bounds[nbounds++] = optarg;
-            break;
-        case O_BFACT: rc = cli_parse_double(cmd, "--bound-factor", optarg, 1.000001, 1e6, &s->bound_factor); break;
-        case O_BAND:
-            rc = cli_parse_double_list(cmd, "--band", optarg, 0.0, 1e6, band, 2, &nb);
-            if (!rc && (nb != 2 || !(band[1] > band[0])))
-                rc = cli_usage_error(cmd, "--band: needs LO,HI with LO < HI");
-            if (!rc) {
-                s->f_lo = band[0];
-                s->f_hi = band[1];
-            }
-            break;
-        case O_EXCL:
-            if (mrs_fit_add_band(s, optarg, &err))
-                rc = cli_usage_error(cmd, "--exclude: %s", err.msg);
-            break;
-        case O_PAPERB: paper_bands = 1; break;
-        case O_KEEPH: s->exclude_harmonics = 0; break;
-        case O_PHASE:
-            if (!strcmp(optarg, "auto")) {
-                s->phase_source = MRS_FIT_PHASE_AUTO;
-            } else {
-                rc = cli_parse_double(cmd, "--phase-offset", optarg, -1e6, 1e6, &s->phase_offset);
-                s->phase_source = MRS_FIT_PHASE_FIXED;
-            }
-            break;
-        case O_SIMDEC:
-            rc = cli_parse_long(cmd, "--sim-decimate", optarg, 1, 1000, &lv);
-            s->sim_decimate = (unsigned)lv;
-            break;
-        case O_SETTLE:
-            rc = cli_parse_double(cmd, "--settle", optarg, 1e-6, 1e4, &settle);
-            have_settle = 1;
-            break;
-        case O_INTEG:
-            rc = cli_parse_integrator(cmd, optarg, &integ);
-            have_integ = 1;
-            break;
-        case O_SUBST:
-            rc = cli_parse_substeps(cmd, optarg, &substeps);
-            have_subst = 1;
-            break;
-        case O_INPUTS:
-            snprintf(inbuf, sizeof inbuf, "%s", optarg);
-            rc = cli_split_names(cmd, inbuf, s->ident.inputs, MRS_IDENT_MAX_INPUTS, &s->ident.n_inputs);
-            break;
-        case O_OUTPUT: s->ident.output = optarg; break;
-        case O_MAP:
-            if (nmaps >= sizeof maps / sizeof maps[0])
-                rc = cli_usage_error(cmd, "too many --map options");
-            else
-                maps[nmaps++] = optarg;
-            break;
-        case O_MAPFILE: mapfile = optarg; break;
-        case O_FS: rc = cli_parse_double(cmd, "--fs", optarg, 1e-6, 1e9, &io.fs); break;
-        case O_NOCOMP: s->ident.spring_compensation = 0; break;
-        case O_FST: rc = cli_parse_double(cmd, "--fs-target", optarg, 1e-3, 1e9, &s->ident.fs_target); break;
-        case O_WS: rc = cli_parse_window_start(cmd, optarg, &s->ident); break;
-        case O_WL: rc = cli_parse_window_length(cmd, optarg, &s->ident); break;
-        case O_F0: rc = cli_parse_f0(cmd, optarg, &s->ident); break;
-        case O_BHW: rc = cli_parse_double(cmd, "--band-halfwidth", optarg, 0.0, 1e6, &s->ident.band_halfwidth); break;
-        case O_NPERSEG:
-            rc = cli_parse_long(cmd, "--nperseg", optarg, 2, 1L << 30, &lv);
-            s->ident.welch.nperseg = (size_t)lv;
-            break;
-        case O_NOVERLAP:
-            rc = cli_parse_long(cmd, "--noverlap", optarg, 0, 1L << 30, &lv);
-            s->ident.welch.noverlap = lv;
-            break;
-        case O_NFFT:
-            rc = cli_parse_long(cmd, "--nfft", optarg, 2, 1L << 30, &lv);
-            s->ident.welch.nfft = (size_t)lv;
-            break;
-        case O_METHOD:
-            if (mrs_fit_method_parse(optarg, &s->method, &err))
-                rc = cli_usage_error(cmd, "--method: %s", err.msg);
-            break;
-        case O_GLOBAL:
-            if (mrs_fit_global_parse(optarg, &s->global, &err))
-                rc = cli_usage_error(cmd, "--global: %s", err.msg);
-            break;
-        case O_GEVALS:
-            rc = cli_parse_long(cmd, "--global-evals", optarg, 1, 100000000L, &lv);
-            s->global_maxeval = (size_t)lv;
-            break;
-        case O_STARTS:
-            rc = cli_parse_long(cmd, "--starts", optarg, 1, 256, &lv);
-            s->starts = (size_t)lv;
-            break;
-        case O_MAXEV:
-            rc = cli_parse_long(cmd, "--max-evals", optarg, 1, 100000000L, &lv);
-            s->maxeval = (size_t)lv;
-            break;
-        case O_MAXT: rc = cli_parse_double(cmd, "--max-time", optarg, 0.0, 1e9, &s->maxtime); break;
-        case O_XTOL: rc = cli_parse_double(cmd, "--xtol", optarg, 1e-15, 10, &s->xtol); break;
-        case O_FTOL: rc = cli_parse_double(cmd, "--ftol", optarg, 0.0, 1, &s->ftol); break;
-        case O_SEED: rc = cli_parse_seed(cmd, optarg, &s->seed); break;
-        case O_THREADS:
-            rc = cli_parse_long(cmd, "--threads", optarg, 1, 1024, &lv);
-            s->threads = (int)lv;
-            break;
-        case O_PARAMS:
-        case O_SET: rc = cli_model_opts_add(cmd, &mo, optarg, c == O_PARAMS); break;
-        case O_NOFIG: oo.figures = 0; break;
-        case O_NORENDER: oo.render = 0; break;
-        default: rc = cli_option_error(cmd, c, argv); break; /* ':' or unknown */
-        }
-    }
-    (void)dv;
-    if (!rc && optind >= argc)
-        rc = cli_usage_error(cmd, "missing the recording file");
-    if (!rc && optind + 1 < argc)
-        rc = cli_usage_error(cmd, "unexpected argument '%s'", argv[optind + 1]);
-    if (!rc && !outdir)
-        rc = cli_usage_error(cmd, "missing -o DIR");
-    if (!rc && fitp && mrs_fit_set_params(s, fitp, &err))
-        rc = cli_usage_error(cmd, "--fit-params: %s", err.msg);
-    for (size_t k = 0; !rc && k < nbounds; k++)
-        if (mrs_fit_set_bounds(s, bounds[k], &err))
-            rc = cli_usage_error(cmd, "--bounds: %s", err.msg);
-    if (!rc && paper_bands && mrs_fit_add_paper_bands(s, &err))
-        rc = cli_usage_error(cmd, "--paper-bands: %s", err.msg);
-    if (rc) {
-        mrs_free(s);
-        return rc;
-    }
-    const char *path = argv[optind];
-
-    mrs_params p;
-    mrs_recording *rec = NULL;
-    mrs_fit_target *target = NULL;
+    x->s.progress.fn = cli_progress;
+    x->s.progress.user = (void *)"fit";
     mrs_fit_result *res = NULL;
-    char *cl = NULL;
-    mrs_status st = cli_model_params(&mo, &p, &err);
-    if (!st)
-        st = mrs_recording_read(path, &io, &rec, &err);
-    if (!st && (nmaps || mapfile)) {
-        mrs_channel_map *map = mrs_channel_map_create(&err);
-        if (!map)
-            st = err.code;
-        for (size_t k = 0; k < nmaps && !st; k++)
-            st = mrs_channel_map_parse(map, maps[k], &err);
-        if (!st && mapfile)
-            st = mrs_channel_map_load(map, mapfile, &err);
-        if (!st)
-            st = mrs_channel_map_apply(map, rec, &err);
-        mrs_channel_map_destroy(map);
+    mrs_status st = mrs_fit_run(in->rec, in->p, in->target, &x->s, &res, &err);
+    cli_progress_done();
+    if ((st != MRS_OK && st != MRS_EINTERRUPTED) || !res) {
+        mrs_fit_result_free(res);
+        return cli_output_fail(cmd, od, &err);
     }
-    if (!st)
-        st = mrs_sim_config_from_meta(&s->sim, rec, MRS_SIM_META_NUMERICS, &err);
-    if (!st) {
-        if (have_settle)
-            s->sim.settle_time = settle;
-        if (have_integ)
-            s->sim.integrator = integ;
-        if (have_subst)
-            s->sim.substeps = substeps;
-    }
-    if (!st && target_path)
-        st = mrs_fit_target_read(target_path, s, &target, &err);
-    /* Everything that can be refused is refused before DIR exists. */
-    if (!st)
-        st = mrs_fit_validate(rec, &p, target, s, &err);
-    if (!st)
-        st = cli_make_dir(outdir, &err);
-    if (!st) {
-        s->progress.fn = cli_progress;
-        s->progress.user = (void *)"fit";
-        st = mrs_fit_run(rec, &p, target, s, &res, &err);
-        cli_progress_done();
-    }
-    int code = CLI_EXIT_OK;
-    if ((st == MRS_OK || st == MRS_EINTERRUPTED) && res) {
-        mrs_error err2 = {0};
-        cl = cli_command_line(argc, argv);
-        oo.command = cl;
-        mrs_status st2 = mrs_fit_write_outputs(res, s, outdir, &oo, &err2);
-        if (!st2)
-            st2 = cli_write_run_info(outdir, argc, argv, &p, &err2);
-        if (st2) {
-            code = cli_fail(cmd, &err2);
-        } else if (st == MRS_EINTERRUPTED) {
-            mrs_error_prefix(&err, "best point so far written to %s/fitted.cfg; ", outdir);
-            code = cli_fail(cmd, &err);
-        } else {
-            if (res->failed_evaluations)
-                cli_warn(cmd, "%zu of %zu evaluations failed and were penalised (first: %s)",
-                         res->failed_evaluations, res->evaluations, res->failure_msg);
-            for (size_t i = 0; i < res->n_vars; i++)
-                if (res->vars[i].at_bound)
-                    cli_warn(cmd, "'%s' ended at its %s bound (factor %.4g of the start): widen "
-                             "--bounds or --bound-factor",
-                             res->vars[i].key, res->vars[i].at_bound < 0 ? "lower" : "upper",
-                             res->vars[i].factor);
-        }
-    } else if (st) {
-        code = cli_fail(cmd, &err);
+    /* A stopped fit still writes its best point; a later interrupt stops that. */
+    const unsigned seen = st == MRS_EINTERRUPTED ? cli_interrupt_count() : 0;
+    char *cl = cli_command_line(argc, argv);
+    mrs_output_options oo = cli_output_writer_options(&x->out, cl);
+    mrs_error err2 = {0};
+    int rc;
+    if (mrs_fit_write_outputs(res, &x->s, mrs_output_dir_path(od), &oo, &err2))
+        rc = cli_output_fail(cmd, od, &err2);
+    else
+        rc = cli_output_close(cmd, &x->out, od, argc, argv, in->p, seen);
+    if (!rc && st == MRS_EINTERRUPTED) {
+        mrs_error_prefix(&err, "best point so far written to %s/fitted.cfg; ", x->out.dir);
+        rc = cli_fail(cmd, &err);
+    } else if (!rc) {
+        warn_result(res);
     }
     mrs_free(cl);
     mrs_fit_result_free(res);
+    return rc;
+}
+
+static int run(fit_ctx *x, const cli_parsed *P, int argc, char **argv)
+{
+    const char *cmd = "fit";
+    mrs_error err = {0};
+    mrs_params p;
+    mrs_recording *rec = NULL;
+    mrs_fit_target *target = NULL;
+    int rc = 0;
+    if (cli_model_params(&x->mo, &p, &err) || cli_recording_read(&x->rec, P->operands[0], &rec, &err))
+        rc = cli_fail(cmd, &err);
+    /* The recording's numerics are the defaults the options override. */
+    mrs_sim_config meta = x->s.sim;
+    if (!rc && (mrs_sim_config_from_meta(&meta, rec, MRS_SIM_META_NUMERICS, &err) ||
+                cli_rebuild(P, x, &meta, CLI_NONE, &err)))
+        rc = cli_fail(cmd, &err);
+    if (!rc && x->target && mrs_fit_target_read(x->target, &x->s, &target, &err))
+        rc = cli_fail(cmd, &err);
+    fit_inputs in = {rec, &p, target};
+    /* Everything that can be refused is refused before DIR is started. */
+    if (!rc && check(x, &in, &err))
+        rc = cli_settings_error(P, &meta, check, &in, &err);
+    mrs_output_dir *od = NULL;
+    if (!rc)
+        rc = cli_output_open(cmd, &x->out, &od);
+    if (!rc)
+        rc = fit_and_write(x, &in, od, argc, argv);
     mrs_fit_target_free(target);
     mrs_recording_destroy(rec);
-    mrs_free(s);
-    return code;
+    return rc;
+}
+
+int mrs_cmd_fit(int argc, char **argv)
+{
+    fit_ctx *x = mrs_calloc(1, sizeof *x);
+    if (!x) {
+        fprintf(stderr, "mrsusp fit: out of memory\n");
+        return CLI_EXIT_FAIL;
+    }
+    cli_parsed P;
+    int rc = cli_parse(&CLI_FIT, argc, argv, x, &P);
+    if (!rc)
+        rc = run(x, &P, argc, argv);
+    cli_parsed_free(&P);
+    mrs_free(x);
+    return rc == CLI_SHOWN_HELP ? CLI_EXIT_OK : rc;
 }
