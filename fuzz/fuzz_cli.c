@@ -4,9 +4,9 @@
  * name picks one by its first byte). The harness appends `-o` with a path
  * under /dev/null, which no command can create: parsing, validation, the
  * parameter files and recordings named by the input all run, but no command
- * reaches its long computation or writes a result (simulate, fit, load-study,
- * reproduce and damper check the output path before computing; identify and
- * params fail when they write). damper takes its subcommand as the next
+ * reaches its long computation or writes a result (simulate, identify, fit,
+ * load-study, reproduce and damper check the output path before computing;
+ * params fails when it writes). damper takes its subcommand as the next
  * argument (loops, modulation, benchmark, fit).
  * Arguments naming /dev or /proc are skipped (a device is not a parser test),
  * and so are inputs that could take the output path out of the harness's

@@ -87,20 +87,6 @@ int cli_option_error(const char *cmd, int c, char **argv)
     return cli_usage_error(cmd, "unknown option '%s'", argv[optind - 1]);
 }
 
-/* strtok never yields an empty name: "a,,b" is a and b. */
-int cli_split_names(const char *cmd, char *buf, const char **names, size_t max, size_t *n)
-{
-    *n = 0;
-    for (char *tok = strtok(buf, ","); tok; tok = strtok(NULL, ",")) {
-        if (*n >= max)
-            return cli_usage_error(cmd, "--inputs: at most %zu inputs", max);
-        names[(*n)++] = tok;
-    }
-    if (*n == 0)
-        return cli_usage_error(cmd, "--inputs: needs at least one channel");
-    return 0;
-}
-
 int cli_parse_protocol(const char *cmd, const char *arg, mrs_protocol *out)
 {
     mrs_error err = {0};

@@ -30,7 +30,11 @@ void cli_warn(const char *cmd, const char *fmt, ...)
 #endif
     ;
 
-/* Strict number parsing of an option value: the whole string must be a finite
+/* The hand-written option parsing below (cli_parse_*, cli_option_error,
+ * cli_model_opts_add) serves the commands not yet on the option tables of
+ * options.h (damper, reproduce); the tables' groups replace it.
+ *
+ * Strict number parsing of an option value: the whole string must be a finite
  * number inside [lo, hi]; otherwise a usage error naming the option is
  * printed and CLI_EXIT_USAGE returned (0 on success). */
 int cli_parse_double(const char *cmd, const char *opt, const char *s, double lo, double hi,
@@ -44,9 +48,6 @@ int cli_parse_double_list(const char *cmd, const char *opt, const char *s, doubl
  * without its value) or anything else (an unknown option). Call it right
  * away: the option is argv[optind - 1]. Returns CLI_EXIT_USAGE. */
 int cli_option_error(const char *cmd, int c, char **argv);
-/* Split the comma-separated channel names of --inputs in place (buf is
- * modified, names point into it); at least one, at most max. */
-int cli_split_names(const char *cmd, char *buf, const char **names, size_t max, size_t *n);
 
 /* The simulation options simulate, fit and load-study share: --protocol NAME,
  * --config 1..4 (the paper's currents into @p cfg), --seed 0..2^31-1,

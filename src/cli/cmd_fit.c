@@ -73,20 +73,14 @@ static mrs_status call_phase(const cli_opt *o, const char *arg, void *base, mrs_
     return st;
 }
 
-static mrs_status call_method(const cli_opt *o, const char *arg, void *base, mrs_error *err)
+/* --method (ival 0) and --global (ival 1), by the library's names. */
+static mrs_status call_optimiser(const cli_opt *o, const char *arg, void *base, mrs_error *err)
 {
+    mrs_fit_settings *s = &((fit_ctx *)base)->s;
     mrs_error e;
     mrs_error_clear(&e);
-    if (mrs_fit_method_parse(arg, &((fit_ctx *)base)->s.method, &e))
-        return cli_refused(o, &e, err);
-    return MRS_OK;
-}
-
-static mrs_status call_global(const cli_opt *o, const char *arg, void *base, mrs_error *err)
-{
-    mrs_error e;
-    mrs_error_clear(&e);
-    if (mrs_fit_global_parse(arg, &((fit_ctx *)base)->s.global, &e))
+    if (o->ival ? mrs_fit_global_parse(arg, &s->global, &e)
+                : mrs_fit_method_parse(arg, &s->method, &e))
         return cli_refused(o, &e, err);
     return MRS_OK;
 }
@@ -135,10 +129,10 @@ static const cli_opt DRIVE_ROWS[] = {
 /* Seeds are recorded and read back as 31-bit numbers; 0 threads stands for
  * the OpenMP default. */
 static const cli_opt OPTIMISER_ROWS[] = {
-    {.kind = CLI_CALL, .name = "method", .arg = "M", .call = call_method,
+    {.kind = CLI_CALL, .name = "method", .arg = "M", .call = call_optimiser, .ival = 0,
      .help = "bobyqa (default), sbplx, neldermead, cobyla (derivative-free, sequential), "
              "lbfgs, mma (finite-difference gradient, its n+1 evaluations in parallel)"},
-    {.kind = CLI_CALL, .name = "global", .arg = "G", .call = call_global,
+    {.kind = CLI_CALL, .name = "global", .arg = "G", .call = call_optimiser, .ival = 1,
      .help = "none (default), crs2, isres, direct: a global stage first"},
     {.kind = CLI_SIZE, .name = "global-evals", .offset = CTX(s.global_maxeval), .arg = "N",
      .help = "evaluations of the global stage (default 200)"},
@@ -281,7 +275,8 @@ static int run(fit_ctx *x, const cli_parsed *P, int argc, char **argv)
     mrs_recording *rec = NULL;
     mrs_fit_target *target = NULL;
     int rc = 0;
-    if (cli_model_params(&x->mo, &p, &err) || cli_recording_read(&x->rec, P->operands[0], &rec, &err))
+    if (cli_model_params(&x->mo, &p, &err) ||
+        cli_recording_read(&x->rec, P->operands[0], &rec, &err))
         rc = cli_fail(cmd, &err);
     /* The recording's numerics are the defaults the options override. */
     mrs_sim_config meta = x->s.sim;

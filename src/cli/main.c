@@ -46,9 +46,11 @@ static void usage(FILE *f)
             "  --params FILE     load a parameter file (libconfig syntax; see 'mrsusp params')\n"
             "  --set KEY=VALUE   override one parameter (repeatable; applied in order)\n"
             "  --seed N          seed of every random signal\n"
-            "  -o PATH           output file or folder\n\n"
+            "  -o PATH           output file or folder\n"
+            "  --force           replace a folder holding the results of an earlier run\n\n"
             "Exit status: 0 success, 1 failure (message on stderr), 2 usage error,\n"
-            "130 interrupted. Results are written atomically: an interrupted run leaves none.\n");
+            "130 interrupted. Results are written atomically: an interrupted run leaves none.\n"
+            "Figures are drawn last; a missing or failing gnuplot is one warning (exit 0).\n");
 }
 
 int main(int argc, char **argv)

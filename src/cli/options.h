@@ -72,7 +72,8 @@ struct cli_opt {
     double lo, hi;         /* the range of check */
     const cli_word *words; /* ends with word NULL */
     size_t max;            /* LIST, NAMES, REPEAT: capacity */
-    int ival;              /* FLAG: the value stored; MODEL: 1 = a file */
+    int ival;              /* FLAG: the value stored; MODEL: 1 = a file; CALL: the
+                              parser's own (which of its options) */
     int required;          /* the command needs it ("missing -o DIR") */
     cli_call_fn call;      /* CLI_CALL */
 };
