@@ -60,6 +60,7 @@ fit_fails 1 "i_fr" "$T/b2" fit "$T/nocur.csv" -o "$T/b2"
 fit_fails 2 "unknown parameter 'nope'" "$T/b3" fit "$T/alt.mat" --fit-params c_us,nope -o "$T/b3"
 fit_fails 2 "--bounds c_us=400:900: bounds 400:900 of 'c_us'" "$T/b4" \
     fit "$T/alt.mat" --fit-params c_us --bounds c_us=400:900 -o "$T/b4"
+check "bounds refusal gives the reason" grep -q "exclude its start value 300" "$T/err"
 fit_fails 2 "not among the fitted" "$T/b5" \
     fit "$T/alt.mat" --fit-params c_us --bounds k_t_fr=1:2 -o "$T/b5"
 fit_fails 2 "missing -o" "$T/b6" fit "$T/alt.mat"
@@ -67,7 +68,7 @@ fit_fails 1 "cannot open" "$T/b7" fit "$T/none.mat" -o "$T/b7"
 fit_fails 2 "--bound-factor 0.5: " "$T/b8" fit "$T/alt.mat" --bound-factor 0.5 -o "$T/b8"
 fit_fails 2 "--xtol 0: " "$T/b9" fit "$T/alt.mat" --xtol 0 -o "$T/b9"
 fit_fails 2 "unknown option '--fit-param'" "$T/b10" fit "$T/alt.mat" --fit-param c_us -o "$T/b10"
-# the recording's numerics are the defaults, the command line overrides them
+# the simulator options of fit are checked by the library too
 fit_fails 2 "--substeps 0: " "$T/b11" fit "$T/alt.mat" --substeps 0 -o "$T/b11"
 no_tmp "no temporary folders after refused fits" "$T"
 
