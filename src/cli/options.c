@@ -155,11 +155,11 @@ static mrs_status check_range(const cli_opt *o, const char *label, double x, dou
     if (x >= lo && x <= hi)
         return MRS_OK;
     if (isfinite(lo) && isfinite(hi) && (o->check & (CLI_MIN | CLI_MAX)) == (CLI_MIN | CLI_MAX))
-        return mrs_error_set(err, MRS_EINVAL, "%s: %.17g is outside [%.17g, %.17g]", label, x,
+        return mrs_error_set(err, MRS_EINVAL, "%s: %.15g is outside [%.15g, %.15g]", label, x,
                              lo, hi);
     if (x < lo)
-        return mrs_error_set(err, MRS_EINVAL, "%s: %.17g must be >= %.17g", label, x, lo);
-    return mrs_error_set(err, MRS_EINVAL, "%s: %.17g is too large (at most %.17g)", label, x, hi);
+        return mrs_error_set(err, MRS_EINVAL, "%s: %.15g must be >= %.15g", label, x, lo);
+    return mrs_error_set(err, MRS_EINVAL, "%s: %.15g is too large (at most %.15g)", label, x, hi);
 }
 
 static const cli_word *find_word(const cli_word *w, const char *s)
