@@ -1,6 +1,7 @@
-/* Tests of the MR damper study (issue 4): loops (Fig. 4), the Noël–Schoukens
- * benchmark, fitting, modulation (Fig. 8), bad input. Run from the project
- * root (the benchmark and Dyke data are read from ../shared/data). */
+/* Tests of the MR damper module (issue 4): loops (Fig. 4), the Noël–Schoukens
+ * benchmark, fitting, modulation (Fig. 8), bad input, and the writers of the
+ * damper commands' files and figures (issue 9). Run from the project root
+ * (the benchmark and Dyke data are read from ../shared/data). */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -13,7 +14,10 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
+
+#include <cjson/cJSON.h>
 
 #include "mrsusp/alloc.h"
 #include "mrsusp/damper.h"
@@ -731,31 +735,45 @@ static void test_modulation(void **state)
 typedef mrs_status (*alloc_case_fn)(void *ctx);
 
 /* Run fn with the N-th allocation failing, N = 0, 1, ... until it succeeds:
- * every failure must be MRS_ENOMEM and leave no block behind. Returns the
- * number of allocations of the successful run. */
-static long fail_each_allocation(const char *what, alloc_case_fn fn, void *ctx)
+ * every failure must be MRS_ENOMEM and leave no block behind. With
+ * @p tolerated, a failure the callee may survive (io's atomic commit skips
+ * the folder fsync when it cannot allocate the folder's name) may also end
+ * in MRS_OK; the loop then goes on until a run sees no injected failure.
+ * Returns the number of allocations of the successful run. */
+static long fail_each_allocation_at(const char *what, alloc_case_fn fn, void *ctx, int tolerated)
 {
-    long n, calls = 0;
+    long n, calls = 0, survived = 0;
     for (n = 0; n < 100000; n++) {
         /* fail exactly allocation n; the live-block count shows a leak even without ASan */
         fail_alloc_begin(n, FAIL_ONCE);
         const mrs_status st = fn(ctx); /* frees its results before returning */
         const long live = fail_alloc_live();
         calls = fail_alloc_calls();
-        fail_alloc_end();
+        const int injected = fail_alloc_end();
         if (live != 0)
             print_message("%s: %ld block(s) leaked with allocation %ld failing\n", what, live, n);
         assert_int_equal(live, 0);
+        if (st == MRS_OK && tolerated && injected) {
+            survived++;
+            continue;
+        }
         if (st == MRS_OK)
             break;
         if (st != MRS_ENOMEM)
             print_message("%s: allocation %ld failing gave status %d\n", what, n, (int)st);
         assert_int_equal(st, MRS_ENOMEM);
     }
-    print_message("%s: succeeded with allocation %ld failing (%ld allocations)\n", what, n,
-                  calls);
+    print_message("%s: succeeded with allocation %ld failing (%ld allocations, %ld failures "
+                  "survived)\n",
+                  what, n, calls, survived);
     assert_true(calls > 0 && n == calls); /* the successful run allocated only n times */
+    assert_true(survived < n / 2);        /* most failures are reported, not survived */
     return n;
+}
+
+static long fail_each_allocation(const char *what, alloc_case_fn fn, void *ctx)
+{
+    return fail_each_allocation_at(what, fn, ctx, 0);
 }
 
 static mrs_status alloc_loop(void *ctx)
@@ -857,6 +875,678 @@ static void test_allocation_failures(void **state)
     fail_each_allocation("direct fit", alloc_fit, &dc);
 }
 
+/* ------------------------------------------------- files and figures */
+
+/* |a − b| <= tol in double precision (cmocka's float version rounds). */
+#define assert_near(a, b, tol) assert_true(fabs((double)(a) - (double)(b)) <= (double)(tol))
+
+static void make_tmpdir(char *buf, size_t cap)
+{
+    snprintf(buf, cap, "/tmp/mrs_test_damper_XXXXXX");
+    assert_non_null(mkdtemp(buf));
+}
+
+static void rm_rf(const char *dir)
+{
+    char cmd[512];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    assert_int_equal(system(cmd), 0);
+}
+
+/* Size of DIR/name, or -1 when it does not exist. */
+static long file_size(const char *dir, const char *name)
+{
+    char p[512];
+    snprintf(p, sizeof p, "%s/%s", dir, name);
+    struct stat st;
+    return stat(p, &st) == 0 ? (long)st.st_size : -1;
+}
+
+static cJSON *read_json(const char *dir, const char *name)
+{
+    char p[512];
+    snprintf(p, sizeof p, "%s/%s", dir, name);
+    FILE *f = fopen(p, "rb");
+    assert_non_null(f);
+    static char buf[1 << 20];
+    const size_t n = fread(buf, 1, sizeof buf - 1, f);
+    fclose(f);
+    buf[n] = '\0';
+    cJSON *root = cJSON_Parse(buf);
+    assert_non_null(root);
+    return root;
+}
+
+/* DIR/name read back; @p fs for files that state no sample rate (figure data). */
+static mrs_recording *read_csv(const char *dir, const char *name, double fs)
+{
+    char p[512];
+    snprintf(p, sizeof p, "%s/%s", dir, name);
+    mrs_recording *rec = NULL;
+    mrs_error e;
+    mrs_io_options io;
+    mrs_io_options_default(&io);
+    io.fs = fs;
+    const mrs_status st = mrs_csv_read(p, &io, &rec, &e);
+    if (st != MRS_OK)
+        print_message("%s\n", e.msg);
+    assert_int_equal(st, MRS_OK);
+    return rec;
+}
+
+static double json_num(const cJSON *o, const char *key)
+{
+    const cJSON *x = cJSON_GetObjectItem(o, key);
+    assert_non_null(x);
+    assert_true(cJSON_IsNumber(x));
+    return x->valuedouble;
+}
+
+/* Three loops: two at 6 Hz / 5 mm (panel a), one at 20 Hz / 2 mm (panel b). */
+static void three_loops(const mrs_params *p, mrs_damper_loop l[3], size_t n)
+{
+    static const mrs_damper_sine_case c[3] = {{6.0, 0.005, 0.0}, {6.0, 0.005, 1.4},
+                                              {20.0, 0.002, 1.4}};
+    for (int k = 0; k < 3; k++)
+        assert_int_equal(mrs_damper_sine_loop(p, &c[k], n, &l[k], NULL), MRS_OK);
+}
+
+static void no_render(mrs_output_options *o)
+{
+    mrs_output_options_default(o);
+    o->render = 0; /* the figure data and scripts, without gnuplot's time */
+}
+
+static void test_write_loops(void **state)
+{
+    (void)state;
+    mrs_params p;
+    mrs_params_default(&p);
+    mrs_damper_loop l[3];
+    three_loops(&p, l, 64);
+    char dir[64];
+    make_tmpdir(dir, sizeof dir);
+    mrs_output_options o;
+    no_render(&o);
+    mrs_error e;
+    assert_int_equal(mrs_damper_write_loops(l, 3, dir, &o, &e), MRS_OK);
+    /* loops.csv: phase, then x, v, F, p per loop, the loop's own samples. */
+    mrs_recording *rec = read_csv(dir, "loops.csv", 0.0);
+    assert_int_equal(mrs_recording_channel_count(rec), 1 + 3 * 4);
+    assert_int_equal(mrs_recording_length(rec), 64);
+    const double *F3 = mrs_recording_get(rec, "F_3"), *ph = mrs_recording_get(rec, "phase");
+    assert_non_null(F3);
+    for (size_t k = 0; k < 64; k++) {
+        assert_near(F3[k], l[2].F[k], 1e-12 * fabs(l[2].F[k]) + 1e-300);
+        assert_near(ph[k], (double)k / 64.0, 1e-15);
+    }
+    mrs_recording_destroy(rec);
+    /* summary.json: the numbers of each loop. */
+    cJSON *root = read_json(dir, "summary.json");
+    cJSON *cases = cJSON_GetObjectItem(root, "cases");
+    assert_int_equal(cJSON_GetArraySize(cases), 3);
+    cJSON *c2 = cJSON_GetArrayItem(cases, 1);
+    assert_near(json_num(c2, "current_a"), 1.4, 0.0);
+    assert_near(json_num(c2, "peak_force_n"), l[1].peak_force_n, 0.0);
+    assert_near(json_num(c2, "loop_width_mps"), l[1].width_velocity, 0.0);
+    assert_near(json_num(c2, "peak_velocity_mps"), 0.005 * 2 * TPI * 6.0, 1e-15);
+    assert_int_equal((int)json_num(c2, "periods_to_steady_state"), l[1].periods);
+    cJSON_Delete(root);
+    /* Both figures' data and scripts ran (no images without rendering). */
+    static const char *const figs[] = {"loops_fv.csv", "loops_fv.gp", "loops_fx.csv",
+                                       "loops_fx.gp"};
+    for (size_t i = 0; i < 4; i++)
+        assert_true(file_size(dir, figs[i]) > 0);
+    assert_int_equal(file_size(dir, "loops_fv.png"), -1);
+    /* Panel a holds the two 6 Hz loops, each closed (65 points), panel b the other. */
+    rec = read_csv(dir, "loops_fv.csv", 1.0);
+    assert_int_equal(mrs_recording_channel_count(rec), 6);
+    assert_int_equal(mrs_recording_length(rec), 65);
+    assert_non_null(mrs_recording_get(rec, "p1:1.4 A:x"));
+    assert_non_null(mrs_recording_get(rec, "p2:20 Hz, 2 mm:y"));
+    mrs_recording_destroy(rec);
+    /* No figures: only the data. */
+    rm_rf(dir);
+    make_tmpdir(dir, sizeof dir);
+    o.figures = 0;
+    assert_int_equal(mrs_damper_write_loops(l, 3, dir, &o, NULL), MRS_OK);
+    assert_true(file_size(dir, "loops.csv") > 0);
+    assert_int_equal(file_size(dir, "loops_fv.gp"), -1);
+    /* The figure alone under another name (as reproduce's Fig. 4). */
+    assert_int_equal(mrs_damper_plot_loops(l, 3, MRS_DAMPER_LOOP_VELOCITY, dir, "fig04_loops",
+                                           &o, &e),
+                     MRS_OK);
+    assert_true(file_size(dir, "fig04_loops.gp") > 0);
+    rm_rf(dir);
+    for (int k = 0; k < 3; k++)
+        mrs_damper_loop_free(&l[k]);
+}
+
+static void test_write_loops_bad_input(void **state)
+{
+    (void)state;
+    mrs_params p;
+    mrs_params_default(&p);
+    mrs_damper_loop l[3];
+    three_loops(&p, l, 32);
+    mrs_error e;
+    assert_int_equal(mrs_damper_write_loops(NULL, 3, "/tmp", NULL, &e), MRS_EINVAL);
+    assert_int_equal(mrs_damper_write_loops(l, 0, "/tmp", NULL, &e), MRS_EINVAL);
+    assert_int_equal(mrs_damper_write_loops(l, 3, NULL, NULL, &e), MRS_EINVAL);
+    assert_int_equal(mrs_damper_plot_loops(l, 3, MRS_DAMPER_LOOP_VELOCITY, "/tmp", NULL, NULL,
+                                           &e),
+                     MRS_EINVAL);
+    assert_int_equal(mrs_damper_plot_loops(NULL, 1, MRS_DAMPER_LOOP_VELOCITY, "/tmp", "x", NULL,
+                                           NULL),
+                     MRS_EINVAL);
+    /* loops.csv needs one length; an empty loop is named. */
+    mrs_damper_loop other;
+    mrs_damper_sine_case c = {6.0, 0.005, 0.5};
+    assert_int_equal(mrs_damper_sine_loop(&p, &c, 40, &other, NULL), MRS_OK);
+    mrs_damper_loop two[2] = {l[0], other};
+    assert_int_equal(mrs_damper_write_loops(two, 2, "/tmp", NULL, &e), MRS_EINVAL);
+    assert_non_null(strstr(e.msg, "loop 2 has 40 samples"));
+    mrs_damper_loop empty;
+    memset(&empty, 0, sizeof empty);
+    two[1] = empty;
+    assert_int_equal(mrs_damper_write_loops(two, 2, "/tmp", NULL, &e), MRS_EINVAL);
+    assert_non_null(strstr(e.msg, "loop 2 has no samples"));
+    /* A folder that does not exist: the error names the file. */
+    assert_int_not_equal(mrs_damper_write_loops(l, 3, "/nonexistent-mrs/x", NULL, &e), MRS_OK);
+    assert_non_null(strstr(e.msg, "/nonexistent-mrs/x/loops.csv"));
+    mrs_damper_loop_free(&other);
+    for (int k = 0; k < 3; k++)
+        mrs_damper_loop_free(&l[k]);
+}
+
+static void small_modulation(const mrs_params *p, mrs_damper_mod_result *r)
+{
+    mrs_damper_mod_options o;
+    mrs_damper_mod_options_default(&o);
+    o.fs = 400.0;
+    o.duration_s = 4.0;
+    o.welch_segment_s = 1.0;
+    const double bw[2] = {5.0, 11.0};
+    assert_int_equal(mrs_damper_modulation(p, &o, bw, 2, r, NULL), MRS_OK);
+}
+
+static void test_write_modulation(void **state)
+{
+    (void)state;
+    mrs_params p;
+    mrs_params_default(&p);
+    mrs_damper_mod_result r;
+    small_modulation(&p, &r);
+    assert_near(r.options.fs, 400.0, 0.0); /* the result keeps its options */
+    char dir[64];
+    make_tmpdir(dir, sizeof dir);
+    mrs_output_options o;
+    no_render(&o);
+    mrs_error e;
+    assert_int_equal(mrs_damper_write_modulation(&r, dir, &o, &e), MRS_OK);
+    mrs_recording *rec = read_csv(dir, "psd.csv", 0.0);
+    assert_int_equal(mrs_recording_channel_count(rec), 1 + 2 * 3);
+    assert_int_equal(mrs_recording_length(rec), r.nfreq);
+    const double *S = mrs_recording_get(rec, "S_F_11Hz");
+    assert_non_null(S);
+    assert_non_null(mrs_recording_get(rec, "S_i_const"));
+    for (size_t k = 0; k < r.nfreq; k++)
+        assert_near(S[k], r.cases[2].psd_force[k], 1e-12 * r.cases[2].psd_force[k]);
+    mrs_recording_destroy(rec);
+    cJSON *root = read_json(dir, "summary.json");
+    assert_near(json_num(cJSON_GetObjectItem(root, "options"), "fs_hz"), 400.0, 0.0);
+    cJSON *cases = cJSON_GetObjectItem(root, "cases");
+    assert_int_equal(cJSON_GetArraySize(cases), 3);
+    cJSON *c1 = cJSON_GetArrayItem(cases, 1);
+    assert_near(json_num(c1, "bandwidth_hz"), 5.0, 0.0);
+    assert_near(json_num(c1, "force_rms_n"), r.cases[1].force_rms, 0.0);
+    assert_true(cJSON_IsNull(cJSON_GetObjectItem(cJSON_GetArrayItem(cases, 0), "bandwidth_hz")));
+    cJSON_Delete(root);
+    assert_true(file_size(dir, "modulation.gp") > 0);
+    /* The figure: current and force PSDs of every case. */
+    rec = read_csv(dir, "modulation.csv", 1.0);
+    assert_int_equal(mrs_recording_channel_count(rec), 2 * (3 + 3));
+    assert_non_null(mrs_recording_get(rec, "p1:constant 0.36 A:y"));
+    assert_non_null(mrs_recording_get(rec, "p2:bandwidth 11 Hz:y"));
+    mrs_recording_destroy(rec);
+    rm_rf(dir);
+    /* NULL and empty input. */
+    assert_int_equal(mrs_damper_write_modulation(NULL, "/tmp", NULL, &e), MRS_EINVAL);
+    assert_int_equal(mrs_damper_write_modulation(&r, NULL, NULL, &e), MRS_EINVAL);
+    assert_int_equal(mrs_damper_plot_modulation(&r, "/tmp", NULL, NULL, &e), MRS_EINVAL);
+    mrs_damper_mod_result empty;
+    memset(&empty, 0, sizeof empty);
+    assert_int_equal(mrs_damper_write_modulation(&empty, "/tmp", NULL, &e), MRS_EINVAL);
+    assert_non_null(strstr(e.msg, "empty modulation result"));
+    mrs_damper_mod_result_free(&r);
+}
+
+/* A made-up benchmark record: y_ref a sine, y off by a known error. */
+static void fake_bench(mrs_bw_benchmark_result *b, size_t n, double *u, double *yr, double *y)
+{
+    memset(b, 0, sizeof *b);
+    for (size_t k = 0; k < n; k++) {
+        u[k] = sin(0.1 * (double)k);
+        yr[k] = 1e-3 * sin(0.1 * (double)k);
+        y[k] = yr[k] + 1e-6 * cos(0.3 * (double)k);
+    }
+    b->n = n;
+    b->fs = MRS_BW_BENCHMARK_FS;
+    b->u = u;
+    b->y_ref = yr;
+    b->y = y;
+    mrs_damper_error_db(n, y, yr, &b->err_rms, &b->err_db);
+    b->out_rms = 1e-3 / sqrt(2.0);
+    b->periods = 3;
+    b->interp = MRS_INTERP_LINEAR;
+}
+
+static void test_write_benchmark(void **state)
+{
+    (void)state;
+    enum { N = 300 };
+    double u[N], yr[N], y[N];
+    mrs_bw_benchmark_result ms, sw;
+    fake_bench(&ms, N, u, yr, y);
+    fake_bench(&sw, N / 2, u, yr, y);
+    char dir[64];
+    make_tmpdir(dir, sizeof dir);
+    mrs_output_options o;
+    no_render(&o);
+    mrs_error e;
+    assert_int_equal(mrs_damper_write_benchmark(&ms, &sw, dir, &o, &e), MRS_OK);
+    mrs_recording *rec = read_csv(dir, "sweep.csv", 0.0);
+    assert_int_equal(mrs_recording_length(rec), N / 2);
+    const double *err = mrs_recording_get(rec, "error");
+    for (size_t k = 0; k < N / 2; k++)
+        assert_near(err[k], y[k] - yr[k], 1e-18);
+    mrs_recording_destroy(rec);
+    cJSON *root = read_json(dir, "summary.json");
+    assert_near(json_num(root, "multisine_error_db"), ms.err_db, 0.0);
+    assert_near(json_num(root, "sweep_samples"), N / 2, 0.0);
+    assert_string_equal(cJSON_GetObjectItem(root, "interpolation")->valuestring, "linear");
+    /* -63 dB < -60, and the sweep's -63 dB < -45: the targets are met. */
+    assert_true(cJSON_IsTrue(cJSON_GetObjectItem(root, "targets_met")));
+    cJSON_Delete(root);
+    assert_true(file_size(dir, "benchmark.gp") > 0 && file_size(dir, "benchmark.csv") > 0);
+    rm_rf(dir);
+    assert_int_equal(mrs_damper_write_benchmark(NULL, &sw, "/tmp", NULL, &e), MRS_EINVAL);
+    assert_non_null(strstr(e.msg, "multisine"));
+    mrs_bw_benchmark_result empty;
+    memset(&empty, 0, sizeof empty);
+    assert_int_equal(mrs_damper_write_benchmark(&ms, &empty, "/tmp", NULL, &e), MRS_EINVAL);
+    assert_non_null(strstr(e.msg, "sweep"));
+    assert_int_equal(mrs_damper_write_benchmark(&ms, &sw, NULL, NULL, &e), MRS_EINVAL);
+}
+
+/* Tiny noise-free records made by the simulator: 4 current levels of one
+ * 10 Hz / 3 mm test, two periods at 2 kHz; warm-up 100 samples, fitted to
+ * 300, the last 100 held out. */
+enum { TNP = 200, TN = 2 * TNP, TNL = 4 };
+
+static void tiny_records(const mrs_params *p, mrs_damper_record rec[TNL])
+{
+    static const double lev[TNL] = {0.0, 0.5, 0.9, 1.4};
+    memset(rec, 0, TNL * sizeof *rec);
+    for (int L = 0; L < TNL; L++) {
+        mrs_damper_data *d = &rec[L].d;
+        d->n = TN;
+        d->fs = 2000.0;
+        d->force_sign = 1.0;
+        d->v = mrs_malloc(TN * sizeof(double));
+        d->u = mrs_malloc(TN * sizeof(double));
+        d->F = mrs_malloc(TN * sizeof(double));
+        for (size_t k = 0; k < TN; k++) {
+            d->v[k] = 0.003 * 2 * TPI * 10.0 * cos(2 * TPI * 10.0 * (double)k / 2000.0);
+            d->u[k] = lev[L];
+        }
+        assert_int_equal(mrs_damper_simulate(p, TN, 2000.0, d->v, d->u, 0.0, d->F, NULL, NULL,
+                                             NULL),
+                         MRS_OK);
+        snprintf(rec[L].name, sizeof rec[L].name, "tiny %d", L + 1);
+        rec[L].warmup = 100;
+        rec[L].ntrain = 300;
+    }
+}
+
+typedef struct tiny_fit {
+    mrs_params p;
+    mrs_damper_record rec[TNL];
+    mrs_damper_fit_result res;
+    double vc[MRS_DAMPER_VC_NCOEF];
+} tiny_fit;
+
+static void tiny_fit_run(tiny_fit *t)
+{
+    mrs_params_default(&t->p);
+    tiny_records(&t->p, t->rec);
+    mrs_damper_test tests[TNL];
+    for (int L = 0; L < TNL; L++)
+        tests[L] = mrs_damper_record_fitted(&t->rec[L]);
+    assert_int_equal(tests[0].n, 300);
+    assert_int_equal(tests[0].eval_from, 100);
+    assert_int_equal(mrs_damper_fit_choose_method(tests, TNL, 1e-6), MRS_DAMPER_FIT_LEVELS);
+    mrs_error e;
+    assert_int_equal(mrs_damper_fit(tests, TNL, &t->p, NULL, &t->res, &e), MRS_OK);
+    assert_int_equal(t->res.method, MRS_DAMPER_FIT_LEVELS);
+    assert_int_equal(mrs_damper_fit_viscous_coulomb(tests, TNL, NULL, t->vc, &e), MRS_OK);
+}
+
+static void tiny_fit_free(tiny_fit *t)
+{
+    mrs_damper_fit_result_free(&t->res);
+    for (int L = 0; L < TNL; L++)
+        mrs_damper_data_free(&t->rec[L].d);
+}
+
+static void test_write_fit(void **state)
+{
+    (void)state;
+    tiny_fit t;
+    tiny_fit_run(&t);
+    char dir[64];
+    make_tmpdir(dir, sizeof dir);
+    mrs_output_options o;
+    no_render(&o);
+    o.command = "mrsusp damper fit (test)";
+    mrs_damper_fit_report rep = {t.rec, TNL, &t.res, t.vc, NULL, 0.75, &t.p, 0.0};
+    mrs_error e;
+    assert_int_equal(mrs_damper_write_fit(&rep, dir, &o, &e), MRS_OK);
+    /* fitted.cfg loads back exactly. */
+    char path[128];
+    snprintf(path, sizeof path, "%s/fitted.cfg", dir);
+    mrs_params back;
+    mrs_params_default(&back);
+    assert_int_equal(mrs_params_load(&back, path, &e), MRS_OK);
+    for (int l = 0; l < 4; l++)
+        assert_near(back.bw_gamma[l], t.res.params.bw_gamma[l], 0.0);
+    /* fit_K.csv: the record, both models' forces and the held-out flag. */
+    mrs_recording *rec = read_csv(dir, "fit_3.csv", 0.0);
+    assert_int_equal(mrs_recording_length(rec), TN);
+    const double *held = mrs_recording_get(rec, "heldout");
+    const double *Fb = mrs_recording_get(rec, "F_bouc_wen");
+    assert_non_null(held);
+    assert_non_null(Fb);
+    assert_near(held[299], 0.0, 0.0);
+    assert_near(held[300], 1.0, 0.0);
+    double *pred = malloc(TN * sizeof(double));
+    const mrs_damper_test whole = mrs_damper_record_whole(&t.rec[2]);
+    assert_int_equal(whole.eval_from, 300);
+    assert_int_equal(mrs_damper_fit_predict(&t.res, &whole, pred, NULL), MRS_OK);
+    for (size_t k = 0; k < TN; k++)
+        assert_near(Fb[k], pred[k], 1e-12 * fabs(pred[k]) + 1e-9);
+    mrs_recording_destroy(rec);
+    /* summary.json: NRMS per record on both parts, the worst held-out one. */
+    cJSON *root = read_json(dir, "summary.json");
+    assert_string_equal(cJSON_GetObjectItem(root, "method")->valuestring, "levels");
+    assert_near(json_num(root, "train_fraction"), 0.75, 0.0);
+    cJSON *tests = cJSON_GetObjectItem(root, "tests");
+    assert_int_equal(cJSON_GetArraySize(tests), TNL);
+    double worst = 0.0;
+    for (int L = 0; L < TNL; L++) {
+        cJSON *x = cJSON_GetArrayItem(tests, L);
+        const double h = json_num(x, "nrms_heldout");
+        assert_near(h, mrs_damper_nrms(100, pred + 300, t.rec[2].d.F + 300),
+                           L == 2 ? 1e-12 : 1e9);
+        assert_true(h < 0.02); /* noise-free data, a real fit */
+        worst = fmax(worst, h);
+        assert_true(json_num(x, "vc_nrms_heldout") > h); /* the hysteresis matters */
+    }
+    assert_near(json_num(root, "worst_nrms_heldout"), worst, 0.0);
+    assert_int_equal(cJSON_GetArraySize(cJSON_GetObjectItem(root, "levels")), TNL);
+    /* Synthetic data (truth given): γ and c found back at 0, 0.5, 1 A. */
+    cJSON *rv = cJSON_GetObjectItem(root, "recovery");
+    assert_int_equal(cJSON_GetArraySize(rv), 3);
+    for (int q = 0; q < 3; q++) {
+        assert_true(fabs(json_num(cJSON_GetArrayItem(rv, q), "gamma_rel_error")) < 0.02);
+        assert_true(fabs(json_num(cJSON_GetArrayItem(rv, q), "c_rel_error")) < 0.02);
+    }
+    cJSON_Delete(root);
+    free(pred);
+    for (int L = 1; L <= TNL; L++) {
+        char nm[32];
+        snprintf(nm, sizeof nm, "fit_%d_overlay.gp", L);
+        assert_true(file_size(dir, nm) > 0);
+    }
+    /* Measured data (no truth): no recovery table. */
+    rep.truth = NULL;
+    assert_int_equal(mrs_damper_write_fit(&rep, dir, &o, &e), MRS_OK);
+    root = read_json(dir, "summary.json");
+    assert_null(cJSON_GetObjectItem(root, "recovery"));
+    cJSON_Delete(root);
+    rm_rf(dir);
+    /* NULL, empty and inconsistent reports. */
+    assert_int_equal(mrs_damper_write_fit(NULL, "/tmp", NULL, &e), MRS_EINVAL);
+    assert_int_equal(mrs_damper_write_fit(&rep, NULL, NULL, &e), MRS_EINVAL);
+    mrs_damper_fit_report bad = rep;
+    bad.nrecords = 2;
+    assert_int_equal(mrs_damper_write_fit(&bad, "/tmp", NULL, &e), MRS_EINVAL);
+    assert_non_null(strstr(e.msg, "4 tests, but 2 records"));
+    bad = rep;
+    bad.vc = NULL;
+    assert_int_equal(mrs_damper_write_fit(&bad, "/tmp", NULL, &e), MRS_EINVAL);
+    t.rec[1].warmup = 350; /* after the fitted part */
+    assert_int_equal(mrs_damper_write_fit(&rep, "/tmp", NULL, &e), MRS_EINVAL);
+    assert_non_null(strstr(e.msg, "tiny 2"));
+    tiny_fit_free(&t);
+}
+
+static void test_fit_validate_and_method(void **state)
+{
+    (void)state;
+    tiny_fit t;
+    mrs_params_default(&t.p);
+    tiny_records(&t.p, t.rec);
+    mrs_damper_test tests[TNL];
+    for (int L = 0; L < TNL; L++)
+        tests[L] = mrs_damper_record_fitted(&t.rec[L]);
+    mrs_damper_fit_options o;
+    mrs_damper_fit_options_default(&o);
+    mrs_error e;
+    assert_int_equal(mrs_damper_fit_validate(tests, TNL, &t.p, &o, &e), MRS_OK);
+    assert_int_equal(mrs_damper_fit_validate(tests, TNL, NULL, &o, &e), MRS_EINVAL);
+    assert_int_equal(mrs_damper_fit_validate(NULL, TNL, &t.p, &o, &e), MRS_EINVAL);
+    assert_int_equal(mrs_damper_fit_validate(tests, 0, &t.p, NULL, &e), MRS_EINVAL);
+    /* Three levels are too few for the cubics; direct is fine with them. */
+    assert_int_equal(mrs_damper_fit_validate(tests, 3, &t.p, &o, &e), MRS_EFORMAT);
+    assert_non_null(strstr(e.msg, "at least 4"));
+    assert_int_equal(mrs_damper_fit_choose_method(tests, 3, 1e-6), MRS_DAMPER_FIT_DIRECT);
+    o.method = MRS_DAMPER_FIT_DIRECT;
+    assert_int_equal(mrs_damper_fit_validate(tests, 3, &t.p, &o, &e), MRS_OK);
+    /* The lag needs the direct method. */
+    o.method = MRS_DAMPER_FIT_LEVELS;
+    o.fit_lag = 1;
+    assert_int_equal(mrs_damper_fit_validate(tests, TNL, &t.p, &o, &e), MRS_EINVAL);
+    assert_non_null(strstr(e.msg, "fit_lag"));
+    o.fit_lag = 0;
+    o.maxeval = 0;
+    assert_int_equal(mrs_damper_fit_validate(tests, TNL, &t.p, &o, &e), MRS_EINVAL);
+    assert_non_null(strstr(e.msg, "maxeval"));
+    o.maxeval = 1000;
+    /* A varying control: not the levels method, and the check names the test. */
+    t.rec[2].d.u[50] = 0.95;
+    assert_int_equal(mrs_damper_fit_validate(tests, TNL, &t.p, &o, &e), MRS_ERANGE);
+    assert_non_null(strstr(e.msg, "tiny 3: control not constant"));
+    assert_non_null(strstr(e.msg, "sample 50"));
+    assert_int_equal(mrs_damper_fit_choose_method(tests, TNL, 1e-6), MRS_DAMPER_FIT_DIRECT);
+    assert_int_equal(mrs_damper_fit_choose_method(tests, TNL, 0.1), MRS_DAMPER_FIT_LEVELS);
+    /* Degenerate arguments. */
+    assert_int_equal(mrs_damper_fit_choose_method(NULL, 4, 1e-6), MRS_DAMPER_FIT_DIRECT);
+    assert_int_equal(mrs_damper_fit_choose_method(tests, 0, 1e-6), MRS_DAMPER_FIT_DIRECT);
+    assert_int_equal(mrs_damper_fit_choose_method(tests, TNL, NAN), MRS_DAMPER_FIT_DIRECT);
+    /* The fit itself refuses the same way, before any search. */
+    mrs_damper_fit_result r;
+    assert_int_equal(mrs_damper_fit(tests, TNL, &t.p, &o, &r, &e), MRS_ERANGE);
+    for (int L = 0; L < TNL; L++)
+        mrs_damper_data_free(&t.rec[L].d);
+    memset(&t.res, 0, sizeof t.res);
+}
+
+static void test_records(void **state)
+{
+    (void)state;
+    mrs_params p;
+    mrs_params_default(&p);
+    mrs_damper_record *r = NULL, *r0 = NULL;
+    size_t n = 0, n0 = 0;
+    mrs_error e;
+    /* The paper's levels: 21 records of two periods, split into warm-up and fit. */
+    assert_int_equal(mrs_damper_synthetic_records(&p, MRS_DAMPER_FIT_LEVELS, 0.0, 3, &r, &n, &e),
+                     MRS_OK);
+    assert_int_equal(n, 21);
+    assert_string_equal(r[4].name, "synthetic 6 Hz 5 mm 0.37 A");
+    const size_t np = (size_t)(8000.0 / 6.0);
+    assert_int_equal(r[4].d.n, 2 * np);
+    assert_int_equal(r[4].warmup, np);
+    assert_int_equal(r[4].ntrain, 2 * np);
+    assert_near(r[4].d.fs, 6.0 * (double)np, 1e-9);
+    /* Noise-free, the force is the loop's (two identical periods). */
+    mrs_damper_sine_case c = {6.0, 0.005, 0.37 * p.i_max / 1.4}; /* as the levels are scaled */
+    mrs_damper_loop l;
+    assert_int_equal(mrs_damper_sine_loop(&p, &c, np, &l, NULL), MRS_OK);
+    for (size_t k = 0; k < 2 * np; k++) {
+        assert_near(r[4].d.F[k], l.F[k % np], 0.0);
+        assert_near(r[4].d.u[k], c.current_a, 0.0);
+    }
+    mrs_damper_loop_free(&l);
+    assert_int_equal(mrs_damper_fit_choose_method(NULL, 0, 0.0), MRS_DAMPER_FIT_DIRECT);
+    mrs_damper_records_free(r, n);
+    /* Random control: one 8 s record at 5 kHz within [0, i_max]; the noise
+     * is its stated fraction of the force RMS (1 %, within 5 % of itself). */
+    assert_int_equal(mrs_damper_synthetic_records(&p, MRS_DAMPER_FIT_DIRECT, 0.0, 3, &r0, &n0,
+                                                  &e),
+                     MRS_OK);
+    assert_int_equal(mrs_damper_synthetic_records(&p, MRS_DAMPER_FIT_DIRECT, 0.01, 3, &r, &n,
+                                                  &e),
+                     MRS_OK);
+    assert_int_equal(n, 1);
+    assert_int_equal(r[0].d.n, 40000);
+    assert_near(r[0].d.fs, 5000.0, 0.0);
+    assert_null(r[0].d.x);
+    double se = 0.0, sf = 0.0, umin = INFINITY, umax = -INFINITY;
+    for (size_t k = 0; k < r[0].d.n; k++) {
+        se += (r[0].d.F[k] - r0[0].d.F[k]) * (r[0].d.F[k] - r0[0].d.F[k]);
+        sf += r0[0].d.F[k] * r0[0].d.F[k];
+        umin = fmin(umin, r[0].d.u[k]);
+        umax = fmax(umax, r[0].d.u[k]);
+    }
+    assert_true(fabs(sqrt(se / sf) - 0.01) < 0.0005);
+    assert_true(umin >= 0.0 && umax <= p.i_max && umax - umin > 0.5 * p.i_max);
+    mrs_damper_records_free(r, n);
+    mrs_damper_records_free(r0, n0);
+    /* Bad arguments. */
+    assert_int_equal(mrs_damper_synthetic_records(NULL, MRS_DAMPER_FIT_LEVELS, 0.0, 1, &r, &n, &e),
+                     MRS_EINVAL);
+    assert_int_equal(mrs_damper_synthetic_records(&p, MRS_DAMPER_FIT_LEVELS, 0.0, 1, NULL, &n, &e),
+                     MRS_EINVAL);
+    assert_int_equal(mrs_damper_synthetic_records(&p, MRS_DAMPER_FIT_LEVELS, -1.0, 1, &r, &n, &e),
+                     MRS_EINVAL);
+    assert_non_null(strstr(e.msg, "noise"));
+    mrs_damper_records_free(NULL, 3);
+    /* Reading a record: the file, the map, the columns; errors name the file. */
+    mrs_damper_record rec;
+    mrs_damper_columns cols;
+    mrs_damper_columns_default(&cols);
+    assert_int_equal(mrs_damper_record_read(NULL, NULL, NULL, &cols, &rec, &e), MRS_EINVAL);
+    assert_int_equal(mrs_damper_record_read("tests/fixtures/nope.csv", NULL, NULL, &cols, &rec,
+                                            &e),
+                     MRS_ENOTFOUND);
+    assert_non_null(strstr(e.msg, "tests/fixtures/nope.csv"));
+    assert_null(rec.d.v);
+    dyke_columns(&cols);
+    mrs_channel_map *map = mrs_channel_map_create(NULL);
+    assert_int_equal(mrs_channel_map_parse(map, "Fd=F", NULL), MRS_OK);
+    cols.force = "Fd";
+    assert_int_equal(mrs_damper_record_read(DYKE, NULL, map, &cols, &rec, &e), MRS_OK);
+    assert_string_equal(rec.name, DYKE);
+    assert_true(rec.d.n > 1000 && rec.warmup == 0 && rec.ntrain == 0);
+    mrs_damper_data_free(&rec.d);
+    cols.force = "F"; /* renamed away by the map */
+    assert_int_not_equal(mrs_damper_record_read(DYKE, NULL, map, &cols, &rec, &e), MRS_OK);
+    assert_non_null(strstr(e.msg, "ranran_50.csv"));
+    assert_non_null(strstr(e.msg, "'F'"));
+    mrs_channel_map_destroy(map);
+}
+
+/* ---- allocation failures of the writers */
+
+typedef struct alloc_write_ctx {
+    const char *dir;
+    const mrs_damper_loop *loops;
+    const mrs_damper_mod_result *mod;
+    const mrs_bw_benchmark_result *bench;
+    const mrs_damper_fit_report *fit;
+} alloc_write_ctx;
+
+static mrs_status alloc_write_loops(void *ctx)
+{
+    const alloc_write_ctx *c = ctx;
+    mrs_output_options o;
+    no_render(&o);
+    mrs_error e;
+    return mrs_damper_write_loops(c->loops, 3, c->dir, &o, &e);
+}
+
+static mrs_status alloc_write_modulation(void *ctx)
+{
+    const alloc_write_ctx *c = ctx;
+    mrs_output_options o;
+    no_render(&o);
+    mrs_error e;
+    return mrs_damper_write_modulation(c->mod, c->dir, &o, &e);
+}
+
+static mrs_status alloc_write_benchmark(void *ctx)
+{
+    const alloc_write_ctx *c = ctx;
+    mrs_output_options o;
+    no_render(&o);
+    return mrs_damper_write_benchmark(c->bench, c->bench, c->dir, &o, NULL);
+}
+
+static mrs_status alloc_write_fit(void *ctx)
+{
+    const alloc_write_ctx *c = ctx;
+    mrs_output_options o;
+    no_render(&o);
+    mrs_error e;
+    return mrs_damper_write_fit(c->fit, c->dir, &o, &e);
+}
+
+static void test_writers_allocation_failures(void **state)
+{
+    (void)state;
+    mrs_params p;
+    mrs_params_default(&p);
+    mrs_damper_loop l[3];
+    three_loops(&p, l, 32);
+    mrs_damper_mod_result mod;
+    small_modulation(&p, &mod);
+    enum { N = 200 };
+    double u[N], yr[N], y[N];
+    mrs_bw_benchmark_result bench;
+    fake_bench(&bench, N, u, yr, y);
+    tiny_fit t;
+    tiny_fit_run(&t);
+    mrs_damper_fit_report rep = {t.rec, TNL, &t.res, t.vc, NULL, 0.75, &t.p, 0.0};
+    char dir[64];
+    make_tmpdir(dir, sizeof dir);
+    alloc_write_ctx c = {dir, l, &mod, &bench, &rep};
+    fail_each_allocation_at("write loops", alloc_write_loops, &c, 1);
+    fail_each_allocation_at("write modulation", alloc_write_modulation, &c, 1);
+    fail_each_allocation_at("write benchmark", alloc_write_benchmark, &c, 1);
+    fail_each_allocation_at("write fit", alloc_write_fit, &c, 1);
+    /* No temporary file is left behind by any of the failures. */
+    char cmd[256];
+    snprintf(cmd, sizeof cmd, "ls '%s' | grep -q '\\.tmp$'", dir);
+    assert_int_not_equal(system(cmd), 0);
+    rm_rf(dir);
+    tiny_fit_free(&t);
+    mrs_damper_mod_result_free(&mod);
+    for (int k = 0; k < 3; k++)
+        mrs_damper_loop_free(&l[k]);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -876,6 +1566,14 @@ int main(void)
         cmocka_unit_test(test_data_bad_input),
         cmocka_unit_test(test_modulation),
         cmocka_unit_test(test_allocation_failures),
+        cmocka_unit_test(test_write_loops),
+        cmocka_unit_test(test_write_loops_bad_input),
+        cmocka_unit_test(test_write_modulation),
+        cmocka_unit_test(test_write_benchmark),
+        cmocka_unit_test(test_write_fit),
+        cmocka_unit_test(test_fit_validate_and_method),
+        cmocka_unit_test(test_records),
+        cmocka_unit_test(test_writers_allocation_failures),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

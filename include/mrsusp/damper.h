@@ -30,6 +30,7 @@
 
 #include "mrsusp/bouc_wen.h"
 #include "mrsusp/core.h"
+#include "mrsusp/io.h"
 #include "mrsusp/params.h"
 #include "mrsusp/status.h"
 
@@ -148,6 +149,7 @@ typedef struct mrs_damper_mod_case {
 } mrs_damper_mod_case;
 
 typedef struct mrs_damper_mod_result {
+    mrs_damper_mod_options options; /**< the options the study ran with (defaults filled in) */
     size_t nfreq;               /**< bins 0..f_max */
     double *freq;               /**< [Hz] */
     size_t ncases;              /**< constant first, then one per bandwidth */
@@ -236,6 +238,8 @@ typedef struct mrs_bw_benchmark_result {
     double err_db;     /**< 20 log10(err_rms / out_rms) [dB] */
     double out_rms;    /**< RMS(y_ref) [m] */
     int periods;       /**< periods run (periodic records; 1 otherwise) */
+    int periodic;      /**< 1: run to periodic steady state; 0: from rest */
+    mrs_interp interp; /**< the input interpolation used */
 } mrs_bw_benchmark_result;
 
 /**
@@ -312,6 +316,7 @@ typedef struct mrs_damper_fit_result {
     double nrms_all;      /**< all tests together */
     int evaluations;      /**< objective evaluations */
     int nlopt_result;     /**< last NLopt return code */
+    mrs_damper_fit_method method; /**< the method that made the result */
 } mrs_damper_fit_result;
 
 /**
@@ -349,6 +354,18 @@ double mrs_damper_nrms(size_t n, const double *model, const double *meas);
 mrs_status mrs_damper_fit(const mrs_damper_test *tests, size_t ntests, const mrs_params *init,
                           const mrs_damper_fit_options *opt, mrs_damper_fit_result *out,
                           mrs_error *err);
+
+/**
+ * The checks mrs_damper_fit() makes before it searches, without fitting: the
+ * options, every test (signals present and finite, sample rate, evaluated
+ * range, control within [0, init->i_max]) and, for the levels method, a
+ * constant control per test and at least 4 levels. The same errors as
+ * mrs_damper_fit() (MRS_EINVAL, MRS_EFORMAT, MRS_ESHORT, MRS_ERANGE), so a
+ * caller can refuse its inputs before it creates any output.
+ */
+mrs_status mrs_damper_fit_validate(const mrs_damper_test *tests, size_t ntests,
+                                   const mrs_params *init, const mrs_damper_fit_options *opt,
+                                   mrs_error *err);
 void mrs_damper_fit_result_free(mrs_damper_fit_result *r);
 
 /** Force of the fitted model for one test (with the fit's offset and lag). */
@@ -427,6 +444,165 @@ void mrs_damper_data_free(mrs_damper_data *d);
  *  for a non-finite sample). */
 mrs_status mrs_damper_check_control(const double *u, size_t n, double fs, double lo, double hi,
                                     const char *what, mrs_error *err);
+
+/* ---- Test records of a fit run ------------------------------------------- */
+
+/** One test record of a fit run: its data in model units, its name, and
+ *  its split: samples [0, warmup) only warm the model up, [warmup, ntrain)
+ *  are fitted, [ntrain, d.n) are held out and reported. */
+typedef struct mrs_damper_record {
+    char name[256];      /**< for messages and files (the file, or the synthetic case) */
+    mrs_damper_data d;   /**< owned (mrs_damper_records_free) */
+    size_t warmup;       /**< <= ntrain */
+    size_t ntrain;       /**< <= d.n */
+} mrs_damper_record;
+
+/** The fitted part of @p r as a test of mrs_damper_fit(): samples [0,
+ *  ntrain), loss over [warmup, ntrain). The arrays are @p r's. */
+mrs_damper_test mrs_damper_record_fitted(const mrs_damper_record *r);
+/** The whole of @p r as a test (for the predictions of the held-out part):
+ *  samples [0, d.n), evaluated over [ntrain, d.n). */
+mrs_damper_test mrs_damper_record_whole(const mrs_damper_record *r);
+/** Free the data of @p n records and the array (NULL-safe). */
+void mrs_damper_records_free(mrs_damper_record *r, size_t n);
+
+/**
+ * Read the test record @p path (CSV or MAT: mrs_recording_read with @p io,
+ * NULL: defaults), rename its channels by @p map (NULL: none) and convert it
+ * by @p c (mrs_damper_data_from_recording) into @p out, named by the path,
+ * with the split left at 0 (the caller sets warmup and ntrain). Errors are
+ * those of the three steps, each naming the file; @p out then holds no data.
+ */
+mrs_status mrs_damper_record_read(const char *path, const mrs_io_options *io,
+                                  const mrs_channel_map *map, const mrs_damper_columns *c,
+                                  mrs_damper_record *out, mrs_error *err);
+
+/** The fit method for @p tests: MRS_DAMPER_FIT_LEVELS when every test has a
+ *  control constant within @p level_tol (>= 0) and there are at least 4
+ *  distinct levels (the cubics need them), else MRS_DAMPER_FIT_DIRECT (also
+ *  for NULL or no tests). */
+mrs_damper_fit_method mrs_damper_fit_choose_method(const mrs_damper_test *tests, size_t ntests,
+                                                   double level_tol);
+
+/**
+ * Synthetic test records made with the parameters @p truth (validated by the
+ * caller) plus white Gaussian noise of @p noise (in [0, 10]) times the
+ * record's force RMS (GSL mt19937 seeded with @p seed):
+ *  - MRS_DAMPER_FIT_LEVELS: 21 records, the paper's 7 currents 0, 0.37, 0.5,
+ *    0.63, 0.8, 1.15, 1.4 A scaled to [0, i_max] × the sine cases 1.5 Hz /
+ *    15 mm, 6 Hz / 5 mm, 20 Hz / 2 mm (mrs_damper_sine_loop, 8000/f samples
+ *    per period): two steady-state periods, the first the warm-up, the
+ *    second fitted (ntrain = n, nothing held out);
+ *  - MRS_DAMPER_FIT_DIRECT: one record of 8 s at 5 kHz (made at 20 kHz and
+ *    decimated), piston motion of three sines (4 mm at 1.7 Hz, 1.5 mm at
+ *    6.3 Hz, 0.6 mm at 14.1 Hz) and a sum of three slow sines as control
+ *    over [0, i_max]; warmup 0 and ntrain = n (the caller splits it).
+ * *out (freed with mrs_damper_records_free) gets *n records. Errors:
+ * MRS_EINVAL (NULL argument, noise outside [0, 10]), those of
+ * mrs_damper_sine_loop / mrs_damper_simulate, MRS_ENOMEM.
+ */
+mrs_status mrs_damper_synthetic_records(const mrs_params *truth, mrs_damper_fit_method kind,
+                                        double noise, unsigned long seed,
+                                        mrs_damper_record **out, size_t *n, mrs_error *err);
+
+/* ======================================================================
+ * Result files and figures (`mrsusp damper loops|modulation|benchmark|fit`)
+ * ======================================================================
+ *
+ * Each writer puts its files into the existing folder @p dir, every file
+ * atomically (io.h). @p opt (io.h; NULL: defaults) chooses the figures
+ * (opt->figures; opt->render runs gnuplot for the PNG and SVG beside each
+ * figure's CSV data and gnuplot script, plot.h) and the command line the
+ * files record (opt->command). The data files are written first; a figure
+ * that cannot be drawn (gnuplot missing or failing) is an error after them
+ * (MRS_EIO naming the figure). Errors: MRS_EINVAL (NULL or empty input,
+ * naming it), those of the CSV, JSON and plot writers (naming the file),
+ * MRS_ENOMEM.
+ */
+
+/** Which quantity the loop figure puts on its x axis. */
+typedef enum mrs_damper_loop_axis {
+    MRS_DAMPER_LOOP_VELOCITY = 0, /**< force–velocity (Fig. 4) */
+    MRS_DAMPER_LOOP_DISPLACEMENT  /**< force–displacement */
+} mrs_damper_loop_axis;
+
+/**
+ * Figure DIR/@p basename of the @p n loops (each closed): force against
+ * velocity or displacement. Panel (a): the loops from the first that share
+ * its frequency and amplitude (Fig. 4a: the currents, each labelled by its
+ * current); panel (b), when there are others, the rest (Fig. 4b).
+ */
+mrs_status mrs_damper_plot_loops(const mrs_damper_loop *loops, size_t n,
+                                 mrs_damper_loop_axis axis, const char *dir,
+                                 const char *basename, const mrs_output_options *opt,
+                                 mrs_error *err);
+
+/**
+ * `damper loops`: DIR/loops.csv (column phase in [0, 1), then x_k [m],
+ * v_k [m/s], F_k [N], p_k for loop k = 1..n; every loop must have the same
+ * number of samples), DIR/summary.json (per loop: frequency_hz, amplitude_m,
+ * current_a, peak_force_n, loop_width_mps, force_gap_n, energy_per_cycle_j,
+ * peak_velocity_mps, p_max, periods_to_steady_state) and the figures
+ * loops_fv and loops_fx (mrs_damper_plot_loops).
+ */
+mrs_status mrs_damper_write_loops(const mrs_damper_loop *loops, size_t n, const char *dir,
+                                  const mrs_output_options *opt, mrs_error *err);
+
+/**
+ * Figure DIR/@p basename of the modulation study (Fig. 8): (a) the PSDs of
+ * the currents, (b) those of the forces, every case in both, on log y axes
+ * floored 8 and 10 decades below their largest value (the constant case's
+ * spectra are rounding noise away from its lines).
+ */
+mrs_status mrs_damper_plot_modulation(const mrs_damper_mod_result *r, const char *dir,
+                                      const char *basename, const mrs_output_options *opt,
+                                      mrs_error *err);
+
+/**
+ * `damper modulation`: DIR/psd.csv (f_Hz, then S_i_const, S_i_<B>Hz ... and
+ * S_F_const, S_F_<B>Hz ...), DIR/summary.json (the options, then per case:
+ * achieved current mean and std, clamped samples, force RMS, sideband_lo_hz
+ * and sideband_hi_hz, the force PSD at the five harmonics) and the figure
+ * modulation (mrs_damper_plot_modulation).
+ */
+mrs_status mrs_damper_write_modulation(const mrs_damper_mod_result *r, const char *dir,
+                                       const mrs_output_options *opt, mrs_error *err);
+
+/**
+ * `damper benchmark`: DIR/multisine.csv and DIR/sweep.csv (u, y_ref, y_sim,
+ * error), DIR/summary.json (error RMS and dB of each record against the
+ * benchmark's targets −60 dB and −45 dB) and the figure benchmark (official
+ * output and simulation error of both records).
+ */
+mrs_status mrs_damper_write_benchmark(const mrs_bw_benchmark_result *multisine,
+                                      const mrs_bw_benchmark_result *sweep, const char *dir,
+                                      const mrs_output_options *opt, mrs_error *err);
+
+/** What a fit run reports (mrs_damper_write_fit). */
+typedef struct mrs_damper_fit_report {
+    const mrs_damper_record *records; /**< the test records, whole */
+    size_t nrecords;
+    const mrs_damper_fit_result *fit; /**< mrs_damper_fit() on the records' fitted parts */
+    const double *vc;                 /**< viscous + Coulomb coefficients (MRS_DAMPER_VC_NCOEF) */
+    const mrs_damper_columns *columns;/**< the unit and control mapping applied (NULL: defaults) */
+    double train_fraction;            /**< share of each record fitted, as reported */
+    const mrs_params *truth;          /**< synthetic records: the parameters that made them
+                                           (the recovery table); NULL: measured data */
+    double noise_fraction;            /**< synthetic records: the noise added */
+} mrs_damper_fit_report;
+
+/**
+ * `damper fit`: DIR/fitted.cfg (the fitted parameters, a file `mrsusp
+ * simulate --params` loads, headed by the version and opt->command),
+ * DIR/summary.json (method, NRMS of both models per record on the fitted and
+ * the held-out part, the fitted parameters, the levels, the recovery of
+ * synthetic data), DIR/fit_K.csv for record K = 1.. (t, v, u, F_measured,
+ * F_bouc_wen, F_viscous_coulomb, heldout) and the overlay figures
+ * fit_K_overlay (up to 2 s of the held-out part, or of the fitted part when
+ * none is held out).
+ */
+mrs_status mrs_damper_write_fit(const mrs_damper_fit_report *rep, const char *dir,
+                                const mrs_output_options *opt, mrs_error *err);
 
 #ifdef __cplusplus
 }

@@ -61,7 +61,7 @@ static mrs_status upsample_fft(const double *x, size_t np, size_t L, double *fin
     if (!in || !X) {
         fftw_free(in);
         fftw_free(X);
-        return mrs_error_set(err, MRS_ENOMEM, "benchmark: out of memory (FFT of %zu)", nf);
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory (input interpolation FFT of %zu)", nf);
     }
     mrs_library_init(); /* thread-safe FFTW planner */
     fftw_plan pf = fftw_plan_dft_r2c_1d((int)np, in, X, FFTW_ESTIMATE);
@@ -73,7 +73,8 @@ static mrs_status upsample_fft(const double *x, size_t np, size_t L, double *fin
             fftw_destroy_plan(pb);
         fftw_free(in);
         fftw_free(X);
-        return mrs_error_set(err, MRS_ENOMEM, "benchmark: FFTW plan of size %zu failed", nf);
+        return mrs_error_set(err, MRS_ENOMEM,
+                             "FFTW plan of size %zu for the input interpolation failed", nf);
     }
     memcpy(in, x, np * sizeof(double));
     fftw_execute(pf);
@@ -107,18 +108,18 @@ mrs_status mrs_bw_sdof_simulate(const mrs_bw_sdof *s, size_t n, double fs, const
                                 mrs_error *err)
 {
     if (!s || !u || !y)
-        return mrs_error_set(err, MRS_EINVAL, "benchmark: NULL argument");
+        return mrs_error_set(err, MRS_EINVAL, "NULL system, input or output");
     if (n < 4)
-        return mrs_error_set(err, MRS_ESHORT, "benchmark: input of %zu samples (need >= 4)", n);
+        return mrs_error_set(err, MRS_ESHORT, "input of %zu samples (need >= 4)", n);
     if (!(fs > 0.0) || !isfinite(fs))
-        return mrs_error_set(err, MRS_EINVAL, "benchmark: sample rate %g Hz not > 0", fs);
+        return mrs_error_set(err, MRS_EINVAL, "input sample rate %g Hz not > 0", fs);
     if (!(s->m > 0.0) || !(s->bw.n >= 1.0))
-        return mrs_error_set(err, MRS_EINVAL, "benchmark: mass %g must be > 0 and n %g >= 1",
+        return mrs_error_set(err, MRS_EINVAL, "SDOF system: mass %g must be > 0 and n %g >= 1",
                              s->m, s->bw.n);
     for (size_t k = 0; k < n; k++)
         if (!isfinite(u[k]))
             return mrs_error_set(err, MRS_EFORMAT,
-                                 "benchmark: input not finite at sample %zu (t = %.6g s)", k,
+                                 "input not finite at sample %zu (t = %.6g s)", k,
                                  (double)k / fs);
 
     const size_t L = UPSAMPLE;
@@ -131,7 +132,7 @@ mrs_status mrs_bw_sdof_simulate(const mrs_bw_sdof *s, size_t n, double fs, const
     if (!ext || !fine) {
         mrs_free(ext);
         fftw_free(fine);
-        return mrs_error_set(err, MRS_ENOMEM, "benchmark: out of memory (%zu samples)", np * L);
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory (%zu samples)", np * L);
     }
     memcpy(ext, u, n * sizeof(double));
     for (size_t k = n; k < np; k++) {
@@ -167,7 +168,8 @@ mrs_status mrs_bw_sdof_simulate(const mrs_bw_sdof *s, size_t n, double fs, const
         prev = mrs_malloc(n * sizeof(double));
         if (!prev) {
             fftw_free(fine);
-            return mrs_error_set(err, MRS_ENOMEM, "benchmark: out of memory");
+            return mrs_error_set(err, MRS_ENOMEM, "out of memory (periodic state of %zu samples)",
+                                 n);
         }
     }
     int converged = !periodic;
@@ -194,7 +196,7 @@ mrs_status mrs_bw_sdof_simulate(const mrs_bw_sdof *s, size_t n, double fs, const
                 mrs_free(prev);
                 fftw_free(fine);
                 return mrs_error_set(err, MRS_ENUMERIC,
-                                     "benchmark: state %s not finite at t = %.6g s",
+                                     "SDOF state %s not finite at t = %.6g s",
                                      !isfinite(x[0]) ? "y" : (!isfinite(x[1]) ? "ydot" : "z"),
                                      (double)(k + 1) / fs);
             }
@@ -220,7 +222,8 @@ mrs_status mrs_bw_sdof_simulate(const mrs_bw_sdof *s, size_t n, double fs, const
         *periods_run = periods;
     if (!converged)
         return mrs_error_set(err, MRS_ENOCONV,
-                             "benchmark: no periodic steady state after %d periods", periods);
+                             "no periodic steady state of the SDOF system after %d periods",
+                             periods);
     return MRS_OK;
 }
 
@@ -264,8 +267,9 @@ mrs_status mrs_bw_benchmark_run(const mrs_bw_sdof *s, const char *dir, const cha
                                 mrs_bw_benchmark_result *out, mrs_error *err)
 {
     if (!dir || !record || !out)
-        return mrs_error_set(err, MRS_EINVAL, "benchmark: NULL argument");
+        return mrs_error_set(err, MRS_EINVAL, "NULL benchmark folder, record or result");
     memset(out, 0, sizeof *out);
+    out->interp = interp;
     mrs_bw_sdof sys;
     if (s)
         sys = *s;
@@ -276,6 +280,7 @@ mrs_status mrs_bw_benchmark_run(const mrs_bw_sdof *s, const char *dir, const cha
     snprintf(py, sizeof py, "%s/y%s.mat", dir, record);
     size_t n = 0, ny = 0;
     out->fs = MRS_BW_BENCHMARK_FS;
+    out->periodic = periodic != 0;
     mrs_status st = read_vector(pu, &out->u, &n, err);
     if (st == MRS_OK)
         st = read_vector(py, &out->y_ref, &ny, err);
@@ -285,7 +290,7 @@ mrs_status mrs_bw_benchmark_run(const mrs_bw_sdof *s, const char *dir, const cha
         n = nmax;
     out->n = n;
     if (st == MRS_OK && !(out->y = mrs_malloc((n ? n : 1) * sizeof(double))))
-        st = mrs_error_set(err, MRS_ENOMEM, "benchmark: out of memory (%zu samples)", n);
+        st = mrs_error_set(err, MRS_ENOMEM, "out of memory (%zu samples)", n);
     if (st == MRS_OK &&
         (st = mrs_bw_sdof_simulate(&sys, n, out->fs, out->u, periodic, interp, out->y,
                                    &out->periods, err)) != MRS_OK)

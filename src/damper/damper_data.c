@@ -37,13 +37,13 @@ mrs_status mrs_damper_data_from_recording(const mrs_recording *rec, const mrs_da
                                           mrs_damper_data *out, mrs_error *err)
 {
     if (!rec || !c || !out)
-        return mrs_error_set(err, MRS_EINVAL, "damper data: NULL argument");
+        return mrs_error_set(err, MRS_EINVAL, "NULL recording, columns or data");
     memset(out, 0, sizeof *out);
     if (!(c->length_scale > 0.0) || !isfinite(c->length_scale) || !isfinite(c->force_scale))
-        return mrs_error_set(err, MRS_EINVAL, "damper data: length scale %g must be > 0 and the "
+        return mrs_error_set(err, MRS_EINVAL, "damper columns: length scale %g must be > 0 and the "
                              "force scale finite", c->length_scale);
     if (!(c->control_hi > c->control_lo) || !isfinite(c->control_lo) || !isfinite(c->control_hi))
-        return mrs_error_set(err, MRS_EINVAL, "damper data: control range [%g, %g] is empty",
+        return mrs_error_set(err, MRS_EINVAL, "damper columns: control range [%g, %g] is empty",
                              c->control_lo, c->control_hi);
     const size_t n = mrs_recording_length(rec);
     const double fs = mrs_recording_fs(rec);
@@ -55,7 +55,7 @@ mrs_status mrs_damper_data_from_recording(const mrs_recording *rec, const mrs_da
     const double *rv = NULL, *rx = NULL, *ru = NULL, *rF = NULL;
     mrs_status st;
     if (!c->force)
-        return mrs_error_set(err, MRS_EINVAL, "damper data: no force channel named");
+        return mrs_error_set(err, MRS_EINVAL, "damper columns: no force channel named");
     if ((st = mrs_recording_require(rec, c->force, &rF, err)) != MRS_OK)
         return st;
     if (c->velocity) {
@@ -65,7 +65,7 @@ mrs_status mrs_damper_data_from_recording(const mrs_recording *rec, const mrs_da
             rx = mrs_recording_get(rec, c->displacement);
     } else {
         if (!c->displacement)
-            return mrs_error_set(err, MRS_EINVAL, "damper data: neither a velocity nor a "
+            return mrs_error_set(err, MRS_EINVAL, "damper columns: neither a velocity nor a "
                                  "displacement channel named");
         if ((st = mrs_recording_require(rec, c->displacement, &rx, err)) != MRS_OK)
             return st;
@@ -81,7 +81,7 @@ mrs_status mrs_damper_data_from_recording(const mrs_recording *rec, const mrs_da
     out->x = rx ? mrs_malloc(n * sizeof(double)) : NULL;
     if (!out->v || !out->u || !out->F || (rx && !out->x)) {
         mrs_damper_data_free(out);
-        return mrs_error_set(err, MRS_ENOMEM, "damper data: out of memory (%zu samples)", n);
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory (%zu samples of damper data)", n);
     }
     const double L = c->length_scale;
     const char *src = mrs_recording_source(rec) ? mrs_recording_source(rec) : "damper data";

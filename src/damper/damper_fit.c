@@ -121,6 +121,7 @@ typedef struct fit_ctx {
     const mrs_damper_test *tests;
     const size_t *idx; /* tests in this search */
     size_t nidx;
+    size_t *idx_buf;   /* storage for idx (ntests values) */
     const mrs_params *base;
     mrs_damper_fit_method method;
     int fit_eps, fit_offset, fit_lag;
@@ -204,7 +205,7 @@ static double objective(unsigned nx, const double *x, double *grad, void *data)
         double fr = c->progress_base +
                     c->progress_span * fmin(1.0, (double)c->nevals / (double)c->maxeval_total);
         if (mrs_progress_report(c->progress, fr, "damper fit")) {
-            c->st = mrs_error_set(c->err, MRS_EINTERRUPTED, "damper fit: interrupted");
+            c->st = mrs_error_set(c->err, MRS_EINTERRUPTED, "damper model fit interrupted");
             return HUGE_VAL;
         }
     }
@@ -302,7 +303,7 @@ static mrs_status search(fit_ctx *c, unsigned dim, double *x, const double *lb, 
     if (o->global) {
         nlopt_opt g = nlopt_create(NLOPT_GN_CRS2_LM, dim);
         if (!g)
-            return mrs_error_set(c->err, MRS_ENOMEM, "damper fit: NLopt create failed");
+            return mrs_error_set(c->err, MRS_ENOMEM, "out of memory creating the NLopt optimiser");
         nlopt_set_lower_bounds(g, lb);
         nlopt_set_upper_bounds(g, ub);
         nlopt_set_min_objective(g, objective, c);
@@ -316,7 +317,7 @@ static mrs_status search(fit_ctx *c, unsigned dim, double *x, const double *lb, 
     }
     nlopt_opt l = nlopt_create(dim >= 2 ? NLOPT_LN_BOBYQA : NLOPT_LN_NELDERMEAD, dim);
     if (!l)
-        return mrs_error_set(c->err, MRS_ENOMEM, "damper fit: NLopt create failed");
+        return mrs_error_set(c->err, MRS_ENOMEM, "out of memory creating the NLopt optimiser");
     nlopt_set_lower_bounds(l, lb);
     nlopt_set_upper_bounds(l, ub);
     nlopt_set_min_objective(l, objective, c);
@@ -337,11 +338,11 @@ static mrs_status search(fit_ctx *c, unsigned dim, double *x, const double *lb, 
     if (c->st != MRS_OK)
         return c->st;
     if (r < 0)
-        return mrs_error_set(c->err, MRS_ENOCONV, "damper fit: NLopt failed (code %d)", (int)r);
+        return mrs_error_set(c->err, MRS_ENOCONV, "the NLopt search failed (code %d)", (int)r);
     if (r == NLOPT_MAXEVAL_REACHED)
         return mrs_error_set(c->err, MRS_ENOCONV,
-                             "damper fit did not converge within %d evaluations (loss %.4g); "
-                             "raise the evaluation limit",
+                             "the damper model fit did not converge within %d evaluations "
+                             "(loss %.4g); raise the evaluation limit",
                              o->maxeval, f);
     /* Re-evaluate at the optimum so lin[] matches x. */
     f = objective(dim, x, NULL, c);
@@ -349,8 +350,8 @@ static mrs_status search(fit_ctx *c, unsigned dim, double *x, const double *lb, 
         return c->st;
     if (!(f < 1.0))
         return mrs_error_set(c->err, MRS_ENOCONV,
-                             "damper fit did not converge: NRMS %.3g is no better than the "
-                             "force's mean",
+                             "the damper model fit did not converge: NRMS %.3g is no better "
+                             "than the force's mean",
                              sqrt(f));
     *fbest = f;
     return MRS_OK;
@@ -369,10 +370,12 @@ mrs_status mrs_damper_fit_predict(const mrs_damper_fit_result *r, const mrs_damp
                                   double *F, mrs_error *err)
 {
     if (!r || !t || !F)
-        return mrs_error_set(err, MRS_EINVAL, "damper fit predict: NULL argument");
+        return mrs_error_set(err, MRS_EINVAL,
+                             "fit prediction: NULL fit result, test or force output");
     double *uf = mrs_malloc((t->n ? t->n : 1) * sizeof(double));
     if (!uf)
-        return mrs_error_set(err, MRS_ENOMEM, "damper fit predict: out of memory");
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory (%zu samples of the lagged control)",
+                             t->n);
     control_lag(t->u, t->n, t->fs, r->lag_s, uf);
     mrs_status st = mrs_damper_simulate(&r->params, t->n, t->fs, t->v, uf, 0.0, F, NULL, NULL, err);
     if (st == MRS_OK)
@@ -391,7 +394,7 @@ static mrs_status cubic_fit(const double *u, const double *y, size_t n, double a
     gsl_multifit_linear_workspace *w = gsl_multifit_linear_alloc(n, 4);
     mrs_status st = MRS_OK;
     if (!X || !cov || !Y || !c || !w) {
-        st = mrs_error_set(err, MRS_ENOMEM, "damper fit: out of memory");
+        st = mrs_error_set(err, MRS_ENOMEM, "out of memory (fit work space)");
     } else {
         for (size_t k = 0; k < n; k++) {
             double ul = 1.0;
@@ -401,7 +404,8 @@ static mrs_status cubic_fit(const double *u, const double *y, size_t n, double a
         }
         double chisq;
         if (gsl_multifit_linear(X, Y, c, cov, &chisq, w) != 0)
-            st = mrs_error_set(err, MRS_ESINGULAR, "damper fit: cubic in the current is singular");
+            st = mrs_error_set(err, MRS_ESINGULAR,
+                               "the cubic polynomial in the control over the levels is singular");
         else
             for (size_t l = 0; l < 4; l++)
                 a[l] = gsl_vector_get(c, l);
@@ -424,32 +428,336 @@ static mrs_status check_tests(const mrs_damper_test *tests, size_t ntests, doubl
                               mrs_error *err)
 {
     if (!tests || ntests == 0)
-        return mrs_error_set(err, MRS_EINVAL, "damper fit: no test data");
+        return mrs_error_set(err, MRS_EINVAL, "no test data (NULL or zero tests)");
     for (size_t i = 0; i < ntests; i++) {
         const mrs_damper_test *t = &tests[i];
         const char *nm = t->name ? t->name : "test";
         if (!t->v || !t->u || !t->F)
-            return mrs_error_set(err, MRS_EINVAL, "damper fit: %s: missing velocity, control or "
+            return mrs_error_set(err, MRS_EINVAL, "%s: missing velocity, control or "
                                  "force", nm);
         if (!(t->fs > 0.0) || !isfinite(t->fs))
-            return mrs_error_set(err, MRS_EINVAL, "damper fit: %s: sample rate %g Hz not > 0",
+            return mrs_error_set(err, MRS_EINVAL, "%s: sample rate %g Hz not > 0",
                                  nm, t->fs);
         if (eval_to(t) > t->n || t->eval_from + 10 > eval_to(t))
             return mrs_error_set(err, MRS_ESHORT,
-                                 "damper fit: %s: evaluated range [%zu, %zu) of %zu samples "
+                                 "%s: evaluated range [%zu, %zu) of %zu samples "
                                  "is too short (need >= 10)",
                                  nm, t->eval_from, eval_to(t), t->n);
         for (size_t k = 0; k < t->n; k++)
             if (!isfinite(t->v[k]) || !isfinite(t->F[k]))
                 return mrs_error_set(err, MRS_EFORMAT,
-                                     "damper fit: %s: %s not finite at sample %zu (t = %.6g s)",
+                                     "%s: %s not finite at sample %zu (t = %.6g s)",
                                      nm, !isfinite(t->v[k]) ? "velocity" : "force", k,
                                      (double)k / t->fs);
         mrs_status st = mrs_damper_check_control(t->u, t->n, t->fs, 0.0, umax, nm, err);
         if (st != MRS_OK)
-            return mrs_error_prefix(err, "damper fit: ");
+            return st;
     }
     return MRS_OK;
+}
+
+static void fit_ctx_free(fit_ctx *c, size_t ntests)
+{
+    for (size_t i = 0; i < ntests; i++) {
+        if (c->p)
+            mrs_free(c->p[i]);
+        if (c->lam)
+            mrs_free(c->lam[i]);
+        if (c->uf)
+            mrs_free(c->uf[i]);
+        if (c->msub)
+            mrs_free(c->msub[i]);
+    }
+    mrs_free(c->msub);
+    mrs_free(c->p);
+    mrs_free(c->lam);
+    mrs_free(c->uf);
+    mrs_free(c->idx_buf);
+    memset(c, 0, sizeof *c);
+}
+
+/* The work space of a fit: p, λ and the lagged control per test, and the
+ * fixed substep schedules for a stiffness cap of twice @p init's. */
+static mrs_status fit_ctx_init(fit_ctx *c, const mrs_damper_test *tests, size_t ntests,
+                               const mrs_params *init, const mrs_damper_fit_options *o,
+                               mrs_error *err)
+{
+    memset(c, 0, sizeof *c);
+    c->tests = tests;
+    c->base = init;
+    c->method = o->method;
+    c->fit_eps = o->fit_eps;
+    c->fit_offset = o->fit_offset;
+    c->fit_lag = o->fit_lag;
+    c->eps_fixed = init->bw_eps;
+    c->umax = init->i_max;
+    c->err = err;
+    c->progress = &o->progress; /* o outlives the fit */
+    c->p = mrs_calloc(ntests, sizeof(double *));
+    c->lam = mrs_calloc(ntests, sizeof(double *));
+    c->uf = mrs_calloc(ntests, sizeof(double *));
+    c->msub = mrs_calloc(ntests, sizeof(unsigned *));
+    c->idx_buf = mrs_calloc(ntests, sizeof(size_t));
+    if (!c->p || !c->lam || !c->uf || !c->msub || !c->idx_buf)
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory (fit work space)");
+    for (size_t i = 0; i < ntests; i++) {
+        const size_t n = tests[i].n ? tests[i].n : 1;
+        c->p[i] = mrs_malloc(n * sizeof(double));
+        c->lam[i] = mrs_malloc(n * sizeof(double));
+        c->uf[i] = mrs_malloc(n * sizeof(double));
+        c->msub[i] = mrs_malloc(n * sizeof(unsigned));
+        if (!c->p[i] || !c->lam[i] || !c->uf[i] || !c->msub[i])
+            return mrs_error_set(err, MRS_ENOMEM, "out of memory (fit work space of %zu samples)",
+                                 n);
+    }
+    double lmax = 5.0;
+    for (int q = 0; q <= 64; q++)
+        lmax = fmax(lmax, mrs_poly3(init->bw_lambda, init->i_max * q / 64.0));
+    c->kcap = 2.0 * lmax * (fabs(init->bw_eps) + fabs(1.0 - init->bw_eps));
+    for (size_t i = 0; i < ntests; i++)
+        damper_substeps(tests[i].n, tests[i].fs, tests[i].v, c->kcap, init->bw_n, init->bw_s,
+                        c->msub[i]);
+    return MRS_OK;
+}
+
+/* The distinct control levels of the tests (each test's control constant
+ * within @p tol), ascending, into @p levels (ntests values); @p lu gets each
+ * test's level. Errors name the test whose control varies, or say that
+ * there are fewer than the 4 levels the cubics need. */
+static mrs_status group_levels(const mrs_damper_test *tests, size_t ntests, double tol,
+                               double *lu, double *levels, size_t *nl, mrs_error *err)
+{
+    for (size_t i = 0; i < ntests; i++) {
+        const mrs_damper_test *t = &tests[i];
+        for (size_t k = 1; k < t->n; k++)
+            if (fabs(t->u[k] - t->u[0]) > tol)
+                return mrs_error_set(err, MRS_ERANGE,
+                                     "%s: control not constant (model input %g at sample 0, %g "
+                                     "at sample %zu, t = %.6g s: beyond the level tolerance "
+                                     "%g); use the direct fit for random control",
+                                     t->name ? t->name : "test", t->u[0], t->u[k], k,
+                                     (double)k / t->fs, tol);
+        lu[i] = t->u[0];
+    }
+    memcpy(levels, lu, ntests * sizeof(double));
+    qsort(levels, ntests, sizeof(double), cmp_double);
+    size_t n = 0;
+    for (size_t i = 0; i < ntests; i++)
+        if (n == 0 || levels[i] - levels[n - 1] > tol)
+            levels[n++] = levels[i];
+    *nl = n;
+    if (n < 4)
+        return mrs_error_set(err, MRS_EFORMAT,
+                             "%zu control level(s) in the tests; the cubic polynomials in the "
+                             "current need at least 4",
+                             n);
+    return MRS_OK;
+}
+
+/* The cubics in the control through the levels' γ, λ, c (paper sec. 2.3),
+ * one ε (their mean) and the mean offset, into out->params. */
+static mrs_status levels_to_cubics(mrs_damper_fit_result *out, double *scratch, mrs_error *err)
+{
+    const size_t nl = out->nlevels;
+    double uu[64], *ul = nl <= 64 ? uu : mrs_malloc(nl * sizeof(double));
+    if (!ul)
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory (fit work space)");
+    double epsm = 0.0;
+    for (size_t L = 0; L < nl; L++) {
+        ul[L] = out->levels[L].u;
+        epsm += out->levels[L].eps;
+    }
+    double *const coef[3] = {out->params.bw_gamma, out->params.bw_lambda, out->params.bw_c};
+    mrs_status st = MRS_OK;
+    for (int q = 0; q < 3 && st == MRS_OK; q++) {
+        for (size_t L = 0; L < nl; L++)
+            scratch[L] = q == 0 ? out->levels[L].gamma
+                         : q == 1 ? out->levels[L].lambda
+                                  : out->levels[L].c;
+        st = cubic_fit(ul, scratch, nl, coef[q], err);
+    }
+    /* One ε for the model (eq. 8): the mean of the levels' values. */
+    out->params.bw_eps = epsm / (double)nl;
+    if (ul != uu)
+        mrs_free(ul);
+    return st;
+}
+
+/* The paper's procedure: one search per control level over its tests (log λ,
+ * and ε), then the cubics. */
+static mrs_status fit_levels(fit_ctx *c, size_t ntests, const mrs_params *init,
+                             const mrs_damper_fit_options *o, mrs_damper_fit_result *out,
+                             mrs_error *err)
+{
+    double *lu = mrs_calloc(ntests, sizeof(double));
+    double *level = mrs_malloc(ntests * sizeof(double));
+    size_t nl = 0;
+    mrs_status st = MRS_OK;
+    if (!lu || !level)
+        st = mrs_error_set(err, MRS_ENOMEM, "out of memory (fit work space)");
+    if (st == MRS_OK)
+        st = group_levels(c->tests, ntests, o->level_tol, lu, level, &nl, err);
+    if (st == MRS_OK) {
+        out->levels = mrs_calloc(nl, sizeof(mrs_damper_level));
+        if (!out->levels)
+            st = mrs_error_set(err, MRS_ENOMEM, "out of memory (fit work space)");
+    }
+    if (st == MRS_OK)
+        out->nlevels = nl;
+    const double kmul = fabs(init->bw_eps) + fabs(1.0 - init->bw_eps);
+    double lam_prev = st == MRS_OK ? log(fmax(mrs_poly3(init->bw_lambda, level[0]), 0.05)) : 0.0;
+    double eps_prev = init->bw_eps, off_sum = 0.0;
+    for (size_t L = 0; L < nl && st == MRS_OK; L++) {
+        c->nidx = 0;
+        for (size_t i = 0; i < ntests; i++)
+            if (fabs(lu[i] - level[L]) <= o->level_tol)
+                c->idx_buf[c->nidx++] = i;
+        c->idx = c->idx_buf;
+        c->sst = force_sst(c->tests, c->idx, c->nidx);
+        if (!(c->sst > 0.0)) {
+            st = mrs_error_set(err, MRS_ESINGULAR, "control level %g: the force is constant",
+                               level[L]);
+            break;
+        }
+        c->nevals = 0;
+        c->maxeval_total = o->maxeval;
+        c->progress_base = (double)L / (double)nl;
+        c->progress_span = 1.0 / (double)nl;
+        double x[2] = {lam_prev, eps_prev}, lb[2] = {log(0.01), 0.05},
+               ub[2] = {log(5.0 * c->kcap / kmul), 50.0};
+        double f;
+        st = search(c, o->fit_eps ? 2u : 1u, x, lb, ub, o, &f, &out->nlopt_result);
+        out->evaluations += c->nevals;
+        if (st != MRS_OK) {
+            mrs_error_prefix(err, "control level %g: ", level[L]);
+            break;
+        }
+        mrs_damper_level *lv = &out->levels[L];
+        lv->u = level[L];
+        lv->lambda = exp(x[0]);
+        lv->eps = o->fit_eps ? x[1] : init->bw_eps;
+        lv->gamma = c->lin[0];
+        lv->c = c->lin[1];
+        lv->nrms = sqrt(f);
+        off_sum += o->fit_offset ? c->lin[2] : 0.0;
+        lam_prev = x[0];
+        eps_prev = lv->eps;
+    }
+    if (st == MRS_OK) {
+        st = levels_to_cubics(out, level, err); /* level[] is scratch now */
+        out->offset_n = off_sum / (double)nl;
+    }
+    mrs_free(lu);
+    mrs_free(level);
+    return st;
+}
+
+/* Direct fit over all tests: λ0..λ3 (, ε, log τ) searched, γ, c (, f0) linear. */
+static mrs_status fit_direct(fit_ctx *c, size_t ntests, const mrs_params *init,
+                             const mrs_damper_fit_options *o, mrs_damper_fit_result *out,
+                             mrs_error *err)
+{
+    c->nidx = ntests;
+    for (size_t i = 0; i < ntests; i++)
+        c->idx_buf[i] = i;
+    c->idx = c->idx_buf;
+    c->sst = force_sst(c->tests, NULL, ntests);
+    if (!(c->sst > 0.0))
+        return mrs_error_set(err, MRS_ESINGULAR,
+                             "the force is constant over the evaluated samples");
+    double x[6], lb[6], ub[6];
+    unsigned dim = 0;
+    const double um = fmax(init->i_max, 1e-3);
+    for (int l = 0; l < 4; l++) {
+        const double B = 1000.0 / pow(um, (double)l);
+        x[dim] = init->bw_lambda[l];
+        lb[dim] = l == 0 ? 1e-3 : -B;
+        ub[dim] = B;
+        if (x[dim] < lb[dim] || x[dim] > ub[dim])
+            x[dim] = l == 0 ? 10.0 : 0.0;
+        dim++;
+    }
+    if (o->fit_eps) {
+        x[dim] = init->bw_eps;
+        lb[dim] = 0.05;
+        ub[dim] = 50.0;
+        dim++;
+    }
+    if (o->fit_lag) {
+        x[dim] = log(0.01);
+        lb[dim] = log(1e-4);
+        ub[dim] = log(0.5);
+        dim++;
+    }
+    c->maxeval_total = o->maxeval + (o->global ? 60 * (int)(dim + 1) : 0);
+    c->progress_base = 0.0;
+    c->progress_span = 1.0;
+    double f;
+    mrs_status st = search(c, dim, x, lb, ub, o, &f, &out->nlopt_result);
+    out->evaluations = c->nevals;
+    if (st != MRS_OK)
+        return st;
+    for (int l = 0; l < 4; l++) {
+        out->params.bw_lambda[l] = x[l];
+        out->params.bw_gamma[l] = c->lin[l];
+        out->params.bw_c[l] = c->lin[4 + l];
+    }
+    size_t j = 4;
+    if (o->fit_eps)
+        out->params.bw_eps = x[j++];
+    if (o->fit_lag)
+        out->lag_s = exp(x[j++]);
+    out->offset_n = o->fit_offset ? c->lin[8] : 0.0;
+    return MRS_OK;
+}
+
+/* NRMS of the final model per test and over all tests (c->p as scratch). */
+static mrs_status final_nrms(fit_ctx *c, size_t ntests, mrs_damper_fit_result *out,
+                             mrs_error *err)
+{
+    double se = 0.0;
+    for (size_t i = 0; i < ntests; i++) {
+        const mrs_damper_test *t = &c->tests[i];
+        mrs_status st = mrs_damper_fit_predict(out, t, c->p[i], err);
+        if (st != MRS_OK)
+            return st;
+        const size_t a = t->eval_from, b = eval_to(t);
+        out->nrms[i] = mrs_damper_nrms(b - a, c->p[i] + a, t->F + a);
+        for (size_t k = a; k < b; k++)
+            se += (c->p[i][k] - t->F[k]) * (c->p[i][k] - t->F[k]);
+    }
+    out->nrms_all = sqrt(se / force_sst(c->tests, NULL, ntests));
+    return MRS_OK;
+}
+
+mrs_status mrs_damper_fit_validate(const mrs_damper_test *tests, size_t ntests,
+                                   const mrs_params *init, const mrs_damper_fit_options *opt,
+                                   mrs_error *err)
+{
+    if (!init)
+        return mrs_error_set(err, MRS_EINVAL, "NULL initial parameters");
+    mrs_damper_fit_options o;
+    if (opt)
+        o = *opt;
+    else
+        mrs_damper_fit_options_default(&o);
+    if (o.maxeval < 1)
+        return mrs_error_set(err, MRS_EINVAL, "fit options: maxeval %d < 1", o.maxeval);
+    mrs_status st = check_tests(tests, ntests, init->i_max, err);
+    if (st != MRS_OK)
+        return st;
+    if (o.fit_lag && o.method != MRS_DAMPER_FIT_DIRECT)
+        return mrs_error_set(err, MRS_EINVAL,
+                             "fit options: the control lag (fit_lag) needs the direct method");
+    if (o.method != MRS_DAMPER_FIT_LEVELS)
+        return MRS_OK;
+    double *lu = mrs_malloc(ntests * sizeof(double)), *level = mrs_malloc(ntests * sizeof(double));
+    size_t nl;
+    st = (lu && level) ? group_levels(tests, ntests, o.level_tol, lu, level, &nl, err)
+                       : mrs_error_set(err, MRS_ENOMEM, "out of memory (fit work space)");
+    mrs_free(lu);
+    mrs_free(level);
+    return st;
 }
 
 mrs_status mrs_damper_fit(const mrs_damper_test *tests, size_t ntests, const mrs_params *init,
@@ -457,273 +765,31 @@ mrs_status mrs_damper_fit(const mrs_damper_test *tests, size_t ntests, const mrs
                           mrs_error *err)
 {
     if (!init || !out)
-        return mrs_error_set(err, MRS_EINVAL, "damper fit: NULL argument");
+        return mrs_error_set(err, MRS_EINVAL, "NULL initial parameters or result");
     memset(out, 0, sizeof *out);
     mrs_damper_fit_options o;
     if (opt)
         o = *opt;
     else
         mrs_damper_fit_options_default(&o);
-    if (o.maxeval < 1)
-        return mrs_error_set(err, MRS_EINVAL, "damper fit: maxeval %d < 1", o.maxeval);
-    mrs_status st = check_tests(tests, ntests, init->i_max, err);
+    mrs_status st = mrs_damper_fit_validate(tests, ntests, init, &o, err);
     if (st != MRS_OK)
         return st;
-    if (o.fit_lag && o.method != MRS_DAMPER_FIT_DIRECT)
-        return mrs_error_set(err, MRS_EINVAL, "damper fit: the control lag needs the direct fit");
     mrs_library_init();
-
-    fit_ctx c;
-    memset(&c, 0, sizeof c);
-    c.tests = tests;
-    c.base = init;
-    c.method = o.method;
-    c.fit_eps = o.fit_eps;
-    c.fit_offset = o.fit_offset;
-    c.fit_lag = o.fit_lag;
-    c.eps_fixed = init->bw_eps;
-    c.umax = init->i_max;
-    c.err = err;
-    c.progress = &o.progress; /* o lives for the whole call */
-    c.p = mrs_calloc(ntests, sizeof(double *));
-    c.lam = mrs_calloc(ntests, sizeof(double *));
-    c.uf = mrs_calloc(ntests, sizeof(double *));
-    c.msub = mrs_calloc(ntests, sizeof(unsigned *));
-    size_t *idx = mrs_calloc(ntests, sizeof(size_t));
-    double *lu = mrs_calloc(ntests, sizeof(double));
-    out->nrms = mrs_calloc(ntests, sizeof(double));
+    out->method = o.method;
     out->ntests = ntests;
     out->params = *init;
-    if (!c.p || !c.lam || !c.uf || !c.msub || !idx || !lu || !out->nrms) {
-        st = mrs_error_set(err, MRS_ENOMEM, "damper fit: out of memory");
-        goto done;
-    }
-    for (size_t i = 0; i < ntests; i++) {
-        const size_t n = tests[i].n ? tests[i].n : 1;
-        c.p[i] = mrs_malloc(n * sizeof(double));
-        c.lam[i] = mrs_malloc(n * sizeof(double));
-        c.uf[i] = mrs_malloc(n * sizeof(double));
-        c.msub[i] = mrs_malloc(n * sizeof(unsigned));
-        if (!c.p[i] || !c.lam[i] || !c.uf[i] || !c.msub[i]) {
-            st = mrs_error_set(err, MRS_ENOMEM, "damper fit: out of memory (%zu samples)", n);
-            goto done;
-        }
-    }
-    {
-        double lmax = 5.0;
-        for (int q = 0; q <= 64; q++)
-            lmax = fmax(lmax, mrs_poly3(init->bw_lambda, init->i_max * q / 64.0));
-        c.kcap = 2.0 * lmax * (fabs(init->bw_eps) + fabs(1.0 - init->bw_eps));
-        for (size_t i = 0; i < ntests; i++)
-            damper_substeps(tests[i].n, tests[i].fs, tests[i].v, c.kcap, init->bw_n, init->bw_s,
-                            c.msub[i]);
-    }
-
-    if (o.method == MRS_DAMPER_FIT_LEVELS) {
-        /* Group the tests into levels of constant control. */
-        for (size_t i = 0; i < ntests; i++) {
-            const mrs_damper_test *t = &tests[i];
-            for (size_t k = 1; k < t->n; k++)
-                if (fabs(t->u[k] - t->u[0]) > o.level_tol) {
-                    st = mrs_error_set(err, MRS_ERANGE,
-                                       "damper fit: %s: control not constant (model input %g at sample 0, "
-                                       "%g at sample %zu, t = %.6g s: beyond the level "
-                                       "tolerance %g); use the direct fit for random control",
-                                       t->name ? t->name : "test", t->u[0], t->u[k], k,
-                                       (double)k / t->fs, o.level_tol);
-                    goto done;
-                }
-            lu[i] = t->u[0];
-        }
-        double *sorted = mrs_malloc(ntests * sizeof(double));
-        if (!sorted) {
-            st = mrs_error_set(err, MRS_ENOMEM, "damper fit: out of memory");
-            goto done;
-        }
-        memcpy(sorted, lu, ntests * sizeof(double));
-        qsort(sorted, ntests, sizeof(double), cmp_double);
-        size_t nl = 0;
-        for (size_t i = 0; i < ntests; i++)
-            if (nl == 0 || sorted[i] - sorted[nl - 1] > o.level_tol)
-                sorted[nl++] = sorted[i];
-        if (nl < 4) {
-            mrs_free(sorted);
-            st = mrs_error_set(err, MRS_EFORMAT,
-                               "damper fit: %zu control level(s); the cubic polynomials in the "
-                               "current need at least 4",
-                               nl);
-            goto done;
-        }
-        out->levels = mrs_calloc(nl, sizeof(mrs_damper_level));
-        if (!out->levels) {
-            mrs_free(sorted);
-            st = mrs_error_set(err, MRS_ENOMEM, "damper fit: out of memory");
-            goto done;
-        }
-        out->nlevels = nl;
-        double lam_prev = log(fmax(mrs_poly3(init->bw_lambda, sorted[0]), 0.05));
-        double eps_prev = init->bw_eps;
-        double off_sum = 0.0;
-        for (size_t L = 0; L < nl && st == MRS_OK; L++) {
-            c.nidx = 0;
-            for (size_t i = 0; i < ntests; i++)
-                if (fabs(lu[i] - sorted[L]) <= o.level_tol)
-                    idx[c.nidx++] = i;
-            c.sst = force_sst(tests, idx, c.nidx);
-            if (!(c.sst > 0.0)) {
-                st = mrs_error_set(err, MRS_ESINGULAR,
-                                   "damper fit: level %g: the force is constant", sorted[L]);
-                break;
-            }
-            c.idx = idx;
-            c.nevals = 0;
-            c.maxeval_total = o.maxeval;
-            c.progress_base = (double)L / (double)nl;
-            c.progress_span = 1.0 / (double)nl;
-            double x[2] = {lam_prev, eps_prev}, lb[2] = {log(0.01), 0.05},
-                   ub[2] = {log(5.0 * c.kcap / (fabs(init->bw_eps) + fabs(1.0 - init->bw_eps))),
-                            50.0};
-            unsigned dim = o.fit_eps ? 2u : 1u;
-            double f;
-            st = search(&c, dim, x, lb, ub, &o, &f, &out->nlopt_result);
-            out->evaluations += c.nevals;
-            if (st != MRS_OK) {
-                mrs_error_prefix(err, "level %g: ", sorted[L]);
-                break;
-            }
-            mrs_damper_level *lv = &out->levels[L];
-            lv->u = sorted[L];
-            lv->lambda = exp(x[0]);
-            lv->eps = o.fit_eps ? x[1] : init->bw_eps;
-            lv->gamma = c.lin[0];
-            lv->c = c.lin[1];
-            lv->nrms = sqrt(f);
-            off_sum += o.fit_offset ? c.lin[2] : 0.0;
-            lam_prev = x[0];
-            eps_prev = lv->eps;
-        }
-        if (st == MRS_OK) {
-            double *yv = sorted; /* reuse as scratch: levels' u kept in out->levels */
-            double uu[64], *ul = nl <= 64 ? uu : mrs_malloc(nl * sizeof(double));
-            if (!ul) {
-                st = mrs_error_set(err, MRS_ENOMEM, "damper fit: out of memory");
-            } else {
-                double epsm = 0.0;
-                for (size_t L = 0; L < nl; L++) {
-                    ul[L] = out->levels[L].u;
-                    epsm += out->levels[L].eps;
-                }
-                for (size_t L = 0; L < nl; L++)
-                    yv[L] = out->levels[L].gamma;
-                st = cubic_fit(ul, yv, nl, out->params.bw_gamma, err);
-                for (size_t L = 0; L < nl && st == MRS_OK; L++)
-                    yv[L] = out->levels[L].lambda;
-                if (st == MRS_OK)
-                    st = cubic_fit(ul, yv, nl, out->params.bw_lambda, err);
-                for (size_t L = 0; L < nl && st == MRS_OK; L++)
-                    yv[L] = out->levels[L].c;
-                if (st == MRS_OK)
-                    st = cubic_fit(ul, yv, nl, out->params.bw_c, err);
-                /* One ε for the model (eq. 8): the mean of the levels' values. */
-                out->params.bw_eps = epsm / (double)nl;
-                out->offset_n = off_sum / (double)nl;
-                if (ul != uu)
-                    mrs_free(ul);
-            }
-        }
-        mrs_free(sorted);
-    } else {
-        /* Direct fit over all tests: λ0..λ3 (, ε, log τ) outer, γ, c (, f0) linear. */
-        c.nidx = ntests;
-        for (size_t i = 0; i < ntests; i++)
-            idx[i] = i;
-        c.idx = idx;
-        c.sst = force_sst(tests, NULL, ntests);
-        if (!(c.sst > 0.0)) {
-            st = mrs_error_set(err, MRS_ESINGULAR, "damper fit: the force is constant");
-            goto done;
-        }
-        double x[6], lb[6], ub[6];
-        unsigned dim = 0;
-        const double um = fmax(init->i_max, 1e-3);
-        for (int l = 0; l < 4; l++) {
-            const double B = 1000.0 / pow(um, (double)l);
-            x[dim] = init->bw_lambda[l];
-            lb[dim] = l == 0 ? 1e-3 : -B;
-            ub[dim] = B;
-            if (x[dim] < lb[dim] || x[dim] > ub[dim])
-                x[dim] = l == 0 ? 10.0 : 0.0;
-            dim++;
-        }
-        if (o.fit_eps) {
-            x[dim] = init->bw_eps;
-            lb[dim] = 0.05;
-            ub[dim] = 50.0;
-            dim++;
-        }
-        if (o.fit_lag) {
-            x[dim] = log(0.01);
-            lb[dim] = log(1e-4);
-            ub[dim] = log(0.5);
-            dim++;
-        }
-        c.maxeval_total = o.maxeval + (o.global ? 60 * (int)(dim + 1) : 0);
-        c.progress_base = 0.0;
-        c.progress_span = 1.0;
-        double f;
-        st = search(&c, dim, x, lb, ub, &o, &f, &out->nlopt_result);
-        out->evaluations = c.nevals;
-        if (st == MRS_OK) {
-            for (int l = 0; l < 4; l++) {
-                out->params.bw_lambda[l] = x[l];
-                out->params.bw_gamma[l] = c.lin[l];
-                out->params.bw_c[l] = c.lin[4 + l];
-            }
-            size_t j = 4;
-            if (o.fit_eps)
-                out->params.bw_eps = x[j++];
-            if (o.fit_lag)
-                out->lag_s = exp(x[j++]);
-            out->offset_n = o.fit_offset ? c.lin[8] : 0.0;
-        }
-    }
-
-    /* NRMS of the final model per test and overall. */
-    if (st == MRS_OK) {
-        double se = 0.0;
-        for (size_t i = 0; i < ntests && st == MRS_OK; i++) {
-            const mrs_damper_test *t = &tests[i];
-            st = mrs_damper_fit_predict(out, t, c.p[i], err); /* c.p[i] as scratch */
-            if (st != MRS_OK)
-                break;
-            const size_t a = t->eval_from, b = eval_to(t);
-            out->nrms[i] = mrs_damper_nrms(b - a, c.p[i] + a, t->F + a);
-            for (size_t k = a; k < b; k++)
-                se += (c.p[i][k] - t->F[k]) * (c.p[i][k] - t->F[k]);
-        }
-        if (st == MRS_OK)
-            out->nrms_all = sqrt(se / force_sst(tests, NULL, ntests));
-    }
-
-done:
-    if (c.p)
-        for (size_t i = 0; i < ntests; i++)
-            mrs_free(c.p[i]);
-    if (c.lam)
-        for (size_t i = 0; i < ntests; i++)
-            mrs_free(c.lam[i]);
-    if (c.uf)
-        for (size_t i = 0; i < ntests; i++)
-            mrs_free(c.uf[i]);
-    if (c.msub)
-        for (size_t i = 0; i < ntests; i++)
-            mrs_free(c.msub[i]);
-    mrs_free(c.msub);
-    mrs_free(c.p);
-    mrs_free(c.lam);
-    mrs_free(c.uf);
-    mrs_free(idx);
-    mrs_free(lu);
+    out->nrms = mrs_calloc(ntests, sizeof(double));
+    fit_ctx c;
+    st = fit_ctx_init(&c, tests, ntests, init, &o, err);
+    if (st == MRS_OK && !out->nrms)
+        st = mrs_error_set(err, MRS_ENOMEM, "out of memory (fit work space)");
+    if (st == MRS_OK)
+        st = o.method == MRS_DAMPER_FIT_LEVELS ? fit_levels(&c, ntests, init, &o, out, err)
+                                               : fit_direct(&c, ntests, init, &o, out, err);
+    if (st == MRS_OK)
+        st = final_nrms(&c, ntests, out, err);
+    fit_ctx_free(&c, ntests);
     if (st != MRS_OK)
         mrs_damper_fit_result_free(out);
     return st;

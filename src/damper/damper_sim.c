@@ -79,7 +79,7 @@ static double theta_segment(double s, double h, double v0, double v1, double l0,
 static mrs_status p_not_finite(size_t k, double h, mrs_error *err)
 {
     return mrs_error_set(err, MRS_ENUMERIC,
-                         "damper: hysteretic variable p not finite at t = %.6g s (sample %zu)",
+                         "hysteretic variable p not finite at t = %.6g s (sample %zu)",
                          (double)k * h, k);
 }
 
@@ -178,17 +178,18 @@ mrs_status mrs_damper_simulate(const mrs_params *par, size_t n, double fs, const
                                mrs_damper_sim_info *info, mrs_error *err)
 {
     if (!par || !v || !u || !F)
-        return mrs_error_set(err, MRS_EINVAL, "damper simulate: NULL argument");
+        return mrs_error_set(err, MRS_EINVAL, "NULL parameters, velocity, control or force output");
     if (!(fs > 0.0) || !isfinite(fs))
-        return mrs_error_set(err, MRS_EINVAL, "damper simulate: sample rate %g Hz not > 0", fs);
+        return mrs_error_set(err, MRS_EINVAL, "sample rate %g Hz not > 0", fs);
     if (!(fabs(p0) <= 10.0))
-        return mrs_error_set(err, MRS_EINVAL, "damper simulate: p0 = %g outside [-10, 10]", p0);
+        return mrs_error_set(err, MRS_EINVAL,
+                             "initial hysteretic variable p0 = %g outside [-10, 10]", p0);
     if (info)
         memset(info, 0, sizeof *info);
     for (size_t k = 0; k < n; k++) {
         if (!isfinite(v[k]) || !isfinite(u[k]))
             return mrs_error_set(err, MRS_EFORMAT,
-                                 "damper simulate: %s not finite (%g) at sample %zu "
+                                 "%s not finite (%g) at sample %zu "
                                  "(t = %.6g s)",
                                  !isfinite(v[k]) ? "velocity" : "control",
                                  !isfinite(v[k]) ? v[k] : u[k], k, (double)k / fs);
@@ -199,7 +200,7 @@ mrs_status mrs_damper_simulate(const mrs_params *par, size_t n, double fs, const
         mrs_free(lam);
         if (!p_out)
             mrs_free(p);
-        return mrs_error_set(err, MRS_ENOMEM, "damper simulate: out of memory (%zu samples)", n);
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory (%zu samples)", n);
     }
     size_t clamped = 0;
     for (size_t k = 0; k < n; k++) {
@@ -291,20 +292,20 @@ mrs_status mrs_damper_sine_loop(const mrs_params *par, const mrs_damper_sine_cas
                                 size_t n_per_period, mrs_damper_loop *out, mrs_error *err)
 {
     if (!par || !c || !out)
-        return mrs_error_set(err, MRS_EINVAL, "damper loop: NULL argument");
+        return mrs_error_set(err, MRS_EINVAL, "NULL parameters, sine case or loop");
     memset(out, 0, sizeof *out);
     if (!(c->frequency_hz > 0.0 && c->frequency_hz <= 1000.0))
-        return mrs_error_set(err, MRS_ERANGE, "damper loop: frequency %g Hz outside (0, 1000]",
+        return mrs_error_set(err, MRS_ERANGE, "sine case: frequency %g Hz outside (0, 1000]",
                              c->frequency_hz);
     if (!(c->amplitude_m > 0.0 && c->amplitude_m <= 1.0))
-        return mrs_error_set(err, MRS_ERANGE, "damper loop: amplitude %g m outside (0, 1]",
+        return mrs_error_set(err, MRS_ERANGE, "sine case: amplitude %g m outside (0, 1]",
                              c->amplitude_m);
     if (!(c->current_a >= 0.0 && c->current_a <= par->i_max))
         return mrs_error_set(err, MRS_ERANGE,
-                             "damper loop: current %g A outside the model's range [0, %g] A",
+                             "sine case: current %g A outside the model's range [0, %g] A",
                              c->current_a, par->i_max);
     if (n_per_period < 16 || n_per_period > 10000000)
-        return mrs_error_set(err, MRS_EINVAL, "damper loop: %zu samples per period not in "
+        return mrs_error_set(err, MRS_EINVAL, "%zu samples per period not in "
                              "[16, 1e7]", n_per_period);
     mrs_library_init();
 
@@ -317,7 +318,7 @@ mrs_status mrs_damper_sine_loop(const mrs_params *par, const mrs_damper_sine_cas
     gsl_odeiv2_driver *d =
         gsl_odeiv2_driver_alloc_y_new(&sys, gsl_odeiv2_step_rkf45, T * 1e-6, 1e-10, 1e-10);
     if (!d)
-        return mrs_error_set(err, MRS_ENOMEM, "damper loop: out of memory (GSL driver)");
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory (GSL driver of the sine loop)");
     gsl_odeiv2_driver_set_hmin(d, 0.0);
     gsl_odeiv2_driver_set_nmax(d, 0);
 
@@ -329,7 +330,7 @@ mrs_status mrs_damper_sine_loop(const mrs_params *par, const mrs_damper_sine_cas
         int rc = gsl_odeiv2_driver_apply(d, &t, (double)(periods + 1) * T, y);
         if (rc != GSL_SUCCESS || !isfinite(y[0])) {
             st = mrs_error_set(err, MRS_ENUMERIC,
-                               "damper loop: integration failed at t = %.6g s (p = %g, GSL %d)",
+                               "sine loop integration failed at t = %.6g s (p = %g, GSL %d)",
                                t, y[0], rc);
             break;
         }
@@ -342,7 +343,7 @@ mrs_status mrs_damper_sine_loop(const mrs_params *par, const mrs_damper_sine_cas
     }
     if (st == MRS_OK && !converged)
         st = mrs_error_set(err, MRS_ENOCONV,
-                           "damper loop: no periodic steady state after %d periods "
+                           "sine loop: no periodic steady state after %d periods "
                            "(%g Hz, %g m, %g A)",
                            periods, c->frequency_hz, c->amplitude_m, c->current_a);
     if (st != MRS_OK) {
@@ -362,7 +363,7 @@ mrs_status mrs_damper_sine_loop(const mrs_params *par, const mrs_damper_sine_cas
     if (!out->t || !out->x || !out->v || !out->F || !out->p) {
         gsl_odeiv2_driver_free(d);
         mrs_damper_loop_free(out);
-        return mrs_error_set(err, MRS_ENOMEM, "damper loop: out of memory (%zu samples)", n);
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory (sine loop of %zu samples)", n);
     }
     const double t0 = t;
     for (size_t k = 0; k < n; k++) {
@@ -373,7 +374,7 @@ mrs_status mrs_damper_sine_loop(const mrs_params *par, const mrs_damper_sine_cas
                 gsl_odeiv2_driver_free(d);
                 mrs_damper_loop_free(out);
                 return mrs_error_set(err, MRS_ENUMERIC,
-                                     "damper loop: integration failed at t = %.6g s (GSL %d)",
+                                     "sine loop integration failed at t = %.6g s (GSL %d)",
                                      t, rc);
             }
         }
