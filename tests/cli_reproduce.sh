@@ -158,6 +158,19 @@ assert a["fit"]["ran"] is True
 PYEOF
   cmp -s <(grep -v '^#' "$T/d1/config2/ident/frf.csv") <(grep -v '^#' "$T/d2/config2/ident/frf.csv") \
     && ok || bad "frf.csv differs for the same seed"
+  # The steps turned off are reported as absent: in the notes and in their rows.
+  $PY - "$T/d1/summary.json" <<'PYEOF' && ok || bad "steps turned off not reported as absent"
+import json, sys
+d = json.load(open(sys.argv[1]))
+assert d["load_study"]["ran"] is False and d["damper"]["loops_ran"] is False
+assert any("load study" in n and "not run" in n for n in d["notes"]), d["notes"]
+assert any("damper figures" in n and "not run" in n for n in d["notes"]), d["notes"]
+rows = {r["quantity"]: r for r in d["table"]}
+assert rows["magnitude with passengers"]["mrsusp"] == "not run"
+assert rows["loops grow with frequency at 1.4 A (Fig. 4b)"]["mrsusp"] == "not run"
+assert rows["model fit on config 2 (eq. 17), log-|H| error"]["mrsusp"] != "not run"
+assert "available" not in d["fit"] and "available" not in d["load_study"]
+PYEOF
 fi
 
 summary cli_reproduce

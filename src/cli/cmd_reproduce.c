@@ -17,8 +17,7 @@ static const char *const HELP =
     "    protocol and identified by the one pipeline (as 'simulate' + 'identify');\n"
     "  - the correlation table, coherence and |H| per configuration (Figs. 10, 11),\n"
     "    the force time series (Fig. 7), the model fit on configuration 2 (Fig. 12),\n"
-    "    the load study (Figs. 13, 14) and the damper figures (Figs. 4, 8), where this\n"
-    "    build has them.\n\n"
+    "    the load study (Figs. 13, 14) and the damper figures (Figs. 4, 8).\n\n"
     "Writes DIR/report.md (and report.html): the side-by-side table (quantity, paper,\n"
     "mrsusp, difference, note) and the figures; DIR/summary.json with the same numbers;\n"
     "DIR/params.cfg and DIR/command.txt; one folder per case (DIR/config2/recording.mat,\n"
@@ -102,13 +101,8 @@ int mrs_cmd_reproduce(int argc, char **argv)
     o.progress.user = (void *)"reproduce";
     cli_install_signals();
 
-    mrs_reproduce_result *res = mrs_malloc(sizeof *res);
-    if (!res) {
-        mrs_free(cl);
-        mrs_error_set(&err, MRS_ENOMEM, "out of memory");
-        return cli_fail(cmd, &err);
-    }
-    mrs_status st = mrs_reproduce_run(&p, &o, outdir, res, &err);
+    mrs_reproduce_result *res = NULL;
+    mrs_status st = mrs_reproduce_run(&p, &o, outdir, &res, &err);
     cli_progress_done();
     if (!st)
         st = mrs_reproduce_write_report(res, outdir, cl, &err);
@@ -116,12 +110,13 @@ int mrs_cmd_reproduce(int argc, char **argv)
     if (st) {
         code = cli_fail(cmd, &err);
     } else {
-        printf("report: %s/report.md (%.1f s%s)\n", outdir, res->time_total,
+        printf("report: %s/report.md (%.1f s%s)\n", outdir, mrs_reproduce_result_time(res),
                o.quick ? ", quick" : "");
-        if (res->n_notes)
-            printf("%zu notes in the report (skipped steps, warnings)\n", res->n_notes);
+        const size_t nn = mrs_reproduce_result_note_count(res);
+        if (nn)
+            printf("%zu notes in the report (skipped steps, warnings)\n", nn);
     }
-    mrs_free(res);
+    mrs_reproduce_result_free(res);
     mrs_free(cl);
     return code;
 }
