@@ -118,6 +118,17 @@ for row in d["table"]:
         assert isinstance(row[k], str), (row, k)
 nat = d["natural_frequencies_undamped_hz"]
 assert abs(nat[1] - 1.35) < 0.05 and abs(nat[8] - 18.25) < 0.1, nat
+# The extrema (mrs_find_extrema): interior ones of their bands, near the
+# modes they belong to (the oscillator at 5.5 Hz, the front wheels at 15.3
+# and 18.3 Hz), and the linearised paths' first resonance near the body modes.
+for c in cases[1:]:
+    p = c["paths"]
+    for b in range(2):
+        assert 4.0 < p["second_resonance_hz"][b] < 7.5, (c["name"], p)
+        assert 13.0 < p["wheel_minimum_hz"][b] < 20.0, (c["name"], p)
+        assert p["exciter_resonance_hz"][b] is None or 7.5 < p["exciter_resonance_hz"][b] < 10.0
+lin = d["linear_first_resonance_hz"]
+assert all(1.3 < x < 1.6 for x in lin), lin
 PYEOF
   then ok; else bad "summary.json content"; fi
   # Each step can be opened on its own.

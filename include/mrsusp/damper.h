@@ -2,7 +2,9 @@
  * @file damper.h
  * @brief MR damper studies (SPEC §3.6, §8; paper sec. 2.3, 3.3): sinusoidal
  *        force–velocity loops, the modulation effect, the Noël–Schoukens
- *        Bouc–Wen benchmark, and fitting the damper model to test data.
+ *        Bouc–Wen benchmark, fitting the damper model to test data, and the
+ *        files and figures of `mrsusp damper loops|modulation|benchmark|fit`
+ *        (the figures of Figs. 4 and 8 are reproduce's too).
  *
  * Conventions. Piston velocity v [m/s], displacement x [m], force F [N] in the
  * model's sign convention F = −γ p − c v (the force opposes the velocity:

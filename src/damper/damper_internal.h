@@ -1,4 +1,4 @@
-/* Private helpers of the damper study (src/study/damper*.c). */
+/* Private helpers of the damper module (src/damper/damper*.c). */
 #ifndef MRSUSP_DAMPER_INTERNAL_H
 #define MRSUSP_DAMPER_INTERNAL_H
 

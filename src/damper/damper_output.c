@@ -631,7 +631,7 @@ static mrs_status fit_record_csv(const mrs_damper_record *r, const double *Fb, c
             tt[k] = (double)k / r->d.fs;
             part[k] = k >= r->ntrain ? 1.0 : 0.0;
         }
-        char name[32];
+        char name[48];
         snprintf(name, sizeof name, "fit_%zu.csv", i + 1);
         st = write_csv(rec, dir, name, err);
     }
@@ -671,7 +671,7 @@ static mrs_status fit_record_plot(const mrs_damper_record *r, const double *Fb, 
         (st = mrs_plot_set_labels(pl, pan, "velocity [m/s]", "force [N]", err)) == MRS_OK &&
         (st = mrs_plot_add_series(pl, pan, v, F, m, "measured", MRS_PLOT_LINES, err)) == MRS_OK)
         st = mrs_plot_add_series(pl, pan, v, Fb + s0, m, "Bouc-Wen", MRS_PLOT_LINES, err);
-    char name[32];
+    char name[48];
     snprintf(name, sizeof name, "fit_%zu_overlay", i + 1);
     if (pl)
         st = finish_plot(pl, st, dir, name, err);
