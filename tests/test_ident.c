@@ -140,14 +140,20 @@ static void make_synth(synth *S, double fs, double seconds, double f0, int with_
     gsl_rng_free(rng);
 }
 
-/* The pipeline recovers two known paths (4 % of the larger |H|, 3° on 95 % of the bins; a swapped path, a flipped phase or a missed harmonic is off by far more) from correlated
- * inputs once the harmonics are removed, compensates the springs, and shows
- * the delay as a lagging phase. Decimation 10 kHz -> 1 kHz is exercised. */
-static void test_two_paths_recovered(void **state)
-{
-    (void)state;
+/* ---- two known paths from correlated inputs ------------------------------------ */
+
+/* The shared fixture: 60 s at 10 kHz (decimation 10 kHz -> 1 kHz is
+ * exercised), spring-compensated inputs with common road harmonics, the
+ * simulator-style truth channels, identified once. */
+typedef struct two_paths {
     synth S;
-    make_synth(&S, 10000.0, 60.0, 11.9, 1);
+    mrs_ident_result *r;
+} two_paths;
+
+static int setup_two_paths(void **state)
+{
+    two_paths *T = calloc(1, sizeof *T);
+    make_synth(&T->S, 10000.0, 60.0, 11.9, 1);
     mrs_ident_settings s;
     mrs_ident_settings_default(&s);
     s.window_length = 48.0;
@@ -155,18 +161,47 @@ static void test_two_paths_recovered(void **state)
      * cent bias from the window's 0.08 end values (see test_mimo_h1); the
      * window option is passed through, which this also checks. */
     s.welch.window = MRS_WINDOW_HANN;
-    mrs_ident_result *r = NULL;
     mrs_error e;
-    mrs_status st = mrs_identify(S.rec, NULL, &s, &r, &e);
-    if (st)
-        fail_msg("identify: %s", e.msg);
+    if (mrs_identify(T->S.rec, NULL, &s, &T->r, &e)) {
+        print_error("identify: %s\n", e.msg);
+        return -1;
+    }
+    *state = T;
+    return 0;
+}
+
+static int teardown_two_paths(void **state)
+{
+    two_paths *T = *state;
+    mrs_ident_result_free(T->r);
+    mrs_recording_destroy(T->S.rec);
+    free(T);
+    return 0;
+}
+
+static void test_decimation_applied(void **state)
+{
+    const mrs_ident_result *r = ((two_paths *)*state)->r;
     assert_int_equal(r->q, 10);
     assert_true(fabs(r->fs - 1000.0) < 1e-9);
+}
+
+/* F_sa + k z_sa equals the true F_mr up to the filter's edge effects. */
+static void test_spring_compensation_matches_truth(void **state)
+{
+    const mrs_ident_result *r = ((two_paths *)*state)->r;
     assert_true(r->compensated[0] && r->compensated[1]);
-    /* F_sa + k z_sa equals the true F_mr up to the filter's edge effects. */
     assert_true(r->compensation_error[0] < 1e-6);
     assert_true(r->compensation_error[1] < 1e-6);
-    /* Harmonic removal decorrelates the inputs (road parts are common). */
+    /* The units of the channels the inputs came from (F_sa_*). */
+    assert_string_equal(r->input_units[0], "N");
+    assert_string_equal(r->output_unit, "m/s^2");
+}
+
+/* Harmonic removal decorrelates the inputs (road parts are common). */
+static void test_harmonic_removal_decorrelates(void **state)
+{
+    const mrs_ident_result *r = ((two_paths *)*state)->r;
     assert_true(r->corr_before[1] > 0.5);
     print_message("correlation before %.3f after %.3f; max xcorr before %.3f after %.3f\n",
                   r->corr_before[1], r->corr_after[1], r->xcorr_before[1], r->xcorr_after[1]);
@@ -175,6 +210,16 @@ static void test_two_paths_recovered(void **state)
     assert_true(fabs(r->corr_after[1]) < 0.1);
     assert_true(r->xcorr_before[1] > r->xcorr_after[1]);
     assert_true(r->xcorr_after[1] < 0.15);
+}
+
+/* The pipeline recovers two known paths (4 % of the larger |H|, 3° on 95 %
+ * of the bins; a swapped path, a flipped phase or a missed harmonic is off
+ * by far more) from correlated inputs once the harmonics are removed. */
+static void test_paths_match_analytic(void **state)
+{
+    const two_paths *T = *state;
+    const synth *S = &T->S;
+    const mrs_ident_result *r = T->r;
     /* |H| and phase against the analytic responses at 1..25 Hz, off the bands;
      * the anti-alias filter cancels (applied to input and output alike). The
      * paths act on the 10 kHz signals, so evaluate them at 10 kHz. */
@@ -185,9 +230,9 @@ static void test_two_paths_recovered(void **state)
         double f = h->f[k];
         if (f < 1.0 || f > 25.0 || mrs_ident_bin_removed(r, k) || h->coherence[k] < 0.99)
             continue;
-        double complex H1 = biquad_response(&S.h[0], f, S.fs);
-        double complex H2 = biquad_response(&S.h[1], f, S.fs) *
-                            cexp(-I * 2 * PI * f * (double)S.delay / S.fs);
+        double complex H1 = biquad_response(&S->h[0], f, S->fs);
+        double complex H2 = biquad_response(&S->h[1], f, S->fs) *
+                            cexp(-I * 2 * PI * f * (double)S->delay / S->fs);
         double complex e1 = h->H[0 * h->nf + k], e2 = h->H[1 * h->nf + k];
         /* Each path's error relative to the larger path: where one path
          * dominates the output, the other is estimated with a few per cent
@@ -209,112 +254,367 @@ static void test_two_paths_recovered(void **state)
                   checked, 100 * worst_mag, worst_ph);
     assert_true(checked > 200);
     assert_true(bad <= checked / 20); /* 95 % of the bins within 4 % / 3 degrees */
-    /* The 4 ms delay: the phase of H2/H2_without_delay falls as -2 pi f tau. */
+}
+
+/* The 4 ms delay: the phase of H2/H2_without_delay falls as -2 pi f tau. */
+static void test_delay_lagging_phase(void **state)
+{
+    const two_paths *T = *state;
+    const mrs_ident_result *r = T->r;
+    const mrs_h1_result *h = r->h1;
     size_t k5 = mrs_ident_bin(r, 5.0), k20 = mrs_ident_bin(r, 20.0);
-    double complex q5 = h->H[h->nf + k5] / biquad_response(&S.h[1], h->f[k5], S.fs);
-    double complex q20 = h->H[h->nf + k20] / biquad_response(&S.h[1], h->f[k20], S.fs);
+    double complex q5 = h->H[h->nf + k5] / biquad_response(&T->S.h[1], h->f[k5], T->S.fs);
+    double complex q20 = h->H[h->nf + k20] / biquad_response(&T->S.h[1], h->f[k20], T->S.fs);
     double slope = (carg(q20) - carg(q5)) / (2 * PI * (h->f[k20] - h->f[k5]));
     assert_true(fabs(slope + 0.004) < 2e-4);
-    /* Removed bands: DC then k f0 up to the Nyquist frequency of 1 kHz. */
+}
+
+/* Removed bands: DC then k f0 up to the Nyquist frequency of 1 kHz. */
+static void test_removed_bands(void **state)
+{
+    const mrs_ident_result *r = ((two_paths *)*state)->r;
     assert_true(r->n_bands > 40);
     assert_int_equal(r->bands[0].k, 0);
     assert_true(fabs(r->bands[1].f_center - 11.9) < 1e-12);
-    /* The resonance of path 2 near 6 Hz is found as a peak. */
-    int found = 0;
-    for (size_t j = 0; j < r->n_peaks[1]; j++)
-        if (fabs(r->peaks[1][j].f - 6.0) < 0.5)
-            found = 1;
-    assert_true(found);
-    mrs_ident_result_free(r);
-    mrs_recording_destroy(S.rec);
 }
 
-/* f0 from the exciter channels and from the spectrum. */
-static void test_f0_sources(void **state)
+/* The resonance of path 2 near 6 Hz is found as a peak (stage 8), at a bin
+ * that is valid, off the removed bands and inside the band, with the peaks
+ * in increasing frequency. */
+static void test_resonance_found(void **state)
 {
-    (void)state;
-    synth S;
-    make_synth(&S, 1000.0, 50.0, 11.937, 0);
+    const mrs_ident_result *r = ((two_paths *)*state)->r;
+    int found = 0;
+    for (size_t j = 0; j < r->n_peaks[1]; j++) {
+        const mrs_ident_extremum *e = &r->peaks[1][j];
+        if (fabs(e->f - 6.0) < 0.5)
+            found = 1;
+        size_t k = mrs_ident_bin(r, e->f);
+        assert_true(r->h1->f[k] == e->f); /* not refined: the bin's frequency */
+        assert_true(r->h1->valid[k] && !mrs_ident_bin_removed(r, k));
+        assert_true(e->f >= 1.0 && e->f <= 25.0 && e->prominence_db >= 3.0);
+        assert_true(e->abs_h == cabs(r->h1->H[r->h1->nf + k]));
+        if (j)
+            assert_true(e->f > r->peaks[1][j - 1].f);
+    }
+    assert_true(found);
+}
+
+/* ---- f0 from the exciter channels and from the spectrum ------------------------- */
+
+static int setup_f0(void **state)
+{
+    synth *S = malloc(sizeof *S);
+    make_synth(S, 1000.0, 50.0, 11.937, 0);
+    *state = S;
+    return 0;
+}
+
+static mrs_ident_result *identify_f0(const synth *S, mrs_f0_source src)
+{
     mrs_ident_settings s;
     mrs_ident_settings_default(&s);
     s.window_length = 40.0;
+    s.f0_source = src;
     mrs_ident_result *r = NULL;
     mrs_error e;
-    s.f0_source = MRS_F0_EXCITER;
-    assert_int_equal(mrs_identify(S.rec, NULL, &s, &r, &e), MRS_OK);
+    if (mrs_identify(S->rec, NULL, &s, &r, &e))
+        fail_msg("identify: %s", e.msg);
+    return r;
+}
+
+static void test_f0_from_exciters(void **state)
+{
+    mrs_ident_result *r = identify_f0(*state, MRS_F0_EXCITER);
     assert_true(fabs(r->f0 - 11.937) < 1e-9);
     assert_int_equal(r->q, 1);
     mrs_ident_result_free(r);
-    s.f0_source = MRS_F0_SPECTRUM;
-    assert_int_equal(mrs_identify(S.rec, NULL, &s, &r, &e), MRS_OK);
+}
+
+static void test_f0_from_spectrum(void **state)
+{
+    mrs_ident_result *r = identify_f0(*state, MRS_F0_SPECTRUM);
     assert_true(fabs(r->f0 - 11.937) < 0.01);
     mrs_ident_result_free(r);
-    s.f0_source = MRS_F0_NONE;
-    assert_int_equal(mrs_identify(S.rec, NULL, &s, &r, &e), MRS_OK);
+}
+
+static void test_f0_none(void **state)
+{
+    mrs_ident_result *r = identify_f0(*state, MRS_F0_NONE);
     assert_true(isnan(r->f0));
     assert_int_equal(r->n_bands, 0);
     mrs_ident_result_free(r);
-    mrs_recording_destroy(S.rec);
 }
 
-static void test_errors(void **state)
+/* ---- refused recordings and settings ---------------------------------------- */
+
+/* A 20 s synthetic recording at 1 kHz named "lab.csv" in messages. */
+static int setup_short(void **state)
 {
-    (void)state;
-    synth S;
-    make_synth(&S, 1000.0, 20.0, 11.9, 0);
-    mrs_recording_set_source(S.rec, "lab.csv", NULL);
+    synth *S = malloc(sizeof *S);
+    make_synth(S, 1000.0, 20.0, 11.9, 0);
+    mrs_recording_set_source(S->rec, "lab.csv", NULL);
+    *state = S;
+    return 0;
+}
+
+static int teardown_short(void **state)
+{
+    synth *S = *state;
+    mrs_recording_destroy(S->rec);
+    free(S);
+    return 0;
+}
+
+/* Settings that fit the 20 s recording. */
+static void short_settings(mrs_ident_settings *s)
+{
+    mrs_ident_settings_default(s);
+    s->window_length = 10.0;
+}
+
+static void test_window_longer_than_record(void **state)
+{
+    synth *S = *state;
     mrs_ident_settings s;
-    mrs_ident_settings_default(&s);
+    mrs_ident_settings_default(&s); /* 48 s */
     mrs_ident_result *r = NULL;
     mrs_error e;
-    /* Window longer than the record. */
-    assert_int_equal(mrs_identify(S.rec, NULL, &s, &r, &e), MRS_ESHORT);
+    assert_int_equal(mrs_identify(S->rec, NULL, &s, &r, &e), MRS_ESHORT);
     assert_non_null(strstr(e.msg, "lab.csv"));
     assert_null(r);
-    s.window_length = 10.0;
-    /* Missing channels. */
+}
+
+static void test_window_start_past_end(void **state)
+{
+    synth *S = *state;
+    mrs_ident_settings s;
+    short_settings(&s);
+    s.window_start = 15.0;
+    mrs_ident_result *r = NULL;
+    mrs_error e;
+    assert_int_equal(mrs_identify(S->rec, NULL, &s, &r, &e), MRS_ESHORT);
+    assert_null(r);
+}
+
+static void test_missing_channels(void **state)
+{
+    synth *S = *state;
+    mrs_ident_settings s;
+    short_settings(&s);
+    mrs_ident_result *r = NULL;
+    mrs_error e;
     s.output = "a_missing";
-    assert_int_equal(mrs_identify(S.rec, NULL, &s, &r, &e), MRS_ENOTFOUND);
+    assert_int_equal(mrs_identify(S->rec, NULL, &s, &r, &e), MRS_ENOTFOUND);
     assert_non_null(strstr(e.msg, "'a_missing'"));
     s.output = "a_sf";
+    /* F_mr_rr can be neither read nor compensated: the message names what
+     * compensation would need. */
     s.inputs[1] = "F_mr_rr";
-    assert_int_equal(mrs_identify(S.rec, NULL, &s, &r, &e), MRS_ENOTFOUND);
+    assert_int_equal(mrs_identify(S->rec, NULL, &s, &r, &e), MRS_ENOTFOUND);
     assert_non_null(strstr(e.msg, "F_sa_rr"));
-    /* The same input twice. */
+    assert_null(r);
+}
+
+static void test_same_input_twice(void **state)
+{
+    synth *S = *state;
+    mrs_ident_settings s;
+    short_settings(&s);
     s.inputs[1] = "F_mr_fr";
-    assert_int_equal(mrs_identify(S.rec, NULL, &s, &r, &e), MRS_EINVAL);
+    mrs_ident_result *r = NULL;
+    mrs_error e;
+    assert_int_equal(mrs_identify(S->rec, NULL, &s, &r, &e), MRS_EINVAL);
     assert_non_null(strstr(e.msg, "twice"));
-    s.inputs[1] = "F_mr_fl";
-    /* Window start past the end. */
-    s.window_start = 15.0;
-    assert_int_equal(mrs_identify(S.rec, NULL, &s, &r, &e), MRS_ESHORT);
-    s.window_start = -1.0;
-    /* Welch segment longer than the window. */
+    assert_null(r);
+}
+
+static void test_welch_segment_longer_than_window(void **state)
+{
+    synth *S = *state;
+    mrs_ident_settings s;
+    short_settings(&s);
     s.welch.nperseg = 20000;
-    assert_int_equal(mrs_identify(S.rec, NULL, &s, &r, &e), MRS_ESHORT);
-    s.welch.nperseg = 0;
-    /* NaN in a channel: named with its time. */
-    double *a = mrs_recording_channel_data(S.rec, (size_t)mrs_recording_find(S.rec, "a_sf"));
+    mrs_ident_result *r = NULL;
+    mrs_error e;
+    assert_int_equal(mrs_identify(S->rec, NULL, &s, &r, &e), MRS_ESHORT);
+    assert_null(r);
+}
+
+/* NaN in a channel: named with its time. */
+static void test_nonfinite_sample(void **state)
+{
+    synth *S = *state;
+    mrs_ident_settings s;
+    short_settings(&s);
+    mrs_ident_result *r = NULL;
+    mrs_error e;
+    double *a = mrs_recording_channel_data(S->rec, (size_t)mrs_recording_find(S->rec, "a_sf"));
     a[5000] = NAN;
-    assert_int_equal(mrs_identify(S.rec, NULL, &s, &r, &e), MRS_EFORMAT);
+    assert_int_equal(mrs_identify(S->rec, NULL, &s, &r, &e), MRS_EFORMAT);
     assert_non_null(strstr(e.msg, "'a_sf'"));
     assert_non_null(strstr(e.msg, "t = 5 s"));
     a[5000] = 0.0;
-    /* Identical inputs (a copy under another name): singular at every bin,
-     * reported per frequency, never Inf/NaN. */
-    const double *fr = mrs_recording_get(S.rec, "F_sa_fr");
-    assert_int_equal(mrs_recording_add_channel(S.rec, "copy", "N", fr, NULL, &e), 0);
-    s.inputs[0] = "F_sa_fr";
-    s.inputs[1] = "copy";
-    s.f0_source = MRS_F0_NONE;
-    assert_int_equal(mrs_identify(S.rec, NULL, &s, &r, &e), MRS_OK);
-    assert_int_equal(r->h1->n_invalid, r->h1->nf);
-    for (size_t k = 0; k < r->h1->nf; k++) {
-        assert_true(isfinite(creal(r->h1->H[k])) && isfinite(r->h1->coherence[k]));
-        assert_false(r->h1->valid[k]);
+    assert_null(r);
+}
+
+/* Run with inputs @p in0, @p in1 (2 inputs) or @p in0 alone (in1 NULL);
+ * expect MRS_ESINGULAR, no result, and a message naming @p named. */
+static void expect_singular(const mrs_recording *rec, const char *in0, const char *in1,
+                            mrs_f0_source f0, const char *named)
+{
+    mrs_ident_settings s;
+    short_settings(&s);
+    s.inputs[0] = in0;
+    s.inputs[1] = in1;
+    s.n_inputs = in1 ? 2 : 1;
+    s.f0_source = f0;
+    mrs_ident_result *r = (mrs_ident_result *)(uintptr_t)1;
+    mrs_error e;
+    assert_int_equal(mrs_identify(rec, NULL, &s, &r, &e), MRS_ESINGULAR);
+    assert_null(r);
+    print_message("  %s%s%s: %s\n", in0, in1 ? ", " : "", in1 ? in1 : "", e.msg);
+    assert_non_null(strstr(e.msg, named));
+    assert_non_null(strstr(e.msg, "lab.csv"));
+    /* The same status without an error record. */
+    r = (mrs_ident_result *)(uintptr_t)1;
+    assert_int_equal(mrs_identify(rec, NULL, &s, &r, NULL), MRS_ESINGULAR);
+    assert_null(r);
+}
+
+/* Identical inputs (a copy under another name): the input spectral matrix
+ * is singular at every bin (test_mimo_h1 checks the per-bin flags); the
+ * pipeline refuses the recording, naming both inputs, with or without the
+ * harmonic removal. */
+static void test_identical_inputs_refused(void **state)
+{
+    synth *S = *state;
+    const double *fr = mrs_recording_get(S->rec, "F_sa_fr");
+    mrs_error e;
+    if (mrs_recording_find(S->rec, "copy") < 0)
+        assert_int_equal(mrs_recording_add_channel(S->rec, "copy", "N", fr, NULL, &e), 0);
+    expect_singular(S->rec, "F_sa_fr", "copy", MRS_F0_NONE, "'F_sa_fr', 'copy'");
+    expect_singular(S->rec, "F_sa_fr", "copy", MRS_F0_FIXED, "'F_sa_fr', 'copy'");
+}
+
+static void test_proportional_inputs_refused(void **state)
+{
+    synth *S = *state;
+    const double *fr = mrs_recording_get(S->rec, "F_sa_fr");
+    size_t n = mrs_recording_length(S->rec);
+    double *d = NULL;
+    mrs_error e;
+    if (mrs_recording_find(S->rec, "scaled") < 0) {
+        assert_int_equal(mrs_recording_add_channel(S->rec, "scaled", "N", NULL, &d, &e), 0);
+        for (size_t i = 0; i < n; i++)
+            d[i] = -2.5 * fr[i];
     }
+    expect_singular(S->rec, "scaled", "F_sa_fr", MRS_F0_FIXED, "'scaled', 'F_sa_fr'");
+}
+
+/* A constant channel (a dead sensor): named, whether it is the first or
+ * the second input, and as the only input. */
+static void test_constant_input_refused(void **state)
+{
+    synth *S = *state;
+    double *d = NULL;
+    mrs_error e;
+    if (mrs_recording_find(S->rec, "dead") < 0) {
+        assert_int_equal(mrs_recording_add_channel(S->rec, "dead", "N", NULL, &d, &e), 0);
+        for (size_t i = 0; i < mrs_recording_length(S->rec); i++)
+            d[i] = 812.5;
+    }
+    expect_singular(S->rec, "F_sa_fr", "dead", MRS_F0_FIXED, "input 'dead' is constant");
+    expect_singular(S->rec, "dead", "F_sa_fr", MRS_F0_NONE, "input 'dead' is constant");
+    expect_singular(S->rec, "dead", NULL, MRS_F0_FIXED, "input 'dead' is constant");
+}
+
+/* Statuses do not depend on the error record (status.h). */
+static void test_status_without_error_record(void **state)
+{
+    synth *S = *state;
+    mrs_ident_settings s;
+    short_settings(&s);
+    mrs_ident_result *r = NULL;
+    assert_int_equal(mrs_identify(NULL, NULL, &s, &r, NULL), MRS_EINVAL);
+    assert_int_equal(mrs_identify(S->rec, NULL, &s, NULL, NULL), MRS_EINVAL);
+    s.output = "a_missing";
+    assert_int_equal(mrs_identify(S->rec, NULL, &s, &r, NULL), MRS_ENOTFOUND);
+    assert_null(r);
+    s.output = "a_sf";
+    s.aa_order = 0;
+    assert_int_equal(mrs_identify(S->rec, NULL, &s, &r, NULL), MRS_EINVAL);
+    s.aa_order = 8;
+    s.welch.nperseg = 20000;
+    assert_int_equal(mrs_identify(S->rec, NULL, &s, &r, NULL), MRS_ESHORT);
+    s.welch.nperseg = 0;
+    assert_int_equal(mrs_identify(S->rec, NULL, &s, &r, NULL), MRS_OK);
+    assert_non_null(r);
     mrs_ident_result_free(r);
-    mrs_recording_destroy(S.rec);
+    /* NULL settings: the defaults (a 48 s window here: too long). */
+    r = NULL;
+    assert_int_equal(mrs_identify(S->rec, NULL, NULL, &r, NULL), MRS_ESHORT);
+    assert_null(r);
+}
+
+/* One bad field at a time: MRS_EINVAL and a message that starts with the
+ * field's name; the defaults pass. */
+static void test_settings_validate(void **state)
+{
+    (void)state;
+    mrs_ident_settings s;
+    mrs_error e;
+    mrs_ident_settings_default(&s);
+    assert_int_equal(mrs_ident_settings_validate(&s, &e), MRS_OK);
+    assert_int_equal(mrs_ident_settings_validate(NULL, &e), MRS_EINVAL);
+    /* Each mutation applied to fresh defaults. */
+#define EXPECT_FIELD(field, stmt)                                                                  \
+    do {                                                                                           \
+        mrs_ident_settings_default(&s);                                                            \
+        stmt;                                                                                      \
+        assert_int_equal(mrs_ident_settings_validate(&s, &e), MRS_EINVAL);                         \
+        if (strncmp(e.msg, field, strlen(field)) != 0)                                             \
+            fail_msg("%s: message '%s' does not start with the field", field, e.msg);              \
+        assert_int_equal(mrs_ident_settings_validate(&s, NULL), MRS_EINVAL);                       \
+    } while (0)
+    EXPECT_FIELD("n_inputs", s.n_inputs = 0);
+    EXPECT_FIELD("n_inputs", s.n_inputs = MRS_IDENT_MAX_INPUTS + 1);
+    EXPECT_FIELD("inputs[1]", s.inputs[1] = "");
+    EXPECT_FIELD("inputs[1]", s.inputs[1] = NULL);
+    EXPECT_FIELD("inputs[1]", s.inputs[1] = "F_mr_fr");
+    EXPECT_FIELD("output", s.output = NULL);
+    EXPECT_FIELD("fs_target", s.fs_target = 0.0);
+    EXPECT_FIELD("fs_target", s.fs_target = INFINITY);
+    EXPECT_FIELD("aa_cutoff", s.aa_cutoff = -1.0);
+    EXPECT_FIELD("aa_order", s.aa_order = 0);
+    EXPECT_FIELD("aa_order", s.aa_order = MRS_BUTTER_MAX_ORDER + 1);
+    EXPECT_FIELD("window_start", s.window_start = NAN);
+    EXPECT_FIELD("window_length", s.window_length = -1.0);
+    EXPECT_FIELD("f0_source", s.f0_source = (mrs_f0_source)7);
+    EXPECT_FIELD("f0", s.f0 = 0.0);
+    EXPECT_FIELD("band_halfwidth", s.band_halfwidth = -0.1);
+    EXPECT_FIELD("maxlag", s.maxlag = NAN);
+    EXPECT_FIELD("welch.window", s.welch.window = (mrs_window_type)9);
+    EXPECT_FIELD("welch.user_window", s.welch.window = MRS_WINDOW_USER);
+    EXPECT_FIELD("welch.sides", s.welch.sides = (mrs_welch_sides)5);
+    EXPECT_FIELD("welch.scaling", s.welch.scaling = (mrs_welch_scaling)5);
+    EXPECT_FIELD("welch.nperseg", s.welch.nperseg = 1);
+    EXPECT_FIELD("welch.noverlap", (s.welch.nperseg = 100, s.welch.noverlap = 100));
+    EXPECT_FIELD("welch.nfft", (s.welch.nperseg = 100, s.welch.nfft = 64));
+    EXPECT_FIELD("h1.cond_max", s.h1.cond_max = 0.5);
+    EXPECT_FIELD("band_lo", s.band_hi = s.band_lo);
+    EXPECT_FIELD("band_lo", s.band_lo = -1.0);
+    EXPECT_FIELD("peak_prominence_db", s.peak_prominence_db = NAN);
+#undef EXPECT_FIELD
+    /* Not errors: an automatic window start, the whole record, f0 unused by
+     * the other sources, maxlag < 0 (every lag). */
+    mrs_ident_settings_default(&s);
+    s.window_start = -5.0;
+    s.window_length = 0.0;
+    s.f0_source = MRS_F0_NONE;
+    s.f0 = 0.0;
+    s.maxlag = -1.0;
+    assert_int_equal(mrs_ident_settings_validate(&s, &e), MRS_OK);
 }
 
 /* Real measured data: F-16 ground vibration test, level 1 (nearly linear).
@@ -464,12 +764,41 @@ static void test_f16_mat_equals_csv(void **state)
 
 int main(void)
 {
+    const struct CMUnitTest two_paths_tests[] = {
+        cmocka_unit_test(test_decimation_applied),
+        cmocka_unit_test(test_spring_compensation_matches_truth),
+        cmocka_unit_test(test_harmonic_removal_decorrelates),
+        cmocka_unit_test(test_paths_match_analytic),
+        cmocka_unit_test(test_delay_lagging_phase),
+        cmocka_unit_test(test_removed_bands),
+        cmocka_unit_test(test_resonance_found),
+    };
+    const struct CMUnitTest f0_tests[] = {
+        cmocka_unit_test(test_f0_from_exciters),
+        cmocka_unit_test(test_f0_from_spectrum),
+        cmocka_unit_test(test_f0_none),
+    };
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_two_paths_recovered),
-        cmocka_unit_test(test_f0_sources),
-        cmocka_unit_test(test_errors),
         cmocka_unit_test(test_f16_csv),
         cmocka_unit_test(test_f16_mat_equals_csv),
     };
-    return cmocka_run_group_tests(tests, NULL, NULL);
+    const struct CMUnitTest refused[] = {
+        cmocka_unit_test(test_window_longer_than_record),
+        cmocka_unit_test(test_window_start_past_end),
+        cmocka_unit_test(test_missing_channels),
+        cmocka_unit_test(test_same_input_twice),
+        cmocka_unit_test(test_welch_segment_longer_than_window),
+        cmocka_unit_test(test_nonfinite_sample),
+        cmocka_unit_test(test_identical_inputs_refused),
+        cmocka_unit_test(test_proportional_inputs_refused),
+        cmocka_unit_test(test_constant_input_refused),
+        cmocka_unit_test(test_status_without_error_record),
+        cmocka_unit_test(test_settings_validate),
+    };
+    int rc = cmocka_run_group_tests_name("two known paths", two_paths_tests, setup_two_paths,
+                                         teardown_two_paths);
+    rc |= cmocka_run_group_tests_name("f0 sources", f0_tests, setup_f0, teardown_short);
+    rc |= cmocka_run_group_tests_name("refused recordings and settings", refused, setup_short,
+                                      teardown_short);
+    return rc | cmocka_run_group_tests_name("F-16 ground vibration data", tests, NULL, NULL);
 }

@@ -16,12 +16,21 @@
  *     input named F_mr_<corner> when F_sa_<corner> and z_sa_<corner> exist;
  *     z_sa_static is the static deflection recorded in the metadata
  *     (`z_sa_static_<corner>`, written by `simulate`), 0 when absent — the
- *     constant it stands for is removed with the DC bin in step 4 anyway;
+ *     constant it stands for is removed with the DC bin in step 4 anyway.
+ *     Compensation is linear, so it is applied at the recording's rate
+ *     before the filter of step 1 (one channel to filter instead of two);
  *  4. FFT removal of the bins within ±Δ of k·f0 and of DC, on inputs and
  *     output;
  *  5. correlation coefficient and maximum normalised cross-correlation of
  *     every input pair, before and after step 4;
- *  6.–7. Welch spectra and the m-input H1 with multiple coherence.
+ *  6.–7. Welch spectra and the m-input H1 with multiple coherence;
+ *  8. resonance peaks and minima of |H_b| in [band_lo, band_hi]
+ *     (mrs_find_extrema(), dsp.h).
+ *
+ * Refused as singular (MRS_ESINGULAR, naming the inputs): an input that is
+ * constant over the window, and inputs whose spectral matrix is singular or
+ * ill-conditioned at every bin of [band_lo, band_hi] (identical or
+ * proportional inputs, or fewer Welch segments than inputs).
  */
 #ifndef MRSUSP_IDENT_H
 #define MRSUSP_IDENT_H
@@ -91,6 +100,21 @@ typedef struct mrs_ident_settings {
 /** Fill @p s with the defaults above. */
 void mrs_ident_settings_default(mrs_ident_settings *s);
 
+/**
+ * Check every field of @p s that can be judged without a recording (the
+ * record length, the sample rate and the channels are checked by
+ * mrs_identify()): MRS_EINVAL with a message that starts with the field's
+ * name ("aa_order: ...", "welch.noverlap = ...", "inputs[1]: ...").
+ * Ranges: n_inputs 1..MRS_IDENT_MAX_INPUTS with distinct non-empty names, an
+ * output name, fs_target > 0, aa_cutoff > 0, aa_order 1..MRS_BUTTER_MAX_ORDER,
+ * window_start finite, window_length finite >= 0, a known f0_source, f0 > 0
+ * (MRS_F0_FIXED), band_halfwidth >= 0, maxlag not NaN, known Welch enums,
+ * welch.nperseg 0 or >= 2 with noverlap and nfft consistent with it,
+ * h1.cond_max finite >= 1, 0 <= band_lo < band_hi finite,
+ * peak_prominence_db finite >= 0. mrs_identify() runs it first.
+ */
+mrs_status mrs_ident_settings_validate(const mrs_ident_settings *s, mrs_error *err);
+
 /** A resonance peak or a minimum of |H_b| in [band_lo, band_hi]. */
 typedef struct mrs_ident_extremum {
     double f;             /**< [Hz] */
@@ -105,6 +129,10 @@ typedef struct mrs_ident_result {
     size_t m;                                 /**< inputs */
     char *input_names[MRS_IDENT_MAX_INPUTS];  /**< as given */
     char *output_name;
+    /* Units of the channels as the recording states them ("" when it does
+     * not; a compensated input has the unit of its F_sa channel). */
+    char *input_units[MRS_IDENT_MAX_INPUTS];
+    char *output_unit;
     /* Processing actually applied. */
     double fs_in;          /**< recording's sample rate [Hz] */
     unsigned q;            /**< decimation factor (1: none) */
@@ -159,9 +187,13 @@ void mrs_ident_result_free(mrs_ident_result *res);
  * NULL when no input needs it; defaults are then used). Errors name the
  * channel, the setting or the sizes at fault: missing channels
  * (MRS_ENOTFOUND), a window outside the record or too short for the Welch
- * settings (MRS_ESHORT), bad settings (MRS_EINVAL), NaN/Inf samples
- * (MRS_EFORMAT), zero-variance inputs (MRS_ESINGULAR). Ill-conditioned
- * frequencies are not an error: res->h1->valid flags them.
+ * settings (MRS_ESHORT), bad settings (MRS_EINVAL, as
+ * mrs_ident_settings_validate()), NaN/Inf samples (MRS_EFORMAT), a constant
+ * input or an input spectral matrix singular at every bin of the band
+ * (MRS_ESINGULAR, naming the inputs), MRS_ENOMEM. Ill-conditioned
+ * frequencies among well-conditioned ones are not an error: res->h1->valid
+ * flags them. The status does not depend on whether @p err is NULL. On
+ * error *out is NULL.
  */
 mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p,
                         const mrs_ident_settings *s, mrs_ident_result **out, mrs_error *err);

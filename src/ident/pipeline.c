@@ -1,48 +1,27 @@
-/* The identification pipeline, SPEC §5 (paper sec. 3.4–4.2). */
+/* The identification pipeline, SPEC §5 (paper sec. 3.4–4.2): one function
+ * per stage over a work struct (ident_work), run in order by mrs_identify(),
+ * which owns the one cleanup. */
 #include "mrsusp/ident.h"
 #include "mrsusp/core.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 #include "mrsusp/alloc.h"
-
-void mrs_ident_settings_default(mrs_ident_settings *s)
-{
-    memset(s, 0, sizeof *s);
-    s->inputs[0] = "F_mr_fr";
-    s->inputs[1] = "F_mr_fl";
-    s->n_inputs = 2;
-    s->output = "a_sf";
-    s->fs_target = 1000.0; /* SPEC §5.1 */
-    s->aa_cutoff = 100.0;
-    s->aa_order = 8;
-    s->aa_zero_phase = 1;
-    s->window_start = -1.0; /* SPEC §5.2: automatic */
-    s->window_length = 48.0;
-    s->spring_compensation = 1;
-    s->f0_source = MRS_F0_FIXED;
-    s->f0 = 11.9; /* SPEC §5.4 */
-    s->band_halfwidth = 0.4;
-    s->keep_dc = 0;
-    s->maxlag = -1.0;
-    mrs_welch_options_default(&s->welch);
-    mrs_h1_options_default(&s->h1);
-    s->band_lo = 1.0;
-    s->band_hi = 25.0;
-    s->peak_prominence_db = 3.0;
-}
 
 void mrs_ident_result_free(mrs_ident_result *r)
 {
     if (!r)
         return;
-    for (size_t b = 0; b < MRS_IDENT_MAX_INPUTS; b++)
+    for (size_t b = 0; b < MRS_IDENT_MAX_INPUTS; b++) {
         mrs_free(r->input_names[b]);
+        mrs_free(r->input_units[b]);
+    }
     mrs_free(r->output_name);
+    mrs_free(r->output_unit);
     mrs_free(r->bands);
     mrs_h1_result_free(r->h1);
     mrs_free(r->psd_before);
@@ -75,44 +54,75 @@ int mrs_ident_bin_removed(const mrs_ident_result *r, size_t k)
     return 0;
 }
 
-/* ---- helpers ------------------------------------------------------------ */
+/* ---- the work struct -------------------------------------------------------- */
 
-static mrs_status check_settings(const mrs_ident_settings *s, mrs_error *err)
+/* Everything the stages share: the inputs, what each stage decided, the
+ * objects and buffers (freed once, in work_free), the result being built. */
+typedef struct ident_work {
+    const mrs_recording *rec;
+    const mrs_params *p;
+    mrs_ident_settings s;
+    mrs_error *err;
+    const char *src; /* the recording's source, for messages */
+    size_t m, nch;   /* inputs; channels = inputs + the output */
+    double fs_in;    /* recording rate [Hz] */
+    size_t n_in;     /* recording length [samples] */
+    /* Channels (stage 3 decides which inputs are compensated). */
+    const double *in_main[MRS_IDENT_MAX_INPUTS]; /* F_mr_<c> itself, or F_sa_<c> */
+    const double *in_z[MRS_IDENT_MAX_INPUTS];    /* z_sa_<c> when compensated */
+    const double *in_truth[MRS_IDENT_MAX_INPUTS];/* the simulator's true F_mr_<c>, or NULL */
+    const char *in_unit[MRS_IDENT_MAX_INPUTS];
+    double k_sa[MRS_IDENT_MAX_INPUTS], z_static[MRS_IDENT_MAX_INPUTS];
+    int comp[MRS_IDENT_MAX_INPUTS];
+    const double *y_in;
+    const char *y_unit;
+    const double *fex_r, *fex_l; /* exciter frequencies, or NULL */
+    /* Stage 1 and 2: rates and the window. */
+    unsigned q;    /* decimation factor */
+    double fs;     /* analysis rate fs_in / q [Hz] */
+    size_t n_all;  /* record length at fs */
+    size_t n, i0;  /* window length and start [samples at fs] */
+    size_t a, b_end, off, span, n_dec; /* filtered span [a, b_end) at fs_in and its output */
+    /* Objects and buffers. */
+    mrs_decimator *dec;
+    double *work;  /* decimator output of the span */
+    double *truth; /* the compensated force over the span (stage 3) */
+    mrs_xcorr *xc;
+    mrs_welch *w;
+    mrs_harmrem *hr;
+    mrs_ident_result *r;
+} ident_work;
+
+static void work_free(ident_work *w)
 {
-    if (s->n_inputs < 1 || s->n_inputs > MRS_IDENT_MAX_INPUTS)
-        return mrs_error_set(err, MRS_EINVAL, "identify needs 1 to %d inputs (got %zu)",
-                             MRS_IDENT_MAX_INPUTS, s->n_inputs);
-    for (size_t b = 0; b < s->n_inputs; b++) {
-        if (!s->inputs[b] || !s->inputs[b][0])
-            return mrs_error_set(err, MRS_EINVAL, "input %zu has no channel name", b + 1);
-        for (size_t a = 0; a < b; a++)
-            if (strcmp(s->inputs[a], s->inputs[b]) == 0)
-                return mrs_error_set(err, MRS_EINVAL,
-                                     "input '%s' is given twice: the input spectral matrix would "
-                                     "be singular",
-                                     s->inputs[b]);
-    }
-    if (!s->output || !s->output[0])
-        return mrs_error_set(err, MRS_EINVAL, "no output channel name");
-    if (!(s->fs_target > 0.0) || !isfinite(s->fs_target))
-        return mrs_error_set(err, MRS_EINVAL, "target sample rate must be > 0 (got %g Hz)",
-                             s->fs_target);
-    if (s->aa_order < 1 || s->aa_order > MRS_BUTTER_MAX_ORDER)
-        return mrs_error_set(err, MRS_EINVAL, "anti-alias filter order must be 1..%d (got %u)",
-                             MRS_BUTTER_MAX_ORDER, s->aa_order);
-    if (!isfinite(s->window_start) || !(s->window_length >= 0.0) || !isfinite(s->window_length))
-        return mrs_error_set(err, MRS_EINVAL, "bad analysis window (start %g s, length %g s)",
-                             s->window_start, s->window_length);
-    if (s->f0_source == MRS_F0_FIXED && (!(s->f0 > 0.0) || !isfinite(s->f0)))
-        return mrs_error_set(err, MRS_EINVAL, "road fundamental f0 must be > 0 (got %g Hz)", s->f0);
-    if (!(s->band_halfwidth >= 0.0) || !isfinite(s->band_halfwidth))
-        return mrs_error_set(err, MRS_EINVAL, "band half-width must be >= 0 (got %g Hz)",
-                             s->band_halfwidth);
-    if (!(s->band_lo >= 0.0) || !(s->band_hi > s->band_lo))
-        return mrs_error_set(err, MRS_EINVAL, "bad peak-search band [%g, %g] Hz", s->band_lo,
-                             s->band_hi);
+    mrs_decimator_destroy(w->dec);
+    mrs_xcorr_destroy(w->xc);
+    mrs_welch_destroy(w->w);
+    mrs_harmrem_destroy(w->hr);
+    mrs_free(w->work);
+    mrs_free(w->truth);
+    mrs_ident_result_free(w->r);
+    memset(w, 0, sizeof *w);
+}
+
+/* ---- stage 1: anti-alias and decimation (plan) ---------------------------------- */
+
+static mrs_status plan_decimation(ident_work *w)
+{
+    const mrs_ident_settings *s = &w->s;
+    w->q = 1;
+    if (w->fs_in >= 1.5 * s->fs_target)
+        w->q = (unsigned)lround(w->fs_in / s->fs_target);
+    w->fs = w->fs_in / w->q;
+    if (w->q >= 2 && !(s->aa_cutoff > 0.0 && s->aa_cutoff < w->fs / 2.0))
+        return mrs_error_set(w->err, MRS_EINVAL,
+                             "anti-alias cut-off %g Hz must lie below the new Nyquist frequency "
+                             "%g Hz (%g Hz / %u / 2)",
+                             s->aa_cutoff, w->fs / 2.0, w->fs_in, w->q);
     return MRS_OK;
 }
+
+/* ---- stage 3: spring compensation (which channels) -------------------------------- */
 
 /* The corner suffix of an input named F_mr_<corner>, or NULL. */
 static const char *mr_corner(const char *name)
@@ -120,48 +130,80 @@ static const char *mr_corner(const char *name)
     return strncmp(name, "F_mr_", 5) == 0 && name[5] ? name + 5 : NULL;
 }
 
-static mrs_status corner_index(const char *corner, int *idx)
+static mrs_status require_finite(const ident_work *w, const char *name, const double **d,
+                                 const char **unit)
 {
-    *idx = mrs_corner_index(corner);
-    return *idx < 0 ? MRS_ENOTFOUND : MRS_OK;
-}
-
-static mrs_status require_finite(const mrs_recording *rec, const char *name, const double **d,
-                                 mrs_error *err)
-{
-    mrs_status st = mrs_recording_require(rec, name, d, err);
+    mrs_status st = mrs_recording_require(w->rec, name, d, w->err);
     if (st)
         return st;
-    size_t n = mrs_recording_length(rec);
-    for (size_t i = 0; i < n; i++)
+    *unit = mrs_recording_channel_unit(w->rec, (size_t)mrs_recording_find(w->rec, name));
+    for (size_t i = 0; i < w->n_in; i++)
         if (!isfinite((*d)[i])) {
-            const char *src = mrs_recording_source(rec);
-            return mrs_error_set(err, MRS_EFORMAT,
+            const char *src = mrs_recording_source(w->rec);
+            return mrs_error_set(w->err, MRS_EFORMAT,
                                  "%s%schannel '%s' has a non-finite value at sample %zu "
                                  "(t = %.6g s)",
                                  src ? src : "", src ? ": " : "", name, i,
-                                 (double)i / mrs_recording_fs(rec));
+                                 (double)i / w->fs_in);
         }
     return MRS_OK;
 }
 
-/* Decimate (or copy when q == 1) the samples x[a..b) of a channel and keep
- * the n output samples from @p off on: the window plus its margin. */
-static mrs_status take_window(mrs_decimator *dec, const double *x, size_t a, size_t b,
-                              double *work, size_t work_cap, size_t off, size_t n, double *out,
-                              mrs_error *err)
+/* Input b from F_sa_<c> and z_sa_<c> when both exist (SPEC §5.3); *done = 0
+ * when it is to be read as a channel of its own. */
+static mrs_status compensated_input(ident_work *w, size_t b, int *done)
 {
-    const double *src = x + a;
-    if (dec) {
-        size_t ny = 0;
-        mrs_status st = mrs_decimator_execute(dec, x + a, b - a, work, work_cap, &ny, err);
-        if (st)
-            return st;
-        src = work;
+    const char *name = w->s.inputs[b];
+    const char *corner = mr_corner(name);
+    const int ci = corner ? mrs_corner_index(corner) : -1;
+    *done = 0;
+    if (!w->s.spring_compensation || ci < 0)
+        return MRS_OK;
+    char fsa[64], zsa[64], key[64];
+    snprintf(fsa, sizeof fsa, "F_sa_%s", corner);
+    snprintf(zsa, sizeof zsa, "z_sa_%s", corner);
+    if (mrs_recording_find(w->rec, fsa) < 0 || mrs_recording_find(w->rec, zsa) < 0) {
+        if (mrs_recording_find(w->rec, name) < 0)
+            return mrs_error_set(w->err, MRS_ENOTFOUND,
+                                 "%s: input '%s' needs channel '%s' itself, or '%s' and '%s' "
+                                 "for spring compensation",
+                                 w->src, name, name, fsa, zsa);
+        return MRS_OK;
     }
-    memcpy(out, src + off, n * sizeof *out);
-    return MRS_OK;
+    w->comp[b] = 1;
+    w->k_sa[b] = w->p->k_sa[ci];
+    /* The static deflection the recording's LVDT was zeroed at (0 when
+     * unknown: the constant goes with the DC bin in stage 4 anyway). */
+    snprintf(key, sizeof key, "z_sa_static_%s", corner);
+    const char *zs = mrs_recording_meta(w->rec, key);
+    if (zs)
+        w->z_static[b] = strtod(zs, NULL);
+    const char *zunit;
+    mrs_status st = require_finite(w, fsa, &w->in_main[b], &w->in_unit[b]);
+    if (!st)
+        st = require_finite(w, zsa, &w->in_z[b], &zunit);
+    w->in_truth[b] = mrs_recording_get(w->rec, name);
+    *done = 1;
+    return st;
 }
+
+static mrs_status find_channels(ident_work *w)
+{
+    mrs_status st = MRS_OK;
+    for (size_t b = 0; b < w->m && !st; b++) {
+        int done = 0;
+        st = compensated_input(w, b, &done);
+        if (!st && !done)
+            st = require_finite(w, w->s.inputs[b], &w->in_main[b], &w->in_unit[b]);
+    }
+    if (!st)
+        st = require_finite(w, w->s.output, &w->y_in, &w->y_unit);
+    w->fex_r = mrs_recording_get(w->rec, "f_exc_r");
+    w->fex_l = mrs_recording_get(w->rec, "f_exc_l");
+    return st;
+}
+
+/* ---- stage 2: the analysis window ---------------------------------------------------- */
 
 /* Window start maximising exciter-frequency stability (SPEC §5.2): among the
  * windows where the exciters run (mean frequency above 1 Hz), the one with
@@ -178,7 +220,7 @@ static size_t stable_window(const double *f, size_t n_all, size_t n, double fs)
     }
     size_t best = (n_all - n) / 2;
     double best_sd = INFINITY;
-    for (size_t i0 = 0;; ) {
+    for (size_t i0 = 0;;) {
         double mean = s1 / (double)n;
         double var = fmax(0.0, s2 / (double)n - mean * mean);
         if (mean > 1.0 && sqrt(var) < best_sd - 1e-12) {
@@ -197,73 +239,237 @@ static size_t stable_window(const double *f, size_t n_all, size_t n, double fs)
     return best;
 }
 
-/* Peaks (sign = +1) or minima (sign = -1) of 20 log10 |H| over the given
- * candidate bins, with their topographic prominence. */
-static size_t find_extrema(const double *f, const double *absh, const size_t *cand, size_t nc,
-                           int sign, double min_prom, mrs_ident_extremum *out, size_t max)
+/* The automatic start: the most stable exciter frequency, else the centre. */
+static mrs_status automatic_start(ident_work *w)
 {
-    size_t count = 0;
-    for (size_t j = 1; j + 1 < nc; j++) {
-        double l = sign * 20.0 * log10(absh[cand[j]]);
-        double ll = sign * 20.0 * log10(absh[cand[j - 1]]);
-        double lr = sign * 20.0 * log10(absh[cand[j + 1]]);
-        if (!(l > ll && l >= lr))
-            continue;
-        double minl = l, minr = l;
-        size_t a = j;
-        while (a > 0) {
-            a--;
-            double v = sign * 20.0 * log10(absh[cand[a]]);
-            if (v > l)
-                break;
-            if (v < minl)
-                minl = v;
-        }
-        size_t b = j;
-        while (b + 1 < nc) {
-            b++;
-            double v = sign * 20.0 * log10(absh[cand[b]]);
-            if (v > l)
-                break;
-            if (v < minr)
-                minr = v;
-        }
-        double prom = l - fmax(minl, minr);
-        if (prom >= min_prom && isfinite(prom)) {
-            if (count < max) {
-                out[count++] = (mrs_ident_extremum){f[cand[j]], absh[cand[j]], prom};
-            } else {
-                /* Keep the most prominent ones. */
-                size_t w = 0;
-                for (size_t k = 1; k < max; k++)
-                    if (out[k].prominence_db < out[w].prominence_db)
-                        w = k;
-                if (prom > out[w].prominence_db) {
-                    memmove(&out[w], &out[w + 1], (max - w - 1) * sizeof *out);
-                    out[max - 1] = (mrs_ident_extremum){f[cand[j]], absh[cand[j]], prom};
-                }
-            }
-        }
+    w->i0 = (w->n_all - w->n) / 2;
+    if (!w->fex_r && !w->fex_l)
+        return MRS_OK;
+    double *fmean = mrs_malloc(w->n_all * sizeof *fmean);
+    if (!fmean)
+        return mrs_error_set(w->err, MRS_ENOMEM, "out of memory");
+    for (size_t i = 0; i < w->n_all; i++) {
+        size_t j = i * w->q;
+        double a = w->fex_r ? w->fex_r[j] : w->fex_l[j], b = w->fex_l ? w->fex_l[j] : a;
+        fmean[i] = 0.5 * (a + b);
     }
-    return count;
+    w->i0 = stable_window(fmean, w->n_all, w->n, w->fs);
+    mrs_free(fmean);
+    return MRS_OK;
 }
 
-static mrs_status correlations(const double *sig, size_t n, size_t m, mrs_xcorr *xc,
-                               const mrs_ident_settings *s, double *corr, double *xmax,
-                               long *xlag, mrs_error *err)
+static mrs_status choose_window(ident_work *w)
 {
+    const mrs_ident_settings *s = &w->s;
+    const double fs = w->fs;
+    w->n_all = (w->n_in + w->q - 1) / w->q;
+    w->n = s->window_length > 0.0 ? (size_t)llround(s->window_length * fs) : w->n_all;
+    if (w->n > w->n_all || w->n < 16)
+        return mrs_error_set(w->err, MRS_ESHORT,
+                             "%s: the analysis window of %g s (%zu samples at %g Hz) does not fit "
+                             "in the record of %.6g s (%zu samples); give a shorter "
+                             "--window-length",
+                             w->src, s->window_length > 0 ? s->window_length : (double)w->n / fs,
+                             w->n, fs, (double)w->n_in / w->fs_in, w->n_all);
+    if (s->window_start < 0.0)
+        return automatic_start(w);
+    w->i0 = (size_t)llround(s->window_start * fs);
+    if (w->i0 + w->n > w->n_all)
+        return mrs_error_set(w->err, MRS_ESHORT,
+                             "%s: window %g..%g s lies beyond the end of the record (%.6g s)",
+                             w->src, s->window_start, s->window_start + (double)w->n / fs,
+                             (double)w->n_in / w->fs_in);
+    return MRS_OK;
+}
+
+/* Only the window and a margin on each side are filtered: the anti-alias
+ * filter's impulse response has decayed far below rounding after the margin
+ * (8th order, 100 Hz: < 1e-20 after 0.4 s), so the window equals filtering
+ * the whole record, at a fraction of the cost. The margin is a multiple of q
+ * so the decimated samples stay on the record's grid. */
+static void plan_span(ident_work *w)
+{
+    const size_t q = w->q;
+    const size_t margin =
+        q >= 2 ? q * (size_t)ceil(MRS_IDENT_FILTER_MARGIN_S * w->fs_in / w->q) : 0;
+    w->a = w->i0 * q > margin ? w->i0 * q - margin : 0;
+    w->b_end = (w->i0 + w->n) * q + margin < w->n_in ? (w->i0 + w->n) * q + margin : w->n_in;
+    w->off = (w->i0 * q - w->a) / q;
+    w->span = w->b_end - w->a;
+    w->n_dec = (w->span + q - 1) / q;
+}
+
+/* ---- the result and the buffers ------------------------------------------------------ */
+
+static mrs_status start_result(ident_work *w)
+{
+    mrs_ident_result *r = w->r = mrs_calloc(1, sizeof *r);
+    if (!r)
+        return mrs_error_set(w->err, MRS_ENOMEM, "out of memory");
+    r->m = w->m;
+    r->fs_in = w->fs_in;
+    r->q = w->q;
+    r->fs = w->fs;
+    r->n = w->n;
+    r->window_start = (double)w->i0 / w->fs;
+    r->window_length = (double)w->n / w->fs;
+    r->f0 = NAN;
+    for (size_t b = 0; b < w->m; b++) {
+        r->compensated[b] = w->comp[b];
+        r->compensation_error[b] = NAN;
+        if (!(r->input_names[b] = mrs_strdup(w->s.inputs[b])) ||
+            !(r->input_units[b] = mrs_strdup(w->in_unit[b] ? w->in_unit[b] : "")))
+            return mrs_error_set(w->err, MRS_ENOMEM, "out of memory");
+    }
+    if (!(r->output_name = mrs_strdup(w->s.output)) ||
+        !(r->output_unit = mrs_strdup(w->y_unit ? w->y_unit : "")))
+        return mrs_error_set(w->err, MRS_ENOMEM, "out of memory");
+    r->signal = mrs_malloc(w->nch * w->n * sizeof *r->signal);
+    if (!r->signal)
+        return mrs_error_set(w->err, MRS_ENOMEM, "out of memory for %zu channels of %zu samples",
+                             w->nch, w->n);
+    if (w->q >= 2) {
+        mrs_decimator_options dopt;
+        mrs_decimator_options_default(&dopt);
+        dopt.order = w->s.aa_order;
+        dopt.zero_phase = w->s.aa_zero_phase;
+        w->dec = mrs_decimator_create(w->fs_in, w->q, w->s.aa_cutoff, &dopt, w->err);
+        if (!w->dec)
+            return w->err->code;
+        if (!(w->work = mrs_malloc(w->n_dec * sizeof *w->work)))
+            return mrs_error_set(w->err, MRS_ENOMEM, "out of memory");
+    }
+    for (size_t b = 0; b < w->m; b++)
+        if (w->comp[b]) {
+            if (!(w->truth = mrs_malloc(w->span * sizeof *w->truth)))
+                return mrs_error_set(w->err, MRS_ENOMEM, "out of memory");
+            break;
+        }
+    return MRS_OK;
+}
+
+/* ---- stages 1-3 at work: compensate, filter, decimate, window ----------------------- */
+
+/* Stage 3 (inverse of eq. 6): F_mr = F_sa + k_sa (z_sa + z_sa_static) over
+ * the span, at the recording's rate. Linear, so it commutes with the
+ * anti-alias filter: one channel to filter instead of two. */
+static void compensate(ident_work *w, size_t b)
+{
+    for (size_t i = 0; i < w->span; i++)
+        w->truth[i] = w->in_main[b][w->a + i] + w->k_sa[b] * (w->in_z[b][w->a + i] + w->z_static[b]);
+}
+
+/* Stage 1 + 2: decimate (or copy when q == 1) the samples x[a..b) of a
+ * channel and keep the n output samples from off on: the window. */
+static mrs_status decimate_window(ident_work *w, const double *x, size_t a, size_t b,
+                                  double *out)
+{
+    const double *src = x + a;
+    if (w->dec) {
+        size_t ny = 0;
+        mrs_status st = mrs_decimator_execute(w->dec, x + a, b - a, w->work, w->n_dec, &ny,
+                                              w->err);
+        if (st)
+            return st;
+        src = w->work;
+    }
+    memcpy(out, src + w->off, w->n * sizeof *out);
+    return MRS_OK;
+}
+
+/* The compensation against the simulator's true damper force, at the
+ * recording's rate over the window (the filter is linear and the same for
+ * both, so it need not run on the truth too): RMS of the difference, means
+ * removed, relative to the RMS of the truth. */
+static void compensation_check(ident_work *w, size_t b)
+{
+    const size_t q = w->q;
+    const size_t w0 = w->i0 * q, w1 = (w->i0 + w->n) * q < w->n_in ? (w->i0 + w->n) * q : w->n_in;
+    const double *tr = w->in_truth[b];
+    double mx = 0, mt = 0;
+    for (size_t i = w0; i < w1; i++) {
+        mx += w->truth[i - w->a];
+        mt += tr[i];
+    }
+    mx /= (double)(w1 - w0);
+    mt /= (double)(w1 - w0);
+    double e2 = 0, t2 = 0;
+    for (size_t i = w0; i < w1; i++) {
+        double d = (w->truth[i - w->a] - mx) - (tr[i] - mt);
+        e2 += d * d;
+        t2 += (tr[i] - mt) * (tr[i] - mt);
+    }
+    if (t2 > 0)
+        w->r->compensation_error[b] = sqrt(e2 / t2);
+}
+
+/* A constant input makes the input spectral matrix singular at every bin;
+ * refuse it by name (the zero-variance rule of mrs_pearson, dsp.h). */
+static mrs_status check_input_varies(ident_work *w, size_t b)
+{
+    const double *x = w->r->signal + b * w->n;
+    double mean = 0.0, amax = 0.0, s = 0.0;
+    for (size_t i = 0; i < w->n; i++) {
+        mean += x[i];
+        amax = fmax(amax, fabs(x[i]));
+    }
+    mean /= (double)w->n;
+    for (size_t i = 0; i < w->n; i++)
+        s += (x[i] - mean) * (x[i] - mean);
+    const double tiny = 16.0 * DBL_EPSILON * amax;
+    if (s > (double)w->n * tiny * tiny && s > 0.0)
+        return MRS_OK;
+    return mrs_error_set(w->err, MRS_ESINGULAR,
+                         "%s: input '%s' is constant over the analysis window %.6g..%.6g s: the "
+                         "input spectral matrix would be singular at every frequency",
+                         w->src, w->s.inputs[b], w->r->window_start,
+                         w->r->window_start + w->r->window_length);
+}
+
+static mrs_status filter_channels(ident_work *w)
+{
+    mrs_status st = MRS_OK;
+    for (size_t b = 0; b < w->m && !st; b++) {
+        double *x = w->r->signal + b * w->n;
+        if (w->comp[b]) {
+            compensate(w, b);
+            st = decimate_window(w, w->truth, 0, w->span, x);
+        } else {
+            st = decimate_window(w, w->in_main[b], w->a, w->b_end, x);
+        }
+        if (!st && w->comp[b] && w->in_truth[b])
+            compensation_check(w, b);
+        if (st)
+            mrs_error_prefix(w->err, "%s: input '%s': ", w->src, w->s.inputs[b]);
+    }
+    if (!st) {
+        st = decimate_window(w, w->y_in, w->a, w->b_end, w->r->signal + w->m * w->n);
+        if (st)
+            mrs_error_prefix(w->err, "%s: output '%s': ", w->src, w->s.output);
+    }
+    for (size_t b = 0; b < w->m && !st; b++)
+        st = check_input_varies(w, b);
+    return st;
+}
+
+/* ---- stage 5: correlations ------------------------------------------------------------- */
+
+static mrs_status correlations(ident_work *w, double *corr, double *xmax, long *xlag)
+{
+    const size_t m = w->m, n = w->n;
+    const double *sig = w->r->signal;
     for (size_t a = 0; a < m; a++) {
         corr[a * m + a] = xmax[a * m + a] = 1.0;
         xlag[a * m + a] = 0;
         for (size_t b = a + 1; b < m; b++) {
             double r;
-            mrs_status st = mrs_pearson(sig + a * n, sig + b * n, n, &r, err);
+            mrs_status st = mrs_pearson(sig + a * n, sig + b * n, n, &r, w->err);
             if (st == MRS_OK)
-                st = mrs_xcorr_execute(xc, sig + a * n, sig + b * n, NULL, &xmax[a * m + b],
-                                       &xlag[a * m + b], err);
+                st = mrs_xcorr_execute(w->xc, sig + a * n, sig + b * n, NULL, &xmax[a * m + b],
+                                       &xlag[a * m + b], w->err);
             if (st)
-                return mrs_error_prefix(err, "correlation of inputs '%s' and '%s': ",
-                                        s->inputs[a], s->inputs[b]);
+                return mrs_error_prefix(w->err, "correlation of inputs '%s' and '%s': ",
+                                        w->s.inputs[a], w->s.inputs[b]);
             corr[a * m + b] = corr[b * m + a] = r;
             xmax[b * m + a] = xmax[a * m + b];
             xlag[b * m + a] = -xlag[a * m + b];
@@ -272,7 +478,273 @@ static mrs_status correlations(const double *sig, size_t n, size_t m, mrs_xcorr 
     return MRS_OK;
 }
 
-/* ---- the pipeline --------------------------------------------------------- */
+static mrs_status correlations_before(ident_work *w)
+{
+    if (w->m < 2)
+        return MRS_OK;
+    const double maxlag = w->s.maxlag;
+    size_t lag = maxlag < 0 ? w->n - 1 : (size_t)fmin((double)(w->n - 1), maxlag * w->fs);
+    w->xc = mrs_xcorr_create(w->n, lag, w->err);
+    if (!w->xc)
+        return w->err->code;
+    mrs_ident_result *r = w->r;
+    return correlations(w, r->corr_before, r->xcorr_before, r->xcorr_lag_before);
+}
+
+static mrs_status correlations_after(ident_work *w)
+{
+    if (w->m < 2)
+        return MRS_OK;
+    mrs_ident_result *r = w->r;
+    return correlations(w, r->corr_after, r->xcorr_after, r->xcorr_lag_after);
+}
+
+/* ---- stage 6: spectra before harmonic removal ---------------------------------------- */
+
+/* The Welch object (one for both passes) and the PSDs before removal. */
+static mrs_status spectra_before(ident_work *w)
+{
+    w->w = mrs_welch_create(w->n, w->fs, w->nch, &w->s.welch, w->err);
+    if (!w->w) {
+        mrs_status st = w->err->code;
+        mrs_error_prefix(w->err, "%s: window of %zu samples: ", w->src, w->n);
+        return st;
+    }
+    const size_t nf = mrs_welch_nfreq(w->w);
+    mrs_ident_result *r = w->r;
+    r->psd_before = mrs_malloc(w->nch * nf * sizeof *r->psd_before);
+    if (!r->psd_before)
+        return mrs_error_set(w->err, MRS_ENOMEM, "out of memory");
+    mrs_status st = MRS_OK;
+    for (size_t c = 0; c < w->nch && !st; c++) {
+        st = mrs_welch_execute(w->w, c, r->signal + c * w->n, w->err);
+        if (!st)
+            st = mrs_welch_psd(w->w, c, r->psd_before + c * nf, w->err);
+    }
+    return st;
+}
+
+/* ---- stage 4: harmonic removal ----------------------------------------------------------- */
+
+/* Mean of the exciter-frequency channels over the window. */
+static mrs_status f0_from_exciters(ident_work *w, double *f0)
+{
+    if (!w->fex_r && !w->fex_l)
+        return mrs_error_set(w->err, MRS_ENOTFOUND,
+                             "%s: --f0 exciter needs channel 'f_exc_r' or 'f_exc_l'", w->src);
+    double sum = 0;
+    size_t cnt = 0;
+    for (size_t i = w->i0 * w->q; i < (w->i0 + w->n) * w->q && i < w->n_in; i++) {
+        if (w->fex_r) {
+            sum += w->fex_r[i];
+            cnt++;
+        }
+        if (w->fex_l) {
+            sum += w->fex_l[i];
+            cnt++;
+        }
+    }
+    *f0 = sum / (double)cnt;
+    return MRS_OK;
+}
+
+/* From the first input's spectrum: the road tone dominates a damper force,
+ * while the acceleration may peak at a body resonance. */
+static mrs_status f0_from_spectrum(ident_work *w, double *f0)
+{
+    mrs_f0est *fe = mrs_f0est_create(w->n, w->fs, 8, w->err);
+    if (!fe)
+        return w->err->code;
+    mrs_status st = mrs_f0est_execute(fe, w->r->signal, 1.5, fmin(40.0, 0.45 * w->fs), 3, f0,
+                                      w->err);
+    mrs_f0est_destroy(fe);
+    if (st)
+        mrs_error_prefix(w->err, "%s: estimating f0 from '%s': ", w->src, w->s.inputs[0]);
+    return st;
+}
+
+static mrs_status road_fundamental(ident_work *w, double *f0)
+{
+    const mrs_ident_settings *s = &w->s;
+    mrs_status st = MRS_OK;
+    *f0 = s->f0;
+    if (s->f0_source == MRS_F0_EXCITER)
+        st = f0_from_exciters(w, f0);
+    else if (s->f0_source == MRS_F0_SPECTRUM)
+        st = f0_from_spectrum(w, f0);
+    if (st)
+        return st;
+    const double fs = w->fs;
+    if (!(*f0 > fs / (double)w->n && *f0 <= fs / 2.0))
+        return mrs_error_set(w->err, MRS_ERANGE,
+                             "%s: road fundamental f0 = %g Hz is outside (%g, %g] Hz", w->src, *f0,
+                             fs / (double)w->n, fs / 2.0);
+    if (!(s->band_halfwidth < *f0 / 2.0))
+        return mrs_error_set(w->err, MRS_EINVAL,
+                             "band half-width %g Hz must be below f0/2 = %g Hz",
+                             s->band_halfwidth, *f0 / 2.0);
+    return MRS_OK;
+}
+
+static mrs_status remove_harmonics(ident_work *w)
+{
+    const mrs_ident_settings *s = &w->s;
+    if (s->f0_source == MRS_F0_NONE)
+        return MRS_OK;
+    mrs_ident_result *r = w->r;
+    double f0;
+    mrs_status st = road_fundamental(w, &f0);
+    if (st)
+        return st;
+    r->f0 = f0;
+    w->hr = mrs_harmrem_create(w->n, w->fs, w->err);
+    if (!w->hr)
+        return w->err->code;
+    for (size_t c = 0; c < w->nch && !st; c++)
+        st = mrs_harmrem_execute(w->hr, r->signal + c * w->n, r->signal + c * w->n, f0,
+                                 s->band_halfwidth, s->keep_dc, w->err);
+    if (st)
+        return st;
+    size_t nb = 0;
+    const mrs_harmonic_band *bands = mrs_harmrem_bands(w->hr, &nb);
+    r->bands = mrs_malloc((nb ? nb : 1) * sizeof *r->bands);
+    if (!r->bands)
+        return mrs_error_set(w->err, MRS_ENOMEM, "out of memory");
+    memcpy(r->bands, bands, nb * sizeof *bands);
+    r->n_bands = nb;
+    return MRS_OK;
+}
+
+/* ---- stages 6-7: Welch of the processed signals, H1, multiple coherence ---------------- */
+
+static mrs_status spectra_h1(ident_work *w)
+{
+    mrs_ident_result *r = w->r;
+    mrs_status st = MRS_OK;
+    for (size_t c = 0; c < w->nch && !st; c++) {
+        st = mrs_welch_execute(w->w, c, r->signal + c * w->n, w->err);
+        if (st)
+            mrs_error_prefix(w->err, "%s: channel '%s': ", w->src,
+                             c < w->m ? w->s.inputs[c] : w->s.output);
+    }
+    if (st)
+        return st;
+    size_t ins[MRS_IDENT_MAX_INPUTS], outc = w->m;
+    for (size_t b = 0; b < w->m; b++)
+        ins[b] = b;
+    st = mrs_h1_estimate(w->w, ins, w->m, &outc, 1, &w->s.h1, &r->h1, w->err);
+    if (st)
+        return st;
+    r->nperseg = mrs_welch_nperseg(w->w);
+    r->noverlap = mrs_welch_noverlap(w->w);
+    r->nfft = mrs_welch_nfft(w->w);
+    r->nsegments = mrs_welch_nsegments(w->w);
+    return MRS_OK;
+}
+
+/* Inputs that are identical or proportional (or too few Welch segments)
+ * leave no bin of the band with a usable estimate: refuse, naming them,
+ * rather than hand on a result with nothing in it. */
+static mrs_status check_band_valid(ident_work *w)
+{
+    const mrs_h1_result *h = w->r->h1;
+    for (size_t k = 0; k < h->nf; k++)
+        if (h->valid[k] && h->f[k] >= w->s.band_lo && h->f[k] <= w->s.band_hi)
+            return MRS_OK;
+    char names[512];
+    size_t len = 0;
+    names[0] = '\0';
+    for (size_t b = 0; b < w->m && len + 1 < sizeof names; b++) {
+        int nw = snprintf(names + len, sizeof names - len, "%s'%s'", b ? ", " : "",
+                          w->s.inputs[b]);
+        if (nw < 0)
+            break;
+        len += (size_t)nw;
+    }
+    char why[160];
+    if (w->r->nsegments < w->m)
+        snprintf(why, sizeof why, "%zu Welch segments are too few for %zu inputs",
+                 w->r->nsegments, w->m);
+    else
+        snprintf(why, sizeof why, "are the inputs identical or proportional?");
+    return mrs_error_set(w->err, MRS_ESINGULAR,
+                         "%s: the input spectral matrix of %s is singular or ill-conditioned "
+                         "(condition number above %g) at every frequency of %g-%g Hz: %s",
+                         w->src, names, w->s.h1.cond_max, w->s.band_lo, w->s.band_hi, why);
+}
+
+/* ---- stage 8: peaks and minima of |H_b| --------------------------------------------------- */
+
+/* In [band_lo, band_hi], at valid bins off the removed bands; the most
+ * prominent ones, at their bins (no refinement). */
+static mrs_status find_peaks(ident_work *w)
+{
+    mrs_ident_result *r = w->r;
+    const mrs_h1_result *h = r->h1;
+    const size_t nf = h->nf;
+    unsigned char *use = mrs_malloc(nf ? nf : 1);
+    double *absh = mrs_malloc((nf ? nf : 1) * sizeof *absh);
+    mrs_extremum e[MRS_IDENT_MAX_EXTREMA];
+    mrs_status st = (!use || !absh) ? mrs_error_set(w->err, MRS_ENOMEM, "out of memory") : MRS_OK;
+    for (size_t k = 0; k < nf && !st; k++)
+        use[k] = (unsigned char)(h->valid[k] && !mrs_ident_bin_removed(r, k));
+    for (size_t b = 0; b < w->m && !st; b++) {
+        for (size_t k = 0; k < nf; k++)
+            absh[k] = cabs(h->H[b * nf + k]);
+        for (int sign = +1; sign >= -1; sign -= 2) {
+            size_t found = mrs_find_extrema(h->f, absh, use, nf, w->s.band_lo, w->s.band_hi, sign,
+                                            w->s.peak_prominence_db, 0, MRS_EXTREMA_PROMINENT, e,
+                                            MRS_IDENT_MAX_EXTREMA);
+            size_t kept = found < MRS_IDENT_MAX_EXTREMA ? found : MRS_IDENT_MAX_EXTREMA;
+            mrs_ident_extremum *out = sign > 0 ? r->peaks[b] : r->minima[b];
+            for (size_t j = 0; j < kept; j++)
+                out[j] = (mrs_ident_extremum){e[j].f, e[j].y, e[j].prominence_db};
+            if (sign > 0)
+                r->n_peaks[b] = kept;
+            else
+                r->n_minima[b] = kept;
+        }
+    }
+    mrs_free(use);
+    mrs_free(absh);
+    return st;
+}
+
+/* ---- the pipeline ---------------------------------------------------------------------- */
+
+/* Wall time since *t0 [s], and *t0 moved on. */
+static double lap(double *t0)
+{
+    double t1 = mrs_clock_seconds(), d = t1 - *t0;
+    *t0 = t1;
+    return d;
+}
+
+/* Stages 4-8 on the windowed signals (the order of SPEC §5: the PSDs and
+ * correlations before removal are taken before stage 4 changes the signals). */
+static mrs_status analyse(ident_work *w, double *t0)
+{
+    mrs_ident_result *r = w->r;
+    mrs_status st = correlations_before(w);
+    r->time_correlation = lap(t0);
+    if (!st)
+        st = spectra_before(w);
+    r->time_spectra = lap(t0);
+    if (!st)
+        st = remove_harmonics(w);
+    r->time_harmonic = lap(t0);
+    if (!st)
+        st = correlations_after(w);
+    r->time_correlation += lap(t0);
+    if (!st)
+        st = spectra_h1(w);
+    if (!st)
+        st = check_band_valid(w);
+    if (!st)
+        st = find_peaks(w);
+    r->time_spectra += lap(t0);
+    return st;
+}
 
 mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
                         const mrs_ident_settings *s_in, mrs_ident_result **out, mrs_error *err)
@@ -282,12 +754,13 @@ mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
     if (!rec || !out)
         return mrs_error_set(err, MRS_EINVAL, "identify: NULL recording or result");
     *out = NULL;
-    mrs_ident_settings s;
+    ident_work w;
+    memset(&w, 0, sizeof w);
     if (s_in)
-        s = *s_in;
+        w.s = *s_in;
     else
-        mrs_ident_settings_default(&s);
-    mrs_status st = check_settings(&s, err);
+        mrs_ident_settings_default(&w.s);
+    mrs_status st = mrs_ident_settings_validate(&w.s, err);
     if (st)
         return st;
     mrs_params pdef;
@@ -295,370 +768,35 @@ mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
         mrs_params_default(&pdef);
         p_in = &pdef;
     }
-    const size_t m = s.n_inputs;
-    const size_t nch = m + 1;
-    const double fs_in = mrs_recording_fs(rec);
-    const size_t n_in = mrs_recording_length(rec);
-    const char *src = mrs_recording_source(rec);
-    if (!src)
-        src = "recording";
+    w.rec = rec;
+    w.p = p_in;
+    w.err = err;
+    w.m = w.s.n_inputs;
+    w.nch = w.m + 1;
+    w.fs_in = mrs_recording_fs(rec);
+    w.n_in = mrs_recording_length(rec);
+    w.src = mrs_recording_source(rec) ? mrs_recording_source(rec) : "recording";
 
-    /* 1. Decimation factor. */
-    unsigned q = 1;
-    if (fs_in >= 1.5 * s.fs_target)
-        q = (unsigned)lround(fs_in / s.fs_target);
-    const double fs = fs_in / q;
-    if (q >= 2 && !(s.aa_cutoff > 0.0 && s.aa_cutoff < fs / 2.0))
-        return mrs_error_set(err, MRS_EINVAL,
-                             "anti-alias cut-off %g Hz must lie below the new Nyquist frequency "
-                             "%g Hz (%g Hz / %u / 2)",
-                             s.aa_cutoff, fs / 2.0, fs_in, q);
-
-    /* Channels: for every input either one channel or F_sa + z_sa (step 3). */
-    const double *in_main[MRS_IDENT_MAX_INPUTS] = {0}, *in_z[MRS_IDENT_MAX_INPUTS] = {0};
-    const double *in_truth[MRS_IDENT_MAX_INPUTS] = {0};
-    double k_sa[MRS_IDENT_MAX_INPUTS] = {0}, z_static[MRS_IDENT_MAX_INPUTS] = {0};
-    int comp[MRS_IDENT_MAX_INPUTS] = {0};
-    for (size_t b = 0; b < m; b++) {
-        const char *corner = mr_corner(s.inputs[b]);
-        char fsa[64], zsa[64];
-        int ci;
-        if (s.spring_compensation && corner && corner_index(corner, &ci) == MRS_OK) {
-            snprintf(fsa, sizeof fsa, "F_sa_%s", corner);
-            snprintf(zsa, sizeof zsa, "z_sa_%s", corner);
-            if (mrs_recording_find(rec, fsa) >= 0 && mrs_recording_find(rec, zsa) >= 0) {
-                comp[b] = 1;
-                k_sa[b] = p_in->k_sa[ci];
-                char key[64];
-                snprintf(key, sizeof key, "z_sa_static_%s", corner);
-                const char *zs = mrs_recording_meta(rec, key);
-                if (zs)
-                    z_static[b] = strtod(zs, NULL);
-                if ((st = require_finite(rec, fsa, &in_main[b], err)) ||
-                    (st = require_finite(rec, zsa, &in_z[b], err)))
-                    return st;
-                in_truth[b] = mrs_recording_get(rec, s.inputs[b]);
-                continue;
-            }
-            if (mrs_recording_find(rec, s.inputs[b]) < 0)
-                return mrs_error_set(err, MRS_ENOTFOUND,
-                                     "%s: input '%s' needs channel '%s' itself, or '%s' and '%s' "
-                                     "for spring compensation",
-                                     src, s.inputs[b], s.inputs[b], fsa, zsa);
-        }
-        if ((st = require_finite(rec, s.inputs[b], &in_main[b], err)))
-            return st;
-    }
-    const double *y_in;
-    if ((st = require_finite(rec, s.output, &y_in, err)))
-        return st;
-
-    /* 2. Window, in samples at fs. */
-    const size_t n_all = (n_in + q - 1) / q;
-    size_t n = s.window_length > 0.0 ? (size_t)llround(s.window_length * fs) : n_all;
-    if (n > n_all || n < 16)
-        return mrs_error_set(err, MRS_ESHORT,
-                             "%s: the analysis window of %g s (%zu samples at %g Hz) does not fit "
-                             "in the record of %.6g s (%zu samples); give a shorter "
-                             "--window-length",
-                             src, s.window_length > 0 ? s.window_length : (double)n / fs, n, fs,
-                             (double)n_in / fs_in, n_all);
-    size_t i0;
-    const double *fex_r = mrs_recording_get(rec, "f_exc_r");
-    const double *fex_l = mrs_recording_get(rec, "f_exc_l");
-    if (s.window_start >= 0.0) {
-        i0 = (size_t)llround(s.window_start * fs);
-        if (i0 + n > n_all)
-            return mrs_error_set(err, MRS_ESHORT,
-                                 "%s: window %g..%g s lies beyond the end of the record (%.6g s)",
-                                 src, s.window_start, s.window_start + (double)n / fs,
-                                 (double)n_in / fs_in);
-    } else {
-        i0 = (n_all - n) / 2;
-        if (fex_r || fex_l) {
-            double *fmean = mrs_malloc(n_all * sizeof *fmean);
-            if (!fmean)
-                return mrs_error_set(err, MRS_ENOMEM, "out of memory");
-            for (size_t i = 0; i < n_all; i++) {
-                size_t j = i * q;
-                double a = fex_r ? fex_r[j] : fex_l[j], b = fex_l ? fex_l[j] : a;
-                fmean[i] = 0.5 * (a + b);
-            }
-            i0 = stable_window(fmean, n_all, n, fs);
-            mrs_free(fmean);
-        }
-    }
-
-    mrs_ident_result *r = mrs_calloc(1, sizeof *r);
-    if (!r)
-        return mrs_error_set(err, MRS_ENOMEM, "out of memory");
-    r->m = m;
-    r->fs_in = fs_in;
-    r->q = q;
-    r->fs = fs;
-    r->n = n;
-    r->window_start = (double)i0 / fs;
-    r->window_length = (double)n / fs;
-    r->f0 = NAN;
-    for (size_t b = 0; b < m; b++) {
-        r->compensated[b] = comp[b];
-        r->compensation_error[b] = NAN;
-    }
-
-    mrs_decimator *dec = NULL;
-    double *work = NULL, *tmp = NULL, *truth = NULL;
-    mrs_xcorr *xc = NULL;
-    mrs_welch *w = NULL;
-    mrs_harmrem *hr = NULL;
-    st = MRS_OK;
-
-    for (size_t b = 0; b < m && !st; b++)
-        if (!(r->input_names[b] = mrs_strdup(s.inputs[b])))
-            st = mrs_error_set(err, MRS_ENOMEM, "out of memory");
-    if (!st && !(r->output_name = mrs_strdup(s.output)))
-        st = mrs_error_set(err, MRS_ENOMEM, "out of memory");
-    /* Only the window and a margin on each side are filtered: the anti-alias
-     * filter's impulse response has decayed far below rounding after the
-     * margin (8th order, 100 Hz: < 1e-20 after 0.4 s), so the window equals
-     * filtering the whole record, at a fraction of the cost. The margin is a
-     * multiple of q so the decimated samples stay on the record's grid. */
-    const size_t margin = q >= 2 ? q * (size_t)ceil(MRS_IDENT_FILTER_MARGIN_S * fs_in / q) : 0;
-    const size_t a = i0 * q > margin ? i0 * q - margin : 0;
-    const size_t b_end = (i0 + n) * q + margin < n_in ? (i0 + n) * q + margin : n_in;
-    const size_t off = (i0 * q - a) / q, span = b_end - a;
-    const size_t n_dec = (span + q - 1) / q;
-    r->signal = st ? NULL : mrs_malloc(nch * n * sizeof *r->signal);
-    tmp = st ? NULL : mrs_malloc(n * sizeof *tmp);
-    if (!st && (!r->signal || !tmp))
-        st = mrs_error_set(err, MRS_ENOMEM, "out of memory for %zu channels of %zu samples", nch, n);
-    if (!st && q >= 2) {
-        mrs_decimator_options dopt;
-        mrs_decimator_options_default(&dopt);
-        dopt.order = s.aa_order;
-        dopt.zero_phase = s.aa_zero_phase;
-        dec = mrs_decimator_create(fs_in, q, s.aa_cutoff, &dopt, err);
-        work = mrs_malloc(n_dec * sizeof *work);
-        if (!dec)
-            st = err->code;
-        else if (!work)
-            st = mrs_error_set(err, MRS_ENOMEM, "out of memory");
-    }
-    for (size_t b = 0; b < m && !st && comp[b] && !truth; b++) {
-        truth = mrs_malloc(span * sizeof *truth);
-        if (!truth)
-            st = mrs_error_set(err, MRS_ENOMEM, "out of memory");
-    }
-
-    double t0 = mrs_clock_seconds(), t1;
-    /* 1.-3.: spring-compensate at the recording's rate (linear, so it commutes
-     * with the filter: one channel to filter instead of two), decimate, window. */
-    for (size_t b = 0; b < m && !st; b++) {
-        double *x = r->signal + b * n;
-        if (comp[b]) {
-            for (size_t i = 0; i < span; i++) /* inverse of eq. 6 */
-                truth[i] = in_main[b][a + i] + k_sa[b] * (in_z[b][a + i] + z_static[b]);
-            st = take_window(dec, truth, 0, span, work, n_dec, off, n, x, err);
-        } else {
-            st = take_window(dec, in_main[b], a, b_end, work, n_dec, off, n, x, err);
-        }
-        if (!st && comp[b] && in_truth[b]) {
-            /* Check against the simulator's true damper force, at the
-             * recording's rate over the window (the filter is linear and the
-             * same for both, so it need not run on the truth too). */
-            const size_t w0 = i0 * q, w1 = (i0 + n) * q < n_in ? (i0 + n) * q : n_in;
-            double mx = 0, mt = 0;
-            for (size_t i = w0; i < w1; i++) {
-                mx += truth[i - a];
-                mt += in_truth[b][i];
-            }
-            mx /= (double)(w1 - w0);
-            mt /= (double)(w1 - w0);
-            double e2 = 0, t2 = 0;
-            for (size_t i = w0; i < w1; i++) {
-                double d = (truth[i - a] - mx) - (in_truth[b][i] - mt);
-                e2 += d * d;
-                t2 += (in_truth[b][i] - mt) * (in_truth[b][i] - mt);
-            }
-            if (t2 > 0)
-                r->compensation_error[b] = sqrt(e2 / t2);
-        }
-        if (st)
-            mrs_error_prefix(err, "%s: input '%s': ", src, s.inputs[b]);
-    }
+    st = plan_decimation(&w);
+    if (!st)
+        st = find_channels(&w);
+    if (!st)
+        st = choose_window(&w);
     if (!st) {
-        st = take_window(dec, y_in, a, b_end, work, n_dec, off, n, r->signal + m * n, err);
-        if (st)
-            mrs_error_prefix(err, "%s: output '%s': ", src, s.output);
+        plan_span(&w);
+        st = start_result(&w);
     }
-
-    t1 = mrs_clock_seconds();
-    r->time_filter = t1 - t0;
-    t0 = t1;
-    /* 5. Correlations before harmonic removal. */
-    if (!st && m >= 2) {
-        size_t maxlag = s.maxlag < 0 ? n - 1 : (size_t)fmin((double)(n - 1), s.maxlag * fs);
-        xc = mrs_xcorr_create(n, maxlag, err);
-        if (!xc)
-            st = err->code;
-        else
-            st = correlations(r->signal, n, m, xc, &s, r->corr_before, r->xcorr_before,
-                              r->xcorr_lag_before, err);
-    }
-
-    t1 = mrs_clock_seconds();
-    r->time_correlation = t1 - t0;
-    t0 = t1;
-    /* 6. Welch object (one for both passes), PSDs before removal. */
+    double t0 = mrs_clock_seconds();
+    if (!st)
+        st = filter_channels(&w);
+    if (w.r)
+        w.r->time_filter = lap(&t0);
+    if (!st)
+        st = analyse(&w, &t0);
     if (!st) {
-        w = mrs_welch_create(n, fs, nch, &s.welch, err);
-        if (!w) {
-            st = err->code;
-            mrs_error_prefix(err, "%s: window of %zu samples: ", src, n);
-        }
+        *out = w.r;
+        w.r = NULL;
     }
-    if (!st) {
-        size_t nf = mrs_welch_nfreq(w);
-        r->psd_before = mrs_malloc(nch * nf * sizeof *r->psd_before);
-        if (!r->psd_before)
-            st = mrs_error_set(err, MRS_ENOMEM, "out of memory");
-        for (size_t c = 0; c < nch && !st; c++) {
-            st = mrs_welch_execute(w, c, r->signal + c * n, err);
-            if (!st)
-                st = mrs_welch_psd(w, c, r->psd_before + c * nf, err);
-        }
-    }
-
-    t1 = mrs_clock_seconds();
-    r->time_spectra = t1 - t0;
-    t0 = t1;
-    /* 4. Harmonic removal. */
-    if (!st && s.f0_source != MRS_F0_NONE) {
-        double f0 = s.f0;
-        if (s.f0_source == MRS_F0_EXCITER) {
-            if (!fex_r && !fex_l) {
-                st = mrs_error_set(err, MRS_ENOTFOUND,
-                                   "%s: --f0 exciter needs channel 'f_exc_r' or 'f_exc_l'", src);
-            } else {
-                double sum = 0;
-                size_t cnt = 0;
-                for (size_t i = i0 * q; i < (i0 + n) * q && i < n_in; i++) {
-                    if (fex_r) {
-                        sum += fex_r[i];
-                        cnt++;
-                    }
-                    if (fex_l) {
-                        sum += fex_l[i];
-                        cnt++;
-                    }
-                }
-                f0 = sum / (double)cnt;
-            }
-        } else if (s.f0_source == MRS_F0_SPECTRUM) {
-            mrs_f0est *fe = mrs_f0est_create(n, fs, 8, err);
-            if (!fe)
-                st = err->code;
-            else
-                /* On the first input: the road tone dominates a damper force,
-                 * while the acceleration may peak at a body resonance. */
-                st = mrs_f0est_execute(fe, r->signal, 1.5, fmin(40.0, 0.45 * fs), 3, &f0, err);
-            mrs_f0est_destroy(fe);
-            if (st)
-                mrs_error_prefix(err, "%s: estimating f0 from '%s': ", src, s.inputs[0]);
-        }
-        if (!st && !(f0 > fs / (double)n && f0 <= fs / 2.0))
-            st = mrs_error_set(err, MRS_ERANGE, "%s: road fundamental f0 = %g Hz is outside "
-                               "(%g, %g] Hz", src, f0, fs / (double)n, fs / 2.0);
-        if (!st && !(s.band_halfwidth < f0 / 2.0))
-            st = mrs_error_set(err, MRS_EINVAL, "band half-width %g Hz must be below f0/2 = %g Hz",
-                               s.band_halfwidth, f0 / 2.0);
-        if (!st) {
-            r->f0 = f0;
-            hr = mrs_harmrem_create(n, fs, err);
-            if (!hr)
-                st = err->code;
-        }
-        for (size_t c = 0; c < nch && !st; c++)
-            st = mrs_harmrem_execute(hr, r->signal + c * n, r->signal + c * n, f0,
-                                     s.band_halfwidth, s.keep_dc, err);
-        if (!st) {
-            size_t nb = 0;
-            const mrs_harmonic_band *bands = mrs_harmrem_bands(hr, &nb);
-            r->bands = mrs_malloc((nb ? nb : 1) * sizeof *r->bands);
-            if (!r->bands)
-                st = mrs_error_set(err, MRS_ENOMEM, "out of memory");
-            else {
-                memcpy(r->bands, bands, nb * sizeof *bands);
-                r->n_bands = nb;
-            }
-        }
-    }
-
-    t1 = mrs_clock_seconds();
-    r->time_harmonic = t1 - t0;
-    t0 = t1;
-    /* 5. Correlations after. */
-    if (!st && m >= 2)
-        st = correlations(r->signal, n, m, xc, &s, r->corr_after, r->xcorr_after,
-                          r->xcorr_lag_after, err);
-
-    t1 = mrs_clock_seconds();
-    r->time_correlation += t1 - t0;
-    t0 = t1;
-    /* 6.-7. Welch of the processed signals, H1 and multiple coherence. */
-    for (size_t c = 0; c < nch && !st; c++) {
-        st = mrs_welch_execute(w, c, r->signal + c * n, err);
-        if (st)
-            mrs_error_prefix(err, "%s: channel '%s': ", src, c < m ? s.inputs[c] : s.output);
-    }
-    if (!st) {
-        size_t ins[MRS_IDENT_MAX_INPUTS], outc = m;
-        for (size_t b = 0; b < m; b++)
-            ins[b] = b;
-        st = mrs_h1_estimate(w, ins, m, &outc, 1, &s.h1, &r->h1, err);
-    }
-    if (!st) {
-        r->nperseg = mrs_welch_nperseg(w);
-        r->noverlap = mrs_welch_noverlap(w);
-        r->nfft = mrs_welch_nfft(w);
-        r->nsegments = mrs_welch_nsegments(w);
-    }
-
-    /* 8. Peaks and minima of |H_b| in the band, off the removed bands. */
-    if (!st) {
-        size_t nf = r->h1->nf;
-        size_t *cand = mrs_malloc(nf * sizeof *cand);
-        double *absh = mrs_malloc(nf * sizeof *absh);
-        if (!cand || !absh)
-            st = mrs_error_set(err, MRS_ENOMEM, "out of memory");
-        for (size_t b = 0; b < m && !st; b++) {
-            size_t nc = 0;
-            for (size_t k = 0; k < nf; k++) {
-                absh[k] = cabs(r->h1->H[b * nf + k]);
-                if (r->h1->valid[k] && absh[k] > 0 && r->h1->f[k] >= s.band_lo &&
-                    r->h1->f[k] <= s.band_hi && !mrs_ident_bin_removed(r, k))
-                    cand[nc++] = k;
-            }
-            r->n_peaks[b] = find_extrema(r->h1->f, absh, cand, nc, +1, s.peak_prominence_db,
-                                         r->peaks[b], MRS_IDENT_MAX_EXTREMA);
-            r->n_minima[b] = find_extrema(r->h1->f, absh, cand, nc, -1, s.peak_prominence_db,
-                                          r->minima[b], MRS_IDENT_MAX_EXTREMA);
-        }
-        mrs_free(cand);
-        mrs_free(absh);
-    }
-
-    r->time_spectra += mrs_clock_seconds() - t0;
-    mrs_decimator_destroy(dec);
-    mrs_xcorr_destroy(xc);
-    mrs_welch_destroy(w);
-    mrs_harmrem_destroy(hr);
-    mrs_free(work);
-    mrs_free(tmp);
-    mrs_free(truth);
-    if (st) {
-        mrs_ident_result_free(r);
-        return st;
-    }
-    *out = r;
-    return MRS_OK;
+    work_free(&w);
+    return st;
 }
