@@ -47,6 +47,12 @@ typedef struct mrs_io_options {
     /** CSV reader, for the benchmark and tests: 1 = always use the libcsv path,
      *  never the fast path for plain numeric rows. */
     int csv_force_libcsv;
+    /** CSV reader: 1 = the file is a table, not a recording (an FRF table,
+     *  frf.h): rows are not samples in time, so `# fs =`, an `fs` column and
+     *  a `t` column are ordinary metadata and columns, the recording's fs is
+     *  1 Hz, and an empty cell reads as NaN (a missing value, which the
+     *  table's reader judges). 0 (default): a recording. */
+    int csv_table;
 } mrs_io_options;
 
 void mrs_io_options_default(mrs_io_options *opt);

@@ -36,50 +36,6 @@ static const char *window_name(mrs_window_type w)
     return "?";
 }
 
-mrs_status mrs_ident_write_frf(const mrs_ident_result *r, const mrs_recording *rec,
-                               const char *path, const char *command, mrs_error *err)
-{
-    mrs_error err_local;
-    err = mrs_error_or(err, &err_local);
-    mrs_atomic_file *af = mrs_atomic_file_create(path, err);
-    if (!af)
-        return err->code;
-    FILE *f = mrs_atomic_file_stream(af);
-    const mrs_h1_result *h = r->h1;
-    fprintf(f, "# mrsusp_version = %s\n", mrs_version());
-    if (command)
-        fprintf(f, "# command = %s\n", command);
-    if (rec && mrs_recording_source(rec))
-        fprintf(f, "# source = %s\n", mrs_recording_source(rec));
-    if (rec && mrs_recording_meta(rec, "seed"))
-        fprintf(f, "# seed = %s\n", mrs_recording_meta(rec, "seed"));
-    fprintf(f, "# output = %s\n# fs = %.17g\n# window_start_s = %.17g\n# window_length_s = %.17g\n",
-            r->output_name, r->fs, r->window_start, r->window_length);
-    fprintf(f, "# f0_hz = %.17g\n# nperseg = %zu\n# noverlap = %zu\n# nfft = %zu\n", r->f0,
-            r->nperseg, r->noverlap, r->nfft);
-    fprintf(f, "f_Hz");
-    for (size_t b = 0; b < r->m; b++) {
-        const char *x = r->input_names[b];
-        fprintf(f, ",absH_%s,argH_%s_deg,reH_%s,imH_%s", x, x, x, x);
-    }
-    fprintf(f, ",coherence,valid,cond_S\n");
-    for (size_t k = 0; k < h->nf; k++) {
-        fprintf(f, "%.17g", h->f[k]);
-        for (size_t b = 0; b < r->m; b++) {
-            double complex z = h->H[b * h->nf + k];
-            fprintf(f, ",%.17g,%.17g,%.17g,%.17g", cabs(z), carg(z) * MRS_DEG_PER_RAD, creal(z),
-                    cimag(z));
-        }
-        fprintf(f, ",%.17g,%d,", h->coherence[k], h->valid[k] ? 1 : 0);
-        if (isfinite(h->cond[k]))
-            fprintf(f, "%.17g", h->cond[k]);
-        fputc('\n', f);
-    }
-    mrs_status st = mrs_atomic_file_commit(af, err);
-    mrs_atomic_file_destroy(af);
-    return st;
-}
-
 /* ---- summary.json ---------------------------------------------------------- */
 
 static cJSON *extrema_json(const mrs_ident_extremum *e, size_t n)
@@ -124,13 +80,9 @@ static cJSON *corr_json(const mrs_ident_result *r, const double *c, const double
     return o;
 }
 
-static mrs_status write_summary(const mrs_ident_result *r, const mrs_ident_settings *s,
-                                const mrs_recording *rec, const char *path, const char *command,
-                                mrs_error *err)
+/* Provenance: version, command, source and the recording's metadata. */
+static void summary_provenance(cJSON *root, const mrs_recording *rec, const char *command)
 {
-    cJSON *root = cJSON_CreateObject();
-    if (!root)
-        return mrs_error_set(err, MRS_ENOMEM, "out of memory");
     cJSON_AddStringToObject(root, "mrsusp_version", mrs_version());
     if (command)
         cJSON_AddStringToObject(root, "command", command);
@@ -142,70 +94,81 @@ static mrs_status write_summary(const mrs_ident_result *r, const mrs_ident_setti
             cJSON_AddStringToObject(md, mrs_recording_meta_key(rec, k),
                                     mrs_recording_meta_value(rec, k));
     }
-    cJSON *ins = cJSON_AddArrayToObject(root, "inputs");
-    for (size_t b = 0; ins && b < r->m; b++)
-        cJSON_AddItemToArray(ins, cJSON_CreateString(r->input_names[b]));
-    cJSON_AddStringToObject(root, "output", r->output_name);
+}
 
+/* Stages 1-4 as applied (SPEC §5.1-5.4). */
+static void summary_processing(cJSON *root, const mrs_ident_result *r,
+                               const mrs_ident_settings *s)
+{
     cJSON *pr = cJSON_AddObjectToObject(root, "processing");
-    if (pr) {
-        mrs_json_add_number(pr, "fs_in_hz", r->fs_in, NULL);
-        mrs_json_add_number(pr, "decimation_factor", r->q, NULL);
-        mrs_json_add_number(pr, "fs_hz", r->fs, NULL);
-        mrs_json_add_number(pr, "antialias_cutoff_hz", r->q > 1 ? s->aa_cutoff : NAN, NULL);
-        mrs_json_add_number(pr, "antialias_order", r->q > 1 ? (double)s->aa_order : NAN, NULL);
-        cJSON_AddBoolToObject(pr, "antialias_zero_phase", s->aa_zero_phase != 0);
-        mrs_json_add_number(pr, "window_start_s", r->window_start, NULL);
-        mrs_json_add_number(pr, "window_length_s", r->window_length, NULL);
-        mrs_json_add_number(pr, "window_samples", (double)r->n, NULL);
-        cJSON *sc = cJSON_AddObjectToObject(pr, "spring_compensation");
-        for (size_t b = 0; sc && b < r->m; b++) {
-            cJSON *o = cJSON_AddObjectToObject(sc, r->input_names[b]);
-            if (!o)
-                break;
-            cJSON_AddBoolToObject(o, "applied", r->compensated[b] != 0);
-            mrs_json_add_number(o, "error_vs_true_force", r->compensation_error[b], NULL);
-        }
-        cJSON_AddStringToObject(pr, "f0_source", f0_source_name(s->f0_source));
-        mrs_json_add_number(pr, "f0_hz", r->f0, NULL);
-        mrs_json_add_number(pr, "band_halfwidth_hz", s->band_halfwidth, NULL);
-        cJSON_AddBoolToObject(pr, "dc_removed", r->n_bands > 0 && r->bands[0].k == 0);
-        cJSON *bands = cJSON_AddArrayToObject(pr, "removed_bands_hz");
-        for (size_t j = 0; bands && j < r->n_bands; j++) {
-            if (r->bands[j].k == 0)
-                continue;
-            double lh[2] = {r->bands[j].f_lo, r->bands[j].f_hi};
-            cJSON *pair = cJSON_CreateDoubleArray(lh, 2);
-            cJSON_AddItemToArray(bands, pair);
-        }
+    if (!pr)
+        return;
+    mrs_json_add_number(pr, "fs_in_hz", r->fs_in, NULL);
+    mrs_json_add_number(pr, "decimation_factor", r->q, NULL);
+    mrs_json_add_number(pr, "fs_hz", r->fs, NULL);
+    mrs_json_add_number(pr, "antialias_cutoff_hz", r->q > 1 ? s->aa_cutoff : NAN, NULL);
+    mrs_json_add_number(pr, "antialias_order", r->q > 1 ? (double)s->aa_order : NAN, NULL);
+    cJSON_AddBoolToObject(pr, "antialias_zero_phase", s->aa_zero_phase != 0);
+    mrs_json_add_number(pr, "window_start_s", r->window_start, NULL);
+    mrs_json_add_number(pr, "window_length_s", r->window_length, NULL);
+    mrs_json_add_number(pr, "window_samples", (double)r->n, NULL);
+    cJSON *sc = cJSON_AddObjectToObject(pr, "spring_compensation");
+    for (size_t b = 0; sc && b < r->m; b++) {
+        cJSON *o = cJSON_AddObjectToObject(sc, r->input_names[b]);
+        if (!o)
+            break;
+        cJSON_AddBoolToObject(o, "applied", r->compensated[b] != 0);
+        mrs_json_add_number(o, "error_vs_true_force", r->compensation_error[b], NULL);
     }
+    cJSON_AddStringToObject(pr, "f0_source", f0_source_name(s->f0_source));
+    mrs_json_add_number(pr, "f0_hz", r->f0, NULL);
+    mrs_json_add_number(pr, "band_halfwidth_hz", s->band_halfwidth, NULL);
+    cJSON_AddBoolToObject(pr, "dc_removed", r->n_bands > 0 && r->bands[0].k == 0);
+    cJSON *bands = cJSON_AddArrayToObject(pr, "removed_bands_hz");
+    for (size_t j = 0; bands && j < r->n_bands; j++) {
+        if (r->bands[j].k == 0)
+            continue;
+        double lh[2] = {r->bands[j].f_lo, r->bands[j].f_hi};
+        cJSON *pair = cJSON_CreateDoubleArray(lh, 2);
+        cJSON_AddItemToArray(bands, pair);
+    }
+}
+
+/* Stages 6-7: the Welch settings used (SPEC §5.6). */
+static void summary_welch(cJSON *root, const mrs_ident_result *r, const mrs_ident_settings *s)
+{
     cJSON *we = cJSON_AddObjectToObject(root, "welch");
-    if (we) {
-        cJSON_AddStringToObject(we, "window", window_name(s->welch.window));
-        mrs_json_add_number(we, "nperseg", (double)r->nperseg, NULL);
-        mrs_json_add_number(we, "noverlap", (double)r->noverlap, NULL);
-        mrs_json_add_number(we, "nfft", (double)r->nfft, NULL);
-        mrs_json_add_number(we, "nsegments", (double)r->nsegments, NULL);
-        mrs_json_add_number(we, "df_hz", r->fs / (double)r->nfft, NULL);
-        cJSON_AddBoolToObject(we, "detrend_mean", s->welch.detrend_mean != 0);
-    }
-    if (r->m >= 2) {
-        cJSON *co = cJSON_AddObjectToObject(root, "correlation");
-        if (co) {
-            cJSON_AddItemToObject(co, "before",
-                                  corr_json(r, r->corr_before, r->xcorr_before,
-                                            r->xcorr_lag_before));
-            cJSON_AddItemToObject(co, "after",
-                                  corr_json(r, r->corr_after, r->xcorr_after, r->xcorr_lag_after));
-        }
-    }
-    /* Coherence over the band, off the removed bins. */
+    if (!we)
+        return;
+    cJSON_AddStringToObject(we, "window", window_name(s->welch.window));
+    mrs_json_add_number(we, "nperseg", (double)r->nperseg, NULL);
+    mrs_json_add_number(we, "noverlap", (double)r->noverlap, NULL);
+    mrs_json_add_number(we, "nfft", (double)r->nfft, NULL);
+    mrs_json_add_number(we, "nsegments", (double)r->nsegments, NULL);
+    mrs_json_add_number(we, "df_hz", r->fs / (double)r->nfft, NULL);
+    cJSON_AddBoolToObject(we, "detrend_mean", s->welch.detrend_mean != 0);
+}
+
+/* Bin k counts in the band's statistics: in [band_lo, band_hi], valid, off
+ * the removed bands. */
+static int in_statistics(const mrs_ident_result *r, const mrs_ident_settings *s, size_t k)
+{
+    const mrs_h1_result *h = r->h1;
+    return h->f[k] >= s->band_lo && h->f[k] <= s->band_hi && h->valid[k] &&
+           !mrs_ident_bin_removed(r, k);
+}
+
+/* Multiple coherence over the band (SPEC §5.7); null when no bin counts
+ * (invalid bins carry a placeholder 0, not a coherence). */
+static void summary_coherence(cJSON *root, const mrs_ident_result *r,
+                              const mrs_ident_settings *s)
+{
     const mrs_h1_result *h = r->h1;
     double csum = 0, cmin = INFINITY;
     size_t cn = 0, c99 = 0, c90 = 0;
     double f_from_09 = NAN;
     for (size_t k = 0; k < h->nf; k++) {
-        if (h->f[k] < s->band_lo || h->f[k] > s->band_hi || mrs_ident_bin_removed(r, k))
+        if (!in_statistics(r, s, k))
             continue;
         double c = h->coherence[k];
         csum += c;
@@ -217,11 +180,11 @@ static mrs_status write_summary(const mrs_ident_result *r, const mrs_ident_setti
         if (c > 0.9)
             c90++;
     }
-    /* Lowest frequency from which coherence stays above 0.9 (off the bands). */
+    /* Lowest frequency from which coherence stays above 0.9 (over the same bins). */
     for (size_t k = h->nf; k-- > 0;) {
         if (h->f[k] < s->band_lo)
             break;
-        if (h->f[k] > s->band_hi || mrs_ident_bin_removed(r, k))
+        if (!in_statistics(r, s, k))
             continue;
         if (h->coherence[k] > 0.9)
             f_from_09 = h->f[k];
@@ -229,16 +192,23 @@ static mrs_status write_summary(const mrs_ident_result *r, const mrs_ident_setti
             break;
     }
     cJSON *coh = cJSON_AddObjectToObject(root, "coherence");
-    if (coh) {
-        double band[2] = {s->band_lo, s->band_hi};
-        cJSON_AddItemToObject(coh, "band_hz", cJSON_CreateDoubleArray(band, 2));
-        mrs_json_add_number(coh, "mean", cn ? csum / (double)cn : NAN, NULL);
-        mrs_json_add_number(coh, "min", cn ? cmin : NAN, NULL);
-        mrs_json_add_number(coh, "fraction_above_0_9", cn ? (double)c90 / (double)cn : NAN, NULL);
-        mrs_json_add_number(coh, "fraction_above_0_99", cn ? (double)c99 / (double)cn : NAN, NULL);
-        mrs_json_add_number(coh, "above_0_9_from_hz", f_from_09, NULL);
-    }
-    mrs_json_add_number(root, "invalid_bins", (double)h->n_invalid, NULL);
+    if (!coh)
+        return;
+    double band[2] = {s->band_lo, s->band_hi};
+    cJSON_AddItemToObject(coh, "band_hz", cJSON_CreateDoubleArray(band, 2));
+    mrs_json_add_number(coh, "mean", cn ? csum / (double)cn : NAN, NULL);
+    mrs_json_add_number(coh, "min", cn ? cmin : NAN, NULL);
+    mrs_json_add_number(coh, "fraction_above_0_9", cn ? (double)c90 / (double)cn : NAN, NULL);
+    mrs_json_add_number(coh, "fraction_above_0_99", cn ? (double)c99 / (double)cn : NAN, NULL);
+    mrs_json_add_number(coh, "above_0_9_from_hz", f_from_09, NULL);
+}
+
+/* Stage 8: peaks, minima and the largest |H| of each path (null when no
+ * bin of the band counts). */
+static void summary_extrema(cJSON *root, const mrs_ident_result *r,
+                            const mrs_ident_settings *s)
+{
+    const mrs_h1_result *h = r->h1;
     cJSON *pk = cJSON_AddObjectToObject(root, "peaks");
     cJSON *mn = cJSON_AddObjectToObject(root, "minima");
     cJSON *mx = cJSON_AddObjectToObject(root, "max_abs_h");
@@ -246,13 +216,12 @@ static mrs_status write_summary(const mrs_ident_result *r, const mrs_ident_setti
         cJSON_AddItemToObject(pk, r->input_names[b], extrema_json(r->peaks[b], r->n_peaks[b]));
         cJSON_AddItemToObject(mn, r->input_names[b],
                               extrema_json(r->minima[b], r->n_minima[b]));
-        double best = 0, fbest = NAN;
+        double best = NAN, fbest = NAN;
         for (size_t k = 0; k < h->nf; k++) {
-            if (!h->valid[k] || h->f[k] < s->band_lo || h->f[k] > s->band_hi ||
-                mrs_ident_bin_removed(r, k))
+            if (!in_statistics(r, s, k))
                 continue;
             double a = cabs(h->H[b * h->nf + k]);
-            if (a > best) {
+            if (a > best || isnan(best)) {
                 best = a;
                 fbest = h->f[k];
             }
@@ -263,6 +232,35 @@ static mrs_status write_summary(const mrs_ident_result *r, const mrs_ident_setti
             mrs_json_add_number(o, "f_hz", fbest, NULL);
         }
     }
+}
+
+static mrs_status write_summary(const mrs_ident_result *r, const mrs_ident_settings *s,
+                                const mrs_recording *rec, const char *path, const char *command,
+                                mrs_error *err)
+{
+    cJSON *root = cJSON_CreateObject();
+    if (!root)
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory");
+    summary_provenance(root, rec, command);
+    cJSON *ins = cJSON_AddArrayToObject(root, "inputs");
+    for (size_t b = 0; ins && b < r->m; b++)
+        cJSON_AddItemToArray(ins, cJSON_CreateString(r->input_names[b]));
+    cJSON_AddStringToObject(root, "output", r->output_name);
+    summary_processing(root, r, s);
+    summary_welch(root, r, s);
+    if (r->m >= 2) {
+        cJSON *co = cJSON_AddObjectToObject(root, "correlation");
+        if (co) {
+            cJSON_AddItemToObject(co, "before",
+                                  corr_json(r, r->corr_before, r->xcorr_before,
+                                            r->xcorr_lag_before));
+            cJSON_AddItemToObject(co, "after",
+                                  corr_json(r, r->corr_after, r->xcorr_after, r->xcorr_lag_after));
+        }
+    }
+    summary_coherence(root, r, s);
+    mrs_json_add_number(root, "invalid_bins", (double)r->h1->n_invalid, NULL);
+    summary_extrema(root, r, s);
     mrs_status st = mrs_json_write(root, path, err);
     cJSON_Delete(root);
     return st;

@@ -311,6 +311,10 @@ static void data_cell(ctx *c, size_t j, const char *s, size_t len, size_t col)
     if (k >= 0) {
         double v;
         int rc = mrs_io_parse_number(s, len, &v);
+        if (rc == MRS_NUM_EMPTY && c->o.csv_table) {
+            c->data[k][c->n] = NAN; /* a missing value in a table */
+            return;
+        }
         if (rc != MRS_NUM_OK) {
             bad_number(c, j, s, len, col, rc);
             return;
@@ -484,7 +488,7 @@ static mrs_status meta_line(ctx *c)
         return c->st = mrs_error_set(c->err, MRS_EFORMAT,
                                      "%s:%zu:%zu: metadata line without a key before '='",
                                      c->src, c->lineno, (size_t)(eq - c->line) + 1);
-    if (kl == 2 && k[0] == 'f' && k[1] == 's') {
+    if (kl == 2 && k[0] == 'f' && k[1] == 's' && !c->o.csv_table) {
         double fs;
         int rc = mrs_io_parse_number(v, vl, &fs);
         if (rc != MRS_NUM_OK || !(fs > 0.0) || !isfinite(fs))
@@ -593,7 +597,7 @@ static mrs_status header_line(ctx *c, struct csv_parser *p)
         char *nm = dupn(s, nl);
         if (!nm)
             return c->st = mrs_error_set(c->err, MRS_ENOMEM, "%s: out of memory", c->src);
-        if (ieq_fs(nm)) {
+        if (ieq_fs(nm) && !c->o.csv_table) {
             if (c->fs_field >= 0) {
                 mrs_free(nm);
                 return c->st = mrs_error_set(c->err, MRS_EFORMAT,
@@ -623,7 +627,7 @@ static mrs_status header_line(ctx *c, struct csv_parser *p)
         }
         c->names[c->nch] = nm;
         c->units[c->nch] = un;
-        if (strcmp(nm, "t") == 0)
+        if (strcmp(nm, "t") == 0 && !c->o.csv_table)
             c->t_ch = (long)c->nch;
         c->map[j] = (long)c->nch++;
     }
@@ -694,8 +698,10 @@ static mrs_status finish(ctx *c, mrs_recording **out)
     snprintf(n1, sizeof n1, "the fs column (line %zu)", c->fs_col_line);
     const char *names[3] = {n0, n1, "the --fs option"};
     double given[3] = {c->fs_meta, c->fs_field >= 0 ? c->fs_col : 0.0, c->o.fs};
-    double fs;
-    mrs_status st = mrs_io_choose_fs(c->src, given, names, 3, fs_t, c->n, &fs, err);
+    double fs = 1.0; /* a table has no sample rate (io.h) */
+    mrs_status st = c->o.csv_table ? MRS_OK
+                                   : mrs_io_choose_fs(c->src, given, names, 3, fs_t, c->n, &fs,
+                                                      err);
     if (st)
         return st;
     mrs_recording *rec = mrs_recording_create(fs, c->n, err);
