@@ -201,13 +201,14 @@ static void test_target_read(void **state)
     mrs_error err = {0};
     mrs_fit_target *tg = NULL;
 
-    /* As identify writes it: metadata, SPEC §11 columns, valid, an empty cond_S. */
+    /* As identify wrote it before the FRF module: metadata, SPEC §11 columns,
+     * valid, an empty cond_S, no removed column (H real: re = |H|, im = 0). */
     write_text(path, "# fs = 1000\n# source = x.csv\n"
                      "f_Hz,absH_F_mr_fr,argH_F_mr_fr_deg,reH_F_mr_fr,imH_F_mr_fr,absH_F_mr_fl,"
                      "argH_F_mr_fl_deg,reH_F_mr_fl,imH_F_mr_fl,coherence,valid,cond_S\r\n"
-                     "0.5,1e-3,0,0,0,2e-3,0,0,0,0.9,1,3\r\n"
-                     "1.5,3e-3,0,0,0,4e-3,0,0,0,0.9,0,\r\n"
-                     "2.5,5e-3,0,0,0,6e-3,0,0,0,0.9,1,4\r\n");
+                     "0.5,1e-3,0,1e-3,0,2e-3,0,2e-3,0,0.9,1,3\r\n"
+                     "1.5,3e-3,0,3e-3,0,4e-3,0,4e-3,0,0.9,0,\r\n"
+                     "2.5,5e-3,0,5e-3,0,6e-3,0,6e-3,0,0.9,1,4\r\n");
     assert_int_equal(mrs_fit_target_read(path, &s, &tg, &err), MRS_OK);
     assert_int_equal(tg->m, 2);
     assert_int_equal(tg->nf, 3);
@@ -238,7 +239,8 @@ static void test_target_read(void **state)
     assert_non_null(strstr(err.msg, "f_Hz"));
     write_text(path, "f_Hz,absH_a,absH_b\n1,1,1\n2,x1,1\n");
     assert_int_equal(mrs_fit_target_read(path, &s, &tg, &err), MRS_EFORMAT);
-    assert_non_null(strstr(err.msg, ":3: column 2"));
+    assert_non_null(strstr(err.msg, ":3:3:")); /* line 3, byte column 3 (io's reader) */
+    assert_non_null(strstr(err.msg, "'absH_a'"));
     write_text(path, "f_Hz,absH_a,absH_b\n2,1,1\n1,1,1\n");
     assert_int_equal(mrs_fit_target_read(path, &s, &tg, &err), MRS_EFORMAT);
     assert_non_null(strstr(err.msg, "does not increase"));

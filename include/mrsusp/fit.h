@@ -64,6 +64,7 @@
 
 #include <stddef.h>
 
+#include "mrsusp/frf.h"
 #include "mrsusp/ident.h"
 #include "mrsusp/io.h"
 #include "mrsusp/params.h"
@@ -230,11 +231,23 @@ typedef struct mrs_fit_target {
 void mrs_fit_target_free(mrs_fit_target *t);
 
 /**
- * Read a target from a frf.csv as `mrsusp identify` writes it (SPEC §11):
- * column f_Hz, then for path b the column absH_<ident.inputs[b]>, or, when
- * absent, the b-th absH_* column; optional `valid` column. Errors name the
- * file and the column; a target with no bin in [f_lo, f_hi] is MRS_ERANGE
- * stating the range it covers.
+ * The target of an FRF table (frf.h): |H| of the table's output (its only
+ * one, else the one named ident.output) to, for path b, the table's input
+ * named ident.inputs[b], or, when there is none, the b-th input of the
+ * table that no path took by name; valid as the table's. MRS_EFORMAT when a
+ * path has no column (naming it), MRS_ERANGE for a target with no valid bin
+ * in [f_lo, f_hi] (stating the range it covers), MRS_EINVAL, MRS_ENOMEM.
+ */
+mrs_status mrs_fit_target_from_frf(const mrs_frf *table, const mrs_fit_settings *s,
+                                   mrs_fit_target **out, mrs_error *err);
+
+/**
+ * Read a target from a frf.csv (SPEC §11) as `mrsusp identify` writes it, or
+ * any file mrs_frf_read() takes (column f_Hz, for path b the column
+ * absH_<ident.inputs[b]> or the b-th absH_* column, optional `valid`), and
+ * take its target as mrs_fit_target_from_frf() does. Errors name the file
+ * and the line and column: those of mrs_frf_read() (MRS_EFORMAT), a file
+ * that cannot be opened (MRS_EIO), and those above.
  */
 mrs_status mrs_fit_target_read(const char *path, const mrs_fit_settings *s,
                                mrs_fit_target **out, mrs_error *err);

@@ -834,33 +834,29 @@ void mrs_fit_result_free(mrs_fit_result *r)
     mrs_free(r);
 }
 
-/* Target from the recording's own identification; pins the automatic
- * settings on it. */
+/* Target from the recording's own identification (through its FRF table,
+ * as a frf.csv target would be); pins the automatic settings on it. */
 static mrs_status own_target(fit_ctx *c, mrs_error *err)
 {
     mrs_ident_result *res = NULL;
     mrs_status st = mrs_identify(c->rec, &c->start, &c->s->ident, &res, err);
     if (st)
         return mrs_error_prefix(err, "fit: identification of the target recording: ");
-    mrs_fit_target *t = mrs_calloc(1, sizeof *t);
-    size_t m = res->m, nf = res->h1->nf;
-    if (t) {
-        t->m = m;
-        t->nf = nf;
-        t->f = mrs_malloc(nf * sizeof *t->f);
-        t->absH = mrs_malloc(m * nf * sizeof *t->absH);
-        t->valid = mrs_malloc(nf);
-        t->source = mrs_strdup(src_name(c->rec));
+    mrs_frf *table = NULL;
+    mrs_fit_target *t = NULL;
+    st = mrs_frf_from_ident(res, NULL, NULL, &table, err);
+    if (!st) {
+        mrs_free(table->source);
+        if (!(table->source = mrs_strdup(src_name(c->rec))))
+            st = mrs_error_set(err, MRS_ENOMEM, "out of memory");
     }
-    if (!t || !t->f || !t->absH || !t->valid || !t->source) {
-        mrs_fit_target_free(t);
+    if (!st)
+        st = mrs_fit_target_from_frf(table, c->s, &t, err);
+    mrs_frf_free(table);
+    if (st) {
         mrs_ident_result_free(res);
-        return mrs_error_set(err, MRS_ENOMEM, "out of memory");
+        return st;
     }
-    memcpy(t->f, res->h1->f, nf * sizeof *t->f);
-    memcpy(t->valid, res->h1->valid, nf);
-    for (size_t i = 0; i < m * nf; i++)
-        t->absH[i] = cabs(res->h1->H[i]);
     c->own_target = t;
     c->target = t;
     c->ident.window_start = res->window_start;
