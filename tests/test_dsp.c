@@ -1,7 +1,7 @@
 /* Tests of the dsp module: Butterworth SOS design and filtering against scipy
  * references (tests/fixtures/gen_dsp_ref.py) and the analytic magnitude,
- * decimation, FFT harmonic removal, f0 estimation, correlation, bad input
- * and allocation failure. */
+ * decimation, FFT harmonic removal, f0 estimation, correlation, the
+ * extremum finder, bad input and allocation failure. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -1075,6 +1075,239 @@ static int scen_xcorr(void)
     return 1;
 }
 
+/* ---- extrema (mrs_find_extrema) ------------------------------------------- */
+
+/* |X/F| of a damped oscillator, acceleration form, times a notch at 5 Hz,
+ * on the grid of a 48 s Welch window (0.061 Hz). */
+#define EXT_N 400
+#define EXT_DF 0.06103515625
+static void oscillator_curve(double *f, double *y, unsigned char *use)
+{
+    const double fn = 1.45, zeta = 0.15;
+    for (size_t k = 0; k < EXT_N; k++) {
+        f[k] = (double)k * EXT_DF;
+        double r = f[k] / fn;
+        y[k] = r * r / hypot(1.0 - r * r, 2.0 * zeta * r);
+        /* an anti-resonance at 5 Hz: a notch */
+        y[k] *= hypot(1.0 - pow(f[k] / 5.0, 2), 0.02 * f[k] / 5.0);
+        use[k] = 1;
+    }
+}
+
+/* The first maximum, parabola-refined (the load study's use), or NaN. */
+static double first_peak(const double *f, const double *y, const unsigned char *use, double lo,
+                         double hi, double prom)
+{
+    mrs_extremum e;
+    return mrs_find_extrema(f, y, use, EXT_N, lo, hi, +1, prom, 1, MRS_EXTREMA_FIRST, &e, 1)
+               ? e.f
+               : NAN;
+}
+
+/* The peak of the sampled oscillator: the parabola on a 0.061 Hz grid must
+ * land within 0.01 Hz of the exact maximum (f_n / sqrt(1 - 2ζ²), moved
+ * slightly by the notch: found on a fine grid as the reference). */
+static void test_extrema_refined_peak(void **state)
+{
+    (void)state;
+    const double fn = 1.45, zeta = 0.15;
+    double f[EXT_N], y[EXT_N];
+    unsigned char use[EXT_N];
+    oscillator_curve(f, y, use);
+    double peak = fn / sqrt(1.0 - 2.0 * zeta * zeta);
+    double best = 0.0, fbest = 0.0;
+    for (double x = 1.0; x < 2.0; x += 1e-5) {
+        double r = x / fn;
+        double v = r * r / hypot(1.0 - r * r, 2.0 * zeta * r) *
+                   hypot(1.0 - pow(x / 5.0, 2), 0.02 * x / 5.0);
+        if (v > best) {
+            best = v;
+            fbest = x;
+        }
+    }
+    assert_true(fabs(fbest - peak) < 0.05); /* the notch moves it only slightly */
+    assert_close(first_peak(f, y, use, 0.8, 20.0, 3.0), fbest, 0.01);
+    /* Without refinement: the bin itself, with its value and prominence. */
+    mrs_extremum e;
+    assert_int_equal(mrs_find_extrema(f, y, use, EXT_N, 0.8, 20.0, +1, 3.0, 0, MRS_EXTREMA_FIRST,
+                                      &e, 1),
+                     1);
+    assert_true(e.f == f[e.bin] && e.y == y[e.bin]);
+    assert_true(fabs(e.f - fbest) <= EXT_DF);
+    assert_true(e.prominence_db > 3.0);
+}
+
+/* The vertex of a parabola in dB is found exactly, off the grid. */
+static void test_extrema_parabola_exact(void **state)
+{
+    (void)state;
+    double f[9], y[9];
+    for (size_t k = 0; k < 9; k++) {
+        f[k] = 1.0 + 0.5 * (double)k;
+        double d = f[k] - 2.8;
+        y[k] = pow(10.0, -2.0 * d * d / 20.0); /* 20 log10 y = -2 (f - 2.8)^2 */
+    }
+    mrs_extremum e;
+    assert_int_equal(mrs_find_extrema(f, y, NULL, 9, 0.0, 10.0, +1, 0.5, 1, MRS_EXTREMA_FIRST,
+                                      &e, 1),
+                     1);
+    assert_close(e.f, 2.8, 1e-12);
+    assert_int_equal(e.bin, 4); /* 3.0 Hz, the highest bin */
+}
+
+/* The prominence rule: a 1 dB bump below the resonance is not one at 3 dB,
+ * but is one at 0.5 dB. */
+static void test_extrema_prominence(void **state)
+{
+    (void)state;
+    double f[EXT_N], y[EXT_N];
+    unsigned char use[EXT_N];
+    oscillator_curve(f, y, use);
+    double ref = first_peak(f, y, use, 0.8, 20.0, 3.0);
+    size_t kb = (size_t)(0.95 / EXT_DF);
+    y[kb] = y[kb + 1] * 1.12; /* 0.98 dB above the higher neighbour */
+    assert_close(first_peak(f, y, use, 0.8, 20.0, 3.0), ref, 1e-12);
+    double fp = first_peak(f, y, use, 0.8, 20.0, 0.5);
+    assert_true(fabs(fp - f[kb]) < EXT_DF);
+    /* The bump's prominence is its height above the higher of the lowest
+     * levels on either side: the valley towards the resonance. */
+    mrs_extremum e;
+    mrs_find_extrema(f, y, use, EXT_N, 0.8, 20.0, +1, 0.5, 0, MRS_EXTREMA_FIRST, &e, 1);
+    assert_int_equal(e.bin, kb);
+    assert_close(e.prominence_db, 20.0 * log10(y[kb] / y[kb + 1]), 1e-9);
+}
+
+/* The use mask: skipping the peak bin moves the estimate but still finds
+ * the peak from its neighbours; a masked bin is never reported. */
+static void test_extrema_use_mask(void **state)
+{
+    (void)state;
+    double f[EXT_N], y[EXT_N];
+    unsigned char use[EXT_N];
+    oscillator_curve(f, y, use);
+    double ref = first_peak(f, y, use, 0.8, 20.0, 3.0);
+    mrs_extremum e;
+    mrs_find_extrema(f, y, use, EXT_N, 0.8, 20.0, +1, 3.0, 0, MRS_EXTREMA_FIRST, &e, 1);
+    size_t kp = e.bin;
+    use[kp] = 0;
+    double fp = first_peak(f, y, use, 0.8, 20.0, 3.0);
+    assert_true(fabs(fp - ref) < 2 * EXT_DF);
+    mrs_find_extrema(f, y, use, EXT_N, 0.8, 20.0, +1, 3.0, 0, MRS_EXTREMA_FIRST, &e, 1);
+    assert_true(e.bin != kp);
+    /* Bins with y <= 0 or not finite are skipped like masked ones. */
+    use[kp] = 1;
+    double keep = y[kp];
+    y[kp] = 0.0;
+    assert_close(first_peak(f, y, use, 0.8, 20.0, 3.0), fp, 1e-12);
+    y[kp] = NAN;
+    assert_close(first_peak(f, y, use, 0.8, 20.0, 3.0), fp, 1e-12);
+    y[kp] = keep;
+}
+
+/* The minimum (anti-resonance) near 5 Hz, as −dB maxima. */
+static void test_extrema_minima(void **state)
+{
+    (void)state;
+    double f[EXT_N], y[EXT_N];
+    unsigned char use[EXT_N];
+    oscillator_curve(f, y, use);
+    mrs_extremum mins[4];
+    size_t nm = mrs_find_extrema(f, y, use, EXT_N, 0.8, 20.0, -1, 3.0, 1, MRS_EXTREMA_FIRST, mins,
+                                 4);
+    assert_int_equal(nm, 1);
+    assert_close(mins[0].f, 5.0, 0.05);
+    /* The bin is the lowest of its neighbourhood. */
+    size_t k = mins[0].bin;
+    assert_true(y[k] < y[k - 1] && y[k] <= y[k + 1]);
+    assert_true(mins[0].prominence_db > 20.0);
+    /* Nothing in a monotonic range: no maximum in 10-20 Hz. */
+    assert_true(isnan(first_peak(f, y, use, 10.0, 20.0, 3.0)));
+}
+
+/* More extrema than fit: the count is of all that qualify; FIRST keeps the
+ * lowest-frequency ones, PROMINENT the most prominent, both in frequency
+ * order. */
+static void test_extrema_keep_prominent_overflow(void **state)
+{
+    (void)state;
+    /* Peaks at 1..8 Hz of heights (dB above a flat floor) 3, 9, 5, 12, 4, 8, 6, 10. */
+    static const double H[8] = {3, 9, 5, 12, 4, 8, 6, 10};
+    double f[81], y[81];
+    for (size_t k = 0; k < 81; k++) {
+        f[k] = 0.1 * (double)k;
+        double db = 0.0;
+        for (int j = 0; j < 8; j++)
+            if (k == (size_t)(10 * (j + 1)))
+                db = H[j];
+        y[k] = pow(10.0, db / 20.0);
+    }
+    mrs_extremum e[3];
+    size_t n = mrs_find_extrema(f, y, NULL, 81, 0.0, 8.05, +1, 2.0, 0, MRS_EXTREMA_PROMINENT, e,
+                                3);
+    assert_int_equal(n, 7); /* the 8 Hz peak is the range's last bin: no right neighbour */
+    /* The three most prominent of 1..7 Hz: 12 (4 Hz), 9 (2 Hz), 8 (6 Hz). */
+    assert_close(e[0].f, 2.0, 1e-12);
+    assert_close(e[1].f, 4.0, 1e-12);
+    assert_close(e[2].f, 6.0, 1e-12);
+    assert_close(e[1].prominence_db, 12.0, 1e-9);
+    n = mrs_find_extrema(f, y, NULL, 81, 0.0, 8.05, +1, 2.0, 0, MRS_EXTREMA_FIRST, e, 3);
+    assert_int_equal(n, 7);
+    assert_close(e[0].f, 1.0, 1e-12);
+    assert_close(e[2].f, 3.0, 1e-12);
+    /* A count only (no output). */
+    assert_int_equal(mrs_find_extrema(f, y, NULL, 81, 0.0, 8.05, +1, 2.0, 0,
+                                      MRS_EXTREMA_PROMINENT, NULL, 0),
+                     7);
+    /* The minimum prominence drops the small ones: 3 and 4 dB go at 4.5 dB. */
+    assert_int_equal(mrs_find_extrema(f, y, NULL, 81, 0.0, 8.05, +1, 4.5, 0, MRS_EXTREMA_FIRST,
+                                      NULL, 0),
+                     5);
+}
+
+/* The ends of the range: an extremum needs a usable bin on each side; the
+ * bounds are inclusive; prominence is measured within the range only. */
+static void test_extrema_range_edges(void **state)
+{
+    (void)state;
+    double f[7] = {0, 1, 2, 3, 4, 5, 6}, y[7];
+    static const double DB[7] = {0, 6, 0, 12, 0, 30, 0};
+    for (size_t k = 0; k < 7; k++)
+        y[k] = pow(10.0, DB[k] / 20.0);
+    mrs_extremum e[4];
+    /* [1, 5]: the peaks at 1 and 5 Hz are the range's ends, only 3 Hz is one. */
+    size_t n = mrs_find_extrema(f, y, NULL, 7, 1.0, 5.0, +1, 1.0, 0, MRS_EXTREMA_FIRST, e, 4);
+    assert_int_equal(n, 1);
+    assert_close(e[0].f, 3.0, 0.0);
+    /* [0, 6]: all three; the 30 dB peak at 5 Hz limits the 12 dB one's
+     * prominence only through the valleys: 12 dB either way. */
+    n = mrs_find_extrema(f, y, NULL, 7, 0.0, 6.0, +1, 1.0, 0, MRS_EXTREMA_FIRST, e, 4);
+    assert_int_equal(n, 3);
+    assert_close(e[1].prominence_db, 12.0, 1e-9);
+    /* [0, 4]: the 30 dB peak outside does not count. */
+    n = mrs_find_extrema(f, y, NULL, 7, 0.0, 4.0, +1, 1.0, 0, MRS_EXTREMA_FIRST, e, 4);
+    assert_int_equal(n, 2);
+    assert_close(e[1].f, 3.0, 0.0);
+    /* A range with fewer than three usable bins, an empty range, NULL data. */
+    assert_int_equal(mrs_find_extrema(f, y, NULL, 7, 2.5, 3.5, +1, 1.0, 0, MRS_EXTREMA_FIRST, e,
+                                      4),
+                     0);
+    assert_int_equal(mrs_find_extrema(f, y, NULL, 7, 8.0, 9.0, +1, 1.0, 0, MRS_EXTREMA_FIRST, e,
+                                      4),
+                     0);
+    assert_int_equal(mrs_find_extrema(NULL, y, NULL, 7, 0.0, 6.0, +1, 1.0, 0, MRS_EXTREMA_FIRST,
+                                      e, 4),
+                     0);
+    assert_int_equal(mrs_find_extrema(f, y, NULL, 7, 0.0, 6.0, +1, 1.0, 0, MRS_EXTREMA_FIRST,
+                                      NULL, 4),
+                     0);
+    /* A plateau: its first bin is the extremum (above the previous, not
+     * below the next). */
+    double yp[7] = {1, 2, 4, 4, 2, 1, 1};
+    n = mrs_find_extrema(f, yp, NULL, 7, 0.0, 6.0, +1, 1.0, 0, MRS_EXTREMA_FIRST, e, 4);
+    assert_int_equal(n, 1);
+    assert_int_equal(e[0].bin, 2);
+}
+
 static void test_allocation_failure_every_n(void **state)
 {
     (void)state;
@@ -1119,6 +1352,13 @@ int main(void)
         cmocka_unit_test(test_f0_estimation),
         cmocka_unit_test(test_correlation),
         cmocka_unit_test(test_bad_input),
+        cmocka_unit_test(test_extrema_refined_peak),
+        cmocka_unit_test(test_extrema_parabola_exact),
+        cmocka_unit_test(test_extrema_prominence),
+        cmocka_unit_test(test_extrema_use_mask),
+        cmocka_unit_test(test_extrema_minima),
+        cmocka_unit_test(test_extrema_keep_prominent_overflow),
+        cmocka_unit_test(test_extrema_range_edges),
         cmocka_unit_test(test_allocation_failure_every_n),
     };
     int rc = cmocka_run_group_tests(tests, NULL, NULL);

@@ -151,70 +151,6 @@ static void test_phase_wrap(void **state)
     assert_true(isnan(mrs_load_phase_change_deg(1.0, NAN)));
 }
 
-/* ---- extrema --------------------------------------------------------------- */
-
-static void test_find_extremum(void **state)
-{
-    (void)state;
-    /* |X/F| of a damped oscillator, acceleration form: peak at
-     * f_n / sqrt(1 - 2ζ²) (analytic); the parabola on a 0.061 Hz grid must
-     * land within 0.01 Hz. A small bump below it must be rejected by the
-     * prominence rule, a removed bin skipped, and the minimum found. */
-    const double fn = 1.45, zeta = 0.15, df = 0.06103515625;
-    double f[400], y[400];
-    unsigned char use[400];
-    for (size_t k = 0; k < 400; k++) {
-        f[k] = (double)k * df;
-        double r = f[k] / fn;
-        y[k] = r * r / cabs(1.0 - r * r + 2.0 * I * zeta * r);
-        /* an anti-resonance at 5 Hz: a notch */
-        y[k] *= cabs((1.0 - pow(f[k] / 5.0, 2) + 0.02 * I * f[k] / 5.0));
-        use[k] = 1;
-    }
-    double peak = fn / sqrt(1.0 - 2.0 * zeta * zeta);
-    /* The notch shapes y below 5 Hz too; find the exact peak of the sampled
-     * function on a fine grid as the reference. */
-    double best = 0.0, fbest = 0.0;
-    for (double x = 1.0; x < 2.0; x += 1e-5) {
-        double r = x / fn;
-        double v = r * r / cabs(1.0 - r * r + 2.0 * I * zeta * r) *
-                   cabs(1.0 - pow(x / 5.0, 2) + 0.02 * I * x / 5.0);
-        if (v > best) {
-            best = v;
-            fbest = x;
-        }
-    }
-    assert_true(fabs(fbest - peak) < 0.05); /* the notch moves it only slightly */
-    double fp = mrs_load_find_extremum(f, y, use, 400, 0.8, 20.0, +1, 3.0, NULL, 0, NULL);
-    assert_close(fp, fbest, 0.01);
-    /* A 1 dB bump at 0.9–1.0 Hz is not a resonance at 3 dB prominence ... */
-    double y2[400];
-    memcpy(y2, y, sizeof y);
-    size_t kb = (size_t)(0.95 / df);
-    y2[kb] = y2[kb + 1] * 1.12; /* 0.98 dB above the higher neighbour */
-    fp = mrs_load_find_extremum(f, y2, use, 400, 0.8, 20.0, +1, 3.0, NULL, 0, NULL);
-    assert_close(fp, fbest, 0.01);
-    /* ... but is one at 0.5 dB. */
-    fp = mrs_load_find_extremum(f, y2, use, 400, 0.8, 20.0, +1, 0.5, NULL, 0, NULL);
-    assert_true(fabs(fp - f[kb]) < df);
-    /* Skipping the peak bin moves the estimate but still finds the peak. */
-    size_t kp = (size_t)floor(fbest / df + 0.5);
-    use[kp] = 0;
-    fp = mrs_load_find_extremum(f, y, use, 400, 0.8, 20.0, +1, 3.0, NULL, 0, NULL);
-    assert_true(fabs(fp - fbest) < 2 * df);
-    use[kp] = 1;
-    /* The minimum (anti-resonance) near 5 Hz. */
-    double mins[4];
-    size_t nm = 0;
-    double fm = mrs_load_find_extremum(f, y, use, 400, 0.8, 20.0, -1, 3.0, mins, 4, &nm);
-    assert_int_equal(nm, 1);
-    assert_close(fm, 5.0, 0.05);
-    assert_close(mins[0], fm, 0.0);
-    /* Nothing in a monotonic range. */
-    assert_true(isnan(mrs_load_find_extremum(f, y, use, 400, 10.0, 20.0, +1, 3.0, NULL, 0,
-                                             NULL)));
-}
-
 /* ---- comparison on constructed paths --------------------------------------------- */
 
 static void test_compare_constructed(void **state)
@@ -850,7 +786,6 @@ int main(int argc, char **argv)
     int slow = argc > 1 && !strcmp(argv[1], "--slow");
     const struct CMUnitTest fast[] = {
         cmocka_unit_test(test_phase_wrap),
-        cmocka_unit_test(test_find_extremum),
         cmocka_unit_test(test_compare_constructed),
         cmocka_unit_test(test_loaded_params),
         cmocka_unit_test(test_linear_sweep),

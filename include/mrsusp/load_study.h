@@ -34,7 +34,8 @@
  *  - the first resonance of each case: the lowest-frequency local maximum of
  *    |H_b| in [resonance_lo, band_hi] whose topographic prominence is at least
  *    resonance_prominence_db, refined by a parabola through log|H| of the
- *    peak bin and its neighbours. It is searched below band_lo too, because
+ *    peak bin and its neighbours (mrs_find_extrema(), dsp.h, over the
+ *    usable bins). It is searched below band_lo too, because
  *    the loaded resonance of these parameters lies near or below 1.2 Hz.
  * Where the experiment's multiple coherence drops below coherence_min inside
  * the analysed band (near anti-resonances, where the acceleration response
@@ -194,21 +195,6 @@ mrs_status mrs_load_compare_paths(const mrs_load_paths *unloaded, const mrs_load
 /** arg(@p b) − arg(@p a) in degrees, wrapped to (−180, 180] (computed as
  *  arg(b·conj a), so no unwrapping is involved); NaN if either is 0. */
 double mrs_load_phase_change_deg(double complex a, double complex b);
-
-/**
- * First (lowest-frequency) local maximum (@p sign = +1) or minimum (−1) of
- * @p y over the bins k with use[k] (NULL: all) and f[k] in [lo, hi] whose
- * topographic prominence in dB (20 log10 of the ratio to the higher of the
- * two lowest (highest) points reached before a higher (lower) bin or the end
- * of the range) is at least @p prominence_db. Returns the parabola-refined
- * frequency through 20 log10 y of the extremum and its used neighbours, or
- * NaN when none. @p y must be > 0 at used bins (others are skipped).
- * With @p all (may be NULL) every qualifying extremum, ascending, is written
- * (at most @p max_all); *n_all receives their count.
- */
-double mrs_load_find_extremum(const double *f, const double *y, const unsigned char *use,
-                              size_t n, double lo, double hi, int sign, double prominence_db,
-                              double *all, size_t max_all, size_t *n_all);
 
 /* ---- files and figures -------------------------------------------------- */
 

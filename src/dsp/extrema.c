@@ -68,6 +68,8 @@ static double prominence(const curve *c, size_t k, double v)
 /* Keep @p e among the @p max most prominent of out[0..*kept), in f order. */
 static void keep_prominent(mrs_extremum *out, size_t max, size_t *kept, const mrs_extremum *e)
 {
+    if (max == 0)
+        return; /* counting only */
     if (*kept < max) {
         out[(*kept)++] = *e;
         return;

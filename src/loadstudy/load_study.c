@@ -113,92 +113,6 @@ double mrs_load_phase_change_deg(double complex a, double complex b)
     return d;
 }
 
-/* ---- extrema ------------------------------------------------------------ */
-
-/* Vertex of the parabola through three points (x1 the middle one). */
-static double parabola_vertex(double x0, double y0, double x1, double y1, double x2, double y2)
-{
-    double a = (x1 - x0) * (y1 - y2), b = (x1 - x2) * (y1 - y0);
-    double den = a - b;
-    if (!(fabs(den) > 0.0))
-        return x1;
-    double x = x1 - 0.5 * ((x1 - x0) * a - (x1 - x2) * b) / den;
-    if (!(x >= x0))
-        x = x0;
-    if (!(x <= x2))
-        x = x2;
-    return x;
-}
-
-/* Bin k takes part in the extremum search. */
-static int ext_used(const double *f, const double *y, const unsigned char *use, size_t k,
-                    double lo, double hi)
-{
-    return (!use || use[k]) && f[k] >= lo && f[k] <= hi && y[k] > 0.0 && isfinite(y[k]);
-}
-
-/* Level of bin k in dB; minima are searched as peaks of −dB. */
-static double ext_level(const double *y, size_t k, int sign)
-{
-    return (sign < 0 ? -20.0 : 20.0) * log10(y[k]);
-}
-
-double mrs_load_find_extremum(const double *f, const double *y, const unsigned char *use,
-                              size_t n, double lo, double hi, int sign, double prominence_db,
-                              double *all, size_t max_all, size_t *n_all)
-{
-    double first = NAN;
-    size_t found = 0;
-    /* Walk the used bins with a window (prev, cur, next) of used indices. */
-    size_t prev = n, cur = n;
-    for (size_t next = 0; next < n; next++) {
-        if (!ext_used(f, y, use, next, lo, hi))
-            continue;
-        if (prev < n && cur < n) {
-            double v = ext_level(y, cur, sign);
-            if (v > ext_level(y, prev, sign) && v >= ext_level(y, next, sign)) {
-                /* Topographic prominence within the used bins of the range:
-                 * the lowest level on each side before a higher bin. */
-                double lmin = v, rmin = v;
-                for (size_t j = cur; j-- > 0;) {
-                    if (!ext_used(f, y, use, j, lo, hi))
-                        continue;
-                    double w = ext_level(y, j, sign);
-                    if (w > v)
-                        break;
-                    if (w < lmin)
-                        lmin = w;
-                }
-                for (size_t j = cur + 1; j < n; j++) {
-                    if (!ext_used(f, y, use, j, lo, hi))
-                        continue;
-                    double w = ext_level(y, j, sign);
-                    if (w > v)
-                        break;
-                    if (w < rmin)
-                        rmin = w;
-                }
-                if (v - (lmin > rmin ? lmin : rmin) >= prominence_db) {
-                    double fx = parabola_vertex(f[prev], ext_level(y, prev, sign), f[cur], v,
-                                                f[next], ext_level(y, next, sign));
-                    if (found == 0)
-                        first = fx;
-                    if (all && found < max_all)
-                        all[found] = fx;
-                    found++;
-                    if (!all)
-                        break;
-                }
-            }
-        }
-        prev = cur;
-        cur = next;
-    }
-    if (n_all)
-        *n_all = found < max_all ? found : max_all;
-    return first;
-}
-
 /* ---- comparison --------------------------------------------------------- */
 
 static int in_bands(double f, const mrs_harmonic_band *bands, size_t n_bands)
@@ -353,22 +267,28 @@ static mrs_status paths_alloc(mrs_load_paths *pa, size_t nf, int with_coherence,
     return MRS_OK;
 }
 
-/* First resonance and anti-resonances of both paths. */
+/* First resonance and anti-resonances of both paths (load_study.h): the
+ * lowest-frequency extrema of the usable bins, parabola-refined
+ * (mrs_find_extrema, dsp.h). */
 static mrs_status paths_extrema(mrs_load_paths *pa, const mrs_load_study_options *o,
                                 mrs_error *err)
 {
     double *a = mrs_malloc(pa->nf * sizeof *a);
     if (!a)
         return mrs_error_set(err, MRS_ENOMEM, "load study: out of memory");
+    mrs_extremum e[MRS_LOAD_STUDY_MAX_NOTES];
     for (int b = 0; b < 2; b++) {
         for (size_t k = 0; k < pa->nf; k++)
             a[k] = cabs(pa->H[(size_t)b * pa->nf + k]);
-        pa->first_resonance_hz[b] =
-            mrs_load_find_extremum(pa->f, a, pa->valid, pa->nf, o->resonance_lo, o->band_hi, +1,
-                                   o->resonance_prominence_db, NULL, 0, NULL);
-        mrs_load_find_extremum(pa->f, a, pa->valid, pa->nf, o->resonance_lo, o->band_hi, -1,
-                               o->resonance_prominence_db, pa->antiresonance_hz[b],
-                               MRS_LOAD_STUDY_MAX_NOTES, &pa->n_antiresonances[b]);
+        size_t n = mrs_find_extrema(pa->f, a, pa->valid, pa->nf, o->resonance_lo, o->band_hi, +1,
+                                    o->resonance_prominence_db, 1, MRS_EXTREMA_FIRST, e, 1);
+        pa->first_resonance_hz[b] = n ? e[0].f : NAN;
+        n = mrs_find_extrema(pa->f, a, pa->valid, pa->nf, o->resonance_lo, o->band_hi, -1,
+                             o->resonance_prominence_db, 1, MRS_EXTREMA_FIRST, e,
+                             MRS_LOAD_STUDY_MAX_NOTES);
+        pa->n_antiresonances[b] = n < MRS_LOAD_STUDY_MAX_NOTES ? n : MRS_LOAD_STUDY_MAX_NOTES;
+        for (size_t j = 0; j < pa->n_antiresonances[b]; j++)
+            pa->antiresonance_hz[b][j] = e[j].f;
     }
     mrs_free(a);
     return MRS_OK;
