@@ -1,5 +1,6 @@
 /* Tests of the sim module: integrators, protocol, currents, settling,
- * sensors, errors (SPEC §3.7, §3.10, §4, §11). */
+ * sensors, errors, the configuration in a recording's metadata and back
+ * (SPEC §3.7, §3.10, §4, §11). */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -613,6 +614,215 @@ static void test_object_api(void **state)
     mrs_recording_destroy(r);
 }
 
+/* ---- configuration <-> recording metadata ----------------------------------- */
+
+typedef enum { TK_DOUBLE, TK_ULONG, TK_UNSIGNED, TK_INT, TK_INTEGRATOR, TK_PROTOCOL } tk_kind;
+
+/* Every key sim.h documents, with its group and field (this table is the
+ * test's own reading of sim.h, not the library's). */
+static const struct {
+    const char *key;
+    unsigned group;
+    size_t offset;
+    tk_kind kind;
+} META_KEYS[] = {
+#define K(name, group, field, kind)                                                         \
+    {name, MRS_SIM_META_##group, offsetof(mrs_sim_config, field), kind}
+    K("integrator", NUMERICS, integrator, TK_INTEGRATOR),
+    K("rtol", NUMERICS, rtol, TK_DOUBLE),
+    K("atol", NUMERICS, atol, TK_DOUBLE),
+    K("h_min", NUMERICS, h_min, TK_DOUBLE),
+    K("max_steps", NUMERICS, max_steps, TK_ULONG),
+    K("substeps", NUMERICS, substeps, TK_UNSIGNED),
+    K("fast_max_step", NUMERICS, fast_max_step, TK_DOUBLE),
+    K("settle_time", NUMERICS, settle_time, TK_DOUBLE),
+    K("sensor_clip", NUMERICS, sensor_clip, TK_INT),
+    K("protocol", PROTOCOL, protocol, TK_PROTOCOL),
+    K("f_high", PROTOCOL, f_high, TK_DOUBLE),
+    K("t_ramp_up", PROTOCOL, t_ramp_up, TK_DOUBLE),
+    K("t_high", PROTOCOL, t_high, TK_DOUBLE),
+    K("t_ramp_down", PROTOCOL, t_ramp_down, TK_DOUBLE),
+    K("f_hold", PROTOCOL, f_hold, TK_DOUBLE),
+    K("t_hold", PROTOCOL, t_hold, TK_DOUBLE),
+    K("t_stop", PROTOCOL, t_stop, TK_DOUBLE),
+    K("t_idle", PROTOCOL, t_idle, TK_DOUBLE),
+    K("t_hold_ramp", PROTOCOL, t_hold_ramp, TK_DOUBLE),
+    K("phase_offset", PROTOCOL, phase_offset, TK_DOUBLE),
+    K("sync_dip", PROTOCOL, sync_dip, TK_DOUBLE),
+    K("sync_duration", PROTOCOL, sync_duration, TK_DOUBLE),
+    K("sync_period", PROTOCOL, sync_period, TK_DOUBLE),
+    K("seed", CURRENTS, seed, TK_ULONG),
+    K("current_mean", CURRENTS, current_mean, TK_DOUBLE),
+    K("current_std", CURRENTS, current_std, TK_DOUBLE),
+    K("current_bandwidth", CURRENTS, current_bandwidth, TK_DOUBLE),
+    K("i_rear_rr", CURRENTS, i_rear[0], TK_DOUBLE),
+    K("i_rear_rl", CURRENTS, i_rear[1], TK_DOUBLE),
+    K("noise_current", SENSORS, noise_current, TK_DOUBLE),
+    K("noise_force", SENSORS, noise_force, TK_DOUBLE),
+    K("noise_lvdt", SENSORS, noise_lvdt, TK_DOUBLE),
+    K("noise_accel", SENSORS, noise_accel, TK_DOUBLE),
+    K("quant_bits", SENSORS, quant_bits, TK_UNSIGNED),
+    K("record_truth", SENSORS, record_truth, TK_INT),
+    K("record_tires", SENSORS, record_tires, TK_INT),
+#undef K
+};
+#define N_META_KEYS (sizeof META_KEYS / sizeof META_KEYS[0])
+
+static void *cfg_field(mrs_sim_config *c, size_t i) { return (char *)c + META_KEYS[i].offset; }
+
+/* Every key changed from its default, doubles by k/3 (17-digit values
+ * that %.15g would not give back). */
+static void altered_config(mrs_sim_config *c)
+{
+    mrs_sim_config_default(c);
+    for (size_t i = 0; i < N_META_KEYS; i++) {
+        void *f = cfg_field(c, i);
+        switch (META_KEYS[i].kind) {
+        case TK_DOUBLE: *(double *)f = *(double *)f + (double)(i + 1) / 3.0; break;
+        case TK_ULONG: *(unsigned long *)f = 4000000007ul + i; break;
+        case TK_UNSIGNED: *(unsigned *)f = 7u + (unsigned)i; break;
+        case TK_INT: *(int *)f = !*(int *)f; break;
+        case TK_INTEGRATOR: *(const mrs_integrator_type **)f = mrs_integrator_rkf45; break;
+        case TK_PROTOCOL: *(mrs_protocol *)f = MRS_PROTOCOL_HOLD; break;
+        }
+    }
+    c->h_min = 3.0000000000000004e-13; /* the keys the fit used to lose */
+    c->fast_max_step = 5.0000000000000002e-05;
+}
+
+static int field_equal(mrs_sim_config *a, mrs_sim_config *b, size_t i)
+{
+    const void *x = cfg_field(a, i), *y = cfg_field(b, i);
+    switch (META_KEYS[i].kind) {
+    case TK_DOUBLE: return memcmp(x, y, sizeof(double)) == 0;
+    case TK_ULONG: return *(const unsigned long *)x == *(const unsigned long *)y;
+    case TK_UNSIGNED: return *(const unsigned *)x == *(const unsigned *)y;
+    case TK_INT: return *(const int *)x == *(const int *)y;
+    case TK_INTEGRATOR:
+        return *(const mrs_integrator_type *const *)x == *(const mrs_integrator_type *const *)y;
+    case TK_PROTOCOL: return *(const mrs_protocol *)x == *(const mrs_protocol *)y;
+    }
+    return 0;
+}
+
+/* The library's table has exactly the documented keys. */
+static void test_meta_keys(void **state)
+{
+    (void)state;
+    assert_int_equal(mrs_sim_meta_key_count(), N_META_KEYS);
+    for (size_t i = 0; i < N_META_KEYS; i++) {
+        int found = 0;
+        for (size_t j = 0; j < mrs_sim_meta_key_count(); j++)
+            found |= strcmp(mrs_sim_meta_key_name(j), META_KEYS[i].key) == 0;
+        if (!found)
+            fail_msg("key '%s' is not in the library's table", META_KEYS[i].key);
+    }
+}
+
+/* Every key of every group comes back equal, to the bit; the fields
+ * outside the table (fs, the external inputs) are left alone. */
+static void test_meta_round_trip(void **state)
+{
+    (void)state;
+    mrs_sim_config a, b;
+    altered_config(&a);
+    mrs_sim_config_default(&b);
+    for (size_t i = 0; i < N_META_KEYS; i++)
+        if (field_equal(&a, &b, i))
+            fail_msg("test fixture: '%s' equals its default", META_KEYS[i].key);
+    mrs_error e;
+    mrs_recording *rec = mrs_recording_create(100.0, 1, &e);
+    assert_non_null(rec);
+    assert_int_equal(mrs_sim_config_to_meta(&a, rec, &e), MRS_OK);
+    for (size_t i = 0; i < N_META_KEYS; i++)
+        assert_non_null(mrs_recording_meta(rec, META_KEYS[i].key));
+    b.fs = 1234.0;
+    assert_int_equal(mrs_sim_config_from_meta(&b, rec, MRS_SIM_META_ALL, &e), MRS_OK);
+    for (size_t i = 0; i < N_META_KEYS; i++)
+        if (!field_equal(&a, &b, i))
+            fail_msg("'%s' = '%s' did not come back", META_KEYS[i].key,
+                     mrs_recording_meta(rec, META_KEYS[i].key));
+    assert_true(b.fs == 1234.0 && b.ext_n == 0 && !b.ext_current[0] && !b.ext_f_exc[0]);
+    assert_true(b.h_min == 3.0000000000000004e-13 && b.fast_max_step == 5.0000000000000002e-05);
+    mrs_recording_destroy(rec);
+}
+
+/* One group at a time: its keys change, the others keep their values. */
+static void test_meta_groups(void **state)
+{
+    (void)state;
+    mrs_sim_config a, def;
+    altered_config(&a);
+    mrs_sim_config_default(&def);
+    mrs_error e;
+    mrs_recording *rec = mrs_recording_create(100.0, 1, &e);
+    assert_int_equal(mrs_sim_config_to_meta(&a, rec, &e), MRS_OK);
+    static const unsigned G[4] = {MRS_SIM_META_NUMERICS, MRS_SIM_META_PROTOCOL,
+                                  MRS_SIM_META_CURRENTS, MRS_SIM_META_SENSORS};
+    for (size_t g = 0; g < 4; g++) {
+        mrs_sim_config b;
+        mrs_sim_config_default(&b);
+        assert_int_equal(mrs_sim_config_from_meta(&b, rec, G[g], &e), MRS_OK);
+        for (size_t i = 0; i < N_META_KEYS; i++) {
+            int in = META_KEYS[i].group == G[g];
+            if (!field_equal(in ? &a : &def, &b, i))
+                fail_msg("group %u: '%s' %s", G[g], META_KEYS[i].key,
+                         in ? "did not come back" : "changed");
+        }
+    }
+    /* No group: nothing changes; an absent key leaves its field. */
+    mrs_sim_config b;
+    mrs_sim_config_default(&b);
+    assert_int_equal(mrs_sim_config_from_meta(&b, rec, 0u, &e), MRS_OK);
+    for (size_t i = 0; i < N_META_KEYS; i++)
+        assert_true(field_equal(&def, &b, i));
+    mrs_recording_destroy(rec);
+    rec = mrs_recording_create(100.0, 1, &e);
+    assert_int_equal(mrs_recording_set_meta(rec, "h_min", "2e-13", &e), MRS_OK);
+    assert_int_equal(mrs_sim_config_from_meta(&b, rec, MRS_SIM_META_ALL, &e), MRS_OK);
+    assert_true(b.h_min == 2e-13 && b.fast_max_step == def.fast_max_step);
+    /* An unreadable value: named, and the config unchanged. */
+    assert_int_equal(mrs_recording_set_meta(rec, "fast_max_step", "fast", &e), MRS_OK);
+    mrs_sim_config c = b;
+    assert_int_equal(mrs_sim_config_from_meta(&c, rec, MRS_SIM_META_ALL, &e), MRS_EFORMAT);
+    assert_non_null(strstr(e.msg, "fast_max_step"));
+    assert_int_equal(mrs_sim_config_from_meta(&c, rec, MRS_SIM_META_ALL, NULL), MRS_EFORMAT);
+    for (size_t i = 0; i < N_META_KEYS; i++)
+        assert_true(field_equal(&b, &c, i));
+    mrs_recording_destroy(rec);
+}
+
+/* A simulated recording carries its configuration: read back, it repeats
+ * the run. */
+static void test_meta_of_simulation(void **state)
+{
+    (void)state;
+    mrs_params p;
+    mrs_params_default(&p);
+    mrs_sim_config c;
+    short_hold(&c, 0.2, 0.2);
+    c.seed = 31;
+    c.h_min = 1e-13;
+    c.fast_max_step = 5e-5;
+    c.noise_force = 0.5;
+    mrs_recording *a = run_ok(&p, &c, NULL);
+    mrs_sim_config back;
+    mrs_sim_config_default(&back);
+    back.fs = c.fs;
+    mrs_error e;
+    assert_int_equal(mrs_sim_config_from_meta(&back, a, MRS_SIM_META_ALL, &e), MRS_OK);
+    for (size_t i = 0; i < N_META_KEYS; i++)
+        if (!field_equal(&c, &back, i))
+            fail_msg("'%s' not repeated", META_KEYS[i].key);
+    mrs_recording *b = run_ok(&p, &back, NULL);
+    size_t n = mrs_recording_length(a);
+    assert_int_equal(n, mrs_recording_length(b));
+    assert_memory_equal(mrs_recording_get(a, "a_sf"), mrs_recording_get(b, "a_sf"),
+                        n * sizeof(double));
+    mrs_recording_destroy(a);
+    mrs_recording_destroy(b);
+}
+
 static void test_allocation_failure(void **state)
 {
     (void)state;
@@ -655,6 +865,8 @@ int main(void)
         cmocka_unit_test(test_bad_config),      cmocka_unit_test(test_settled_state),
         cmocka_unit_test(test_paper_protocol),  cmocka_unit_test(test_external_inputs),
         cmocka_unit_test(test_object_api),      cmocka_unit_test(test_allocation_failure),
+        cmocka_unit_test(test_meta_keys),       cmocka_unit_test(test_meta_round_trip),
+        cmocka_unit_test(test_meta_groups),     cmocka_unit_test(test_meta_of_simulation),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

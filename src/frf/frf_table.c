@@ -219,8 +219,8 @@ static mrs_status check_meta(const mrs_frf *t, mrs_error *err)
         const char *k = t->meta_keys[i], *v = t->meta_values[i];
         if (!k || !k[0] || has_any(k, "=#\r\n") || outer_blank(k))
             return mrs_error_set(err, MRS_EINVAL,
-                                 "FRF table: metadata key '%s' cannot be written (non-empty, no = # "
-                                 "line ends or outer blanks)",
+                                 "FRF table: metadata key '%s' cannot be written (non-empty, no "
+                                 "= # line ends or outer blanks)",
                                  k ? k : "(null)");
         if (mrs_frf_reserved_key(k))
             return mrs_error_set(err, MRS_EINVAL,

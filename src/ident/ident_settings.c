@@ -55,11 +55,11 @@ static mrs_status check_channels(const mrs_ident_settings *s, mrs_error *err)
 static mrs_status check_processing(const mrs_ident_settings *s, mrs_error *err)
 {
     if (!(s->fs_target > 0.0) || !isfinite(s->fs_target))
-        return mrs_error_set(err, MRS_EINVAL, "fs_target: target sample rate must be > 0 (got %g Hz)",
-                             s->fs_target);
+        return mrs_error_set(err, MRS_EINVAL,
+                             "fs_target: target sample rate must be > 0 (got %g Hz)", s->fs_target);
     if (!(s->aa_cutoff > 0.0) || !isfinite(s->aa_cutoff))
-        return mrs_error_set(err, MRS_EINVAL, "aa_cutoff: anti-alias cut-off must be > 0 (got %g Hz)",
-                             s->aa_cutoff);
+        return mrs_error_set(err, MRS_EINVAL,
+                             "aa_cutoff: anti-alias cut-off must be > 0 (got %g Hz)", s->aa_cutoff);
     if (s->aa_order < 1 || s->aa_order > MRS_BUTTER_MAX_ORDER)
         return mrs_error_set(err, MRS_EINVAL,
                              "aa_order: anti-alias filter order must be 1..%d (got %u)",
@@ -79,7 +79,8 @@ static mrs_status check_processing(const mrs_ident_settings *s, mrs_error *err)
         return mrs_error_set(err, MRS_EINVAL, "f0: road fundamental must be > 0 (got %g Hz)",
                              s->f0);
     if (!(s->band_halfwidth >= 0.0) || !isfinite(s->band_halfwidth))
-        return mrs_error_set(err, MRS_EINVAL, "band_halfwidth: band half-width must be >= 0 (got %g Hz)",
+        return mrs_error_set(err, MRS_EINVAL,
+                             "band_halfwidth: band half-width must be >= 0 (got %g Hz)",
                              s->band_halfwidth);
     if (isnan(s->maxlag))
         return mrs_error_set(err, MRS_EINVAL,

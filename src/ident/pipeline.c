@@ -356,7 +356,8 @@ static mrs_status start_result(ident_work *w)
 static void compensate(ident_work *w, size_t b)
 {
     for (size_t i = 0; i < w->span; i++)
-        w->truth[i] = w->in_main[b][w->a + i] + w->k_sa[b] * (w->in_z[b][w->a + i] + w->z_static[b]);
+        w->truth[i] =
+            w->in_main[b][w->a + i] + w->k_sa[b] * (w->in_z[b][w->a + i] + w->z_static[b]);
 }
 
 /* Stage 1 + 2: decimate (or copy when q == 1) the samples x[a..b) of a
