@@ -4,7 +4,7 @@ include(${PROJECT_SOURCE_DIR}/fuzz/targets.cmake)
 mrs_test(test_reliability_malformed SOURCES tests/test_reliability_malformed.c MODULES io model
          LABELS reliability TIMEOUT 60)
 mrs_test(test_reliability_alloc SOURCES tests/test_reliability_alloc.c
-         MODULES frf sim LABELS reliability TIMEOUT 120)
+         MODULES fit loadstudy frf sim LABELS reliability TIMEOUT 240)
 mrs_test(test_reliability_paths SOURCES tests/test_reliability_paths.c MODULES io model
          LABELS reliability TIMEOUT 60)
 mrs_cli_test(cli_reliability SCRIPT tests/cli_reliability.sh TIMEOUT 240)

@@ -101,12 +101,13 @@ static const mrs_fit_var *find_var(const mrs_fit_result *r, const char *key)
 
 /* ---- settings and keys ---------------------------------------------------- */
 
-static void test_settings_keys(void **state)
+/* The paper's subset by default; keys resolved, unknown and overlapping
+ * ones named, the subset unchanged on error. */
+static void test_fitted_keys(void **state)
 {
     (void)state;
     mrs_fit_settings s;
     mrs_fit_settings_default(&s);
-    /* The paper's subset by default. */
     assert_int_equal(s.n_params, 9);
     assert_string_equal(s.params[0].key, "c_ge");
     assert_string_equal(s.params[4].key, "k_t_fr");
@@ -123,7 +124,16 @@ static void test_settings_keys(void **state)
     assert_int_equal(mrs_fit_set_params(&s, "c_us, g_z,m_ef,bw_gamma,k_t_fl", &err), MRS_OK);
     assert_int_equal(s.n_params, 5);
     assert_string_equal(s.params[1].key, "g_z");
-    /* Bounds. */
+}
+
+/* Bounds "KEY=LO:HI", either side optional, for fitted keys only. */
+static void test_bounds_syntax(void **state)
+{
+    (void)state;
+    mrs_fit_settings s;
+    mrs_fit_settings_default(&s);
+    mrs_error err = {0};
+    assert_int_equal(mrs_fit_set_params(&s, "c_us, g_z,m_ef,bw_gamma,k_t_fl", &err), MRS_OK);
     assert_int_equal(mrs_fit_set_bounds(&s, "c_us=100:900", &err), MRS_OK);
     assert_true(s.params[0].lo == 100.0 && s.params[0].hi == 900.0);
     assert_int_equal(mrs_fit_set_bounds(&s, "c_us=:500", &err), MRS_OK);
@@ -134,7 +144,15 @@ static void test_settings_keys(void **state)
     assert_non_null(strstr(err.msg, "not among the fitted"));
     assert_int_equal(mrs_fit_set_bounds(&s, "nokey=1:2", &err), MRS_ENOTFOUND);
     assert_non_null(strstr(err.msg, "unknown parameter 'nokey'"));
-    /* Bands. */
+}
+
+/* Excluded bands "LO:HI[@r|@l]", HI may be inf; the paper's pair. */
+static void test_excluded_bands(void **state)
+{
+    (void)state;
+    mrs_fit_settings s;
+    mrs_fit_settings_default(&s);
+    mrs_error err = {0};
     size_t nb = s.n_bands;
     assert_int_equal(mrs_fit_add_band(&s, "14.5:18@l", &err), MRS_OK);
     assert_int_equal(s.bands[nb].paths, 2u);
@@ -145,7 +163,13 @@ static void test_settings_keys(void **state)
     assert_int_equal(mrs_fit_add_band(&s, "5:3", &err), MRS_EINVAL);
     assert_int_equal(mrs_fit_add_band(&s, "3:5@x", &err), MRS_EINVAL);
     assert_int_equal(mrs_fit_add_paper_bands(&s, &err), MRS_OK);
-    /* Names. */
+}
+
+/* Optimiser names, case-insensitive; unknown ones refused. */
+static void test_method_names(void **state)
+{
+    (void)state;
+    mrs_error err = {0};
     mrs_fit_method m;
     assert_int_equal(mrs_fit_method_parse("LBFGS", &m, &err), MRS_OK);
     assert_int_equal(m, MRS_FIT_LBFGS);
@@ -189,85 +213,179 @@ static void write_text(const char *path, const char *text)
     fclose(f);
 }
 
-static void test_target_read(void **state)
+/* Read @p text as frf.csv into a target with the default settings. */
+static mrs_status read_target(const char *text, mrs_fit_target **tg, mrs_error *err)
 {
-    (void)state;
     tmpdir t;
     tmp_make(&t);
     char path[256];
     tmp_file(&t, "frf.csv", path, sizeof path);
+    write_text(path, text);
     mrs_fit_settings s;
     mrs_fit_settings_default(&s);
+    mrs_status st = mrs_fit_target_read(path, &s, tg, err);
+    const char *names[] = {"frf.csv", NULL};
+    tmp_remove(&t, names);
+    return st;
+}
+
+/* As identify wrote it before the FRF module: metadata, SPEC §11 columns,
+ * valid, an empty cond_S, no removed column (H real: re = |H|, im = 0). */
+static void test_target_as_identify_wrote_it(void **state)
+{
+    (void)state;
     mrs_error err = {0};
     mrs_fit_target *tg = NULL;
-
-    /* As identify wrote it before the FRF module: metadata, SPEC §11 columns,
-     * valid, an empty cond_S, no removed column (H real: re = |H|, im = 0). */
-    write_text(path, "# fs = 1000\n# source = x.csv\n"
-                     "f_Hz,absH_F_mr_fr,argH_F_mr_fr_deg,reH_F_mr_fr,imH_F_mr_fr,absH_F_mr_fl,"
-                     "argH_F_mr_fl_deg,reH_F_mr_fl,imH_F_mr_fl,coherence,valid,cond_S\r\n"
-                     "0.5,1e-3,0,1e-3,0,2e-3,0,2e-3,0,0.9,1,3\r\n"
-                     "1.5,3e-3,0,3e-3,0,4e-3,0,4e-3,0,0.9,0,\r\n"
-                     "2.5,5e-3,0,5e-3,0,6e-3,0,6e-3,0,0.9,1,4\r\n");
-    assert_int_equal(mrs_fit_target_read(path, &s, &tg, &err), MRS_OK);
+    assert_int_equal(read_target("# fs = 1000\n# source = x.csv\n"
+                                 "f_Hz,absH_F_mr_fr,argH_F_mr_fr_deg,reH_F_mr_fr,imH_F_mr_fr,"
+                                 "absH_F_mr_fl,argH_F_mr_fl_deg,reH_F_mr_fl,imH_F_mr_fl,"
+                                 "coherence,valid,cond_S\r\n"
+                                 "0.5,1e-3,0,1e-3,0,2e-3,0,2e-3,0,0.9,1,3\r\n"
+                                 "1.5,3e-3,0,3e-3,0,4e-3,0,4e-3,0,0.9,0,\r\n"
+                                 "2.5,5e-3,0,5e-3,0,6e-3,0,6e-3,0,0.9,1,4\r\n",
+                                 &tg, &err),
+                     MRS_OK);
     assert_int_equal(tg->m, 2);
     assert_int_equal(tg->nf, 3);
     assert_true(tg->f[1] == 1.5 && tg->absH[1] == 3e-3 && tg->absH[3 + 2] == 6e-3);
     assert_int_equal(tg->valid[1], 0);
     assert_int_equal(tg->valid[2], 1);
     mrs_fit_target_free(tg);
-    tg = NULL;
+}
 
-    /* Other input names: the b-th absH_* column; no valid column: all valid. */
-    write_text(path, "f_Hz [Hz],absH_ForceR,absH_ForceL\n1,1,2\n2,3,4\n");
-    assert_int_equal(mrs_fit_target_read(path, &s, &tg, &err), MRS_OK);
+/* Other input names: the b-th absH_* column; no valid column: all valid. */
+static void test_target_other_input_names(void **state)
+{
+    (void)state;
+    mrs_error err = {0};
+    mrs_fit_target *tg = NULL;
+    assert_int_equal(read_target("f_Hz [Hz],absH_ForceR,absH_ForceL\n1,1,2\n2,3,4\n", &tg, &err),
+                     MRS_OK);
     assert_true(tg->absH[0] == 1 && tg->absH[2 + 1] == 4 && tg->valid[0] == 1);
     mrs_fit_target_free(tg);
-    tg = NULL;
+}
 
-    /* No overlap with 1-25 Hz: a clear error stating the range. */
-    write_text(path, "f_Hz,absH_F_mr_fr,absH_F_mr_fl\n30,1,1\n40,1,1\n50,1,1\n");
-    assert_int_equal(mrs_fit_target_read(path, &s, &tg, &err), MRS_ERANGE);
+/* No overlap with 1-25 Hz: a clear error stating the range. */
+static void test_target_outside_band(void **state)
+{
+    (void)state;
+    mrs_error err = {0};
+    mrs_fit_target *tg = NULL;
+    assert_int_equal(read_target("f_Hz,absH_F_mr_fr,absH_F_mr_fl\n30,1,1\n40,1,1\n50,1,1\n", &tg,
+                                 &err),
+                     MRS_ERANGE);
     assert_null(tg);
     assert_non_null(strstr(err.msg, "no valid frequency in the fitted band 1-25 Hz"));
     assert_non_null(strstr(err.msg, "30-50 Hz"));
+}
 
-    /* Malformed: missing f_Hz; a non-number with its line and column; a
-     * decreasing frequency; a missing path column. */
-    write_text(path, "freq,absH_a,absH_b\n1,1,1\n");
-    assert_int_equal(mrs_fit_target_read(path, &s, &tg, &err), MRS_EFORMAT);
+/* Malformed: missing f_Hz; a non-number with its line and column; a
+ * decreasing frequency; a missing path column. */
+static void test_target_malformed(void **state)
+{
+    (void)state;
+    mrs_error err = {0};
+    mrs_fit_target *tg = NULL;
+    assert_int_equal(read_target("freq,absH_a,absH_b\n1,1,1\n", &tg, &err), MRS_EFORMAT);
     assert_non_null(strstr(err.msg, "f_Hz"));
-    write_text(path, "f_Hz,absH_a,absH_b\n1,1,1\n2,x1,1\n");
-    assert_int_equal(mrs_fit_target_read(path, &s, &tg, &err), MRS_EFORMAT);
+    assert_int_equal(read_target("f_Hz,absH_a,absH_b\n1,1,1\n2,x1,1\n", &tg, &err), MRS_EFORMAT);
     assert_non_null(strstr(err.msg, ":3:3:")); /* line 3, byte column 3 (io's reader) */
     assert_non_null(strstr(err.msg, "'absH_a'"));
-    write_text(path, "f_Hz,absH_a,absH_b\n2,1,1\n1,1,1\n");
-    assert_int_equal(mrs_fit_target_read(path, &s, &tg, &err), MRS_EFORMAT);
+    assert_int_equal(read_target("f_Hz,absH_a,absH_b\n2,1,1\n1,1,1\n", &tg, &err), MRS_EFORMAT);
     assert_non_null(strstr(err.msg, "does not increase"));
-    write_text(path, "f_Hz,absH_a\n2,1\n");
-    assert_int_equal(mrs_fit_target_read(path, &s, &tg, &err), MRS_EFORMAT);
+    assert_int_equal(read_target("f_Hz,absH_a\n2,1\n", &tg, &err), MRS_EFORMAT);
     assert_non_null(strstr(err.msg, "path 2"));
-    tmp_file(&t, "missing.csv", path, sizeof path);
-    assert_int_equal(mrs_fit_target_read(path, &s, &tg, &err), MRS_EIO);
-    const char *names[] = {"frf.csv", NULL};
-    tmp_remove(&t, names);
+    assert_null(tg);
+}
+
+/* A file that cannot be opened is an I/O error (fit.h), with or without an
+ * error record. */
+static void test_target_missing_file(void **state)
+{
+    (void)state;
+    mrs_fit_settings s;
+    mrs_fit_settings_default(&s);
+    mrs_error err = {0};
+    mrs_fit_target *tg = NULL;
+    assert_int_equal(mrs_fit_target_read("/nonexistent/frf.csv", &s, &tg, &err), MRS_EIO);
+    assert_non_null(strstr(err.msg, "/nonexistent/frf.csv"));
+    assert_int_equal(mrs_fit_target_read("/nonexistent/frf.csv", &s, &tg, NULL), MRS_EIO);
+    assert_int_equal(mrs_fit_target_read(NULL, &s, &tg, NULL), MRS_EINVAL);
+    assert_int_equal(mrs_fit_target_read("x.csv", NULL, &tg, NULL), MRS_EINVAL);
+    assert_null(tg);
+}
+
+/* A table in memory: |H| of the named inputs (in the fit's order, whatever
+ * the table's), of the output the pipeline names when there are several. */
+static void test_target_from_frf_table(void **state)
+{
+    (void)state;
+    mrs_frf *t = NULL;
+    mrs_error err = {0};
+    assert_int_equal(mrs_frf_alloc(2, 2, 3, &t, &err), MRS_OK);
+    assert_int_equal(mrs_frf_set_input(t, 0, "F_mr_fl", "N", &err), MRS_OK);
+    assert_int_equal(mrs_frf_set_input(t, 1, "F_mr_fr", "N", &err), MRS_OK);
+    assert_int_equal(mrs_frf_set_output(t, 0, "a_x", "m/s^2", &err), MRS_OK);
+    assert_int_equal(mrs_frf_set_output(t, 1, "a_sf", "m/s^2", &err), MRS_OK);
+    for (size_t k = 0; k < 3; k++) {
+        t->f[k] = 1.0 + (double)k;
+        for (size_t o = 0; o < 2; o++)
+            for (size_t b = 0; b < 2; b++)
+                t->H[mrs_frf_index(t, o, b, k)] = (double)(100 * o + 10 * b + k) * I;
+    }
+    t->valid[2] = 0;
+    mrs_fit_settings s;
+    mrs_fit_settings_default(&s);
+    mrs_fit_target *g = NULL;
+    assert_int_equal(mrs_fit_target_from_frf(t, &s, &g, &err), MRS_OK);
+    assert_int_equal(g->m, 2);
+    /* Path 0 is F_mr_fr (the table's input 1), output a_sf (its output 1). */
+    assert_true(g->absH[0] == 110.0 && g->absH[3 + 1] == 101.0);
+    assert_true(g->valid[2] == 0 && g->valid[0] == 1);
+    assert_string_equal(g->source, "target");
+    mrs_fit_target_free(g);
+    s.ident.output = "a_z";
+    assert_int_equal(mrs_fit_target_from_frf(t, &s, &g, &err), MRS_EFORMAT);
+    assert_non_null(strstr(err.msg, "'a_z'"));
+    assert_int_equal(mrs_fit_target_from_frf(NULL, &s, &g, NULL), MRS_EINVAL);
+    assert_null(g);
+    mrs_frf_free(t);
 }
 
 /* ---- bad input: clear errors, nothing run --------------------------------- */
 
-static void test_bad_input(void **state)
+/* The bad-input tests share a 1 s recording of the defaults. */
+static int setup_bad_input(void **state)
 {
-    (void)state;
     mrs_params p;
     mrs_params_default(&p);
-    mrs_recording *rec = simulate(&p, 0.0, 1.0);
+    *state = simulate(&p, 0.0, 1.0);
+    return 0;
+}
+
+static int teardown_recording(void **state)
+{
+    mrs_recording_destroy(*state);
+    return 0;
+}
+
+static void bad_input_settings(mrs_fit_settings *s)
+{
+    short_settings(s);
+    s->ident.window_length = 0.5;
+}
+
+/* Bounds that exclude the start point, of the wrong sign, or that a
+ * group's members cannot share; a zero start value. */
+static void test_bounds_exclude_start(void **state)
+{
+    const mrs_recording *rec = *state;
+    mrs_params p;
+    mrs_params_default(&p);
     mrs_fit_settings s;
-    short_settings(&s);
-    s.ident.window_length = 0.5;
+    bad_input_settings(&s);
     mrs_error err = {0};
     mrs_fit_result *res = (mrs_fit_result *)(uintptr_t)1;
-
-    /* Bounds that exclude the start point. */
     assert_int_equal(mrs_fit_set_params(&s, "c_us,k_t_fr", &err), MRS_OK);
     assert_int_equal(mrs_fit_set_bounds(&s, "c_us=400:900", &err), MRS_OK);
     assert_int_equal(mrs_fit_validate(rec, &p, NULL, &s, &err), MRS_ERANGE);
@@ -291,27 +409,86 @@ static void test_bad_input(void **state)
     assert_non_null(strstr(err.msg, "g_res"));
     assert_int_equal(mrs_fit_set_params(&s, "c_us", &err), MRS_OK);
     assert_int_equal(mrs_fit_validate(rec, &p, NULL, &s, &err), MRS_OK);
+}
 
-    /* A recording without currents. */
-    mrs_recording_remove(rec, "i_fl");
+/* A copy of @p rec without the channels of the NULL-terminated @p drop. */
+static mrs_recording *copy_without(const mrs_recording *rec, const char *const *drop)
+{
+    mrs_error err = {0};
+    mrs_recording *copy =
+        mrs_recording_create(mrs_recording_fs(rec), mrs_recording_length(rec), &err);
+    assert_non_null(copy);
+    for (size_t k = 0; k < mrs_recording_channel_count(rec); k++) {
+        const char *name = mrs_recording_channel_name(rec, k);
+        int keep = 1;
+        for (size_t j = 0; drop[j]; j++)
+            keep &= strcmp(name, drop[j]) != 0;
+        if (keep)
+            assert_int_equal(mrs_recording_add_channel(copy, name,
+                                                       mrs_recording_channel_unit(rec, k),
+                                                       mrs_recording_channel_data_const(rec, k),
+                                                       NULL, &err),
+                             MRS_OK);
+    }
+    for (size_t k = 0; k < mrs_recording_meta_count(rec); k++)
+        assert_int_equal(mrs_recording_set_meta(copy, mrs_recording_meta_key(rec, k),
+                                                mrs_recording_meta_value(rec, k), &err),
+                         MRS_OK);
+    return copy;
+}
+
+/* A recording without currents: named, with the fit's need. */
+static void test_missing_drive_channel(void **state)
+{
+    static const char *const DROP[] = {"i_fl", NULL};
+    mrs_recording *rec = copy_without(*state, DROP);
+    mrs_params p;
+    mrs_params_default(&p);
+    mrs_fit_settings s;
+    bad_input_settings(&s);
+    mrs_error err = {0};
+    assert_int_equal(mrs_fit_set_params(&s, "c_us", &err), MRS_OK);
     assert_int_equal(mrs_fit_validate(rec, &p, NULL, &s, &err), MRS_ENOTFOUND);
     assert_non_null(strstr(err.msg, "i_fl"));
     assert_non_null(strstr(err.msg, "measured currents"));
-    res = (mrs_fit_result *)(uintptr_t)1;
+    mrs_fit_result *res = (mrs_fit_result *)(uintptr_t)1;
     assert_int_equal(mrs_fit_run(rec, &p, NULL, &s, &res, &err), MRS_ENOTFOUND);
     assert_null(res);
     mrs_recording_destroy(rec);
+}
 
-    /* Its own target needs the pipeline's channels. */
-    rec = simulate(&p, 0.0, 1.0);
-    mrs_recording_remove(rec, "a_sf");
+/* Its own target needs the pipeline's channels. */
+static void test_own_target_needs_pipeline_channels(void **state)
+{
+    static const char *const DROP1[] = {"a_sf", NULL}, *const DROP2[] = {"a_sf", "F_sa_fr", NULL};
+    mrs_params p;
+    mrs_params_default(&p);
+    mrs_fit_settings s;
+    bad_input_settings(&s);
+    mrs_error err = {0};
+    assert_int_equal(mrs_fit_set_params(&s, "c_us", &err), MRS_OK);
+    mrs_recording *rec = copy_without(*state, DROP1);
     assert_int_equal(mrs_fit_validate(rec, &p, NULL, &s, &err), MRS_ENOTFOUND);
     assert_non_null(strstr(err.msg, "a_sf"));
-    mrs_recording_remove(rec, "F_sa_fr");
+    mrs_recording_destroy(rec);
+    rec = copy_without(*state, DROP2);
     assert_int_equal(mrs_fit_validate(rec, &p, NULL, &s, &err), MRS_ENOTFOUND);
     assert_non_null(strstr(err.msg, "F_sa_fr"));
+    mrs_recording_destroy(rec);
+}
 
-    /* A target with no bin in the band (built in memory). */
+/* A target with no bin in the band (built in memory); with a frf target,
+ * the recording only has to drive the model. */
+static void test_target_band_checked(void **state)
+{
+    static const char *const DROP[] = {"a_sf", "F_sa_fr", NULL};
+    mrs_recording *rec = copy_without(*state, DROP);
+    mrs_params p;
+    mrs_params_default(&p);
+    mrs_fit_settings s;
+    bad_input_settings(&s);
+    mrs_error err = {0};
+    assert_int_equal(mrs_fit_set_params(&s, "c_us", &err), MRS_OK);
     mrs_fit_target tg = {0};
     double f[3] = {30, 40, 50}, a[6] = {1, 1, 1, 1, 1, 1};
     unsigned char v[3] = {1, 1, 1};
@@ -323,13 +500,77 @@ static void test_bad_input(void **state)
     tg.source = (char *)"mem";
     assert_int_equal(mrs_fit_validate(rec, &p, &tg, &s, &err), MRS_ERANGE);
     assert_non_null(strstr(err.msg, "no valid frequency"));
-    /* With a frf target, the recording only has to drive the model. */
     f[0] = 2;
     assert_int_equal(mrs_fit_validate(rec, &p, &tg, &s, &err), MRS_OK);
-    /* Bad settings are named. */
+    mrs_recording_destroy(rec);
+}
+
+/* Bad settings are named. */
+static void test_bad_settings_named(void **state)
+{
+    const mrs_recording *rec = *state;
+    mrs_params p;
+    mrs_params_default(&p);
+    mrs_fit_settings s;
+    bad_input_settings(&s);
+    mrs_error err = {0};
+    assert_int_equal(mrs_fit_set_params(&s, "c_us", &err), MRS_OK);
     s.starts = 0;
-    assert_int_equal(mrs_fit_validate(rec, &p, &tg, &s, &err), MRS_EINVAL);
+    assert_int_equal(mrs_fit_validate(rec, &p, NULL, &s, &err), MRS_EINVAL);
     assert_non_null(strstr(err.msg, "starts"));
+}
+
+/* Statuses do not depend on the error record: a failure deep inside (the
+ * target's identification, whose message gets a prefix) is returned as it
+ * is without one too. */
+static void test_status_without_error_record(void **state)
+{
+    const mrs_recording *rec = *state;
+    mrs_params p;
+    mrs_params_default(&p);
+    mrs_fit_settings s;
+    bad_input_settings(&s);
+    assert_int_equal(mrs_fit_set_params(&s, "c_us", NULL), MRS_OK);
+    mrs_fit_result *res = (mrs_fit_result *)(uintptr_t)1;
+    s.ident.window_length = 100.0; /* longer than the recording */
+    mrs_error err = {0};
+    assert_int_equal(mrs_fit_run(rec, &p, NULL, &s, &res, &err), MRS_ESHORT);
+    assert_non_null(strstr(err.msg, "identification of the target recording"));
+    res = (mrs_fit_result *)(uintptr_t)1;
+    assert_int_equal(mrs_fit_run(rec, &p, NULL, &s, &res, NULL), MRS_ESHORT);
+    assert_null(res);
+    s.ident.window_length = 0.5;
+    s.bound_factor = 0.5;
+    assert_int_equal(mrs_fit_run(rec, &p, NULL, &s, &res, NULL), MRS_EINVAL);
+    assert_int_equal(mrs_fit_validate(rec, &p, NULL, &s, NULL), MRS_EINVAL);
+    assert_null(res);
+}
+
+/* NULL arguments: MRS_EINVAL, never a crash (NULL settings used to be
+ * dereferenced after they were refused). */
+static void test_null_arguments(void **state)
+{
+    (void)state;
+    mrs_params p;
+    mrs_params_default(&p);
+    mrs_recording *rec = simulate(&p, 0.0, 1.0);
+    mrs_fit_settings s;
+    bad_input_settings(&s);
+    mrs_fit_result *res = (mrs_fit_result *)(uintptr_t)1;
+    mrs_error err = {0};
+    assert_int_equal(mrs_fit_run(rec, &p, NULL, NULL, &res, &err), MRS_EINVAL);
+    assert_null(res);
+    assert_non_null(strstr(err.msg, "settings"));
+    res = (mrs_fit_result *)(uintptr_t)1;
+    assert_int_equal(mrs_fit_run(rec, &p, NULL, NULL, &res, NULL), MRS_EINVAL);
+    assert_null(res);
+    assert_int_equal(mrs_fit_run(NULL, &p, NULL, &s, &res, NULL), MRS_EINVAL);
+    assert_int_equal(mrs_fit_run(rec, NULL, NULL, &s, &res, NULL), MRS_EINVAL);
+    assert_int_equal(mrs_fit_run(rec, &p, NULL, &s, NULL, NULL), MRS_EINVAL);
+    assert_int_equal(mrs_fit_validate(rec, &p, NULL, NULL, NULL), MRS_EINVAL);
+    assert_int_equal(mrs_fit_write_outputs(NULL, &s, "/tmp", NULL, NULL), MRS_EINVAL);
+    mrs_fit_result_free(NULL);
+    mrs_fit_target_free(NULL);
     mrs_recording_destroy(rec);
 }
 
@@ -540,24 +781,37 @@ static void test_sim_decimate(void **state)
     mrs_recording_destroy(rec);
 }
 
-/* Same inputs and seed → the same result, whatever the thread count; the
- * callback stops the fit with the best point so far. */
-static void test_determinism_interrupt(void **state)
+/* The determinism and stopping tests share a 6 s recording with
+ * zeta_res x 1.5 and a phase shift of 0.3 rad. */
+static int setup_runs(void **state)
 {
-    (void)state;
-    mrs_params truth, start;
-    mrs_params_default(&start);
-    truth = start;
+    mrs_params truth;
+    mrs_params_default(&truth);
     truth.zeta_res *= 1.5;
-    mrs_recording *rec = simulate(&truth, 0.3, 6.0);
-    mrs_fit_settings s;
-    short_settings(&s);
-    s.ident.window_length = 5.0;
+    *state = simulate(&truth, 0.3, 6.0);
+    return 0;
+}
+
+static void run_settings(mrs_fit_settings *s)
+{
+    short_settings(s);
+    s->ident.window_length = 5.0;
     mrs_error err = {0};
-    assert_int_equal(mrs_fit_set_params(&s, "zeta_res,g_res", &err), MRS_OK);
-    s.starts = 2;
-    s.maxeval = 12;
-    mrs_fit_result *r1 = NULL, *r2 = NULL, *r3 = NULL;
+    assert_int_equal(mrs_fit_set_params(s, "zeta_res,g_res", &err), MRS_OK);
+    s->starts = 2;
+    s->maxeval = 12;
+}
+
+/* The same result with one thread as with two; the phase shift from z_r. */
+static void test_deterministic_across_threads(void **state)
+{
+    const mrs_recording *rec = *state;
+    mrs_params start;
+    mrs_params_default(&start);
+    mrs_fit_settings s;
+    run_settings(&s);
+    mrs_error err = {0};
+    mrs_fit_result *r1 = NULL, *r2 = NULL;
     s.threads = 1;
     assert_int_equal(mrs_fit_run(rec, &start, NULL, &s, &r1, &err), MRS_OK);
     s.threads = 2;
@@ -567,8 +821,20 @@ static void test_determinism_interrupt(void **state)
     assert_memory_equal(&r1->fitted, &r2->fitted, sizeof r1->fitted);
     assert_true(r1->error_after < r1->error_before);
     assert_true(fabs(r1->phase_offset - 0.3) < 1e-6);
+    mrs_fit_result_free(r1);
+    mrs_fit_result_free(r2);
+}
 
-    /* A global stage first (CRS2, seeded): deterministic too. */
+/* A global stage first (CRS2, seeded): deterministic too, within budget. */
+static void test_global_stage_deterministic(void **state)
+{
+    const mrs_recording *rec = *state;
+    mrs_params start;
+    mrs_params_default(&start);
+    mrs_fit_settings s;
+    run_settings(&s);
+    s.threads = 2;
+    mrs_error err = {0};
     mrs_fit_result *g1 = NULL, *g2 = NULL;
     s.starts = 1;
     s.maxeval = 6;
@@ -581,14 +847,24 @@ static void test_determinism_interrupt(void **state)
     assert_true(g1->error_after <= g1->error_before);
     mrs_fit_result_free(g1);
     mrs_fit_result_free(g2);
-    s.global = MRS_FIT_GLOBAL_NONE;
+}
 
-    /* Interrupt after 5 evaluations: MRS_EINTERRUPTED with the best so far. */
+/* Interrupt after 5 evaluations: MRS_EINTERRUPTED with the best so far. */
+static void test_interrupt_keeps_best(void **state)
+{
+    const mrs_recording *rec = *state;
+    mrs_params start;
+    mrs_params_default(&start);
+    mrs_fit_settings s;
+    run_settings(&s);
+    s.threads = 2;
+    mrs_error err = {0};
     stop_after sa = {5, 0};
     s.progress.fn = stop_cb;
     s.progress.user = &sa;
     s.starts = 1;
     s.maxeval = 100;
+    mrs_fit_result *r3 = NULL;
     assert_int_equal(mrs_fit_run(rec, &start, NULL, &s, &r3, &err), MRS_EINTERRUPTED);
     assert_non_null(r3);
     assert_true(r3->interrupted);
@@ -596,27 +872,48 @@ static void test_determinism_interrupt(void **state)
     assert_true(r3->error_after <= r3->error_before);
     assert_true(sa.calls >= 5);
     assert_non_null(strstr(err.msg, "interrupted"));
-    /* A time limit stops without error, with the best point and the reason. */
-    mrs_fit_result *r5 = NULL;
-    s.progress.fn = NULL;
+    mrs_fit_result_free(r3);
+}
+
+/* A time limit stops without error, with the best point and the reason. */
+static void test_time_limit(void **state)
+{
+    const mrs_recording *rec = *state;
+    mrs_params start;
+    mrs_params_default(&start);
+    mrs_fit_settings s;
+    run_settings(&s);
+    s.threads = 2;
+    s.starts = 1;
+    s.maxeval = 100;
     s.maxtime = 1e-9;
+    mrs_error err = {0};
+    mrs_fit_result *r5 = NULL;
     assert_int_equal(mrs_fit_run(rec, &start, NULL, &s, &r5, &err), MRS_OK);
     assert_string_equal(r5->stop_reason, "MAXTIME_REACHED");
     assert_false(r5->interrupted);
     assert_true(r5->evaluations <= 3);
     mrs_fit_result_free(r5);
-    s.maxtime = 0.0;
-    s.progress.fn = stop_cb;
+}
 
-    /* Stopped during the start point: nothing to return. */
+/* Stopped during the start point: nothing to return. */
+static void test_interrupt_during_start(void **state)
+{
+    const mrs_recording *rec = *state;
+    mrs_params start;
+    mrs_params_default(&start);
+    mrs_fit_settings s;
+    run_settings(&s);
+    s.threads = 2;
+    s.starts = 1;
+    s.maxeval = 100;
+    stop_after sa = {0, 0};
+    s.progress.fn = stop_cb;
+    s.progress.user = &sa;
+    mrs_error err = {0};
     mrs_fit_result *r4 = (mrs_fit_result *)(uintptr_t)1;
-    sa.n = 0;
     assert_int_equal(mrs_fit_run(rec, &start, NULL, &s, &r4, &err), MRS_EINTERRUPTED);
     assert_null(r4);
-    mrs_fit_result_free(r1);
-    mrs_fit_result_free(r2);
-    mrs_fit_result_free(r3);
-    mrs_recording_destroy(rec);
 }
 
 /* --slow: the paper's whole default subset (nine parameters) from the
@@ -651,19 +948,46 @@ int main(int argc, char **argv)
     mrs_library_init();
     int slow = argc > 1 && strcmp(argv[1], "--slow") == 0;
     const struct CMUnitTest fast_tests[] = {
-        cmocka_unit_test(test_settings_keys),
+        cmocka_unit_test(test_fitted_keys),
+        cmocka_unit_test(test_bounds_syntax),
+        cmocka_unit_test(test_excluded_bands),
+        cmocka_unit_test(test_method_names),
         cmocka_unit_test(test_phase_offset),
-        cmocka_unit_test(test_target_read),
-        cmocka_unit_test(test_bad_input),
+        cmocka_unit_test(test_target_as_identify_wrote_it),
+        cmocka_unit_test(test_target_other_input_names),
+        cmocka_unit_test(test_target_outside_band),
+        cmocka_unit_test(test_target_malformed),
+        cmocka_unit_test(test_target_missing_file),
+        cmocka_unit_test(test_target_from_frf_table),
+        cmocka_unit_test(test_null_arguments),
         cmocka_unit_test(test_recovery),
         cmocka_unit_test(test_frf_target_lbfgs),
         cmocka_unit_test(test_sim_decimate),
-        cmocka_unit_test(test_determinism_interrupt),
+    };
+    const struct CMUnitTest bad_input_tests[] = {
+        cmocka_unit_test(test_bounds_exclude_start),
+        cmocka_unit_test(test_missing_drive_channel),
+        cmocka_unit_test(test_own_target_needs_pipeline_channels),
+        cmocka_unit_test(test_target_band_checked),
+        cmocka_unit_test(test_bad_settings_named),
+        cmocka_unit_test(test_status_without_error_record),
+    };
+    const struct CMUnitTest run_tests[] = {
+        cmocka_unit_test(test_deterministic_across_threads),
+        cmocka_unit_test(test_global_stage_deterministic),
+        cmocka_unit_test(test_interrupt_keeps_best),
+        cmocka_unit_test(test_time_limit),
+        cmocka_unit_test(test_interrupt_during_start),
     };
     const struct CMUnitTest slow_tests[] = {
         cmocka_unit_test(test_recovery_full),
     };
     if (slow)
         return cmocka_run_group_tests(slow_tests, NULL, NULL);
-    return cmocka_run_group_tests(fast_tests, NULL, NULL);
+    int rc = cmocka_run_group_tests_name("fit: settings, targets, recovery", fast_tests, NULL,
+                                         NULL);
+    rc |= cmocka_run_group_tests_name("fit: bad input", bad_input_tests, setup_bad_input,
+                                      teardown_recording);
+    return rc | cmocka_run_group_tests_name("fit: determinism and stopping", run_tests,
+                                            setup_runs, teardown_recording);
 }

@@ -18,6 +18,7 @@
 #include <unistd.h>
 
 #include "mrsusp/alloc.h"
+#include "mrsusp/frf.h"
 #include "mrsusp/load_study.h"
 
 #define PI 3.14159265358979323846
@@ -241,73 +242,130 @@ static void test_loaded_params(void **state)
 
 /* ---- the linearised model: resonance shift with the mass (a sweep) -------------- */
 
-static void test_linear_sweep(void **state)
-{
-    (void)state;
+/* ---- the linearised model over a mass sweep ---------------------------------------- */
+
+static const double SWEEP_MASSES[5] = {340.0, 400.0, 460.0, 520.0, 600.0};
+
+typedef struct sweep {
     mrs_params p;
-    mrs_params_default(&p);
     mrs_load_study_options o;
-    mrs_load_study_options_default(&o);
-    o.experiment = 0;
-    const double masses[] = {340.0, 400.0, 460.0, 520.0, 600.0};
-    o.n_masses = 5;
-    memcpy(o.masses, masses, sizeof masses);
-    mrs_load_study_result *r = NULL;
+    mrs_load_study_result *r;
+} sweep;
+
+/* The linear model only, five loads: computed once for the sweep tests. */
+static int setup_sweep(void **state)
+{
+    sweep *S = calloc(1, sizeof *S);
+    mrs_params_default(&S->p);
+    mrs_load_study_options_default(&S->o);
+    S->o.experiment = 0;
+    S->o.n_masses = 5;
+    memcpy(S->o.masses, SWEEP_MASSES, sizeof SWEEP_MASSES);
     mrs_error err = {0};
-    assert_int_equal(mrs_load_study_run(&p, &o, NULL, &r, &err), MRS_OK);
-    assert_false(r->has_experiment);
-    double f_u[2] = {r->lin_unloaded.first_resonance_hz[0], r->lin_unloaded.first_resonance_hz[1]};
-    /* Unloaded first resonance of the default set: the heave/pitch pair is
-     * 1.35/1.61 Hz undamped (SPEC §9), the force paths peak in between. */
-    for (int b = 0; b < 2; b++)
-        assert_true(f_u[b] > 1.3 && f_u[b] < 1.65);
-    double prev[2] = {f_u[0], f_u[1]}, prev_ratio[2] = {1.0, 1.0};
-    for (size_t i = 0; i < o.n_masses; i++) {
-        const mrs_load_compare *c = &r->lin_cmp[i];
-        for (int b = 0; b < 2; b++) {
+    if (mrs_load_study_run(&S->p, &S->o, NULL, &S->r, &err) != MRS_OK) {
+        print_error("%s\n", err.msg);
+        return -1;
+    }
+    *state = S;
+    return 0;
+}
+
+static int teardown_sweep(void **state)
+{
+    sweep *S = *state;
+    mrs_load_study_result_free(S->r);
+    free(S);
+    return 0;
+}
+
+/* Unloaded first resonance of the default set: the heave/pitch pair is
+ * 1.35/1.61 Hz undamped (SPEC §9), the force paths peak in between. */
+static void test_sweep_unloaded_resonance(void **state)
+{
+    const sweep *S = *state;
+    assert_false(S->r->has_experiment);
+    for (int b = 0; b < 2; b++) {
+        double f = S->r->lin_unloaded.first_resonance_hz[b];
+        assert_true(f > 1.3 && f < 1.65);
+    }
+}
+
+/* The first resonance decreases with the mass, as the body modes scale
+ * when m_s, I_sp, I_sr all scale by the same ratio: f ∝ 1/sqrt(m) if the
+ * suspension were massless with rigid tires. Wheel masses and tire
+ * compliance make the real shift a little larger; 5 % covers it. */
+static void test_sweep_resonance_falls_with_mass(void **state)
+{
+    const sweep *S = *state;
+    const mrs_load_study_result *r = S->r;
+    for (int b = 0; b < 2; b++) {
+        double f_u = r->lin_unloaded.first_resonance_hz[b], prev = f_u;
+        for (size_t i = 0; i < S->o.n_masses; i++) {
             double f = r->lin_loaded[i].first_resonance_hz[b];
-            /* Decreases with the mass ... */
-            assert_true(f < prev[b] - 0.02);
-            prev[b] = f;
-            /* ... as the body modes scale when m_s, I_sp, I_sr all scale by
-             * the same ratio: f ∝ 1/sqrt(m) if the suspension were massless
-             * with rigid tires. Wheel masses and tire compliance make the
-             * real shift a little larger; 5 % covers it at these loads. */
-            double law = f_u[b] * sqrt(p.m_s / masses[i]);
+            assert_true(f < prev - 0.02);
+            prev = f;
+            double law = f_u * sqrt(S->p.m_s / SWEEP_MASSES[i]);
+            print_message("%g kg path %d: f_res %.3f (law %.3f)\n", SWEEP_MASSES[i], b, f, law);
             assert_true(fabs(f / law - 1.0) < 0.05);
-            /* Magnitude: roughly in proportion to 1/m (paper), i.e. the
-             * median ratio within 15 % of m_u/m, and falling with m. */
-            double inv = p.m_s / masses[i];
+        }
+    }
+}
+
+/* Magnitude: roughly in proportion to 1/m (paper), i.e. the median ratio
+ * within 15 % of m_u/m, and falling with m. */
+static void test_sweep_magnitude_ratio(void **state)
+{
+    const sweep *S = *state;
+    for (int b = 0; b < 2; b++) {
+        double prev_ratio = 1.0;
+        for (size_t i = 0; i < S->o.n_masses; i++) {
+            const mrs_load_compare *c = &S->r->lin_cmp[i];
+            double inv = S->p.m_s / SWEEP_MASSES[i];
+            print_message("%g kg path %d: ratio %.3f (1/m %.3f)\n", SWEEP_MASSES[i], b,
+                          c->magnitude_ratio[b], inv);
             assert_true(fabs(c->magnitude_ratio[b] / inv - 1.0) < 0.15);
-            assert_true(c->magnitude_ratio[b] < prev_ratio[b]);
-            prev_ratio[b] = c->magnitude_ratio[b];
-            /* The FxLMS verdict and where the largest change happens: at the
-             * low end of the band, near the shifted first resonance. */
+            assert_true(c->magnitude_ratio[b] < prev_ratio);
+            prev_ratio = c->magnitude_ratio[b];
+        }
+    }
+}
+
+/* The FxLMS verdict and where the largest change happens: at the low end of
+ * the band, near the shifted first resonance; a larger load changes the
+ * phase more. */
+static void test_sweep_phase_change(void **state)
+{
+    const sweep *S = *state;
+    for (size_t i = 0; i < S->o.n_masses; i++) {
+        const mrs_load_compare *c = &S->r->lin_cmp[i];
+        for (int b = 0; b < 2; b++) {
             assert_int_equal(c->fxlms_condition_met[b], c->max_abs_phase_change_deg[b] < 90.0);
-            assert_true(c->max_abs_phase_change_at_hz[b] >= o.band_lo);
-            print_message("%g kg path %d: f_res %.3f (law %.3f) ratio %.3f (1/m %.3f) max "
-                          "dphase %.1f at %.2f Hz\n", masses[i], b, f, law,
-                          c->magnitude_ratio[b], inv, c->max_abs_phase_change_deg[b],
-                          c->max_abs_phase_change_at_hz[b]);
-            if (masses[i] == 460.0) /* the paper's case: at the low end of the band */
+            assert_true(c->max_abs_phase_change_at_hz[b] >= S->o.band_lo);
+            print_message("%g kg path %d: max dphase %.1f at %.2f Hz\n", SWEEP_MASSES[i], b,
+                          c->max_abs_phase_change_deg[b], c->max_abs_phase_change_at_hz[b]);
+            if (SWEEP_MASSES[i] == 460.0) /* the paper's case: at the low end of the band */
                 assert_true(c->max_abs_phase_change_at_hz[b] < 2.0);
         }
-        /* A larger load changes the phase more. */
         if (i > 0)
             assert_true(c->max_abs_phase_change_deg[0] >
-                        r->lin_cmp[i - 1].max_abs_phase_change_deg[0]);
+                        S->r->lin_cmp[i - 1].max_abs_phase_change_deg[0]);
     }
-    /* The linear paths are independent of the simulation: the same result
-     * at 460 kg alone. */
-    mrs_load_study_options o1 = o;
+}
+
+/* The linear paths are independent of the simulation: the same result at
+ * 460 kg alone. */
+static void test_sweep_masses_independent(void **state)
+{
+    const sweep *S = *state;
+    mrs_load_study_options o1 = S->o;
     o1.n_masses = 1;
     o1.masses[0] = 460.0;
     mrs_load_study_result *r1 = NULL;
-    assert_int_equal(mrs_load_study_run(&p, &o1, NULL, &r1, &err), MRS_OK);
+    mrs_error err = {0};
+    assert_int_equal(mrs_load_study_run(&S->p, &o1, NULL, &r1, &err), MRS_OK);
     assert_close(r1->lin_cmp[0].max_abs_phase_change_deg[0],
-                       r->lin_cmp[2].max_abs_phase_change_deg[0], 0.0);
+                 S->r->lin_cmp[2].max_abs_phase_change_deg[0], 0.0);
     mrs_load_study_result_free(r1);
-    mrs_load_study_result_free(r);
 }
 
 /* ---- files: summary.json and the CSV consistent with the result ---------------- */
@@ -588,27 +646,52 @@ static void check_experiment_vs_linear(const mrs_load_study_result *r)
     free(Ll);
 }
 
-static void test_experiment_short(void **state)
+/* The short experiment (a 50 s hold, the paper's 48 s window) is run once
+ * for the tests below. */
+static int setup_experiment(void **state)
 {
-    (void)state;
     mrs_params p;
     mrs_params_default(&p);
     mrs_load_study_options o;
     mrs_load_study_options_default(&o);
-    short_experiment(&o, 50.0); /* 48 s window: the paper's resolution */
+    short_experiment(&o, 50.0);
     mrs_load_study_result *r = NULL;
     mrs_error err = {0};
-    mrs_status st = mrs_load_study_run(&p, &o, NULL, &r, &err);
-    if (st)
+    if (mrs_load_study_run(&p, &o, NULL, &r, &err) != MRS_OK) {
         print_error("%s\n", err.msg);
-    assert_int_equal(st, MRS_OK);
-    check_experiment_vs_linear(r);
-    /* The same currents for both loads: the pipeline saw the same windows. */
+        return -1;
+    }
+    *state = r;
+    return 0;
+}
+
+static int teardown_result(void **state)
+{
+    mrs_load_study_result_free(*state);
+    return 0;
+}
+
+static void test_experiment_matches_linear(void **state)
+{
+    check_experiment_vs_linear(*state);
+}
+
+/* The same currents for both loads: the pipeline saw the same windows. */
+static void test_experiment_same_inputs_per_load(void **state)
+{
+    const mrs_load_study_result *r = *state;
     assert_close(r->exp_unloaded.ident->window_start, r->exp_loaded[0].ident->window_start,
                        0.0);
     assert_close(r->exp_unloaded.sim_report.current_mean[0],
                        r->exp_loaded[0].sim_report.current_mean[0], 0.0);
-    /* Files. */
+}
+
+/* Files: the summary consistent with the result, each case's frf.csv
+ * (readable as an FRF table, with the removed bands flagged), the figures. */
+static void test_experiment_files(void **state)
+{
+    const mrs_load_study_result *r = *state;
+    mrs_error err = {0};
     char dir[64];
     make_tmpdir(dir, sizeof dir);
     mrs_output_options oo;
@@ -619,10 +702,18 @@ static void test_experiment_short(void **state)
     char path[600];
     snprintf(path, sizeof path, "%s/ident_m460/frf.csv", dir);
     assert_int_equal(access(path, R_OK), 0);
+    mrs_frf *t = NULL;
+    assert_int_equal(mrs_frf_read(path, &t, &err), MRS_OK);
+    const mrs_ident_result *id = r->exp_loaded[0].ident;
+    assert_int_equal(t->nf, id->h1->nf);
+    for (size_t k = 0; k < t->nf; k++) {
+        assert_int_equal(t->removed[k], mrs_ident_bin_removed(id, k));
+        assert_true(t->H[k] == id->h1->H[k]);
+    }
+    mrs_frf_free(t);
     snprintf(path, sizeof path, "%s/coherence.csv", dir);
     assert_int_equal(access(path, R_OK), 0);
     rm_rf(dir);
-    mrs_load_study_result_free(r);
 }
 
 /* Full paper protocol (LABELS slow). */
@@ -662,25 +753,58 @@ static int progress(const mrs_progress_info *info, void *user)
     return pr->stop_at > 0 && pr->calls >= pr->stop_at;
 }
 
-static void test_deterministic_and_progress(void **state)
-{
-    (void)state;
+typedef struct det {
     mrs_params p;
-    mrs_params_default(&p);
     mrs_load_study_options o;
-    mrs_load_study_options_default(&o);
-    short_experiment(&o, 12.0);
-    o.n_masses = 2;
-    o.masses[1] = 380.0;
-    mrs_load_study_result *a = NULL, *b = NULL;
+    mrs_load_study_result *a;
+    prog pr;
+} det;
+
+/* A short two-load experiment with a progress callback, run once. */
+static int setup_determinism(void **state)
+{
+    det *D = calloc(1, sizeof *D);
+    mrs_params_default(&D->p);
+    mrs_load_study_options_default(&D->o);
+    short_experiment(&D->o, 12.0);
+    D->o.n_masses = 2;
+    D->o.masses[1] = 380.0;
+    D->pr = (prog){0.0, 0, 1, 0};
+    mrs_progress cb = {progress, &D->pr};
     mrs_error err = {0};
-    prog pr = {0.0, 0, 1, 0};
-    mrs_progress cb = {progress, &pr};
-    assert_int_equal(mrs_load_study_run(&p, &o, &cb, &a, &err), MRS_OK);
-    assert_true(pr.monotonic);
-    assert_true(pr.calls > 10);
-    assert_close(pr.last, 1.0, 0.0);
-    assert_int_equal(mrs_load_study_run(&p, &o, NULL, &b, &err), MRS_OK);
+    if (mrs_load_study_run(&D->p, &D->o, &cb, &D->a, &err) != MRS_OK) {
+        print_error("%s\n", err.msg);
+        return -1;
+    }
+    *state = D;
+    return 0;
+}
+
+static int teardown_determinism(void **state)
+{
+    det *D = *state;
+    mrs_load_study_result_free(D->a);
+    free(D);
+    return 0;
+}
+
+/* The progress goes from 0 to 1 without going back, in many reports. */
+static void test_progress_monotonic(void **state)
+{
+    const det *D = *state;
+    assert_true(D->pr.monotonic);
+    assert_true(D->pr.calls > 10);
+    assert_close(D->pr.last, 1.0, 0.0);
+}
+
+/* The same options give the same paths, with or without a callback. */
+static void test_same_options_same_paths(void **state)
+{
+    const det *D = *state;
+    const mrs_load_study_result *a = D->a;
+    mrs_load_study_result *b = NULL;
+    mrs_error err = {0};
+    assert_int_equal(mrs_load_study_run(&D->p, &D->o, NULL, &b, &err), MRS_OK);
     const mrs_load_paths *pa[3] = {&a->exp_unloaded, &a->exp_loaded[0], &a->exp_loaded[1]};
     const mrs_load_paths *pb[3] = {&b->exp_unloaded, &b->exp_loaded[0], &b->exp_loaded[1]};
     for (int c = 0; c < 3; c++) {
@@ -689,21 +813,32 @@ static void test_deterministic_and_progress(void **state)
         assert_memory_equal(pa[c]->coherence, pb[c]->coherence, pa[c]->nf * sizeof(double));
     }
     assert_memory_equal(a->exp_cmp, b->exp_cmp, 2 * sizeof(mrs_load_compare));
-    /* A different seed gives different paths (the seed is used). */
+    mrs_load_study_result_free(b);
+}
+
+/* A different seed gives different paths (the seed is used). */
+static void test_seed_used(void **state)
+{
+    const det *D = *state;
+    mrs_load_study_options o = D->o;
     o.sim.seed = 2;
     mrs_load_study_result *c = NULL;
-    assert_int_equal(mrs_load_study_run(&p, &o, NULL, &c, &err), MRS_OK);
-    assert_true(memcmp(a->exp_unloaded.H, c->exp_unloaded.H,
-                       2 * a->exp_unloaded.nf * sizeof(double complex)) != 0);
+    mrs_error err = {0};
+    assert_int_equal(mrs_load_study_run(&D->p, &o, NULL, &c, &err), MRS_OK);
+    assert_true(memcmp(D->a->exp_unloaded.H, c->exp_unloaded.H,
+                       2 * D->a->exp_unloaded.nf * sizeof(double complex)) != 0);
     mrs_load_study_result_free(c);
-    mrs_load_study_result_free(b);
-    mrs_load_study_result_free(a);
-    /* Interrupted in the second simulation: MRS_EINTERRUPTED, no result. */
-    o.sim.seed = 1;
+}
+
+/* Interrupted in the second simulation: MRS_EINTERRUPTED, no result. */
+static void test_interrupted_no_result(void **state)
+{
+    const det *D = *state;
     prog stop = {0.0, 0, 1, 150};
-    cb.user = &stop;
+    mrs_progress cb = {progress, &stop};
+    mrs_error err = {0};
     mrs_load_study_result *d = (mrs_load_study_result *)&stop; /* must become NULL */
-    assert_int_equal(mrs_load_study_run(&p, &o, &cb, &d, &err), MRS_EINTERRUPTED);
+    assert_int_equal(mrs_load_study_run(&D->p, &D->o, &cb, &d, &err), MRS_EINTERRUPTED);
     assert_null(d);
 }
 
@@ -722,6 +857,10 @@ static void expect_bad(const mrs_params *p, const mrs_load_study_options *o, mrs
     if (!strstr(err.msg, needle))
         print_error("message '%s' lacks '%s'\n", err.msg, needle);
     assert_non_null(strstr(err.msg, needle));
+    /* The same status without an error record (prefixed messages included). */
+    r = (mrs_load_study_result *)(uintptr_t)1;
+    assert_int_equal(mrs_load_study_run(p, o, NULL, &r, NULL), code);
+    assert_null(r);
 }
 
 static void test_bad_input(void **state)
@@ -776,9 +915,18 @@ static void test_bad_input(void **state)
     mrs_params q = p;
     q.m_s = -1.0;
     expect_bad(&q, &o, MRS_ERANGE, "'m_s'");
-    /* NULL out. */
+    /* NULL out, NULL parameters; NULL options are the defaults. */
     mrs_error err = {0};
     assert_int_equal(mrs_load_study_run(&p, &d, NULL, NULL, &err), MRS_EINVAL);
+    assert_int_equal(mrs_load_study_run(&p, &d, NULL, NULL, NULL), MRS_EINVAL);
+    mrs_load_study_result *r = (mrs_load_study_result *)(uintptr_t)1;
+    assert_int_equal(mrs_load_study_run(NULL, &d, NULL, &r, NULL), MRS_EINVAL);
+    assert_int_equal(mrs_load_study_options_validate(NULL, &p, NULL), MRS_EINVAL);
+    o = d;
+    o.experiment = 1;
+    o.sim.current_std = -1.0;
+    assert_int_equal(mrs_load_study_options_validate(&o, &p, NULL), MRS_EINVAL);
+    assert_int_equal(mrs_load_study_write(NULL, "/tmp", NULL, NULL), MRS_EINVAL);
 }
 
 int main(int argc, char **argv)
@@ -788,16 +936,37 @@ int main(int argc, char **argv)
         cmocka_unit_test(test_phase_wrap),
         cmocka_unit_test(test_compare_constructed),
         cmocka_unit_test(test_loaded_params),
-        cmocka_unit_test(test_linear_sweep),
         cmocka_unit_test(test_files_linear),
-        cmocka_unit_test(test_experiment_short),
-        cmocka_unit_test(test_deterministic_and_progress),
         cmocka_unit_test(test_bad_input),
+    };
+    const struct CMUnitTest sweep_tests[] = {
+        cmocka_unit_test(test_sweep_unloaded_resonance),
+        cmocka_unit_test(test_sweep_resonance_falls_with_mass),
+        cmocka_unit_test(test_sweep_magnitude_ratio),
+        cmocka_unit_test(test_sweep_phase_change),
+        cmocka_unit_test(test_sweep_masses_independent),
+    };
+    const struct CMUnitTest experiment_tests[] = {
+        cmocka_unit_test(test_experiment_matches_linear),
+        cmocka_unit_test(test_experiment_same_inputs_per_load),
+        cmocka_unit_test(test_experiment_files),
+    };
+    const struct CMUnitTest determinism_tests[] = {
+        cmocka_unit_test(test_progress_monotonic),
+        cmocka_unit_test(test_same_options_same_paths),
+        cmocka_unit_test(test_seed_used),
+        cmocka_unit_test(test_interrupted_no_result),
     };
     const struct CMUnitTest slow_tests[] = {
         cmocka_unit_test(test_experiment_paper),
     };
     if (slow)
         return cmocka_run_group_tests_name("load_study_slow", slow_tests, NULL, NULL);
-    return cmocka_run_group_tests_name("load_study", fast, NULL, NULL);
+    int rc = cmocka_run_group_tests_name("load_study", fast, NULL, NULL);
+    rc |= cmocka_run_group_tests_name("load_study: linear mass sweep", sweep_tests, setup_sweep,
+                                      teardown_sweep);
+    rc |= cmocka_run_group_tests_name("load_study: short experiment", experiment_tests,
+                                      setup_experiment, teardown_result);
+    return rc | cmocka_run_group_tests_name("load_study: determinism", determinism_tests,
+                                            setup_determinism, teardown_determinism);
 }

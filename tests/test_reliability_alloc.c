@@ -22,8 +22,10 @@
 
 #include "mrsusp/alloc.h"
 #include "mrsusp/ident.h"
+#include "mrsusp/fit.h"
 #include "mrsusp/frf.h"
 #include "mrsusp/io.h"
+#include "mrsusp/load_study.h"
 #include "mrsusp/params.h"
 #include "mrsusp/sim.h"
 
@@ -36,10 +38,28 @@ typedef struct scenario {
     void *ctx;
 } scenario;
 
-/* Every N in both modes (tests/fail_alloc.h). Returns the allocations of a
- * clean run. fail_alloc_live counts the blocks itself, so a leak fails the
- * test in every build, and a free of a block the window did not allocate
- * drives the count negative. */
+/* The failing run again without an error record: the status must not
+ * depend on it (status.h, mrs_error_or) — a _create that fails reports only
+ * through the record, which the caller then reads back. */
+static void check_without_record(const scenario *sc, size_t n, int persist, mrs_status st)
+{
+    fail_alloc_begin((long)n - 1, persist ? FAIL_FROM : FAIL_ONCE);
+    mrs_status st0 = sc->run(sc->ctx, NULL);
+    const long leaked = fail_alloc_live();
+    fail_alloc_end();
+    if (leaked != 0)
+        fail_msg("%s: failing allocation %zu without an error record: %ld blocks leaked",
+                 sc->name, n, leaked);
+    if (st0 != st)
+        fail_msg("%s: failing allocation %zu (%s): status %d with an error record, %d without",
+                 sc->name, n, persist ? "and all later" : "once", (int)st, (int)st0);
+}
+
+/* Every N in both modes (tests/fail_alloc.h), with and without an error
+ * record. Returns the allocations of a clean run. fail_alloc_live counts the
+ * blocks itself, so a leak fails the test in every build, and a free of a
+ * block the window did not allocate drives the count negative. A failed
+ * allocation gives MRS_ENOMEM (or nothing, where the code can do without). */
 static size_t inject(const scenario *sc)
 {
     fail_alloc_begin(-1, FAIL_ONCE); /* never fails: count the clean run */
@@ -67,6 +87,10 @@ static size_t inject(const scenario *sc)
             if (st != MRS_OK && e.msg[0] == '\0')
                 fail_msg("%s: failing allocation %zu: error %d without a message", sc->name, n,
                          (int)st);
+            if (st != MRS_OK && st != MRS_ENOMEM)
+                fail_msg("%s: failing allocation %zu (%s): status %d, not MRS_ENOMEM (%s)",
+                         sc->name, n, persist ? "and all later" : "once", (int)st, e.msg);
+            check_without_record(sc, n, persist, st);
             if (st != MRS_OK)
                 errors++;
         }
@@ -202,6 +226,63 @@ static mrs_status run_write(void *ctx, mrs_error *err)
     return st;
 }
 
+static mrs_recording *tiny_recording(void);
+
+typedef struct fit_ctx {
+    const mrs_recording *rec;
+} fit_ctx;
+
+/* A fit of one parameter with two evaluations after the start point, on
+ * the recording's own identification (tiny settings). */
+static mrs_status run_fit(void *ctx, mrs_error *err)
+{
+    const fit_ctx *c = ctx;
+    mrs_params p;
+    mrs_params_default(&p);
+    mrs_fit_settings s;
+    mrs_fit_settings_default(&s);
+    tiny_settings(&s.ident);
+    s.sim.settle_time = 0.2;
+    s.maxeval = 2;
+    s.threads = 1;
+    mrs_status st = mrs_fit_set_params(&s, "c_us", err);
+    mrs_fit_result *r = NULL;
+    if (!st)
+        st = mrs_fit_run(c->rec, &p, NULL, &s, &r, err);
+    if ((st == MRS_OK) != (r != NULL))
+        fail_msg("fit: status %d with result %p", (int)st, (void *)r);
+    mrs_fit_result_free(r);
+    return st;
+}
+
+/* The load study on the linearised model, a coarse grid. */
+static mrs_status run_load_study(void *ctx, mrs_error *err)
+{
+    (void)ctx;
+    mrs_params p;
+    mrs_params_default(&p);
+    mrs_load_study_options o;
+    mrs_load_study_options_default(&o);
+    o.experiment = 0;
+    o.lin_df = 0.25;
+    mrs_load_study_result *r = NULL;
+    mrs_status st = mrs_load_study_run(&p, &o, NULL, &r, err);
+    if ((st == MRS_OK) != (r != NULL))
+        fail_msg("load study: status %d with result %p", (int)st, (void *)r);
+    mrs_load_study_result_free(r);
+    return st;
+}
+
+static mrs_status run_frf_read(void *ctx, mrs_error *err)
+{
+    mrs_frf *t = NULL;
+    mrs_status st = mrs_frf_read(ctx, &t, err);
+    if ((st == MRS_OK) != (t != NULL))
+        fail_msg("frf read: status %d with table %p", (int)st, (void *)t);
+    mrs_frf_free(t);
+    return st;
+}
+
 /* ---- tests ------------------------------------------------------------------------ */
 
 static void test_recording_read(void **state)
@@ -298,12 +379,38 @@ static void test_recording_write(void **state)
     assert_int_equal(system(cmd), 0);
 }
 
+static void test_fit_run(void **state)
+{
+    (void)state;
+    mrs_recording *rec = tiny_recording();
+    fit_ctx c = {rec};
+    scenario sc = {"mrs_fit_run (1 parameter)", run_fit, &c};
+    inject(&sc);
+    mrs_recording_destroy(rec);
+}
+
+static void test_load_study_run(void **state)
+{
+    (void)state;
+    scenario sc = {"mrs_load_study_run (linear)", run_load_study, NULL};
+    inject(&sc);
+}
+
+static void test_frf_read(void **state)
+{
+    (void)state;
+    scenario sc = {"mrs_frf_read", run_frf_read, (void *)"tests/fixtures/frf/frf_v0.1.0.csv"};
+    inject(&sc);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_recording_read), cmocka_unit_test(test_params_load),
         cmocka_unit_test(test_sim_run),        cmocka_unit_test(test_identify),
         cmocka_unit_test(test_write_outputs),  cmocka_unit_test(test_recording_write),
+        cmocka_unit_test(test_fit_run),        cmocka_unit_test(test_load_study_run),
+        cmocka_unit_test(test_frf_read),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

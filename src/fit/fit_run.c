@@ -376,6 +376,8 @@ mrs_status mrs_fit_validate(const mrs_recording *rec, const mrs_params *start,
                             const mrs_fit_target *target, const mrs_fit_settings *s,
                             mrs_error *err)
 {
+    mrs_error err_local; /* prepare() returns prefixed callee codes read from err */
+    err = mrs_error_or(err, &err_local);
     fit_ctx *c = mrs_calloc(1, sizeof *c);
     if (!c)
         return mrs_error_set(err, MRS_ENOMEM, "out of memory");
@@ -916,6 +918,8 @@ mrs_status mrs_fit_run(const mrs_recording *rec, const mrs_params *start,
                        const mrs_fit_target *target, const mrs_fit_settings *s,
                        mrs_fit_result **out, mrs_error *err)
 {
+    mrs_error err_local; /* prefixed callee errors return the code read from err */
+    err = mrs_error_or(err, &err_local);
     if (!out)
         return mrs_error_set(err, MRS_EINVAL, "fit: NULL result");
     *out = NULL;

@@ -73,6 +73,8 @@ mrs_status mrs_h1_estimate(const mrs_welch *w, const size_t *inputs, size_t m,
                            const size_t *outputs, size_t p, const mrs_h1_options *opt,
                            mrs_h1_result **out, mrs_error *err)
 {
+    mrs_error err_local; /* the prefixed errors below return the callee's code */
+    err = mrs_error_or(err, &err_local);
     if (out)
         *out = NULL;
     if (!w || !inputs || !outputs || !out)
@@ -193,9 +195,8 @@ mrs_status mrs_h1_from_signals(size_t n, double fs, const double *const *u, size
                                const mrs_welch_options *wopt, const mrs_h1_options *opt,
                                mrs_h1_result **out, mrs_error *err)
 {
-    mrs_error local;
-    if (!err)
-        err = &local; /* the status of a failed create is read from it */
+    mrs_error err_local; /* the status of a failed create is read from it */
+    err = mrs_error_or(err, &err_local);
     if (out)
         *out = NULL;
     if (!u || !y || !out)

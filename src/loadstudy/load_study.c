@@ -38,6 +38,8 @@ static size_t lin_grid_size(const mrs_load_study_options *o)
 mrs_status mrs_load_study_options_validate(const mrs_load_study_options *o,
                                            const mrs_params *p, mrs_error *err)
 {
+    mrs_error err_local; /* the prefixed errors below return the code read from err */
+    err = mrs_error_or(err, &err_local);
     if (!o)
         return mrs_error_set(err, MRS_EINVAL, "load study: NULL options");
     if (o->n_masses < 1 || o->n_masses > MRS_LOAD_STUDY_MAX_MASSES)
@@ -486,6 +488,8 @@ mrs_status mrs_load_study_run(const mrs_params *p, const mrs_load_study_options 
                               const mrs_progress *progress, mrs_load_study_result **out,
                               mrs_error *err)
 {
+    mrs_error err_local; /* prefixed callee errors return the code read from err */
+    err = mrs_error_or(err, &err_local);
     mrs_library_init();
     if (!out || !p)
         return mrs_error_set(err, MRS_EINVAL, "load study: NULL argument");
