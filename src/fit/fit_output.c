@@ -48,18 +48,10 @@ static cJSON *var_value(const double *v, size_t n)
     return a;
 }
 
-static mrs_status write_json(const mrs_fit_result *r, const mrs_fit_settings *s, const char *dir,
-                             const mrs_output_options *o, mrs_error *err)
+/* The error of eq. 17 before and after, overall and per path. */
+static mrs_status json_errors(cJSON *root, const mrs_fit_result *r, mrs_error *err)
 {
-    cJSON *root = cJSON_CreateObject();
-    if (!root)
-        return mrs_error_set(err, MRS_ENOMEM, "out of memory");
-    mrs_status st = MRS_OK;
-    cJSON_AddStringToObject(root, "mrsusp_version", mrs_version());
-    if (o->command)
-        cJSON_AddStringToObject(root, "command", o->command);
-    cJSON_AddStringToObject(root, "target", r->target_source ? r->target_source : "");
-    st = mrs_json_add_number(root, "error_before", r->error_before, err);
+    mrs_status st = mrs_json_add_number(root, "error_before", r->error_before, err);
     if (!st)
         st = mrs_json_add_number(root, "error_after", r->error_after, err);
     if (!st)
@@ -76,6 +68,13 @@ static mrs_status write_json(const mrs_fit_result *r, const mrs_fit_settings *s,
     if (!st)
         st = mrs_json_add_number_array(root, "error_after_per_path", r->error_after_path, r->m,
                                        err);
+    return st;
+}
+
+/* Fitted and start values (keys and members), factors, bounds, at_bound;
+ * 0 when an object could not be made. */
+static int json_variables(cJSON *root, const mrs_fit_result *r)
+{
     cJSON *fitted = cJSON_AddObjectToObject(root, "fitted");
     cJSON *start = cJSON_AddObjectToObject(root, "start");
     cJSON *fm = cJSON_AddObjectToObject(root, "fitted_members");
@@ -107,6 +106,12 @@ static mrs_status write_json(const mrs_fit_result *r, const mrs_fit_settings *s,
         if (v->at_bound)
             cJSON_AddItemToArray(atb, cJSON_CreateString(v->key));
     }
+    return ok;
+}
+
+/* How the optimisation ran: counts, time, stop, the optimiser's settings. */
+static void json_run(cJSON *root, const mrs_fit_result *r, const mrs_fit_settings *s)
+{
     cJSON_AddNumberToObject(root, "evaluations", (double)r->evaluations);
     cJSON_AddNumberToObject(root, "failed_evaluations", (double)r->failed_evaluations);
     if (r->failure_msg[0])
@@ -115,57 +120,88 @@ static mrs_status write_json(const mrs_fit_result *r, const mrs_fit_settings *s,
     cJSON_AddBoolToObject(root, "interrupted", r->interrupted != 0);
     cJSON_AddStringToObject(root, "stop_reason", r->stop_reason ? r->stop_reason : "?");
     cJSON *opt = cJSON_AddObjectToObject(root, "optimiser");
-    if (opt) {
-        cJSON_AddStringToObject(opt, "method", mrs_fit_method_name(s->method));
-        cJSON_AddStringToObject(opt, "global", mrs_fit_global_name(s->global));
-        cJSON_AddNumberToObject(opt, "global_maxeval", (double)s->global_maxeval);
-        cJSON_AddNumberToObject(opt, "starts", (double)s->starts);
-        cJSON_AddNumberToObject(opt, "best_start", (double)r->best_start);
-        cJSON_AddNumberToObject(opt, "maxeval", (double)s->maxeval);
-        cJSON_AddNumberToObject(opt, "xtol_log", s->xtol);
-        cJSON_AddNumberToObject(opt, "ftol_rel", s->ftol);
-        cJSON_AddNumberToObject(opt, "seed", (double)s->seed);
-        cJSON_AddNumberToObject(opt, "bound_factor", s->bound_factor);
-        cJSON_AddStringToObject(opt, "space", "ln(value/start)");
-    }
+    if (!opt)
+        return;
+    cJSON_AddStringToObject(opt, "method", mrs_fit_method_name(s->method));
+    cJSON_AddStringToObject(opt, "global", mrs_fit_global_name(s->global));
+    cJSON_AddNumberToObject(opt, "global_maxeval", (double)s->global_maxeval);
+    cJSON_AddNumberToObject(opt, "starts", (double)s->starts);
+    cJSON_AddNumberToObject(opt, "best_start", (double)r->best_start);
+    cJSON_AddNumberToObject(opt, "maxeval", (double)s->maxeval);
+    cJSON_AddNumberToObject(opt, "xtol_log", s->xtol);
+    cJSON_AddNumberToObject(opt, "ftol_rel", s->ftol);
+    cJSON_AddNumberToObject(opt, "seed", (double)s->seed);
+    cJSON_AddNumberToObject(opt, "bound_factor", s->bound_factor);
+    cJSON_AddStringToObject(opt, "space", "ln(value/start)");
+}
+
+/* How the model was driven and the pipeline choices held fixed. */
+static void json_drive(cJSON *root, const mrs_fit_result *r)
+{
     cJSON *drv = cJSON_AddObjectToObject(root, "drive");
-    if (drv) {
-        cJSON_AddNumberToObject(drv, "phase_offset_rad", r->phase_offset);
-        cJSON_AddStringToObject(drv, "phase_offset_source", r->phase_source ? r->phase_source : "?");
-        cJSON_AddNumberToObject(drv, "sim_fs_hz", r->sim_fs);
-        cJSON_AddNumberToObject(drv, "window_start_s", r->window_start);
-        cJSON_AddNumberToObject(drv, "window_length_s", r->window_length);
-        if (isfinite(r->f0))
-            cJSON_AddNumberToObject(drv, "f0_hz", r->f0);
-        else
-            cJSON_AddNullToObject(drv, "f0_hz");
-    }
+    if (!drv)
+        return;
+    cJSON_AddNumberToObject(drv, "phase_offset_rad", r->phase_offset);
+    cJSON_AddStringToObject(drv, "phase_offset_source", r->phase_source ? r->phase_source : "?");
+    cJSON_AddNumberToObject(drv, "sim_fs_hz", r->sim_fs);
+    cJSON_AddNumberToObject(drv, "window_start_s", r->window_start);
+    cJSON_AddNumberToObject(drv, "window_length_s", r->window_length);
+    if (isfinite(r->f0))
+        cJSON_AddNumberToObject(drv, "f0_hz", r->f0);
+    else
+        cJSON_AddNullToObject(drv, "f0_hz");
+}
+
+/* What the error counts (eq. 17): the band, the harmonic and user bands. */
+static mrs_status json_error_definition(cJSON *root, const mrs_fit_result *r,
+                                        const mrs_fit_settings *s, mrs_error *err)
+{
     cJSON *err_o = cJSON_AddObjectToObject(root, "error_definition");
-    if (err_o) {
-        cJSON_AddStringToObject(err_o, "quantity",
-                                "mean over paths and bins of (log10|H_sim| - log10|H_target|)^2");
-        double band[2] = {s->f_lo, s->f_hi};
-        if (!st)
-            st = mrs_json_add_number_array(err_o, "band_hz", band, 2, err);
-        cJSON_AddBoolToObject(err_o, "harmonic_bands_excluded", s->exclude_harmonics != 0);
-        cJSON_AddNumberToObject(err_o, "bins", (double)r->n_bins);
-        cJSON *ex = cJSON_AddArrayToObject(err_o, "excluded_bands");
-        for (size_t i = 0; ex && i < s->n_bands; i++) {
-            cJSON *b = cJSON_CreateObject();
-            if (!b)
-                break;
-            cJSON_AddNumberToObject(b, "lo_hz", s->bands[i].lo);
-            if (isfinite(s->bands[i].hi))
-                cJSON_AddNumberToObject(b, "hi_hz", s->bands[i].hi);
-            else
-                cJSON_AddNullToObject(b, "hi_hz");
-            unsigned p = s->bands[i].paths;
-            cJSON_AddStringToObject(b, "paths", p == 0 || p == 3 ? "both" : p == 1 ? "right"
-                                                                 : p == 2        ? "left"
-                                                                                 : "some");
-            cJSON_AddItemToArray(ex, b);
-        }
+    if (!err_o)
+        return MRS_OK;
+    mrs_status st = MRS_OK;
+    cJSON_AddStringToObject(err_o, "quantity",
+                            "mean over paths and bins of (log10|H_sim| - log10|H_target|)^2");
+    double band[2] = {s->f_lo, s->f_hi};
+    st = mrs_json_add_number_array(err_o, "band_hz", band, 2, err);
+    cJSON_AddBoolToObject(err_o, "harmonic_bands_excluded", s->exclude_harmonics != 0);
+    cJSON_AddNumberToObject(err_o, "bins", (double)r->n_bins);
+    cJSON *ex = cJSON_AddArrayToObject(err_o, "excluded_bands");
+    for (size_t i = 0; ex && i < s->n_bands; i++) {
+        cJSON *b = cJSON_CreateObject();
+        if (!b)
+            break;
+        cJSON_AddNumberToObject(b, "lo_hz", s->bands[i].lo);
+        if (isfinite(s->bands[i].hi))
+            cJSON_AddNumberToObject(b, "hi_hz", s->bands[i].hi);
+        else
+            cJSON_AddNullToObject(b, "hi_hz");
+        unsigned p = s->bands[i].paths;
+        cJSON_AddStringToObject(b, "paths", p == 0 || p == 3 ? "both" : p == 1 ? "right"
+                                                             : p == 2        ? "left"
+                                                                             : "some");
+        cJSON_AddItemToArray(ex, b);
     }
+    return st;
+}
+
+static mrs_status write_json(const mrs_fit_result *r, const mrs_fit_settings *s, const char *dir,
+                             const mrs_output_options *o, mrs_error *err)
+{
+    cJSON *root = cJSON_CreateObject();
+    if (!root)
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory");
+    cJSON_AddStringToObject(root, "mrsusp_version", mrs_version());
+    if (o->command)
+        cJSON_AddStringToObject(root, "command", o->command);
+    cJSON_AddStringToObject(root, "target", r->target_source ? r->target_source : "");
+    mrs_status st = json_errors(root, r, err);
+    int ok = json_variables(root, r);
+    json_run(root, r, s);
+    json_drive(root, r);
+    mrs_status st2 = json_error_definition(root, r, s, st ? NULL : err); /* keep the first */
+    if (!st)
+        st = st2;
     if (!st && !ok)
         st = mrs_error_set(err, MRS_ENOMEM, "out of memory");
     char path[4096];

@@ -914,69 +914,75 @@ static void fill_vars(const fit_ctx *c, const double *x, mrs_fit_result *R)
     }
 }
 
-mrs_status mrs_fit_run(const mrs_recording *rec, const mrs_params *start,
-                       const mrs_fit_target *target, const mrs_fit_settings *s,
-                       mrs_fit_result **out, mrs_error *err)
+/* Hold the automatic pipeline choices of @p res fixed for every later
+ * evaluation (fit.h): the window and the removed harmonic bands. */
+static void pin_automatic(fit_ctx *c, const mrs_ident_result *res)
 {
-    mrs_error err_local; /* prefixed callee errors return the code read from err */
-    err = mrs_error_or(err, &err_local);
-    if (!out)
-        return mrs_error_set(err, MRS_EINVAL, "fit: NULL result");
-    *out = NULL;
-    mrs_library_init();
-    fit_ctx *c = mrs_calloc(1, sizeof *c);
-    if (!c)
-        return mrs_error_set(err, MRS_ENOMEM, "out of memory");
-    mrs_status st = prepare(c, rec, start, target, s, err);
-    c->t0 = mrs_clock_seconds();
-    c->prog.value = NAN;
-    c->prog.reference = NAN;
-    if (!st) /* s may be NULL when prepare() refused it */
-        c->prog.total = 1 + s->starts * s->maxeval +
-                        (s->global != MRS_FIT_GLOBAL_NONE ? s->global_maxeval : 0);
-    if (!st && !target)
-        st = own_target(c, err);
+    c->ident.window_start = res->window_start;
+    c->ident.window_length = res->window_length;
+    if (isnan(res->f0)) {
+        c->ident.f0_source = MRS_F0_NONE;
+    } else {
+        c->ident.f0_source = MRS_F0_FIXED;
+        c->ident.f0 = res->f0;
+    }
+}
 
-    mrs_fit_result *R = NULL;
-    fit_run *runs = NULL;
+/* A fit under way: the context, the start-point run r0, the local runs and
+ * their start points, the result being filled. Freed once (fit_job_free). */
+typedef struct fit_job {
+    fit_ctx *c;
     fit_run r0;
-    memset(&r0, 0, sizeof r0);
-    size_t mn = 0;
-    mrs_ident_result *res0 = NULL;
-    double x0[MRS_FIT_MAX_PARAMS] = {0};
-    if (!st) {
-        mn = c->target->m * c->target->nf;
-        R = mrs_calloc(1, sizeof *R);
-        if (!R || result_alloc(R, c->target) || eval_alloc(&r0.work, mn) ||
-            eval_alloc(&r0.best, mn))
-            st = mrs_error_set(err, MRS_ENOMEM, "out of memory");
-    }
+    fit_run *runs;
+    double (*xs)[MRS_FIT_MAX_PARAMS];
+    size_t nruns;
+    size_t mn; /* paths x target bins */
+    mrs_fit_result *R;
+} fit_job;
 
-    /* The start point: its error, its curves, and (for a frf.csv target) the
-     * automatic pipeline choices pinned on it. */
-    if (!st) {
-        r0.c = c;
-        r0.stage = 0;
-        c->stage = 0;
-        st = simulate_identify(c, x0, &res0, err);
-        if (st && st != MRS_EINTERRUPTED)
+static void fit_job_free(fit_job *f)
+{
+    for (size_t k = 0; k < f->nruns; k++) {
+        eval_free(&f->runs[k].work);
+        eval_free(&f->runs[k].best);
+    }
+    mrs_free(f->runs);
+    mrs_free(f->xs);
+    eval_free(&f->r0.work);
+    eval_free(&f->r0.best);
+    if (f->c)
+        ctx_free(f->c);
+    mrs_free(f->c);
+    mrs_fit_result_free(f->R);
+    memset(f, 0, sizeof *f);
+}
+
+/* The start point: its error, its curves, the bands, and (for a frf.csv
+ * target) the automatic pipeline choices pinned on its simulation. */
+static mrs_status start_point(fit_job *f, int pin, mrs_error *err)
+{
+    fit_ctx *c = f->c;
+    f->mn = c->target->m * c->target->nf;
+    mrs_fit_result *R = f->R = mrs_calloc(1, sizeof *R);
+    if (!R || result_alloc(R, c->target) || eval_alloc(&f->r0.work, f->mn) ||
+        eval_alloc(&f->r0.best, f->mn))
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory");
+    f->r0.c = c;
+    f->r0.stage = 0;
+    c->stage = 0;
+    double x0[MRS_FIT_MAX_PARAMS] = {0};
+    mrs_ident_result *res0 = NULL;
+    mrs_status st = simulate_identify(c, x0, &res0, err);
+    if (st) {
+        if (st != MRS_EINTERRUPTED)
             mrs_error_prefix(err, "fit: at the start point: ");
+        return st;
     }
-    if (!st) {
-        if (target) {
-            c->ident.window_start = res0->window_start;
-            c->ident.window_length = res0->window_length;
-            if (isnan(res0->f0)) {
-                c->ident.f0_source = MRS_F0_NONE;
-            } else {
-                c->ident.f0_source = MRS_F0_FIXED;
-                c->ident.f0 = res0->f0;
-            }
-        }
-        st = error_of(c, res0, &r0.work, err);
-        if (st)
-            mrs_error_prefix(err, "fit: ");
-    }
+    if (pin)
+        pin_automatic(c, res0);
+    st = error_of(c, res0, &f->r0.work, err);
+    if (st)
+        mrs_error_prefix(err, "fit: ");
     if (!st) {
         R->window_start = res0->window_start;
         R->window_length = res0->window_length;
@@ -989,131 +995,169 @@ mrs_status mrs_fit_run(const mrs_recording *rec, const mrs_params *start,
             memcpy(R->bands, res0->bands, res0->n_bands * sizeof *R->bands);
     }
     mrs_ident_result_free(res0);
-    if (!st) {
-        record(&r0, x0, &r0.work, MRS_OK, NULL);
-        c->start_E = r0.work.E;
-        c->start_known = 1;
-        c->penalty = 10.0 * (1.0 + c->start_E);
-        c->prog.reference = c->start_E;
-        R->error_before = r0.work.E;
-        memcpy(R->error_before_path, r0.work.Ep, sizeof R->error_before_path);
-        memcpy(R->absH_start, r0.work.curve, mn * sizeof *R->absH_start);
-    }
-
-    /* Global stage (sequential), then the local runs (parallel over starts). */
-    double xg[MRS_FIT_MAX_PARAMS] = {0};
-    if (!st && s->global != MRS_FIT_GLOBAL_NONE && !get_stop(c)) {
-        r0.stage = 1;
-        nlopt_srand(s->seed);
-        memcpy(xg, r0.x_best, c->n * sizeof *xg);
-        run_opt(&r0, global_algorithm(s->global), xg, s->global_maxeval);
-        memcpy(xg, r0.x_best, c->n * sizeof *xg); /* the best point seen */
-        if (r0.fatal)
-            st = mrs_error_set(err, MRS_ENOMEM, "out of memory in the global stage");
-    }
-    if (!st) {
-        runs = mrs_calloc(s->starts, sizeof *runs);
-        if (!runs)
-            st = mrs_error_set(err, MRS_ENOMEM, "out of memory");
-    }
-    double (*xs)[MRS_FIT_MAX_PARAMS] = NULL;
-    if (!st) {
-        xs = mrs_calloc(s->starts, sizeof *xs);
-        gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
-        if (!xs || !rng) {
-            st = mrs_error_set(err, MRS_ENOMEM, "out of memory");
-        } else {
-            gsl_rng_set(rng, s->seed);
-            memcpy(xs[0], xg, c->n * sizeof xg[0]);
-            for (size_t k = 1; k < s->starts; k++)
-                for (size_t i = 0; i < c->n; i++)
-                    xs[k][i] = c->vars[i].lb + gsl_rng_uniform(rng) * (c->vars[i].ub - c->vars[i].lb);
-        }
-        gsl_rng_free(rng);
-        for (size_t k = 0; !st && k < s->starts; k++) {
-            runs[k].c = c;
-            runs[k].stage = 2;
-            if (eval_alloc(&runs[k].work, mn) || eval_alloc(&runs[k].best, mn))
-                st = mrs_error_set(err, MRS_ENOMEM, "out of memory");
-        }
-    }
-    if (!st && !get_stop(c)) {
-        long ns = (long)s->starts;
-        int nt = s->threads;
-        (void)nt;
-        if (ns == 1) {
-            /* not inside a parallel region, so that the finite-difference
-             * evaluations of LBFGS/MMA can run in parallel */
-            run_opt(&runs[0], local_algorithm(s->method), xs[0], s->maxeval);
-        } else {
-            MRS_OMP(omp parallel for schedule(dynamic) num_threads(nt > 0 ? nt : omp_get_max_threads()))
-            for (long k = 0; k < ns; k++)
-                run_opt(&runs[k], local_algorithm(s->method), xs[k], s->maxeval);
-        }
-        for (size_t k = 0; k < s->starts; k++)
-            if (runs[k].fatal)
-                st = mrs_error_set(err, MRS_ENOMEM, "out of memory in local run %zu", k + 1);
-    }
-
-    /* The best point: start, global stage or a local run (lowest index on a tie). */
-    if (!st) {
-        fit_run *best = &r0;
-        size_t bi = 0;
-        for (size_t k = 0; k < s->starts; k++) {
-            if (runs[k].have_best && runs[k].f_best < best->f_best) {
-                best = &runs[k];
-                bi = k;
-            }
-        }
-        R->best_start = bi;
-        const char *reason = runs[bi].result ? nlopt_result_to_string(runs[bi].result) : NULL;
-        R->stop_reason = reason ? reason : "NOT_RUN";
-        R->start = c->start;
-        params_at(c, best->x_best, &R->fitted);
-        fill_vars(c, best->x_best, R);
-        R->error_after = best->f_best;
-        memcpy(R->error_after_path, best->best.Ep, sizeof R->error_after_path);
-        R->n_bins = best->best.nused;
-        memcpy(R->absH_fitted, best->best.curve, mn * sizeof *R->absH_fitted);
-        memcpy(R->used, best->best.used, mn);
-        R->evaluations = c->evals;
-        R->failed_evaluations = c->failed;
-        snprintf(R->failure_msg, sizeof R->failure_msg, "%s", c->failure_msg);
-        R->time_s = mrs_clock_seconds() - c->t0;
-        R->interrupted = get_stop(c) == 1;
-        if (get_stop(c) == 2)
-            R->stop_reason = "MAXTIME_REACHED";
-        R->phase_offset = c->phase_offset;
-        R->phase_source = c->phase_source;
-        R->sim_fs = c->sim.fs;
-    }
-    if (st == MRS_EINTERRUPTED || (!st && R->interrupted)) {
-        if (!st) {
-            st = mrs_error_set(err, MRS_EINTERRUPTED,
-                               "fit interrupted after %zu evaluations (best error %.6g, start %.6g)",
-                               R->evaluations, R->error_after, R->error_before);
-        } else {
-            mrs_fit_result_free(R);
-            R = NULL;
-            st = mrs_error_set(err, MRS_EINTERRUPTED, "fit interrupted before the start point was "
-                                                      "evaluated");
-        }
-    }
-    if (runs)
-        for (size_t k = 0; k < s->starts; k++) {
-            eval_free(&runs[k].work);
-            eval_free(&runs[k].best);
-        }
-    mrs_free(runs);
-    mrs_free(xs);
-    eval_free(&r0.work);
-    eval_free(&r0.best);
-    ctx_free(c);
-    mrs_free(c);
-    if (st && st != MRS_EINTERRUPTED) {
-        mrs_fit_result_free(R);
+    if (st)
         return st;
+    record(&f->r0, x0, &f->r0.work, MRS_OK, NULL);
+    c->start_E = f->r0.work.E;
+    c->start_known = 1;
+    c->penalty = 10.0 * (1.0 + c->start_E);
+    c->prog.reference = c->start_E;
+    R->error_before = f->r0.work.E;
+    memcpy(R->error_before_path, f->r0.work.Ep, sizeof R->error_before_path);
+    memcpy(R->absH_start, f->r0.work.curve, f->mn * sizeof *R->absH_start);
+    return MRS_OK;
+}
+
+/* The global stage (sequential, seeded); *xg gets its best point (the
+ * start point when there is none). */
+static mrs_status global_stage(fit_job *f, double *xg, mrs_error *err)
+{
+    fit_ctx *c = f->c;
+    const mrs_fit_settings *s = c->s;
+    memset(xg, 0, MRS_FIT_MAX_PARAMS * sizeof *xg);
+    if (s->global == MRS_FIT_GLOBAL_NONE || get_stop(c))
+        return MRS_OK;
+    f->r0.stage = 1;
+    nlopt_srand(s->seed);
+    memcpy(xg, f->r0.x_best, c->n * sizeof *xg);
+    run_opt(&f->r0, global_algorithm(s->global), xg, s->global_maxeval);
+    memcpy(xg, f->r0.x_best, c->n * sizeof *xg); /* the best point seen */
+    return f->r0.fatal ? mrs_error_set(err, MRS_ENOMEM, "out of memory in the global stage")
+                       : MRS_OK;
+}
+
+/* The local runs: from @p xg, then from points drawn uniformly in the
+ * log-bounds from the seed; in parallel over the starts. */
+static mrs_status local_stage(fit_job *f, const double *xg, mrs_error *err)
+{
+    fit_ctx *c = f->c;
+    const mrs_fit_settings *s = c->s;
+    f->runs = mrs_calloc(s->starts, sizeof *f->runs);
+    if (!f->runs)
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory");
+    f->nruns = s->starts;
+    f->xs = mrs_calloc(s->starts, sizeof *f->xs);
+    gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+    mrs_status st = MRS_OK;
+    if (!f->xs || !rng) {
+        st = mrs_error_set(err, MRS_ENOMEM, "out of memory");
+    } else {
+        gsl_rng_set(rng, s->seed);
+        memcpy(f->xs[0], xg, c->n * sizeof xg[0]);
+        for (size_t k = 1; k < s->starts; k++)
+            for (size_t i = 0; i < c->n; i++)
+                f->xs[k][i] =
+                    c->vars[i].lb + gsl_rng_uniform(rng) * (c->vars[i].ub - c->vars[i].lb);
     }
-    *out = R;
+    gsl_rng_free(rng);
+    for (size_t k = 0; !st && k < s->starts; k++) {
+        f->runs[k].c = c;
+        f->runs[k].stage = 2;
+        if (eval_alloc(&f->runs[k].work, f->mn) || eval_alloc(&f->runs[k].best, f->mn))
+            st = mrs_error_set(err, MRS_ENOMEM, "out of memory");
+    }
+    if (st || get_stop(c))
+        return st;
+    long ns = (long)s->starts;
+    int nt = s->threads;
+    (void)nt;
+    if (ns == 1) {
+        /* not inside a parallel region, so that the finite-difference
+         * evaluations of LBFGS/MMA can run in parallel */
+        run_opt(&f->runs[0], local_algorithm(s->method), f->xs[0], s->maxeval);
+    } else {
+        MRS_OMP(omp parallel for schedule(dynamic) num_threads(nt > 0 ? nt : omp_get_max_threads()))
+        for (long k = 0; k < ns; k++)
+            run_opt(&f->runs[k], local_algorithm(s->method), f->xs[k], s->maxeval);
+    }
+    for (size_t k = 0; k < s->starts; k++)
+        if (f->runs[k].fatal)
+            st = mrs_error_set(err, MRS_ENOMEM, "out of memory in local run %zu", k + 1);
+    return st;
+}
+
+/* The best point: start, global stage or a local run (lowest index on a
+ * tie), into the result. */
+static void collect_best(fit_job *f)
+{
+    fit_ctx *c = f->c;
+    mrs_fit_result *R = f->R;
+    fit_run *best = &f->r0;
+    size_t bi = 0;
+    for (size_t k = 0; k < f->nruns; k++) {
+        if (f->runs[k].have_best && f->runs[k].f_best < best->f_best) {
+            best = &f->runs[k];
+            bi = k;
+        }
+    }
+    R->best_start = bi;
+    const char *reason = f->runs[bi].result ? nlopt_result_to_string(f->runs[bi].result) : NULL;
+    R->stop_reason = reason ? reason : "NOT_RUN";
+    R->start = c->start;
+    params_at(c, best->x_best, &R->fitted);
+    fill_vars(c, best->x_best, R);
+    R->error_after = best->f_best;
+    memcpy(R->error_after_path, best->best.Ep, sizeof R->error_after_path);
+    R->n_bins = best->best.nused;
+    memcpy(R->absH_fitted, best->best.curve, f->mn * sizeof *R->absH_fitted);
+    memcpy(R->used, best->best.used, f->mn);
+    R->evaluations = c->evals;
+    R->failed_evaluations = c->failed;
+    snprintf(R->failure_msg, sizeof R->failure_msg, "%s", c->failure_msg);
+    R->time_s = mrs_clock_seconds() - c->t0;
+    R->interrupted = get_stop(c) == 1;
+    if (get_stop(c) == 2)
+        R->stop_reason = "MAXTIME_REACHED";
+    R->phase_offset = c->phase_offset;
+    R->phase_source = c->phase_source;
+    R->sim_fs = c->sim.fs;
+}
+
+mrs_status mrs_fit_run(const mrs_recording *rec, const mrs_params *start,
+                       const mrs_fit_target *target, const mrs_fit_settings *s,
+                       mrs_fit_result **out, mrs_error *err)
+{
+    mrs_error err_local; /* prefixed callee errors return the code read from err */
+    err = mrs_error_or(err, &err_local);
+    if (!out)
+        return mrs_error_set(err, MRS_EINVAL, "fit: NULL result");
+    *out = NULL;
+    mrs_library_init();
+    fit_job f;
+    memset(&f, 0, sizeof f);
+    fit_ctx *c = f.c = mrs_calloc(1, sizeof *c);
+    if (!c)
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory");
+    mrs_status st = prepare(c, rec, start, target, s, err);
+    c->t0 = mrs_clock_seconds();
+    c->prog.value = NAN;
+    c->prog.reference = NAN;
+    if (!st) /* s may be NULL when prepare() refused it */
+        c->prog.total = 1 + s->starts * s->maxeval +
+                        (s->global != MRS_FIT_GLOBAL_NONE ? s->global_maxeval : 0);
+    if (!st && !target)
+        st = own_target(c, err);
+    if (!st)
+        st = start_point(&f, target != NULL, err);
+    double xg[MRS_FIT_MAX_PARAMS];
+    if (!st)
+        st = global_stage(&f, xg, err);
+    if (!st)
+        st = local_stage(&f, xg, err);
+    if (!st)
+        collect_best(&f);
+    if (!st && f.R->interrupted)
+        st = mrs_error_set(err, MRS_EINTERRUPTED,
+                           "fit interrupted after %zu evaluations (best error %.6g, start %.6g)",
+                           f.R->evaluations, f.R->error_after, f.R->error_before);
+    else if (st == MRS_EINTERRUPTED)
+        st = mrs_error_set(err, MRS_EINTERRUPTED,
+                           "fit interrupted before the start point was evaluated");
+    /* A result goes out on success and when interrupted with a best point. */
+    if (!st || (st == MRS_EINTERRUPTED && f.R && f.R->interrupted)) {
+        *out = f.R;
+        f.R = NULL;
+    }
+    fit_job_free(&f);
     return st;
 }

@@ -264,18 +264,35 @@ static mrs_status check_v5_complete(FILE *f, const char *path, size_t *count, mr
     return MRS_OK;
 }
 
-mrs_status mrs_mat_read(const char *path, const mrs_io_options *opt, mrs_recording **out,
-                        mrs_error *err)
-{
-    mrs_error err_local;
-    err = mrs_error_or(err, &err_local);
-    if (out)
-        *out = NULL;
-    if (!path || !out)
-        return mrs_error_set(err, MRS_EINVAL, "mrs_mat_read: NULL argument");
-    mrs_library_init();
+/* The reader's state between its steps. */
+typedef struct mat_rd {
+    const char *path;
     mrs_io_options o;
-    mrs_io_options_resolve(opt, &o);
+    rd r;                 /* channels read so far */
+    char **meta, **units; /* `metadata` and `units` pairs */
+    size_t nmeta, nunits;
+    double fs_file;       /* the file's sample-rate variable, 0 if none */
+    const char *fs_name;  /* "variable 'fs'", for the sample-rate choice */
+    const char *fs_var;   /* "fs" or "Fs" */
+    size_t nvars;
+    mrs_error *err;
+} mat_rd;
+
+static void mat_rd_free(mat_rd *m)
+{
+    for (size_t k = 0; k < m->r.np; k++) {
+        mrs_free(m->r.p[k].name);
+        mrs_free(m->r.p[k].data);
+    }
+    mrs_free(m->r.p);
+    free_pairs(m->meta, m->nmeta);
+    free_pairs(m->units, m->nunits);
+}
+
+/* Before matio: the path is a readable file, not a folder, and a v5 file
+ * is not cut short (matio would read it as a shorter recording). */
+static mrs_status probe(const char *path, mrs_error *err)
+{
     FILE *probe = fopen(path, "rb");
     if (!probe)
         return mrs_error_set(err, errno == ENOENT ? MRS_ENOTFOUND : MRS_EIO,
@@ -287,204 +304,254 @@ mrs_status mrs_mat_read(const char *path, const mrs_io_options *opt, mrs_recordi
     }
     mrs_status trunc = check_v5_complete(probe, path, NULL, err);
     fclose(probe);
-    if (trunc)
-        return trunc;
-    mat_t *mat = Mat_Open(path, MAT_ACC_RDONLY);
-    if (!mat)
-        return mrs_error_set(err, MRS_EFORMAT,
-                             "%s: not a readable MAT file (bad or truncated header)", path);
-    rd r = {NULL, 0, 0};
-    char **meta = NULL, **units = NULL;
-    size_t nmeta = 0, nunits = 0;
-    double fs_file = 0.0;
-    const char *fs_name = NULL; /* "variable 'fs'", for the sample-rate choice */
-    const char *fs_var = NULL;  /* "fs" or "Fs" */
+    return trunc;
+}
+
+/* matio allocates what the header claims before reading: refuse a claim
+ * over the reader's limits first (a 2 kB file claimed 2^49 elements;
+ * issue 6). */
+static mrs_status check_claim(const mat_rd *m, matvar_t *info, const char *name)
+{
+    size_t claim = 1, limit = m->o.max_samples;
+    if (m->o.split_matrix)
+        limit = m->o.max_channels > SIZE_MAX / limit ? SIZE_MAX : limit * m->o.max_channels;
+    for (int k = 0; k < info->rank && info->dims; k++)
+        claim = info->dims[k] && claim > SIZE_MAX / info->dims[k] ? SIZE_MAX
+                                                                  : claim * info->dims[k];
+    if (claim > limit)
+        return mrs_error_set(m->err, MRS_ERANGE,
+                             "%s: variable '%s' claims %zu elements, over the reader's limit %zu "
+                             "(corrupt header?)",
+                             m->path, name, claim, limit);
+    return MRS_OK;
+}
+
+/* A scalar `fs` or `Fs`: the sample rate ('fs' first whatever the file's
+ * order: v7.3 sorts them). */
+static mrs_status rate_variable(mat_rd *m, const matvar_t *v, const char *name, size_t total)
+{
+    if (total != 1 || !(elem(v, 0) > 0.0) || !isfinite(elem(v, 0)))
+        return mrs_error_set(m->err, MRS_EFORMAT,
+                             "%s: variable '%s' must be a positive scalar sample rate [Hz]",
+                             m->path, name);
+    if (m->fs_var)
+        return mrs_error_set(m->err, MRS_EFORMAT, "%s: two sample-rate variables '%s' and '%s'",
+                             m->path, strcmp(m->fs_var, name) == 0 ? name : "fs",
+                             strcmp(m->fs_var, name) == 0 ? name : "Fs");
+    m->fs_file = elem(v, 0);
+    m->fs_var = strcmp(name, "fs") == 0 ? "fs" : "Fs";
+    m->fs_name = strcmp(name, "fs") == 0 ? "variable 'fs'" : "variable 'Fs'";
+    return MRS_OK;
+}
+
+/* A vector: one channel. */
+static mrs_status vector_variable(mat_rd *m, const matvar_t *v, const char *name, size_t total)
+{
+    if (total > m->o.max_samples)
+        return mrs_error_set(m->err, MRS_ERANGE,
+                             "%s: variable '%s' has %zu samples, over the limit %zu", m->path,
+                             name, total, m->o.max_samples);
+    double *d = mrs_malloc(total * sizeof *d);
+    if (!d)
+        return mrs_error_set(m->err, MRS_ENOMEM, "%s: out of memory for '%s'", m->path, name);
+    for (size_t i = 0; i < total; i++)
+        d[i] = elem(v, i);
+    return push(&m->r, m->path, name, d, total, m->err);
+}
+
+/* A matrix split into channels NAME_1..NAME_k: the longer dimension is
+ * time; one channel per row or column. */
+static mrs_status matrix_variable(mat_rd *m, const matvar_t *v, const char *name, size_t rows,
+                                  size_t cols)
+{
+    int by_col = rows >= cols;
+    size_t nchan = by_col ? cols : rows, len = by_col ? rows : cols;
+    if (len > m->o.max_samples || nchan > m->o.max_channels)
+        return mrs_error_set(m->err, MRS_ERANGE,
+                             "%s: variable '%s' (%zux%zu) exceeds the reader's limits", m->path,
+                             name, rows, cols);
     mrs_status st = MRS_OK;
-    size_t nvars = 0;
+    for (size_t j = 0; j < nchan && !st; j++) {
+        double *d = mrs_malloc(len * sizeof *d);
+        char cn[96];
+        snprintf(cn, sizeof cn, "%s_%zu", name, j + 1);
+        if (!d)
+            return mrs_error_set(m->err, MRS_ENOMEM, "%s: out of memory for '%s'", m->path, name);
+        for (size_t i = 0; i < len; i++)
+            d[i] = elem(v, by_col ? j * rows + i : j + i * rows);
+        st = push(&m->r, m->path, cn, d, len, m->err);
+    }
+    return st;
+}
+
+/* A numeric variable: the sample rate, a channel, or a matrix of them;
+ * everything else refused with its name. */
+static mrs_status numeric_variable(mat_rd *m, const matvar_t *v, const char *name)
+{
+    size_t rows = v->rank >= 1 ? v->dims[0] : 0, cols = v->rank >= 2 ? v->dims[1] : 1;
+    size_t total = 1;
+    for (int k = 0; k < v->rank; k++)
+        total *= v->dims[k];
+    if (!is_numeric(v->class_type))
+        return mrs_error_set(m->err, MRS_EFORMAT,
+                             "%s: variable '%s' is a %s array; only real numeric vectors (and "
+                             "a scalar fs) are recording channels",
+                             m->path, name, class_name(v->class_type));
+    if (v->isComplex)
+        return mrs_error_set(m->err, MRS_EFORMAT, "%s: variable '%s' is complex", m->path, name);
+    if (total == 0 || !v->data)
+        return mrs_error_set(m->err, MRS_EFORMAT, "%s: variable '%s' is empty", m->path, name);
+    if (v->nbytes / Mat_SizeOfClass(v->class_type) < total)
+        return mrs_error_set(m->err, MRS_EFORMAT,
+                             "%s: variable '%s' holds fewer numbers than its dimensions claim "
+                             "(corrupt file)",
+                             m->path, name);
+    if (v->rank > 2)
+        return mrs_error_set(m->err, MRS_EFORMAT,
+                             "%s: variable '%s' has %d dimensions; channels are vectors", m->path,
+                             name, v->rank);
+    if (strcmp(name, "fs") == 0 || strcmp(name, "Fs") == 0)
+        return rate_variable(m, v, name, total);
+    if (rows == 1 || cols == 1)
+        return vector_variable(m, v, name, total);
+    if (!m->o.split_matrix)
+        return mrs_error_set(m->err, MRS_EFORMAT,
+                             "%s: variable '%s' is a %zux%zu matrix, not a vector (the option "
+                             "to split a matrix into channels %s_1.. is off)",
+                             m->path, name, rows, cols, name);
+    return matrix_variable(m, v, name, rows, cols);
+}
+
+/* Every variable of the file, in the file's order. */
+static mrs_status read_variables(mat_rd *m, mat_t *mat)
+{
+    mrs_status st = MRS_OK;
     matvar_t *info;
     while (!st && (info = Mat_VarReadNextInfo(mat)) != NULL) {
-        nvars++;
+        m->nvars++;
         char name[64];
         snprintf(name, sizeof name, "%s", info->name ? info->name : "?");
-        /* matio allocates what the header claims before reading: refuse a
-         * claim over the reader's limits first (a 2 kB file claimed 2^49
-         * elements; issue 6). */
-        size_t claim = 1, limit = o.max_samples;
-        if (o.split_matrix)
-            limit = o.max_channels > SIZE_MAX / limit ? SIZE_MAX : limit * o.max_channels;
-        for (int k = 0; k < info->rank && info->dims; k++)
-            claim = info->dims[k] && claim > SIZE_MAX / info->dims[k] ? SIZE_MAX
-                                                                      : claim * info->dims[k];
+        st = check_claim(m, info, name);
         Mat_VarFree(info);
-        if (claim > limit) {
-            st = mrs_error_set(err, MRS_ERANGE,
-                               "%s: variable '%s' claims %zu elements, over the reader's limit %zu "
-                               "(corrupt header?)",
-                               path, name, claim, limit);
+        if (st)
             break;
-        }
         matvar_t *v = Mat_VarRead(mat, name);
-        if (!v) {
-            st = mrs_error_set(err, MRS_EFORMAT,
-                               "%s: variable '%s' cannot be read (truncated or corrupt file)",
-                               path, name);
-            break;
-        }
+        if (!v)
+            return mrs_error_set(m->err, MRS_EFORMAT,
+                                 "%s: variable '%s' cannot be read (truncated or corrupt file)",
+                                 m->path, name);
         if (strcmp(name, "metadata") == 0 || strcmp(name, "units") == 0) {
             int is_meta = name[0] == 'm';
-            if ((is_meta && meta) || (!is_meta && units))
-                st = mrs_error_set(err, MRS_EFORMAT, "%s: variable '%s' twice", path, name);
+            if ((is_meta && m->meta) || (!is_meta && m->units))
+                st = mrs_error_set(m->err, MRS_EFORMAT, "%s: variable '%s' twice", m->path, name);
             else
-                st = read_pairs(path, v, is_meta ? &meta : &units, is_meta ? &nmeta : &nunits,
-                                err);
-            Mat_VarFree(v);
-            continue;
-        }
-        size_t rows = v->rank >= 1 ? v->dims[0] : 0, cols = v->rank >= 2 ? v->dims[1] : 1;
-        size_t total = 1;
-        for (int k = 0; k < v->rank; k++)
-            total *= v->dims[k];
-        if (!is_numeric(v->class_type)) {
-            st = mrs_error_set(err, MRS_EFORMAT,
-                               "%s: variable '%s' is a %s array; only real numeric vectors (and "
-                               "a scalar fs) are recording channels",
-                               path, name, class_name(v->class_type));
-        } else if (v->isComplex) {
-            st = mrs_error_set(err, MRS_EFORMAT, "%s: variable '%s' is complex", path, name);
-        } else if (total == 0 || !v->data) {
-            st = mrs_error_set(err, MRS_EFORMAT, "%s: variable '%s' is empty", path, name);
-        } else if (v->nbytes / Mat_SizeOfClass(v->class_type) < total) {
-            st = mrs_error_set(err, MRS_EFORMAT,
-                               "%s: variable '%s' holds fewer numbers than its dimensions claim "
-                               "(corrupt file)",
-                               path, name);
-        } else if (v->rank > 2) {
-            st = mrs_error_set(err, MRS_EFORMAT,
-                               "%s: variable '%s' has %d dimensions; channels are vectors", path,
-                               name, v->rank);
-        } else if (strcmp(name, "fs") == 0 || strcmp(name, "Fs") == 0) {
-            if (total != 1 || !(elem(v, 0) > 0.0) || !isfinite(elem(v, 0)))
-                st = mrs_error_set(err, MRS_EFORMAT,
-                                   "%s: variable '%s' must be a positive scalar sample rate [Hz]",
-                                   path, name);
-            else if (fs_var) /* 'fs' first whatever the file's order (v7.3 sorts them) */
-                st = mrs_error_set(err, MRS_EFORMAT,
-                                   "%s: two sample-rate variables '%s' and '%s'", path,
-                                   strcmp(fs_var, name) == 0 ? name : "fs",
-                                   strcmp(fs_var, name) == 0 ? name : "Fs");
-            else {
-                fs_file = elem(v, 0);
-                fs_var = strcmp(name, "fs") == 0 ? "fs" : "Fs";
-                fs_name = strcmp(name, "fs") == 0 ? "variable 'fs'" : "variable 'Fs'";
-            }
-        } else if (rows == 1 || cols == 1) {
-            if (total > o.max_samples) {
-                st = mrs_error_set(err, MRS_ERANGE,
-                                   "%s: variable '%s' has %zu samples, over the limit %zu", path,
-                                   name, total, o.max_samples);
-            } else {
-                double *d = mrs_malloc(total * sizeof *d);
-                if (!d)
-                    st = mrs_error_set(err, MRS_ENOMEM, "%s: out of memory for '%s'", path, name);
-                else {
-                    for (size_t i = 0; i < total; i++)
-                        d[i] = elem(v, i);
-                    st = push(&r, path, name, d, total, err);
-                }
-            }
-        } else if (!o.split_matrix) {
-            st = mrs_error_set(err, MRS_EFORMAT,
-                               "%s: variable '%s' is a %zux%zu matrix, not a vector (the option "
-                               "to split a matrix into channels %s_1.. is off)",
-                               path, name, rows, cols, name);
+                st = read_pairs(m->path, v, is_meta ? &m->meta : &m->units,
+                                is_meta ? &m->nmeta : &m->nunits, m->err);
         } else {
-            /* The longer dimension is time; one channel per row or column. */
-            int by_col = rows >= cols;
-            size_t nchan = by_col ? cols : rows, len = by_col ? rows : cols;
-            if (len > o.max_samples || nchan > o.max_channels)
-                st = mrs_error_set(err, MRS_ERANGE,
-                                   "%s: variable '%s' (%zux%zu) exceeds the reader's limits", path,
-                                   name, rows, cols);
-            for (size_t j = 0; j < nchan && !st; j++) {
-                double *d = mrs_malloc(len * sizeof *d);
-                char cn[96];
-                snprintf(cn, sizeof cn, "%s_%zu", name, j + 1);
-                if (!d) {
-                    st = mrs_error_set(err, MRS_ENOMEM, "%s: out of memory for '%s'", path,
-                                       name);
-                    break;
-                }
-                for (size_t i = 0; i < len; i++)
-                    d[i] = elem(v, by_col ? j * rows + i : j + i * rows);
-                st = push(&r, path, cn, d, len, err);
-            }
+            st = numeric_variable(m, v, name);
         }
         Mat_VarFree(v);
     }
-    Mat_Close(mat);
-    size_t n = r.np ? r.p[0].n : 0;
-    if (!st && r.np == 0)
-        st = mrs_error_set(err, MRS_EFORMAT,
-                           "%s: no channel: the file holds no numeric vector%s", path,
-                           nvars ? "" : " (empty or truncated file)");
-    for (size_t k = 1; k < r.np && !st; k++)
-        if (r.p[k].n != n)
-            st = mrs_error_set(err, MRS_EFORMAT,
-                               "%s: vectors of different lengths: '%s' has %zu samples, '%s' "
-                               "has %zu",
-                               path, r.p[0].name, n, r.p[k].name, r.p[k].n);
-    double fs = 0.0;
-    if (!st) {
-        double fs_t = 0.0;
-        for (size_t k = 0; k < r.np && !st; k++)
-            if (strcmp(r.p[k].name, "t") == 0) {
-                st = mrs_io_check_time(r.p[k].data, n, path, where_sample, NULL, &fs_t, err);
-            }
-        const char *names[2] = {fs_name ? fs_name : "", "the --fs option"};
-        double given[2] = {fs_file, o.fs};
-        if (!st)
-            st = mrs_io_choose_fs(path, given, names, 2, fs_t, n, &fs, err);
-    }
-    mrs_recording *rec = NULL;
-    if (!st) {
-        rec = mrs_recording_create(fs, n, err);
-        if (!rec)
-            st = err->code;
-    }
+    return st;
+}
+
+/* Channels of one length; the sample rate from the file's variable, the
+ * caller's option and a `t` channel (SPEC §11). */
+static mrs_status sample_rate(const mat_rd *m, size_t *n, double *fs)
+{
+    const rd *r = &m->r;
+    *n = r->np ? r->p[0].n : 0;
+    if (r->np == 0)
+        return mrs_error_set(m->err, MRS_EFORMAT,
+                             "%s: no channel: the file holds no numeric vector%s", m->path,
+                             m->nvars ? "" : " (empty or truncated file)");
+    for (size_t k = 1; k < r->np; k++)
+        if (r->p[k].n != *n)
+            return mrs_error_set(m->err, MRS_EFORMAT,
+                                 "%s: vectors of different lengths: '%s' has %zu samples, '%s' "
+                                 "has %zu",
+                                 m->path, r->p[0].name, *n, r->p[k].name, r->p[k].n);
+    double fs_t = 0.0;
+    mrs_status st = MRS_OK;
+    for (size_t k = 0; k < r->np && !st; k++)
+        if (strcmp(r->p[k].name, "t") == 0)
+            st = mrs_io_check_time(r->p[k].data, *n, m->path, where_sample, NULL, &fs_t, m->err);
+    const char *names[2] = {m->fs_name ? m->fs_name : "", "the --fs option"};
+    double given[2] = {m->fs_file, m->o.fs};
     if (!st)
-        st = mrs_recording_set_source(rec, path, err);
+        st = mrs_io_choose_fs(m->path, given, names, 2, fs_t, *n, fs, m->err);
+    return st;
+}
+
+/* The recording: channels in the written order, their units, the metadata;
+ * NaN/Inf refused naming channel and sample. */
+static mrs_status build_recording(mat_rd *m, double fs, size_t n, mrs_recording **out)
+{
+    mrs_recording *rec = *out = mrs_recording_create(fs, n, m->err);
+    if (!rec)
+        return m->err->code;
+    mrs_status st = mrs_recording_set_source(rec, m->path, m->err);
     /* v7.3 (HDF5) lists variables by name: restore the written channel order
      * from `units`, which names every channel in order. */
-    for (size_t u = 0, at = 0; u < nunits; u++) {
-        for (size_t k = at; k < r.np; k++) {
-            if (strcmp(r.p[k].name, units[u]) == 0) {
-                pending tmp = r.p[k];
-                memmove(&r.p[at + 1], &r.p[at], (k - at) * sizeof tmp);
-                r.p[at++] = tmp;
+    rd *r = &m->r;
+    for (size_t u = 0, at = 0; u < m->nunits; u++) {
+        for (size_t k = at; k < r->np; k++) {
+            if (strcmp(r->p[k].name, m->units[u]) == 0) {
+                pending tmp = r->p[k];
+                memmove(&r->p[at + 1], &r->p[at], (k - at) * sizeof tmp);
+                r->p[at++] = tmp;
                 break;
             }
         }
     }
-    for (size_t k = 0; k < r.np && !st; k++) {
+    for (size_t k = 0; k < r->np && !st; k++) {
         const char *unit = "";
-        for (size_t u = 0; u < nunits; u++)
-            if (strcmp(units[u], r.p[k].name) == 0)
-                unit = units[nunits + u];
-        double *d = r.p[k].data;
-        r.p[k].data = NULL;
-        st = mrs_recording_adopt_channel(rec, r.p[k].name, unit, d, err);
+        for (size_t u = 0; u < m->nunits; u++)
+            if (strcmp(m->units[u], r->p[k].name) == 0)
+                unit = m->units[m->nunits + u];
+        double *d = r->p[k].data;
+        r->p[k].data = NULL;
+        st = mrs_recording_adopt_channel(rec, r->p[k].name, unit, d, m->err);
     }
-    for (size_t k = 0; k < nmeta && !st; k++)
-        st = mrs_recording_set_meta(rec, meta[k], meta[nmeta + k], err);
+    for (size_t k = 0; k < m->nmeta && !st; k++)
+        st = mrs_recording_set_meta(rec, m->meta[k], m->meta[m->nmeta + k], m->err);
     if (!st)
-        st = mrs_recording_check_finite(rec, err); /* NaN/Inf: names channel and sample */
-    for (size_t k = 0; k < r.np; k++) {
-        mrs_free(r.p[k].name);
-        mrs_free(r.p[k].data);
-    }
-    mrs_free(r.p);
-    free_pairs(meta, nmeta);
-    free_pairs(units, nunits);
+        st = mrs_recording_check_finite(rec, m->err); /* NaN/Inf: names channel and sample */
+    return st;
+}
+
+mrs_status mrs_mat_read(const char *path, const mrs_io_options *opt, mrs_recording **out,
+                        mrs_error *err)
+{
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
+    if (out)
+        *out = NULL;
+    if (!path || !out)
+        return mrs_error_set(err, MRS_EINVAL, "mrs_mat_read: NULL argument");
+    mrs_library_init();
+    mat_rd m;
+    memset(&m, 0, sizeof m);
+    m.path = path;
+    m.err = err;
+    mrs_io_options_resolve(opt, &m.o);
+    mrs_status st = probe(path, err);
+    if (st)
+        return st;
+    mat_t *mat = Mat_Open(path, MAT_ACC_RDONLY);
+    if (!mat)
+        return mrs_error_set(err, MRS_EFORMAT,
+                             "%s: not a readable MAT file (bad or truncated header)", path);
+    st = read_variables(&m, mat);
+    Mat_Close(mat);
+    size_t n = 0;
+    double fs = 0.0;
+    mrs_recording *rec = NULL;
+    if (!st)
+        st = sample_rate(&m, &n, &fs);
+    if (!st)
+        st = build_recording(&m, fs, n, &rec);
+    mat_rd_free(&m);
     if (st) {
         mrs_recording_destroy(rec);
         return st;

@@ -207,125 +207,150 @@ static void case_params(mrs_json_builder *b, cJSON *parent, const char *name,
     mrs_json_num(b, o, "I_sr_kg_m2", pa->I_sr);
 }
 
-static mrs_status write_summary(const mrs_load_study_result *r, const char *path,
-                                const mrs_output_options *oo, mrs_error *err)
+/* What was studied: the source, the cases, the band, the definitions. */
+static void summary_setup(mrs_json_builder *b, cJSON *root, const mrs_load_study_result *r,
+                          const mrs_output_options *oo)
 {
     const mrs_load_study_options *o = &r->options;
-    mrs_json_builder b;
-    if (mrs_json_builder_init(&b) != MRS_OK)
-        return mrs_error_set(err, MRS_ENOMEM, "%s: out of memory", path);
-    cJSON *root = b.root;
-    mrs_json_str(&b, root, "mrsusp_version", mrs_version());
+    mrs_json_str(b, root, "mrsusp_version", mrs_version());
     if (oo->command)
-        mrs_json_str(&b, root, "command", oo->command);
-    mrs_json_str(&b, root, "source", r->has_experiment ? "experiment" : "linear_model");
-    mrs_json_str(&b, root, "source_description",
+        mrs_json_str(b, root, "command", oo->command);
+    mrs_json_str(b, root, "source", r->has_experiment ? "experiment" : "linear_model");
+    mrs_json_str(b, root, "source_description",
              r->has_experiment
                  ? "top-level figures: the simulated identification experiment through the "
                    "identification pipeline (as the paper), for the first loaded mass; the "
                    "noise-free linearised model under linear_model; every mass under per_mass"
                  : "top-level figures: the linearised model (no experiment was run), for the "
                    "first loaded mass; every mass under per_mass");
-    case_params(&b, root, "unloaded", &r->lin_unloaded);
-    case_params(&b, root, "loaded", &r->lin_loaded[0]);
-    mrs_json_nums(&b, root, "masses_kg", o->masses, r->n_masses);
-    mrs_json_bool(&b, root, "inertia_scaled", o->scale_inertia != 0);
+    case_params(b, root, "unloaded", &r->lin_unloaded);
+    case_params(b, root, "loaded", &r->lin_loaded[0]);
+    mrs_json_nums(b, root, "masses_kg", o->masses, r->n_masses);
+    mrs_json_bool(b, root, "inertia_scaled", o->scale_inertia != 0);
     double band[2] = {o->band_lo, o->band_hi};
-    mrs_json_nums(&b, root, "analysed_band_hz", band, 2);
-    cJSON *ex = mrs_json_arr(&b, root, "excluded_bands_hz");
+    mrs_json_nums(b, root, "analysed_band_hz", band, 2);
+    cJSON *ex = mrs_json_arr(b, root, "excluded_bands_hz");
     for (size_t j = 0; j < r->n_bands; j++) {
         if (r->bands[j].f_lo > o->band_hi || r->bands[j].f_hi < o->band_lo)
             continue;
         double e[2] = {r->bands[j].f_lo, r->bands[j].f_hi};
-        mrs_json_nums(&b, ex, NULL, e, 2);
+        mrs_json_nums(b, ex, NULL, e, 2);
     }
-    mrs_json_num(&b, root, "harmonic_f0_hz", r->f0);
+    mrs_json_num(b, root, "harmonic_f0_hz", r->f0);
     double rs[2] = {o->resonance_lo, o->band_hi};
-    mrs_json_nums(&b, root, "resonance_search_band_hz", rs, 2);
-    mrs_json_num(&b, root, "resonance_prominence_db", o->resonance_prominence_db);
-    mrs_json_str(&b, root, "magnitude_ratio_definition",
+    mrs_json_nums(b, root, "resonance_search_band_hz", rs, 2);
+    mrs_json_num(b, root, "resonance_prominence_db", o->resonance_prominence_db);
+    mrs_json_str(b, root, "magnitude_ratio_definition",
              "median over the analysed bins of |H_loaded|/|H_unloaded| (quartiles in "
              "magnitude_ratio_quartiles); compare with inverse_mass_ratio = "
              "m_unloaded/m_loaded");
-    mrs_json_str(&b, root, "phase_change_definition",
+    mrs_json_str(b, root, "phase_change_definition",
              "arg H_loaded - arg H_unloaded, wrapped to (-180, 180] deg; FxLMS condition: "
              "|phase change| < 90 deg at every analysed bin");
+}
 
+/* The linearised model's figures for the first loaded mass. */
+static void summary_linear(mrs_json_builder *b, cJSON *root, const mrs_load_study_result *r)
+{
+    const mrs_load_study_options *o = &r->options;
+    cJSON *lin = mrs_json_obj(b, root, "linear_model");
+    mrs_json_str(b, lin, "description",
+             "noise-free paths C (j2 pi f I - A)^-1 B + D of the model linearised at its static "
+             "equilibrium; front dampers removed (the inputs are their total forces), rear "
+             "dampers at the experiment's rear current");
+    mrs_json_str(b, lin, "rear_damper_hysteresis",
+             o->linear_hysteresis == MRS_LIN_HYST_PREYIELD ? "preyield" : "off");
+    double grid[3] = {o->lin_f_lo, o->lin_f_hi, o->lin_df};
+    mrs_json_nums(b, lin, "grid_hz", grid, 3);
+    add_metrics(b, lin, r, &r->lin_unloaded, &r->lin_loaded[0], &r->lin_cmp[0], 0);
+}
+
+/* The experiment: protocol, pipeline, resolution, coherence drops (also at
+ * the top, where SPEC §7 asks for them). */
+static void summary_experiment(mrs_json_builder *b, cJSON *root, const mrs_load_study_result *r)
+{
+    const mrs_load_study_options *o = &r->options;
+    const mrs_ident_result *id = r->exp_unloaded.ident;
+    const mrs_sim_config *sc = &o->sim;
+    cJSON *e = mrs_json_obj(b, root, "experiment");
+    mrs_json_str(b, e, "protocol", mrs_protocol_name(sc->protocol));
+    mrs_json_num(b, e, "seed", (double)sc->seed);
+    mrs_json_num(b, e, "current_mean_a", sc->current_mean);
+    mrs_json_num(b, e, "current_std_a", sc->current_std);
+    mrs_json_num(b, e, "current_bandwidth_hz", sc->current_bandwidth);
+    mrs_json_num(b, e, "fs_hz", sc->fs);
+    mrs_json_num(b, e, "t_hold_s", sc->t_hold);
+    mrs_json_num(b, e, "window_start_s", id->window_start);
+    mrs_json_num(b, e, "window_length_s", id->window_length);
+    mrs_json_num(b, e, "analysis_fs_hz", id->fs);
+    mrs_json_num(b, e, "nfft", (double)id->nfft);
+    mrs_json_num(b, e, "nsegments", (double)id->nsegments);
+    mrs_json_num(b, e, "df_hz", id->h1->nf > 1 ? id->h1->f[1] - id->h1->f[0] : NAN);
+    mrs_json_num(b, e, "coherence_min", o->coherence_min);
+    cJSON *drops = mrs_json_arr(b, e, "coherence_drops");
+    drops_into(b, drops, &r->exp_unloaded, "unloaded");
+    for (size_t i = 0; i < r->n_masses; i++) {
+        char tag[64];
+        mass_tag(tag, sizeof tag, o->masses[i]);
+        drops_into(b, drops, &r->exp_loaded[i], tag);
+    }
+    mrs_json_item(b, root, "coherence_drops", drops ? cJSON_Duplicate(drops, 1) : NULL);
+}
+
+/* Every loaded mass, both sources. */
+static void summary_per_mass(mrs_json_builder *b, cJSON *root, const mrs_load_study_result *r)
+{
+    const mrs_load_study_options *o = &r->options;
+    cJSON *pm = mrs_json_arr(b, root, "per_mass");
+    for (size_t i = 0; i < r->n_masses; i++) {
+        cJSON *m = mrs_json_obj(b, pm, NULL);
+        char tag[64];
+        mass_tag(tag, sizeof tag, o->masses[i]);
+        mrs_json_num(b, m, "mass_kg", o->masses[i]);
+        mrs_json_str(b, m, "tag", tag);
+        case_params(b, m, "loaded", &r->lin_loaded[i]);
+        if (r->has_experiment)
+            add_metrics(b, mrs_json_obj(b, m, "experiment"), r, &r->exp_unloaded,
+                        &r->exp_loaded[i], &r->exp_cmp[i], 1);
+        add_metrics(b, mrs_json_obj(b, m, "linear_model"), r, &r->lin_unloaded,
+                    &r->lin_loaded[i], &r->lin_cmp[i], 0);
+    }
+}
+
+/* The paper's figures for the same quantities (sec. 4.4, SPEC §9). */
+static void summary_paper(mrs_json_builder *b, cJSON *root)
+{
+    cJSON *pp = mrs_json_obj(b, root, "paper");
+    cJSON *pfr = mrs_json_obj(b, pp, "first_resonance_hz");
+    double p_u[2] = {1.8, 1.8}, p_l[2] = {1.4, 1.4}, p_d[2] = {63.0, 61.0},
+           p_f[2] = {1.2, 1.2}, p_r[2] = {40.0, 40.0};
+    mrs_json_nums(b, pfr, "unloaded", p_u, 2);
+    mrs_json_nums(b, pfr, "loaded", p_l, 2);
+    mrs_json_nums(b, pp, "max_abs_phase_change_deg", p_d, 2);
+    mrs_json_nums(b, pp, "max_abs_phase_change_at_hz", p_f, 2);
+    mrs_json_nums(b, pp, "phase_change_at_loaded_resonance_deg", p_r, 2);
+    mrs_json_bool(b, pp, "fxlms_condition_met", 1);
+    mrs_json_str(b, pp, "magnitude", "decreases roughly in proportion to the mass");
+}
+
+static mrs_status write_summary(const mrs_load_study_result *r, const char *path,
+                                const mrs_output_options *oo, mrs_error *err)
+{
+    mrs_json_builder b;
+    if (mrs_json_builder_init(&b) != MRS_OK)
+        return mrs_error_set(err, MRS_ENOMEM, "%s: out of memory", path);
+    cJSON *root = b.root;
+    summary_setup(&b, root, r, oo);
     const mrs_load_paths *u = r->has_experiment ? &r->exp_unloaded : &r->lin_unloaded;
     const mrs_load_paths *l0 = r->has_experiment ? &r->exp_loaded[0] : &r->lin_loaded[0];
     const mrs_load_compare *c0 = r->has_experiment ? &r->exp_cmp[0] : &r->lin_cmp[0];
     add_metrics(&b, root, r, u, l0, c0, r->has_experiment);
-
-    cJSON *lin = mrs_json_obj(&b, root, "linear_model");
-    mrs_json_str(&b, lin, "description",
-             "noise-free paths C (j2 pi f I - A)^-1 B + D of the model linearised at its static "
-             "equilibrium; front dampers removed (the inputs are their total forces), rear "
-             "dampers at the experiment's rear current");
-    mrs_json_str(&b, lin, "rear_damper_hysteresis",
-             o->linear_hysteresis == MRS_LIN_HYST_PREYIELD ? "preyield" : "off");
-    double grid[3] = {o->lin_f_lo, o->lin_f_hi, o->lin_df};
-    mrs_json_nums(&b, lin, "grid_hz", grid, 3);
-    add_metrics(&b, lin, r, &r->lin_unloaded, &r->lin_loaded[0], &r->lin_cmp[0], 0);
-
-    if (r->has_experiment) {
-        const mrs_ident_result *id = r->exp_unloaded.ident;
-        const mrs_sim_config *sc = &o->sim;
-        cJSON *e = mrs_json_obj(&b, root, "experiment");
-        mrs_json_str(&b, e, "protocol", mrs_protocol_name(sc->protocol));
-        mrs_json_num(&b, e, "seed", (double)sc->seed);
-        mrs_json_num(&b, e, "current_mean_a", sc->current_mean);
-        mrs_json_num(&b, e, "current_std_a", sc->current_std);
-        mrs_json_num(&b, e, "current_bandwidth_hz", sc->current_bandwidth);
-        mrs_json_num(&b, e, "fs_hz", sc->fs);
-        mrs_json_num(&b, e, "t_hold_s", sc->t_hold);
-        mrs_json_num(&b, e, "window_start_s", id->window_start);
-        mrs_json_num(&b, e, "window_length_s", id->window_length);
-        mrs_json_num(&b, e, "analysis_fs_hz", id->fs);
-        mrs_json_num(&b, e, "nfft", (double)id->nfft);
-        mrs_json_num(&b, e, "nsegments", (double)id->nsegments);
-        mrs_json_num(&b, e, "df_hz", id->h1->nf > 1 ? id->h1->f[1] - id->h1->f[0] : NAN);
-        mrs_json_num(&b, e, "coherence_min", o->coherence_min);
-        cJSON *drops = mrs_json_arr(&b, e, "coherence_drops");
-        drops_into(&b, drops, &r->exp_unloaded, "unloaded");
-        for (size_t i = 0; i < r->n_masses; i++) {
-            char tag[64];
-            mass_tag(tag, sizeof tag, o->masses[i]);
-            drops_into(&b, drops, &r->exp_loaded[i], tag);
-        }
-        /* Also at the top, where SPEC §7 asks for it. */
-        mrs_json_item(&b, root, "coherence_drops", drops ? cJSON_Duplicate(drops, 1) : NULL);
-    }
-
-    cJSON *pm = mrs_json_arr(&b, root, "per_mass");
-    for (size_t i = 0; i < r->n_masses; i++) {
-        cJSON *m = mrs_json_obj(&b, pm, NULL);
-        char tag[64];
-        mass_tag(tag, sizeof tag, o->masses[i]);
-        mrs_json_num(&b, m, "mass_kg", o->masses[i]);
-        mrs_json_str(&b, m, "tag", tag);
-        case_params(&b, m, "loaded", &r->lin_loaded[i]);
-        if (r->has_experiment)
-            add_metrics(&b, mrs_json_obj(&b, m, "experiment"), r, &r->exp_unloaded,
-                        &r->exp_loaded[i], &r->exp_cmp[i], 1);
-        add_metrics(&b, mrs_json_obj(&b, m, "linear_model"), r, &r->lin_unloaded,
-                    &r->lin_loaded[i], &r->lin_cmp[i], 0);
-    }
-
+    summary_linear(&b, root, r);
+    if (r->has_experiment)
+        summary_experiment(&b, root, r);
+    summary_per_mass(&b, root, r);
     add_notes(&b, mrs_json_arr(&b, root, "notes"), r);
-
-    /* The paper's figures for the same quantities (sec. 4.4, SPEC §9). */
-    cJSON *pp = mrs_json_obj(&b, root, "paper");
-    cJSON *pfr = mrs_json_obj(&b, pp, "first_resonance_hz");
-    double p_u[2] = {1.8, 1.8}, p_l[2] = {1.4, 1.4}, p_d[2] = {63.0, 61.0},
-           p_f[2] = {1.2, 1.2}, p_r[2] = {40.0, 40.0};
-    mrs_json_nums(&b, pfr, "unloaded", p_u, 2);
-    mrs_json_nums(&b, pfr, "loaded", p_l, 2);
-    mrs_json_nums(&b, pp, "max_abs_phase_change_deg", p_d, 2);
-    mrs_json_nums(&b, pp, "max_abs_phase_change_at_hz", p_f, 2);
-    mrs_json_nums(&b, pp, "phase_change_at_loaded_resonance_deg", p_r, 2);
-    mrs_json_bool(&b, pp, "fxlms_condition_met", 1);
-    mrs_json_str(&b, pp, "magnitude", "decreases roughly in proportion to the mass");
-
+    summary_paper(&b, root);
     mrs_status st = mrs_json_builder_write(&b, path, err);
     mrs_json_builder_free(&b);
     return st;

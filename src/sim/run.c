@@ -209,6 +209,181 @@ static void stats(const double *x, size_t n, double *mean, double *std)
     *std = sqrt((e0 + e1) / (double)n);
 }
 
+/* The recording with every wanted channel adopted uninitialised (every
+ * sample is written later); ch[c] points at channel c's storage, NULL when
+ * not recorded. The recording is the only large allocation (memory, not
+ * arithmetic, dominates a 10 kHz run). */
+static mrs_status make_recording(const mrs_sim_config *cfg, size_t N, mrs_recording **out,
+                                 double **ch, mrs_error *err)
+{
+    mrs_recording *rec = *out = mrs_recording_create(cfg->fs, N, err);
+    if (!rec)
+        return err->code;
+    for (int c = 0; c < CH_COUNT; c++) {
+        if (!channel_wanted(cfg, c))
+            continue;
+        double *d = mrs_malloc(N * sizeof *d);
+        if (!d)
+            return mrs_error_set(err, MRS_ENOMEM, "out of memory for channel %s (%zu samples)",
+                                 CHANNELS[c].name, N);
+        mrs_sim_advise_hugepages(d, N * sizeof *d);
+        mrs_status st = mrs_recording_adopt_channel(rec, CHANNELS[c].name, CHANNELS[c].unit, d,
+                                                    err);
+        if (st != MRS_OK)
+            return st;
+        ch[c] = d;
+    }
+    return MRS_OK;
+}
+
+/* The inputs straight into their channels (SPEC §4): exciter frequencies of
+ * the protocol, the front currents (random, or given and clamped), the rear
+ * currents; their statistics into the report. */
+static mrs_status make_inputs(const mrs_params *p, const mrs_sim_config *cfg, size_t N,
+                              double *const *ch, mrs_sim_report *rep, mrs_error *err)
+{
+    double *cur[4] = {ch[CH_I_FR], ch[CH_I_FL], ch[CH_I_RR], ch[CH_I_RL]};
+    double *fx[2] = {ch[CH_F_R], ch[CH_F_L]};
+    size_t hold0 = 0, hold1 = 0;
+    mrs_status st = mrs_sim_protocol_frequencies(cfg, fx[0], fx[1], &hold0, &hold1, err);
+    if (st != MRS_OK)
+        return st;
+    if (!cfg->ext_current[0] || !cfg->ext_current[1]) {
+        /* the random front currents (streams 0 = fr, 1 = fl), generated together */
+        double *o[2];
+        unsigned no = 0, first = cfg->ext_current[0] ? 1u : 0u;
+        size_t cl[2] = {0, 0};
+        for (unsigned k = first; k < 2; k++)
+            if (!cfg->ext_current[k])
+                o[no++] = cur[k];
+        st = mrs_sim_random_currents(o, no, N, cfg->fs, cfg->current_mean, cfg->current_std,
+                                     cfg->current_bandwidth, p->i_max, cfg->seed, first, cl, err);
+        if (st != MRS_OK)
+            return st;
+        for (unsigned j = 0; j < no; j++)
+            rep->current_clamped[first + j] = cl[j];
+    }
+    for (int k = 0; k < 4; k++) {
+        if (cfg->ext_current[k]) {
+            size_t cl = 0;
+            for (size_t n = 0; n < N; n++) {
+                double v = cfg->ext_current[k][n];
+                int c = 0;
+                cur[k][n] = mrs_current_clamp(v, p->i_max, &c);
+                cl += (size_t)c;
+            }
+            rep->current_clamped[k] = cl;
+        } else if (k >= 2) {
+            for (size_t n = 0; n < N; n++)
+                cur[k][n] = cfg->i_rear[k - 2];
+        }
+        stats(cur[k], N, &rep->current_mean[k], &rep->current_std[k]);
+    }
+    for (int b = 0; b < 2; b++) {
+        double s = 0.0;
+        for (size_t n = hold0; n < hold1; n++)
+            s += fx[b][n];
+        rep->f_exc_mean_hold[b] = hold1 > hold0 ? s / (double)(hold1 - hold0) : 0.0;
+    }
+    return MRS_OK;
+}
+
+/* Settling (SPEC §3.7): X = 0, exciters at rest, mean currents; then the
+ * settled state at the first sample's inputs. */
+static mrs_status settle(mrs_sim *sim, const mrs_params *p, const mrs_sim_config *cfg,
+                         double *const *ch, mrs_sim_report *rep, mrs_error *err)
+{
+    const double f_rest[2] = {0.0, 0.0};
+    double i_settle[4];
+    for (int k = 0; k < 4; k++) {
+        if (cfg->ext_current[k])
+            i_settle[k] = rep->current_mean[k];
+        else if (k < 2)
+            i_settle[k] = mrs_current_clamp(cfg->current_mean, p->i_max, NULL);
+        else
+            i_settle[k] = cfg->i_rear[k - 2];
+    }
+    mrs_status st = mrs_sim_reset(sim, NULL, i_settle, f_rest, err);
+    if (st == MRS_OK)
+        st = mrs_sim_settle(sim, cfg->settle_time, err);
+    if (st != MRS_OK)
+        return st;
+    memcpy(rep->X_settled, mrs_sim_state(sim), sizeof rep->X_settled);
+    mrs_vehicle_outputs o;
+    mrs_sim_outputs(sim, &o);
+    for (int k = 0; k < 4; k++) {
+        rep->z_sa_static[k] = o.z_sa[k];
+        rep->F_sa_static[k] = o.F_sa[k];
+    }
+    double r = 0.0;
+    for (int k = MRS_X_VEL; k < 2 * MRS_X_VEL; k++)
+        r = fmax(r, fabs(rep->X_settled[k]));
+    rep->settle_residual = r;
+    const double i0[4] = {ch[CH_I_FR][0], ch[CH_I_FL][0], ch[CH_I_RR][0], ch[CH_I_RL][0]};
+    const double f0[2] = {ch[CH_F_R][0], ch[CH_F_L][0]};
+    return mrs_sim_reset(sim, rep->X_settled, i0, f0, err);
+}
+
+/* The recorded experiment: sample n, then step to n + 1. */
+static mrs_status record(mrs_sim *sim, const mrs_sim_config *cfg, const mrs_progress *progress,
+                         size_t N, double *const *ch, mrs_sim_report *rep, mrs_error *err)
+{
+    const double *cur[4] = {ch[CH_I_FR], ch[CH_I_FL], ch[CH_I_RR], ch[CH_I_RL]};
+    const double *fx[2] = {ch[CH_F_R], ch[CH_F_L]};
+    const size_t chunk = N / 100 > 0 ? N / 100 : 1;
+    for (size_t n = 0; n < N; n++) {
+        if (n % chunk == 0 && mrs_progress_report(progress, (double)n / (double)N, "simulate"))
+            return mrs_error_set(err, MRS_EINTERRUPTED, "simulation interrupted at t = %.3f s",
+                                 (double)n / cfg->fs);
+        mrs_vehicle_outputs o;
+        double U[MRS_NU];
+        const int more = n + 1 < N;
+        const double i1[4] = {cur[0][more ? n + 1 : n], cur[1][more ? n + 1 : n],
+                              cur[2][more ? n + 1 : n], cur[3][more ? n + 1 : n]};
+        const double f1[2] = {fx[0][more ? n + 1 : n], fx[1][more ? n + 1 : n]};
+        /* outputs at sample n, then the step to n + 1 (one fused evaluation) */
+        mrs_status st = mrs_sim_output_step(sim, &o, U, more ? i1 : NULL, f1, err);
+        if (st != MRS_OK)
+            return st;
+        ch[CH_T][n] = (double)n / cfg->fs; /* i_*, f_exc_* hold the inputs already */
+        ch[CH_ZR_FR][n] = U[MRS_U_ZR_R];
+        ch[CH_ZR_FL][n] = U[MRS_U_ZR_L];
+        ch[CH_FSA_FR][n] = o.F_sa[MRS_FR];
+        ch[CH_FSA_FL][n] = o.F_sa[MRS_FL];
+        ch[CH_ZSA_FR][n] = o.z_sa[MRS_FR] - rep->z_sa_static[MRS_FR]; /* LVDT zeroed when settled */
+        ch[CH_ZSA_FL][n] = o.z_sa[MRS_FL] - rep->z_sa_static[MRS_FL];
+        ch[CH_A_SF][n] = o.a_sf_hat;
+        if (cfg->record_truth) {
+            for (int k = 0; k < 4; k++)
+                ch[CH_FMR_FR + k][n] = o.F_mr[k];
+            ch[CH_FSA_RR][n] = o.F_sa[MRS_RR];
+            ch[CH_FSA_RL][n] = o.F_sa[MRS_RL];
+        }
+        if (cfg->record_tires)
+            for (int k = 0; k < 4; k++)
+                ch[CH_FT_FR + k][n] = o.F_t[k];
+        for (int k = 0; k < 4; k++)
+            rep->lifted[k] += (o.lifted >> k) & 1u;
+    }
+    mrs_sim_counters(sim, &rep->steps, &rep->rhs_evals);
+    return MRS_OK;
+}
+
+/* Sensors (SPEC §4): noise, quantisation and range of each sensor channel. */
+static mrs_status sense(const mrs_sim_config *cfg, size_t N, double *const *ch,
+                        mrs_sim_report *rep, mrs_error *err)
+{
+    static const int sens_ch[MRS_SENS_COUNT] = {CH_I_FR,   CH_I_FL,   CH_I_RR,
+                                                CH_I_RL,   CH_FSA_FR, CH_FSA_FL,
+                                                CH_ZSA_FR, CH_ZSA_FL, CH_A_SF};
+    for (size_t k = 0; k < MRS_SENS_COUNT; k++) {
+        mrs_status st = apply_sensor(ch[sens_ch[k]], N, cfg, k, &rep->clipped[k], err);
+        if (st != MRS_OK)
+            return st;
+    }
+    return MRS_OK;
+}
+
 mrs_status mrs_sim_run(const mrs_params *p, const mrs_sim_config *cfg,
                        const mrs_progress *progress, mrs_recording **out,
                        mrs_sim_report *report, mrs_error *err)
@@ -235,179 +410,27 @@ mrs_status mrs_sim_run(const mrs_params *p, const mrs_sim_config *cfg,
     mrs_sim *sim = NULL;
     mrs_recording *rec = NULL;
     double *ch[CH_COUNT] = {0};
-
-    /* The inputs are generated straight into their channels (i_*, f_exc_*):
-     * the recording is the only large allocation (memory, not arithmetic,
-     * dominates a 10 kHz run). Every sample of every channel is written, so
-     * the channels are adopted uninitialised. */
-    rec = mrs_recording_create(cfg->fs, N, err);
-    if (!rec) {
-        st = err->code;
-        goto fail;
-    }
-    for (int c = 0; c < CH_COUNT; c++) {
-        if (!channel_wanted(cfg, c))
-            continue;
-        double *d = mrs_malloc(N * sizeof *d);
-        if (!d) {
-            st = mrs_error_set(err, MRS_ENOMEM, "out of memory for channel %s (%zu samples)",
-                               CHANNELS[c].name, N);
-            goto fail;
-        }
-        mrs_sim_advise_hugepages(d, N * sizeof *d);
-        st = mrs_recording_adopt_channel(rec, CHANNELS[c].name, CHANNELS[c].unit, d, err);
-        if (st != MRS_OK)
-            goto fail;
-        ch[c] = d;
-    }
-    double *cur[4] = {ch[CH_I_FR], ch[CH_I_FL], ch[CH_I_RR], ch[CH_I_RL]};
-    double *fx[2] = {ch[CH_F_R], ch[CH_F_L]};
-    size_t hold0 = 0, hold1 = 0;
-    st = mrs_sim_protocol_frequencies(cfg, fx[0], fx[1], &hold0, &hold1, err);
-    if (st != MRS_OK)
-        goto fail;
-    if (!cfg->ext_current[0] || !cfg->ext_current[1]) {
-        /* the random front currents (streams 0 = fr, 1 = fl), generated together */
-        double *o[2];
-        unsigned no = 0, first = cfg->ext_current[0] ? 1u : 0u;
-        size_t cl[2] = {0, 0};
-        for (unsigned k = first; k < 2; k++)
-            if (!cfg->ext_current[k])
-                o[no++] = cur[k];
-        st = mrs_sim_random_currents(o, no, N, cfg->fs, cfg->current_mean, cfg->current_std,
-                                     cfg->current_bandwidth, p->i_max, cfg->seed, first, cl, err);
-        if (st != MRS_OK)
-            goto fail;
-        for (unsigned j = 0; j < no; j++)
-            rep.current_clamped[first + j] = cl[j];
-    }
-    for (int k = 0; k < 4; k++) {
-        if (cfg->ext_current[k]) {
-            size_t cl = 0;
-            for (size_t n = 0; n < N; n++) {
-                double v = cfg->ext_current[k][n];
-                int c = 0;
-                cur[k][n] = mrs_current_clamp(v, p->i_max, &c);
-                cl += (size_t)c;
-            }
-            rep.current_clamped[k] = cl;
-        } else if (k >= 2) {
-            for (size_t n = 0; n < N; n++)
-                cur[k][n] = cfg->i_rear[k - 2];
-        }
-        stats(cur[k], N, &rep.current_mean[k], &rep.current_std[k]);
-    }
-    for (int b = 0; b < 2; b++) {
-        double s = 0.0;
-        for (size_t n = hold0; n < hold1; n++)
-            s += fx[b][n];
-        rep.f_exc_mean_hold[b] = hold1 > hold0 ? s / (double)(hold1 - hold0) : 0.0;
-    }
-
-    /* Settling (SPEC §3.7): X = 0, exciters at rest, mean currents. */
-    sim = mrs_sim_create(p, cfg, err);
-    if (!sim) {
-        st = err->code;
-        goto fail;
-    }
-    const double f_rest[2] = {0.0, 0.0};
-    double i_settle[4];
-    for (int k = 0; k < 4; k++) {
-        if (cfg->ext_current[k])
-            i_settle[k] = rep.current_mean[k];
-        else if (k < 2)
-            i_settle[k] = mrs_current_clamp(cfg->current_mean, p->i_max, NULL);
-        else
-            i_settle[k] = cfg->i_rear[k - 2];
-    }
-    st = mrs_sim_reset(sim, NULL, i_settle, f_rest, err);
+    st = make_recording(cfg, N, &rec, ch, err);
     if (st == MRS_OK)
-        st = mrs_sim_settle(sim, cfg->settle_time, err);
-    if (st != MRS_OK)
-        goto fail;
-    memcpy(rep.X_settled, mrs_sim_state(sim), sizeof rep.X_settled);
-    {
-        mrs_vehicle_outputs o;
-        mrs_sim_outputs(sim, &o);
-        for (int k = 0; k < 4; k++) {
-            rep.z_sa_static[k] = o.z_sa[k];
-            rep.F_sa_static[k] = o.F_sa[k];
-        }
-        double r = 0.0;
-        for (int k = MRS_X_VEL; k < 2 * MRS_X_VEL; k++)
-            r = fmax(r, fabs(rep.X_settled[k]));
-        rep.settle_residual = r;
-    }
-    {
-        const double i0[4] = {cur[0][0], cur[1][0], cur[2][0], cur[3][0]};
-        const double f0[2] = {fx[0][0], fx[1][0]};
-        st = mrs_sim_reset(sim, rep.X_settled, i0, f0, err);
-        if (st != MRS_OK)
-            goto fail;
-    }
-
-    /* The recorded experiment: sample n, then step to n + 1. */
-    const size_t chunk = N / 100 > 0 ? N / 100 : 1;
-    for (size_t n = 0; n < N; n++) {
-        if (n % chunk == 0 && mrs_progress_report(progress, (double)n / (double)N, "simulate")) {
-            st = mrs_error_set(err, MRS_EINTERRUPTED, "simulation interrupted at t = %.3f s",
-                               (double)n / cfg->fs);
-            goto fail;
-        }
-        mrs_vehicle_outputs o;
-        double U[MRS_NU];
-        const int more = n + 1 < N;
-        const double i1[4] = {cur[0][more ? n + 1 : n], cur[1][more ? n + 1 : n],
-                              cur[2][more ? n + 1 : n], cur[3][more ? n + 1 : n]};
-        const double f1[2] = {fx[0][more ? n + 1 : n], fx[1][more ? n + 1 : n]};
-        /* outputs at sample n, then the step to n + 1 (one fused evaluation) */
-        st = mrs_sim_output_step(sim, &o, U, more ? i1 : NULL, f1, err);
-        if (st != MRS_OK)
-            goto fail;
-        ch[CH_T][n] = (double)n / cfg->fs; /* i_*, f_exc_* hold the inputs already */
-        ch[CH_ZR_FR][n] = U[MRS_U_ZR_R];
-        ch[CH_ZR_FL][n] = U[MRS_U_ZR_L];
-        ch[CH_FSA_FR][n] = o.F_sa[MRS_FR];
-        ch[CH_FSA_FL][n] = o.F_sa[MRS_FL];
-        ch[CH_ZSA_FR][n] = o.z_sa[MRS_FR] - rep.z_sa_static[MRS_FR]; /* LVDT zeroed when settled */
-        ch[CH_ZSA_FL][n] = o.z_sa[MRS_FL] - rep.z_sa_static[MRS_FL];
-        ch[CH_A_SF][n] = o.a_sf_hat;
-        if (cfg->record_truth) {
-            for (int k = 0; k < 4; k++)
-                ch[CH_FMR_FR + k][n] = o.F_mr[k];
-            ch[CH_FSA_RR][n] = o.F_sa[MRS_RR];
-            ch[CH_FSA_RL][n] = o.F_sa[MRS_RL];
-        }
-        if (cfg->record_tires)
-            for (int k = 0; k < 4; k++)
-                ch[CH_FT_FR + k][n] = o.F_t[k];
-        for (int k = 0; k < 4; k++)
-            rep.lifted[k] += (o.lifted >> k) & 1u;
-    }
-    mrs_sim_counters(sim, &rep.steps, &rep.rhs_evals);
-
-    /* Sensors (SPEC §4). */
-    static const int sens_ch[MRS_SENS_COUNT] = {CH_I_FR,   CH_I_FL,   CH_I_RR,
-                                                CH_I_RL,   CH_FSA_FR, CH_FSA_FL,
-                                                CH_ZSA_FR, CH_ZSA_FL, CH_A_SF};
-    for (size_t k = 0; k < MRS_SENS_COUNT; k++) {
-        st = apply_sensor(ch[sens_ch[k]], N, cfg, k, &rep.clipped[k], err);
-        if (st != MRS_OK)
-            goto fail;
-    }
-    st = write_meta(rec, cfg, &rep, err);
-    if (st != MRS_OK)
-        goto fail;
-    (void)mrs_progress_report(progress, 1.0, "simulate");
-
+        st = make_inputs(p, cfg, N, ch, &rep, err);
+    if (st == MRS_OK && !(sim = mrs_sim_create(p, cfg, err)))
+        st = err->code;
+    if (st == MRS_OK)
+        st = settle(sim, p, cfg, ch, &rep, err);
+    if (st == MRS_OK)
+        st = record(sim, cfg, progress, N, ch, &rep, err);
+    if (st == MRS_OK)
+        st = sense(cfg, N, ch, &rep, err);
+    if (st == MRS_OK)
+        st = write_meta(rec, cfg, &rep, err);
     mrs_sim_destroy(sim);
+    if (st != MRS_OK) {
+        mrs_recording_destroy(rec);
+        return st;
+    }
+    (void)mrs_progress_report(progress, 1.0, "simulate");
     *out = rec;
     if (report)
         *report = rep;
     return MRS_OK;
-
-fail:
-    mrs_recording_destroy(rec);
-    mrs_sim_destroy(sim);
-    return st;
 }
