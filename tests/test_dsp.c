@@ -827,14 +827,15 @@ static void test_correlation(void **state)
 
 /* ---- bad input ------------------------------------------------------------- */
 
-static void test_bad_input(void **state)
+/* Butterworth design and filtering: bad orders, cut-offs, rates, types, NULL
+ * arrays, short records, NaN samples named. */
+static void test_butter_bad_input(void **state)
 {
     (void)state;
     mrs_error e;
     double x[64] = {0}, y[64];
     for (int i = 0; i < 64; i++)
         x[i] = sin(i);
-
     assert_null(mrs_butter_create(0, MRS_LOWPASS, 10.0, 100.0, &e));
     assert_int_equal(e.code, MRS_ERANGE);
     assert_non_null(strstr(e.msg, "order 0"));
@@ -878,8 +879,17 @@ static void test_bad_input(void **state)
     mrs_butter_destroy(bw);
     mrs_butter_destroy(NULL);
     mrs_butter_reset(NULL);
+}
 
-    /* decimator */
+/* Decimator: bad factors, cut-offs, rates and orders, a short output buffer
+ * or record, an infinite sample named. */
+static void test_decimator_bad_input(void **state)
+{
+    (void)state;
+    mrs_error e;
+    double x[64] = {0}, y[64];
+    for (int i = 0; i < 64; i++)
+        x[i] = sin(i);
     assert_null(mrs_decimator_create(1000.0, 0, 10.0, NULL, &e));
     assert_int_equal(e.code, MRS_ERANGE);
     assert_null(mrs_decimator_create(1000.0, 10, 50.0, NULL, &e)); /* = new Nyquist */
@@ -906,8 +916,16 @@ static void test_bad_input(void **state)
     mrs_decimator_destroy(d);
     mrs_decimator_destroy(NULL);
     mrs_decimator_reset(NULL);
+}
 
-    /* harmonic removal */
+/* Harmonic removal: bad sizes, fundamentals and half-widths, NaN samples. */
+static void test_harmrem_bad_input(void **state)
+{
+    (void)state;
+    mrs_error e;
+    double x[64] = {0}, y[64];
+    for (int i = 0; i < 64; i++)
+        x[i] = sin(i);
     assert_null(mrs_harmrem_create(1, 100.0, &e));
     assert_int_equal(e.code, MRS_ERANGE);
     assert_null(mrs_harmrem_create(64, 0.0, &e));
@@ -928,8 +946,16 @@ static void test_bad_input(void **state)
     mrs_harmrem_destroy(h);
     mrs_harmrem_destroy(NULL);
     mrs_harmrem_reset(NULL);
+}
 
-    /* f0 */
+/* f0 estimation: bad sizes, padding, rates, harmonic counts, NaN samples. */
+static void test_f0est_bad_input(void **state)
+{
+    (void)state;
+    mrs_error e;
+    double x[64] = {0};
+    for (int i = 0; i < 64; i++)
+        x[i] = sin(i);
     assert_null(mrs_f0est_create(8, 100.0, 8, &e));
     assert_int_equal(e.code, MRS_ERANGE);
     assert_null(mrs_f0est_create(64, 100.0, 65, &e));
@@ -946,8 +972,17 @@ static void test_bad_input(void **state)
     x[0] = 0.0;
     mrs_f0est_destroy(fe);
     mrs_f0est_destroy(NULL);
+}
 
-    /* correlation */
+/* Correlation: NULL arrays, short records, maxlag too large, NaN samples
+ * named with their input. */
+static void test_correlation_bad_input(void **state)
+{
+    (void)state;
+    mrs_error e;
+    double x[64] = {0}, y[64];
+    for (int i = 0; i < 64; i++)
+        x[i] = sin(i);
     double r;
     assert_int_equal(mrs_pearson(NULL, x, 64, &r, &e), MRS_EINVAL);
     assert_int_equal(mrs_pearson(x, y, 1, &r, &e), MRS_EINVAL);
@@ -969,6 +1004,7 @@ static void test_bad_input(void **state)
     mrs_xcorr_destroy(xc);
     mrs_xcorr_destroy(NULL);
 }
+
 
 /* ---- FFT sizes ------------------------------------------------------------- */
 
@@ -1351,7 +1387,11 @@ int main(void)
         cmocka_unit_test(test_harmonic_removal_off_bin),
         cmocka_unit_test(test_f0_estimation),
         cmocka_unit_test(test_correlation),
-        cmocka_unit_test(test_bad_input),
+        cmocka_unit_test(test_butter_bad_input),
+        cmocka_unit_test(test_decimator_bad_input),
+        cmocka_unit_test(test_harmrem_bad_input),
+        cmocka_unit_test(test_f0est_bad_input),
+        cmocka_unit_test(test_correlation_bad_input),
         cmocka_unit_test(test_extrema_refined_peak),
         cmocka_unit_test(test_extrema_parabola_exact),
         cmocka_unit_test(test_extrema_prominence),

@@ -387,7 +387,10 @@ static void test_delay_phase_convention(void **state)
 
 /* ---- errors ------------------------------------------------------------- */
 
-static void test_bad_input(void **state)
+/* Options refused at creation: a record shorter than a segment (both
+ * lengths named), L < 2, overlap >= L, nfft < L, bad fs, no channel, bad
+ * windows; a NULL error record is allowed. */
+static void test_create_bad_options(void **state)
 {
     (void)state;
     mrs_error e;
@@ -448,7 +451,15 @@ static void test_bad_input(void **state)
     assert_null(mrs_welch_create(500, 1.0, 1, &o, &e));
     assert_int_equal(e.code, MRS_EINVAL);
     assert_null(mrs_welch_create(500, -1.0, 1, NULL, NULL)); /* NULL err is allowed */
+}
 
+/* Using an estimator wrongly: NaN/Inf in a channel (channel and sample
+ * named, the channel left unset), bad channel numbers and NULL arrays in
+ * execute and the queries; reset forgets the channels. */
+static void test_use_errors(void **state)
+{
+    (void)state;
+    mrs_error e;
     /* NaN / Inf in a channel: named channel and sample. */
     mrs_welch *w = mrs_welch_create(500, 1.0, 3, NULL, &e);
     assert_non_null(w);
@@ -534,7 +545,8 @@ int main(void)
         cmocka_unit_test(test_default_geometry),
         cmocka_unit_test(test_white_noise_variance),
         cmocka_unit_test(test_delay_phase_convention),
-        cmocka_unit_test(test_bad_input),
+        cmocka_unit_test(test_create_bad_options),
+        cmocka_unit_test(test_use_errors),
         cmocka_unit_test(test_allocation_failures),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
