@@ -473,6 +473,15 @@ static void test_null_arguments(void **state)
     mrs_frf_free(t);
     assert_int_equal(mrs_ident_write_frf(NULL, NULL, tmp_path("n.csv"), NULL, NULL),
                      MRS_EINVAL);
+    assert_int_equal(access(tmp_path("n.csv"), F_OK), -1);
+    /* No result (a refused recording): the outputs writer writes nothing. */
+    char cmd[320];
+    snprintf(cmd, sizeof cmd, "mkdir -p '%s'", tmp_path("none"));
+    assert_int_equal(system(cmd), 0);
+    assert_int_equal(mrs_ident_write_outputs(NULL, NULL, NULL, tmp_path("none"), NULL, NULL),
+                     MRS_EINVAL);
+    snprintf(cmd, sizeof cmd, "test -z \"$(ls -A '%s')\"", tmp_path("none"));
+    assert_int_equal(system(cmd), 0);
 }
 
 /* What cannot be written is refused before a file appears, naming it. */

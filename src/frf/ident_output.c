@@ -414,13 +414,16 @@ mrs_status mrs_ident_write_outputs(const mrs_ident_result *r, const mrs_ident_se
         mrs_ident_settings_default(&sdef);
         s = &sdef;
     }
+    if (!r || !r->h1 || !dir)
+        return mrs_error_set(err, MRS_EINVAL, "identification outputs: NULL argument");
     char path[4096];
-    snprintf(path, sizeof path, "%s/frf.csv", dir);
-    mrs_status st = mrs_ident_write_frf(r, rec, path, o.command, err);
-    if (!st) {
-        snprintf(path, sizeof path, "%s/summary.json", dir);
+    mrs_status st = mrs_path_join(path, sizeof path, dir, "frf.csv", err);
+    if (!st)
+        st = mrs_ident_write_frf(r, rec, path, o.command, err);
+    if (!st)
+        st = mrs_path_join(path, sizeof path, dir, "summary.json", err);
+    if (!st)
         st = write_summary(r, s, rec, path, o.command, err);
-    }
     if (!st && o.figures) {
         st = figure_bode(r, dir, &o, err);
         if (!st) st = figure_coherence(r, dir, &o, err);

@@ -1,12 +1,10 @@
 /* Files and figures of the load study (SPEC §7, paper Figs. 13–14):
  * summary.json, paths_experiment.csv, paths_linear.csv, figures. */
 #include <cjson/cJSON.h>
-#include <errno.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
-#include <sys/stat.h>
 
 #include "mrsusp/alloc.h"
 #include "mrsusp/core.h"
@@ -589,12 +587,13 @@ static mrs_status write_ident_dir(const mrs_load_study_result *r, const mrs_load
                                   const char *dir, const char *name,
                                   const mrs_output_options *o, mrs_error *err)
 {
-    char sub[4096];
-    int len = snprintf(sub, sizeof sub, "%s/ident_%s", dir, name);
-    if (len < 0 || (size_t)len >= sizeof sub)
-        return mrs_error_set(err, MRS_EINVAL, "output folder name too long: %s", dir);
-    if (mkdir(sub, 0777) != 0 && errno != EEXIST)
-        return mrs_error_set(err, MRS_EIO, "cannot create folder '%s': %s", sub, strerror(errno));
+    char sub[4096], leaf[128];
+    snprintf(leaf, sizeof leaf, "ident_%s", name);
+    mrs_status st = mrs_path_join(sub, sizeof sub, dir, leaf, err);
+    if (!st)
+        st = mrs_make_dir(sub, err);
+    if (st)
+        return st;
     mrs_output_options io;
     mrs_output_options_default(&io);
     io.figures = 0;
