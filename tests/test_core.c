@@ -104,12 +104,106 @@ static void test_recording_channels(void **state)
     assert_null(mrs_recording_create(NAN, 3, &e));
 }
 
+
+static void test_unit_table(void **state)
+{
+    (void)state;
+    static const struct {
+        const char *unit, *si;
+        double scale;
+    } T[] = {{"N", "N", 1},         {"kN", "N", 1e3},      {"daN", "N", 10},
+             {"mm", "m", 1e-3},     {"cm", "m", 1e-2},     {" um ", "m", 1e-6},
+             {"m/s2", "m/s^2", 1},  {"g", "m/s^2", 9.80665}, {"mg", "m/s^2", 9.80665e-3},
+             {"mA", "A", 1e-3},     {"ms", "s", 1e-3},     {"kHz", "Hz", 1e3},
+             {"", "", 1},           {"-", "", 1}};
+    for (size_t i = 0; i < sizeof T / sizeof T[0]; i++) {
+        double sc = 0;
+        const char *si = NULL;
+        assert_int_equal(mrs_unit_to_si(T[i].unit, &sc, &si), MRS_OK);
+        assert_string_equal(si, T[i].si);
+        assert_true(sc == T[i].scale);
+    }
+    double sc = 7;
+    const char *si = "x";
+    assert_int_equal(mrs_unit_to_si("Mm", &sc, &si), MRS_ENOTFOUND); /* case matters */
+    assert_int_equal(mrs_unit_to_si("lbf", &sc, &si), MRS_ENOTFOUND);
+    assert_true(sc == 7); /* nothing set */
+    assert_string_equal(mrs_channel_si_unit("F_sa_fr"), "N");
+    assert_string_equal(mrs_channel_si_unit("z_sa_fl"), "m");
+    assert_string_equal(mrs_channel_si_unit("a_sf"), "m/s^2");
+    assert_string_equal(mrs_channel_si_unit("i_rr"), "A");
+    assert_string_equal(mrs_channel_si_unit("f_exc_r"), "Hz");
+    assert_string_equal(mrs_channel_si_unit("t"), "s");
+    assert_null(mrs_channel_si_unit("AccFront"));
+    assert_null(mrs_channel_si_unit("F_sa_"));
+}
+
+/* A 6-sample recording at 10 Hz with channels a, b. */
+static mrs_recording *nan_rec(const double *a, const double *b)
+{
+    mrs_error e;
+    mrs_recording *r = mrs_recording_create(10.0, 6, &e);
+    assert_non_null(r);
+    assert_int_equal(mrs_recording_add_channel(r, "a", "", a, NULL, &e), MRS_OK);
+    assert_int_equal(mrs_recording_add_channel(r, "b", "", b, NULL, &e), MRS_OK);
+    return r;
+}
+
+static void test_fill_missing(void **state)
+{
+    (void)state;
+    const double a[6] = {NAN, 1, NAN, NAN, 4, 5};
+    const double b[6] = {0, 1, 2, 3, 4, NAN};
+    mrs_error e;
+    mrs_recording *r = nan_rec(a, b);
+    /* refuse: the earliest, with sample and time */
+    assert_int_equal(mrs_recording_fill_missing(r, MRS_MISSING_REFUSE, NULL, &e), MRS_EFORMAT);
+    assert_non_null(strstr(e.msg, "channel 'a' has a missing value (NaN) at sample 0 (t = 0 s)"));
+    /* drop: the interior NaN of a is refused */
+    assert_int_equal(mrs_recording_fill_missing(r, MRS_MISSING_DROP, NULL, &e), MRS_EFORMAT);
+    assert_non_null(strstr(e.msg, "channel 'a' has a missing value (NaN) at sample 2 (t = 0.2 s)"));
+    assert_int_equal(mrs_recording_length(r), 6); /* unchanged on error */
+    /* interpolate */
+    mrs_missing_report rep;
+    assert_int_equal(mrs_recording_fill_missing(r, MRS_MISSING_INTERPOLATE, &rep, &e), MRS_OK);
+    assert_int_equal(mrs_recording_length(r), 4);
+    assert_int_equal(rep.dropped_start, 1);
+    assert_int_equal(rep.dropped_end, 1);
+    assert_int_equal(rep.interpolated, 2);
+    assert_int_equal(rep.longest_run, 2);
+    assert_string_equal(rep.longest_channel, "a");
+    const double *x = mrs_recording_get(r, "a");
+    assert_true(x[0] == 1 && x[1] == 2 && x[2] == 3 && x[3] == 4);
+    assert_true(fabs(mrs_recording_t0(r) - 0.1) < 1e-15);
+    assert_string_equal(mrs_recording_meta(r, "missing_interpolated"), "2");
+    mrs_recording_destroy(r);
+    /* Inf is never missing; all-NaN leaves nothing */
+    const double c[6] = {1, 2, INFINITY, 4, 5, 6};
+    r = nan_rec(c, b);
+    assert_int_equal(mrs_recording_fill_missing(r, MRS_MISSING_INTERPOLATE, NULL, &e),
+                     MRS_EFORMAT);
+    assert_non_null(strstr(e.msg, "an infinite value at sample 2"));
+    mrs_recording_destroy(r);
+    const double d[6] = {NAN, NAN, NAN, NAN, NAN, 1};
+    r = nan_rec(d, b);
+    assert_int_equal(mrs_recording_fill_missing(r, MRS_MISSING_DROP, NULL, &e), MRS_ESHORT);
+    mrs_recording_destroy(r);
+    mrs_missing_policy pol;
+    assert_int_equal(mrs_missing_policy_parse("interpolate", &pol, &e), MRS_OK);
+    assert_int_equal(pol, MRS_MISSING_INTERPOLATE);
+    assert_int_equal(mrs_missing_policy_parse("zero", &pol, &e), MRS_EINVAL);
+    assert_non_null(strstr(e.msg, "'zero'"));
+    assert_int_equal(mrs_recording_fill_missing(NULL, MRS_MISSING_DROP, NULL, &e), MRS_EINVAL);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_error_set_and_prefix),
         cmocka_unit_test(test_allocation_failure_every_n),
         cmocka_unit_test(test_recording_channels),
+        cmocka_unit_test(test_unit_table),
+        cmocka_unit_test(test_fill_missing),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -267,7 +267,7 @@ static void test_malformed(void **state)
         {"# fs = 10\na,b\n1,1e999\n", 0, MRS_EFORMAT, ":3:3: non-finite value '1e999' in channel 'b' (beyond the double range)", 0, 0},
         {"t,a\n0,1\n0.1,2\n0.05,3\n", 0, MRS_EFORMAT, ":4: time column 't' is not strictly increasing", 0, 0},
         {"t,a\n0,1\n0.1,2\n0.1,3\n0.2,4\n", 0, MRS_EFORMAT, ":4: time column 't' is not strictly increasing", 0, 0},
-        {"t\n0\n1\n2\n3\n5\n6\n7\n8\n", 0, MRS_EFORMAT, ":5: time column 't' is not uniformly sampled", 0, 0},
+        {"t\n0\n1\n2\n3\n5\n6\n7\n8\n", 0, MRS_EFORMAT, ":6: time column 't' is not uniformly sampled: it jumps by 2 s after t = 3", 0, 0},
         {"a,b\n1,2\n", 0, MRS_ENOTFOUND, ": no sample rate", 0, 0},
         {"# fs = 100\na,fs\n1,200\n2,\n", 0, MRS_EFORMAT, ": contradictory sample rates: '# fs =' (line 1) gives 100 Hz, the fs column (line 3) gives 200 Hz", 0, 0},
         {"# fs = 100\nt,a\n0,1\n0.1,2\n0.2,3\n", 0, MRS_EFORMAT, ": contradictory sample rates: '# fs =' (line 1) gives 100 Hz, the time column 't' gives 10", 0, 0},
@@ -620,8 +620,12 @@ static void test_dispatch(void **state)
     (void)state;
     mrs_recording *r = NULL;
     mrs_error e;
-    assert_int_equal(mrs_recording_read("x.txt", NULL, &r, &e), MRS_EUNSUPPORTED);
-    assert_non_null(strstr(e.msg, "x.txt: unknown recording format '.txt' (use .csv or .mat)"));
+    assert_int_equal(mrs_recording_read("x.xlsx", NULL, &r, &e), MRS_EUNSUPPORTED);
+    assert_non_null(
+        strstr(e.msg, "x.xlsx: unknown recording format '.xlsx' (use .csv, .tsv, .txt or .mat)"));
+    /* .txt and .tsv are text recordings: read by the CSV reader */
+    assert_int_equal(mrs_recording_read("no_such_file.txt", NULL, &r, &e), MRS_ENOTFOUND);
+    assert_non_null(strstr(e.msg, "no_such_file.txt: cannot open"));
     assert_int_equal(mrs_recording_read("dir.csv/noext", NULL, &r, &e), MRS_EUNSUPPORTED);
     assert_non_null(strstr(e.msg, "dir.csv/noext: no file extension"));
     r = make_rec(10);

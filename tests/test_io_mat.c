@@ -342,7 +342,7 @@ static void test_malformed(void **state)
         double t[6] = {0, 1, 2, 3, 5, 6};
         matvar_t *v[1] = {vec("t", 1, 6, t)};
         write_vars(p, v, 1);
-        expect_fail(p, NULL, MRS_EFORMAT, "variable 't', sample 4: time column 't' is not uniformly");
+        expect_fail(p, NULL, MRS_EFORMAT, "variable 't', sample 5: time column 't' is not uniformly sampled: it jumps by 2 s");
     }
     { /* other numeric classes are converted */
         int16_t i16[4] = {-3, 0, 7, 32767};

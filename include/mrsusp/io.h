@@ -47,6 +47,27 @@ typedef struct mrs_io_options {
     /** CSV reader, for the benchmark and tests: 1 = always use the libcsv path,
      *  never the fast path for plain numeric rows. */
     int csv_force_libcsv;
+    /** CSV reader: field delimiter ',', ';' or '\t'; 0 (default): detected on the
+     *  header line — the one of the three that occurs most often outside quotes
+     *  (',' when none does). */
+    char delimiter;
+    /** CSV reader: decimal mark '.' or ','; 0 (default): '.', or ',' when the
+     *  delimiter is ';' or tab and the first data row writes a number with a
+     *  comma and none with a point. A comma with the comma delimiter is
+     *  MRS_EINVAL. */
+    char decimal;
+    /** Readers: name of the time column (`--map t=Time` in the CLI); NULL: "t".
+     *  Given but absent: MRS_ENOTFOUND naming it. */
+    const char *time_channel;
+    /** Missing samples (empty cells, nan): MRS_MISSING_REFUSE (default) names the
+     *  first one; DROP and INTERPOLATE as mrs_recording_fill_missing(). */
+    mrs_missing_policy missing;
+    /** mrs_recording_read(): channel units "CH=UNIT[,CH=UNIT...]" set before the
+     *  conversion (for files that state none); NULL: none. */
+    const char *units;
+    /** mrs_recording_read(): 1 keeps the file's units; 0 (default) converts every
+     *  known unit to SI (mrs_recording_units_to_si()). */
+    int keep_units;
 } mrs_io_options;
 
 void mrs_io_options_default(mrs_io_options *opt);

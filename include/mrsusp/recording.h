@@ -27,6 +27,9 @@ mrs_recording *mrs_recording_create(double fs, size_t n, mrs_error *err);
 void mrs_recording_destroy(mrs_recording *rec);
 
 double mrs_recording_fs(const mrs_recording *rec);
+/** Declare the sample rate [Hz] (> 0, finite; nothing is resampled): for
+ *  readers that learn it after the samples. */
+mrs_status mrs_recording_set_fs(mrs_recording *rec, double fs, mrs_error *err);
 size_t mrs_recording_length(const mrs_recording *rec);
 size_t mrs_recording_channel_count(const mrs_recording *rec);
 const char *mrs_recording_channel_name(const mrs_recording *rec, size_t k);
@@ -73,9 +76,99 @@ size_t mrs_recording_meta_count(const mrs_recording *rec);
 const char *mrs_recording_meta_key(const mrs_recording *rec, size_t k);
 const char *mrs_recording_meta_value(const mrs_recording *rec, size_t k);
 
+/** Time of the first sample [s] in the file's own time axis (its `t` column;
+ *  0 when it has none). Times the user gives (an analysis window) count in it. */
+double mrs_recording_t0(const mrs_recording *rec);
+void mrs_recording_set_t0(mrs_recording *rec, double t0);
+
+/** What to do with missing samples (NaN; empty cells in a CSV file). */
+typedef enum mrs_missing_policy {
+    MRS_MISSING_REFUSE = 0,  /**< an error naming the first one (default) */
+    MRS_MISSING_DROP,        /**< drop the rows at the start and the end that have one;
+                                  one inside the record is an error */
+    MRS_MISSING_INTERPOLATE  /**< as DROP at the ends; inside, linear interpolation
+                                  between the neighbouring samples of the channel */
+} mrs_missing_policy;
+
+/** "refuse", "drop", "interpolate" ↔ enum (MRS_EINVAL naming the text). */
+mrs_status mrs_missing_policy_parse(const char *name, mrs_missing_policy *out, mrs_error *err);
+
+/** What mrs_recording_fill_missing() did. */
+typedef struct mrs_missing_report {
+    size_t dropped_start, dropped_end; /**< rows dropped at the start and the end */
+    size_t interpolated;               /**< samples interpolated (all channels) */
+    size_t longest_run;                /**< longest run of interpolated samples in a channel */
+    char longest_channel[64];          /**< where ("" if none) */
+} mrs_missing_report;
+
+/**
+ * Apply @p policy to the NaN samples of every channel. DROP and
+ * INTERPOLATE remove the leading and trailing rows where any channel is NaN
+ * (t0 moves with them); INTERPOLATE fills runs inside the record linearly
+ * between the samples around them; DROP (and REFUSE for any NaN) refuses a
+ * NaN inside the record with MRS_EFORMAT naming the channel, the sample and
+ * its time. Inf is always refused. Records what was done as metadata
+ * (`missing_dropped_start`, `missing_dropped_end`, `missing_interpolated`,
+ * `missing_longest_run`) when anything was; @p report may be NULL. A
+ * recording left with fewer than 2 samples is MRS_ESHORT.
+ */
+mrs_status mrs_recording_fill_missing(mrs_recording *rec, mrs_missing_policy policy,
+                                      mrs_missing_report *report, mrs_error *err);
+
 /** Where the recording came from (a file path), for error messages. */
 mrs_status mrs_recording_set_source(mrs_recording *rec, const char *source, mrs_error *err);
 const char *mrs_recording_source(const mrs_recording *rec);
+
+/** Set the unit of channel @p k ("" for none). */
+mrs_status mrs_recording_set_unit(mrs_recording *rec, size_t k, const char *unit,
+                                  mrs_error *err);
+
+/* ---- Units (SPEC §2: SI in the library; conversions at the file edge) ---- */
+
+/**
+ * The SI equivalent of a unit as lab files write it: value_SI = *scale ·
+ * value, *si the SI spelling. Known: N, kN, daN; m, cm, mm, um/µm; m/s^2
+ * (also m/s2, m/s², m s^-2), g and G (standard gravity 9.80665 m/s^2), mg;
+ * A, mA; s, ms; Hz, kHz; m/s, mm/s; "" and "-" (no unit: scale 1, si "").
+ * Blanks around the unit are ignored; otherwise case-sensitive (mm is not
+ * Mm). MRS_ENOTFOUND for anything else (nothing is set).
+ */
+mrs_status mrs_unit_to_si(const char *unit, double *scale, const char **si);
+
+/** The SI unit of a SPEC §11 channel name: t s; i_* A; f_exc_* Hz; z_r_*,
+ *  z_sa_* m; F_sa_*, F_mr_*, F_t_* N; a_sf m/s^2. NULL for other names. */
+const char *mrs_channel_si_unit(const char *name);
+
+/**
+ * Convert every channel whose unit is known (mrs_unit_to_si) but not SI to
+ * SI in place and set its unit to the SI spelling; each conversion is
+ * recorded as metadata `unit_conversion_<channel> = "<from> -> <si> x
+ * <scale>"`. Channels without a unit or with one mrsusp does not know are
+ * left as they are (mrs_recording_check_unit() refuses them where used).
+ */
+mrs_status mrs_recording_units_to_si(mrs_recording *rec, mrs_error *err);
+
+/**
+ * Set the units of named channels from "CH=UNIT[,CH=UNIT...]" (the CLI's
+ * `--units`, for files whose header states none or a wrong one). Each unit
+ * must be known (MRS_EINVAL naming it and the channel), each channel present
+ * (MRS_ENOTFOUND listing the channels). Call before
+ * mrs_recording_units_to_si().
+ */
+mrs_status mrs_recording_set_units(mrs_recording *rec, const char *spec, mrs_error *err);
+
+/**
+ * Channel @p name is usable as the SI quantity its SPEC §11 name implies:
+ * no unit (SI assumed, as SPEC §11 says), or an SI unit of the right
+ * quantity. MRS_EFORMAT naming the channel and its unit for a unit mrsusp
+ * cannot convert, a unit of another quantity ("F_sa_fr" in m: a wrong
+ * mapping) or one not yet converted; MRS_ENOTFOUND when absent. Channels
+ * with other names always pass.
+ */
+mrs_status mrs_recording_check_unit(const mrs_recording *rec, const char *name,
+                                    mrs_error *err);
+/** mrs_recording_check_unit() for every channel with a SPEC §11 name. */
+mrs_status mrs_recording_check_units(const mrs_recording *rec, mrs_error *err);
 
 /**
  * Check every channel for NaN/Inf: MRS_EFORMAT naming the channel and the

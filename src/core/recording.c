@@ -25,6 +25,7 @@ struct mrs_recording {
     meta *md;
     size_t nmd, capmd;
     char *source;
+    double t0; /* time of sample 0 in the file's own axis [s] */
 };
 
 mrs_recording *mrs_recording_create(double fs, size_t n, mrs_error *err)
@@ -74,6 +75,18 @@ const char *mrs_recording_channel_unit(const mrs_recording *r, size_t k)
 {
     return k < r->nch ? r->ch[k].unit : NULL;
 }
+mrs_status mrs_recording_set_unit(mrs_recording *r, size_t k, const char *unit, mrs_error *err)
+{
+    if (!r || k >= r->nch)
+        return mrs_error_set(err, MRS_EINVAL, "set unit: no channel %zu", k);
+    char *u = mrs_strdup(unit ? unit : "");
+    if (!u)
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory");
+    mrs_free(r->ch[k].unit);
+    r->ch[k].unit = u;
+    return MRS_OK;
+}
+
 double *mrs_recording_channel_data(mrs_recording *r, size_t k)
 {
     return k < r->nch ? r->ch[k].data : NULL;
@@ -278,8 +291,147 @@ mrs_status mrs_recording_check_finite(const mrs_recording *r, mrs_error *err)
                                      "%s%schannel '%s' has a non-finite value (%g) at sample %zu "
                                      "(t = %.6g s)",
                                      r->source ? r->source : "", r->source ? ": " : "",
-                                     r->ch[k].name, d[i], i, (double)i / r->fs);
+                                     r->ch[k].name, d[i], i, r->t0 + (double)i / r->fs);
         }
     }
+    return MRS_OK;
+}
+
+double mrs_recording_t0(const mrs_recording *r) { return r ? r->t0 : 0.0; }
+
+void mrs_recording_set_t0(mrs_recording *r, double t0)
+{
+    if (r && isfinite(t0))
+        r->t0 = t0;
+}
+
+mrs_status mrs_missing_policy_parse(const char *name, mrs_missing_policy *out, mrs_error *err)
+{
+    static const char *const N[3] = {"refuse", "drop", "interpolate"};
+    for (int k = 0; k < 3; k++)
+        if (name && strcmp(name, N[k]) == 0) {
+            *out = (mrs_missing_policy)k;
+            return MRS_OK;
+        }
+    return mrs_error_set(err, MRS_EINVAL,
+                         "unknown policy for missing samples '%s' (refuse, drop, interpolate)",
+                         name ? name : "");
+}
+
+static mrs_status meta_count(mrs_recording *r, const char *key, size_t v, mrs_error *err)
+{
+    char buf[32];
+    snprintf(buf, sizeof buf, "%zu", v);
+    return mrs_recording_set_meta(r, key, buf, err);
+}
+
+/* Row i has a NaN in some channel. */
+static int row_missing(const mrs_recording *r, size_t i)
+{
+    for (size_t k = 0; k < r->nch; k++)
+        if (isnan(r->ch[k].data[i]))
+            return 1;
+    return 0;
+}
+
+static mrs_status bad_sample(const mrs_recording *r, size_t k, size_t i, const char *why,
+                             mrs_error *err)
+{
+    return mrs_error_set(err, MRS_EFORMAT, "%s%schannel '%s' has %s at sample %zu (t = %.6g s)%s",
+                         r->source ? r->source : "", r->source ? ": " : "", r->ch[k].name,
+                         isnan(r->ch[k].data[i]) ? "a missing value (NaN)" : "an infinite value",
+                         i, r->t0 + (double)i / r->fs, why);
+}
+
+/* Linear interpolation of the NaN runs of x[0..n) (both ends finite). */
+static void interpolate_runs(double *x, size_t n, size_t *count, size_t *longest)
+{
+    size_t i = 0;
+    while (i < n) {
+        if (!isnan(x[i])) {
+            i++;
+            continue;
+        }
+        size_t a = i - 1, b = i; /* x[a] finite: the ends were dropped */
+        while (b < n && isnan(x[b]))
+            b++;
+        for (size_t j = a + 1; j < b; j++)
+            x[j] = x[a] + (x[b] - x[a]) * (double)(j - a) / (double)(b - a);
+        *count += b - a - 1;
+        if (b - a - 1 > *longest)
+            *longest = b - a - 1;
+        i = b;
+    }
+}
+
+mrs_status mrs_recording_fill_missing(mrs_recording *r, mrs_missing_policy policy,
+                                      mrs_missing_report *report, mrs_error *err)
+{
+    mrs_missing_report rep;
+    memset(&rep, 0, sizeof rep);
+    if (report)
+        *report = rep;
+    if (!r)
+        return mrs_error_set(err, MRS_EINVAL, "missing samples: NULL recording");
+    for (size_t i = 0; i < r->n; i++) /* the earliest first */
+        for (size_t k = 0; k < r->nch; k++)
+            if (isinf(r->ch[k].data[i]) || (isnan(r->ch[k].data[i]) && policy == MRS_MISSING_REFUSE))
+                return bad_sample(r, k, i,
+                                  isnan(r->ch[k].data[i])
+                                      ? " (--nan drop|interpolate accepts missing samples)"
+                                      : "",
+                                  err);
+    if (policy == MRS_MISSING_REFUSE || r->n == 0)
+        return MRS_OK;
+    size_t a = 0, b = r->n;
+    while (a < b && row_missing(r, a))
+        a++;
+    while (b > a && row_missing(r, b - 1))
+        b--;
+    if (b - a < 2)
+        return mrs_error_set(err, MRS_ESHORT,
+                             "%s%sfewer than 2 rows without missing samples are left",
+                             r->source ? r->source : "", r->source ? ": " : "");
+    for (size_t i = a; i < b && policy == MRS_MISSING_DROP; i++)
+        for (size_t k = 0; k < r->nch; k++)
+            if (isnan(r->ch[k].data[i]))
+                return bad_sample(r, k, i,
+                                  " inside the record (--nan drop removes rows at the start and "
+                                  "the end only; --nan interpolate fills it)",
+                                  err);
+    rep.dropped_start = a;
+    rep.dropped_end = r->n - b;
+    if (a > 0 || b < r->n) {
+        for (size_t k = 0; k < r->nch; k++)
+            memmove(r->ch[k].data, r->ch[k].data + a, (b - a) * sizeof(double));
+        r->n = b - a;
+        r->t0 += (double)a / r->fs;
+    }
+    for (size_t k = 0; k < r->nch; k++) {
+        size_t before = rep.longest_run;
+        interpolate_runs(r->ch[k].data, r->n, &rep.interpolated, &rep.longest_run);
+        if (rep.longest_run > before)
+            snprintf(rep.longest_channel, sizeof rep.longest_channel, "%s", r->ch[k].name);
+    }
+    mrs_status st = MRS_OK;
+    if (rep.dropped_start && !st)
+        st = meta_count(r, "missing_dropped_start", rep.dropped_start, err);
+    if (rep.dropped_end && !st)
+        st = meta_count(r, "missing_dropped_end", rep.dropped_end, err);
+    if (rep.interpolated && !st)
+        st = meta_count(r, "missing_interpolated", rep.interpolated, err);
+    if (rep.interpolated && !st)
+        st = meta_count(r, "missing_longest_run", rep.longest_run, err);
+    if (report)
+        *report = rep;
+    return st;
+}
+
+mrs_status mrs_recording_set_fs(mrs_recording *r, double fs, mrs_error *err)
+{
+    if (!r || !(fs > 0.0) || !isfinite(fs))
+        return mrs_error_set(err, MRS_EINVAL, "sample rate must be positive and finite (got %g Hz)",
+                             fs);
+    r->fs = fs;
     return MRS_OK;
 }

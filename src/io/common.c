@@ -68,6 +68,34 @@ mrs_status mrs_io_check_time(const double *t, size_t n, const char *src, mrs_io_
     }
     if (n < 2)
         return MRS_OK;
+    /* A gap or a repeated sample first shows as one step far from the typical
+     * step: find it there, so the message names the line where it happens
+     * (a fit of the whole axis would spread it over the record). The typical
+     * step is the median of a sample of steps; printed times with few decimals
+     * vary each step by up to a quantum (Dyke: 1e-4 s at dt = 3.3e-4 s), well
+     * inside [0.5, 1.5]·dt. */
+    double steps[257];
+    size_t ns = 0, stride = (n - 1) / 256 + 1;
+    for (size_t i = 1; i < n && ns < 257; i += stride)
+        steps[ns++] = t[i] - t[i - 1];
+    for (size_t i = 1; i < ns; i++) /* insertion sort: at most 257 values */
+        for (size_t j = i; j > 0 && steps[j] < steps[j - 1]; j--) {
+            double x = steps[j];
+            steps[j] = steps[j - 1];
+            steps[j - 1] = x;
+        }
+    const double dt_med = steps[ns / 2];
+    for (size_t i = 1; i < n; i++) {
+        double d = t[i] - t[i - 1];
+        if (d > 1.5 * dt_med || d < 0.5 * dt_med) {
+            where(ctx, i, loc, sizeof loc);
+            return mrs_error_set(err, MRS_EFORMAT,
+                                 "%s%s: time column 't' is not uniformly sampled: it jumps by "
+                                 "%.6g s after t = %.17g, the typical step being %.6g s (%s)",
+                                 src, loc, d, t[i - 1], dt_med,
+                                 d > 1.5 * dt_med ? "missing samples?" : "a repeated sample?");
+        }
+    }
     /* Least-squares line t0 + i·dt (not the end points: they carry the print
      * rounding too); uniform grid within 0.25·dt (io.h explains the choice). */
     long double tbar = 0.0L, sxy = 0.0L;
@@ -134,4 +162,118 @@ mrs_status mrs_io_choose_fs(const char *src, const double *given, const char *co
                              "variable) and no time column 't'; give it with --fs",
                              src);
     return MRS_OK;
+}
+
+/* Sample index in the reader's numbering: rows dropped at the start for
+ * missing samples shift it. */
+typedef struct shifted_where {
+    mrs_io_where_fn where;
+    void *ctx;
+    size_t offset;
+} shifted_where;
+
+static void where_shifted(void *vw, size_t sample, char *buf, size_t size)
+{
+    const shifted_where *w = vw;
+    w->where(w->ctx, sample + w->offset, buf, size);
+}
+
+/* The time column's check and its sample rate; t0 from its first sample. */
+static mrs_status time_column(mrs_recording *rec, const char *tname, int required,
+                              mrs_io_where_fn where, void *wctx, size_t offset, double *fs_t,
+                              mrs_error *err)
+{
+    *fs_t = 0.0;
+    long k = mrs_recording_find(rec, tname);
+    if (k < 0) {
+        if (!required)
+            return MRS_OK;
+        return mrs_error_set(err, MRS_ENOTFOUND, "%s: no time column '%s'",
+                             mrs_recording_source(rec), tname);
+    }
+    const double *t = mrs_recording_channel_data_const(rec, (size_t)k);
+    shifted_where w = {where, wctx, offset};
+    mrs_status st = mrs_io_check_time(t, mrs_recording_length(rec), mrs_recording_source(rec),
+                                      where_shifted, &w, fs_t, err);
+    if (!st && mrs_recording_length(rec))
+        mrs_recording_set_t0(rec, t[0]);
+    return st;
+}
+
+/* 1 / the median step of the finite samples of the time column (a rate for
+ * messages only, before the column is checked). */
+static int provisional_fs_from_t(const mrs_recording *rec, const char *tname, double *fs)
+{
+    long k = mrs_recording_find(rec, tname);
+    size_t n = mrs_recording_length(rec);
+    if (k < 0 || n < 2)
+        return 0;
+    const double *t = mrs_recording_channel_data_const(rec, (size_t)k);
+    double d[257];
+    size_t nd = 0, stride = (n - 1) / 256 + 1;
+    for (size_t i = 1; i < n && nd < 257; i += stride)
+        if (isfinite(t[i]) && isfinite(t[i - 1]) && t[i] > t[i - 1])
+            d[nd++] = t[i] - t[i - 1];
+    if (nd == 0)
+        return 0;
+    for (size_t i = 1; i < nd; i++)
+        for (size_t j = i; j > 0 && d[j] < d[j - 1]; j--) {
+            double x = d[j];
+            d[j] = d[j - 1];
+            d[j - 1] = x;
+        }
+    *fs = 1.0 / d[nd / 2];
+    return isfinite(*fs) && *fs > 0.0;
+}
+
+mrs_status mrs_io_finish(mrs_recording *rec, const mrs_io_options *o, const double *given,
+                         const char *const *names, size_t ng, mrs_io_where_fn where, void *wctx,
+                         mrs_error *err)
+{
+    const char *src = mrs_recording_source(rec);
+    const char *tname = o->time_channel && o->time_channel[0] ? o->time_channel : "t";
+    mrs_status st = MRS_OK;
+    if (o->units && o->units[0])
+        st = mrs_recording_set_units(rec, o->units, err);
+    if (!st && !o->keep_units) /* SPEC §2: SI in the library, converted at the file edge */
+        st = mrs_recording_units_to_si(rec, err);
+    mrs_missing_report mr;
+    memset(&mr, 0, sizeof mr);
+    double fs_t = 0.0, fs = 0.0;
+    size_t n = mrs_recording_length(rec);
+    if (!st && o->missing == MRS_MISSING_REFUSE) {
+        /* The rate first, so the message of a NaN gives its right time. */
+        st = time_column(rec, tname, o->time_channel != NULL, where, wctx, 0, &fs_t, err);
+        if (!st)
+            st = mrs_io_choose_fs(src, given, names, ng, fs_t, n, &fs, err);
+        if (!st)
+            st = mrs_recording_set_fs(rec, fs, err);
+        if (!st)
+            st = mrs_recording_check_finite(rec, err);
+        return st;
+    }
+    if (!st) {
+        /* A provisional rate for the messages of fill_missing: an explicit one, or
+         * the time column's typical step. */
+        mrs_error ignore;
+        if (mrs_io_choose_fs(src, given, names, ng, 0.0, n, &fs, &ignore) == MRS_OK)
+            (void)mrs_recording_set_fs(rec, fs, NULL);
+        else if (provisional_fs_from_t(rec, tname, &fs))
+            (void)mrs_recording_set_fs(rec, fs, NULL);
+        long kt = mrs_recording_find(rec, tname);
+        if (kt >= 0 && n)
+            mrs_recording_set_t0(rec, mrs_recording_channel_data_const(rec, (size_t)kt)[0]);
+        st = mrs_recording_fill_missing(rec, o->missing, &mr, err);
+    }
+    n = mrs_recording_length(rec);
+    if (!st)
+        st = time_column(rec, tname, o->time_channel != NULL, where, wctx, mr.dropped_start,
+                         &fs_t, err);
+    if (!st)
+        st = mrs_io_choose_fs(src, given, names, ng, fs_t, n, &fs, err);
+    if (!st)
+        st = mrs_recording_set_fs(rec, fs, err);
+    if (!st && mrs_recording_find(rec, tname) < 0)
+        mrs_recording_set_t0(rec, (double)mr.dropped_start / fs);
+    return st;
 }

@@ -133,6 +133,10 @@ typedef struct ctx {
     size_t nmd, capmd;
     double fs_meta;
     size_t fs_meta_line;
+    /* dialect */
+    char delim;        /* ',', ';' or '\t' */
+    char dec;          /* '.' or ','; 0 until the first data row decides */
+    const char *tname; /* name of the time column */
 } ctx;
 
 static int is_blank(char c) { return c == ' ' || c == '\t'; }
@@ -158,7 +162,7 @@ static char *dupn(const char *s, size_t n)
 }
 
 /* 1-based byte column where field j starts (quotes respected). */
-static size_t field_col(const char *line, size_t len, size_t j)
+static size_t field_col_d(const char *line, size_t len, size_t j, char delim)
 {
     size_t f = 0;
     int inq = 0;
@@ -175,7 +179,7 @@ static size_t field_col(const char *line, size_t len, size_t j)
             }
         } else if (ch == '"') {
             inq = 1;
-        } else if (ch == ',' && ++f == j) {
+        } else if (ch == delim && ++f == j) {
             return i + 2;
         }
     }
@@ -258,10 +262,22 @@ static const char *chan_name(const ctx *c, size_t j)
     return k >= 0 ? c->names[k] : "";
 }
 
+/* "nan" in any case, with an optional sign: a missing sample, not an error,
+ * when the policy accepts missing samples. */
+static int is_nan_text(const char *s, size_t len)
+{
+    trim(&s, &len);
+    if (len && (*s == '-' || *s == '+')) {
+        s++;
+        len--;
+    }
+    return len == 3 && (s[0] | 32) == 'n' && (s[1] | 32) == 'a' && (s[2] | 32) == 'n';
+}
+
 static mrs_status bad_number(ctx *c, size_t j, const char *s, size_t len, size_t col, int rc)
 {
     if (!col)
-        col = field_col(c->line, c->linelen, j);
+        col = field_col_d(c->line, c->linelen, j, c->delim);
     const char *ctl = find_ctrl(s, len);
     if (ctl && len && ctl >= s) {
         size_t at = col + (size_t)(ctl - s);
@@ -277,22 +293,45 @@ static mrs_status bad_number(ctx *c, size_t j, const char *s, size_t len, size_t
     switch (rc) {
     case MRS_NUM_EMPTY:
         return c->st = mrs_error_set(c->err, MRS_EFORMAT,
-                                     "%s:%zu:%zu: empty cell in channel '%s'", c->src, c->lineno,
-                                     col, chan_name(c, j));
+                                     "%s:%zu:%zu: empty cell in channel '%s' (--nan "
+                                     "drop|interpolate accepts missing samples)",
+                                     c->src, c->lineno, col, chan_name(c, j));
     case MRS_NUM_NONFINITE:
     case MRS_NUM_OVERFLOW:
         return c->st = mrs_error_set(c->err, MRS_EFORMAT,
                                      "%s:%zu:%zu: non-finite value '%.*s' in channel '%s'%s",
                                      c->src, c->lineno, col, show, t, chan_name(c, j),
-                                     rc == MRS_NUM_OVERFLOW ? " (beyond the double range)" : "");
+                                     rc == MRS_NUM_OVERFLOW ? " (beyond the double range)"
+                                     : is_nan_text(s, len)
+                                         ? " (--nan drop|interpolate accepts missing samples)"
+                                         : "");
     case MRS_NUM_NOMEM:
         return c->st = mrs_error_set(c->err, MRS_ENOMEM, "%s:%zu:%zu: out of memory", c->src,
                                      c->lineno, col);
     default:
         return c->st = mrs_error_set(c->err, MRS_EFORMAT,
-                                     "%s:%zu:%zu: not a number: '%.*s' in channel '%s'", c->src,
-                                     c->lineno, col, show, t, chan_name(c, j));
+                                     "%s:%zu:%zu: not a number: '%.*s' in channel '%s'%s", c->src,
+                                     c->lineno, col, show, t, chan_name(c, j),
+                                     c->dec != ',' && memchr(t, ',', (size_t)show)
+                                         ? " (a decimal comma? give --decimal ,)"
+                                         : "");
     }
+}
+
+/* The number in a cell, in the file's decimal convention. */
+static int parse_cell(const ctx *c, const char *s, size_t len, double *v)
+{
+    if (c->dec != ',' || !memchr(s, ',', len))
+        return mrs_io_parse_number(s, len, v);
+    char buf[128];
+    if (len >= sizeof buf)
+        return MRS_NUM_INVALID;
+    for (size_t i = 0; i < len; i++) {
+        if (s[i] == '.')
+            return MRS_NUM_INVALID; /* a point in a decimal-comma file: thousands? refuse */
+        buf[i] = s[i] == ',' ? '.' : s[i];
+    }
+    return mrs_io_parse_number(buf, len, v);
 }
 
 /* One data cell: field j of the current line; col = 1-based column or 0. */
@@ -303,15 +342,20 @@ static void data_cell(ctx *c, size_t j, const char *s, size_t len, size_t col)
     if (j >= c->nf) {
         c->st = mrs_error_set(c->err, MRS_EFORMAT,
                               "%s:%zu:%zu: ragged row: more than the header's %zu fields",
-                              c->src, c->lineno, col ? col : field_col(c->line, c->linelen, j),
+                              c->src, c->lineno, col ? col : field_col_d(c->line, c->linelen, j, c->delim),
                               c->nf);
         return;
     }
     long k = c->map[j];
     if (k >= 0) {
         double v;
-        int rc = mrs_io_parse_number(s, len, &v);
+        int rc = parse_cell(c, s, len, &v);
         if (rc != MRS_NUM_OK) {
+            if (c->o.missing != MRS_MISSING_REFUSE &&
+                (rc == MRS_NUM_EMPTY || (rc == MRS_NUM_NONFINITE && is_nan_text(s, len)))) {
+                c->data[k][c->n] = NAN; /* resolved by mrs_recording_fill_missing */
+                return;
+            }
             bad_number(c, j, s, len, col, rc);
             return;
         }
@@ -327,21 +371,21 @@ static void data_cell(ctx *c, size_t j, const char *s, size_t len, size_t col)
                                   "%s:%zu:%zu: a value in the unnamed last column (the header "
                                   "ends with a comma)",
                                   c->src, c->lineno,
-                                  col ? col : field_col(c->line, c->linelen, j));
+                                  col ? col : field_col_d(c->line, c->linelen, j, c->delim));
         return;
     }
     /* the fs column: filled on the first data row, empty (or equal) afterwards */
     if (!tl && c->n > 0)
         return;
     double v;
-    int rc = mrs_io_parse_number(s, len, &v);
+    int rc = parse_cell(c, s, len, &v);
     if (rc != MRS_NUM_OK) {
         if (rc == MRS_NUM_EMPTY)
             c->st = mrs_error_set(c->err, MRS_EFORMAT,
                                   "%s:%zu:%zu: the sample-rate column '%s' is empty on the first "
                                   "data row",
                                   c->src, c->lineno,
-                                  col ? col : field_col(c->line, c->linelen, j),
+                                  col ? col : field_col_d(c->line, c->linelen, j, c->delim),
                                   c->hf[j] ? c->hf[j] : "fs");
         else
             bad_number(c, j, s, len, col, rc);
@@ -351,7 +395,7 @@ static void data_cell(ctx *c, size_t j, const char *s, size_t len, size_t col)
         if (!(v > 0.0)) {
             c->st = mrs_error_set(c->err, MRS_EFORMAT,
                                   "%s:%zu:%zu: sample rate must be positive (got %g)", c->src,
-                                  c->lineno, col ? col : field_col(c->line, c->linelen, j), v);
+                                  c->lineno, col ? col : field_col_d(c->line, c->linelen, j, c->delim), v);
             return;
         }
         c->fs_col = v;
@@ -360,7 +404,7 @@ static void data_cell(ctx *c, size_t j, const char *s, size_t len, size_t col)
         c->st = mrs_error_set(c->err, MRS_EFORMAT,
                               "%s:%zu:%zu: sample-rate column changes (%.17g, was %.17g on line "
                               "%zu)",
-                              c->src, c->lineno, col ? col : field_col(c->line, c->linelen, j), v,
+                              c->src, c->lineno, col ? col : field_col_d(c->line, c->linelen, j, c->delim), v,
                               c->fs_col, c->fs_col_line);
     }
 }
@@ -450,7 +494,7 @@ static void fast_line(ctx *c)
     const char *p = c->line, *e = c->line + c->linelen;
     size_t j = 0;
     for (;;) {
-        const char *q = memchr(p, ',', (size_t)(e - p));
+        const char *q = memchr(p, c->delim, (size_t)(e - p));
         if (!q)
             q = e;
         data_cell(c, j, p, (size_t)(q - p), (size_t)(p - c->line) + 1);
@@ -465,6 +509,97 @@ static void fast_line(ctx *c)
 }
 
 /* ---------------- metadata and header ---------------- */
+
+/* The sample-rate keys of `# key = value` lines as tools write them: fs, Fs,
+ * FS, sample_rate, SampleRate, "sampling frequency", ... (case, blanks and
+ * underscores ignored). */
+static int is_fs_key(const char *k, size_t kl)
+{
+    static const char *const KEYS[] = {"fs", "samplerate", "samplingrate", "samplingfrequency",
+                                       "samplefrequency", "samplingfreq"};
+    char norm[40];
+    size_t n = 0;
+    for (size_t i = 0; i < kl; i++) {
+        char ch = k[i];
+        if (ch == ' ' || ch == '_' || ch == '-')
+            continue;
+        if (n + 1 >= sizeof norm)
+            return 0;
+        norm[n++] = (char)(ch >= 'A' && ch <= 'Z' ? ch + 32 : ch);
+    }
+    norm[n] = '\0';
+    for (size_t i = 0; i < sizeof KEYS / sizeof KEYS[0]; i++)
+        if (strcmp(norm, KEYS[i]) == 0)
+            return 1;
+    return 0;
+}
+
+/* A trailing "Hz" or "kHz" on a sample-rate value: its factor; *len is cut. */
+static double fs_unit(const char *v, size_t *len)
+{
+    size_t n = *len;
+    double mult = 1.0;
+    if (n >= 2 && v[n - 2] == 'H' && v[n - 1] == 'z') {
+        n -= 2;
+        if (n >= 1 && v[n - 1] == 'k') {
+            n--;
+            mult = 1e3;
+        }
+        while (n && is_blank(v[n - 1]))
+            n--;
+    }
+    *len = n;
+    return mult;
+}
+
+/* Count c outside double quotes in line[0..len). */
+static size_t count_unquoted(const char *line, size_t len, char ch)
+{
+    size_t n = 0;
+    int inq = 0;
+    for (size_t i = 0; i < len; i++) {
+        if (line[i] == '"')
+            inq = !inq;
+        else if (!inq && line[i] == ch)
+            n++;
+    }
+    return n;
+}
+
+/* The delimiter: given, or the one of ',', ';', tab the header uses most. */
+static void choose_delimiter(ctx *c)
+{
+    if (c->o.delimiter) {
+        c->delim = c->o.delimiter;
+        return;
+    }
+    size_t nc = count_unquoted(c->line, c->linelen, ',');
+    size_t ns = count_unquoted(c->line, c->linelen, ';');
+    size_t nt = count_unquoted(c->line, c->linelen, '\t');
+    c->delim = ',';
+    if (ns > nc && ns >= nt)
+        c->delim = ';';
+    else if (nt > nc && nt > ns)
+        c->delim = '\t';
+}
+
+/* The decimal mark, decided on the first data row: ',' when the delimiter
+ * is not a comma and the row writes a number with a comma and none with a
+ * point. */
+static void choose_decimal(ctx *c)
+{
+    if (c->dec)
+        return;
+    if (c->o.decimal) {
+        c->dec = c->o.decimal;
+        return;
+    }
+    c->dec = '.';
+    if (c->delim == ',')
+        return;
+    if (memchr(c->line, ',', c->linelen) && !memchr(c->line, '.', c->linelen))
+        c->dec = ',';
+}
 
 static mrs_status meta_line(ctx *c)
 {
@@ -484,9 +619,12 @@ static mrs_status meta_line(ctx *c)
         return c->st = mrs_error_set(c->err, MRS_EFORMAT,
                                      "%s:%zu:%zu: metadata line without a key before '='",
                                      c->src, c->lineno, (size_t)(eq - c->line) + 1);
-    if (kl == 2 && k[0] == 'f' && k[1] == 's') {
+    if (is_fs_key(k, kl)) {
         double fs;
-        int rc = mrs_io_parse_number(v, vl, &fs);
+        size_t vn = vl;
+        double mult = fs_unit(v, &vn);
+        int rc = mrs_io_parse_number(v, vn, &fs);
+        fs *= mult;
         if (rc != MRS_NUM_OK || !(fs > 0.0) || !isfinite(fs))
             return c->st = mrs_error_set(c->err, MRS_EFORMAT,
                                          "%s:%zu:%zu: '# fs =' needs a positive number of Hz "
@@ -530,6 +668,8 @@ static mrs_status header_line(ctx *c, struct csv_parser *p)
     const char *ctl = find_ctrl(c->line, c->linelen);
     if (ctl)
         return fail_ctrl(c, ctl);
+    choose_delimiter(c);
+    csv_set_delim(p, (unsigned char)c->delim);
     c->in_header = 1;
     if (parse_quoted_line(c, p))
         return c->st;
@@ -564,7 +704,7 @@ static mrs_status header_line(ctx *c, struct csv_parser *p)
             }
             return c->st = mrs_error_set(c->err, MRS_EFORMAT,
                                          "%s:%zu:%zu: empty channel name in header field %zu",
-                                         c->src, c->lineno, field_col(c->line, c->linelen, j),
+                                         c->src, c->lineno, field_col_d(c->line, c->linelen, j, c->delim),
                                          j + 1);
         }
         const char *u = NULL;
@@ -588,7 +728,7 @@ static mrs_status header_line(ctx *c, struct csv_parser *p)
         if (!nl)
             return c->st = mrs_error_set(c->err, MRS_EFORMAT,
                                          "%s:%zu:%zu: header field %zu has a unit but no name",
-                                         c->src, c->lineno, field_col(c->line, c->linelen, j),
+                                         c->src, c->lineno, field_col_d(c->line, c->linelen, j, c->delim),
                                          j + 1);
         char *nm = dupn(s, nl);
         if (!nm)
@@ -599,7 +739,7 @@ static mrs_status header_line(ctx *c, struct csv_parser *p)
                 return c->st = mrs_error_set(c->err, MRS_EFORMAT,
                                              "%s:%zu:%zu: a second sample-rate column '%s'",
                                              c->src, c->lineno,
-                                             field_col(c->line, c->linelen, j), c->hf[j]);
+                                             field_col_d(c->line, c->linelen, j, c->delim), c->hf[j]);
             }
             c->fs_field = (long)j;
             mrs_free(nm);
@@ -612,7 +752,7 @@ static mrs_status header_line(ctx *c, struct csv_parser *p)
                                              "%s:%zu:%zu: duplicate channel name '%s' (header "
                                              "fields %zu and %zu)",
                                              c->src, c->lineno,
-                                             field_col(c->line, c->linelen, j), c->names[k],
+                                             field_col_d(c->line, c->linelen, j, c->delim), c->names[k],
                                              (size_t)0 + k + 1, j + 1);
             }
         }
@@ -623,7 +763,7 @@ static mrs_status header_line(ctx *c, struct csv_parser *p)
         }
         c->names[c->nch] = nm;
         c->units[c->nch] = un;
-        if (strcmp(nm, "t") == 0)
+        if (strcmp(nm, c->tname) == 0)
             c->t_ch = (long)c->nch;
         c->map[j] = (long)c->nch++;
     }
@@ -636,6 +776,10 @@ static mrs_status header_line(ctx *c, struct csv_parser *p)
     if (c->nch == 0)
         return c->st = mrs_error_set(c->err, MRS_EFORMAT, "%s:%zu:1: the header names no channel",
                                      c->src, c->lineno);
+    if (c->o.time_channel && c->t_ch < 0)
+        return c->st = mrs_error_set(c->err, MRS_ENOTFOUND,
+                                     "%s:%zu: no time column '%s' in the header", c->src,
+                                     c->lineno, c->tname);
     if (c->nch > c->o.max_channels)
         return c->st = mrs_error_set(c->err, MRS_ERANGE,
                                      "%s:%zu: %zu channels exceed the reader's limit of %zu",
@@ -643,6 +787,7 @@ static mrs_status header_line(ctx *c, struct csv_parser *p)
     return MRS_OK;
 }
 
+/* Line of data sample @p sample. */
 static void where_line(void *vc, size_t sample, char *buf, size_t size)
 {
     const ctx *c = vc;
@@ -673,6 +818,8 @@ static void ctx_free(ctx *c)
     mrs_free(c->md);
 }
 
+/* The recording from the parsed columns; then missing samples, the time
+ * column and the sample rate. */
 static mrs_status finish(ctx *c, mrs_recording **out)
 {
     mrs_error *err = c->err;
@@ -682,26 +829,12 @@ static mrs_status finish(ctx *c, mrs_recording **out)
     if (c->n == 0)
         return mrs_error_set(err, MRS_EFORMAT, "%s:%zu: no data rows after the header", c->src,
                              c->lineno);
-    double fs_t = 0.0;
-    if (c->t_ch >= 0) {
-        mrs_status st = mrs_io_check_time(c->data[c->t_ch], c->n, c->src, where_line, c, &fs_t,
-                                          err);
-        if (st)
-            return st;
-    }
-    char n0[64], n1[64];
-    snprintf(n0, sizeof n0, "'# fs =' (line %zu)", c->fs_meta_line);
-    snprintf(n1, sizeof n1, "the fs column (line %zu)", c->fs_col_line);
-    const char *names[3] = {n0, n1, "the --fs option"};
-    double given[3] = {c->fs_meta, c->fs_field >= 0 ? c->fs_col : 0.0, c->o.fs};
-    double fs;
-    mrs_status st = mrs_io_choose_fs(c->src, given, names, 3, fs_t, c->n, &fs, err);
-    if (st)
-        return st;
-    mrs_recording *rec = mrs_recording_create(fs, c->n, err);
+    /* fs 1 until the sources are weighed below (the time check needs the
+     * columns after missing samples are resolved). */
+    mrs_recording *rec = mrs_recording_create(1.0, c->n, err);
     if (!rec)
         return err->code;
-    st = mrs_recording_set_source(rec, c->src, err);
+    mrs_status st = mrs_recording_set_source(rec, c->src, err);
     for (size_t k = 0; k < c->nch && !st; k++) {
         double *d = c->data[k];
         c->data[k] = NULL;
@@ -714,6 +847,13 @@ static mrs_status finish(ctx *c, mrs_recording **out)
     }
     for (size_t k = 0; k < c->nmd && !st; k++)
         st = mrs_recording_set_meta(rec, c->md[k].key, c->md[k].value, err);
+    char n0[64], n1[64];
+    snprintf(n0, sizeof n0, "'# fs =' (line %zu)", c->fs_meta_line);
+    snprintf(n1, sizeof n1, "the fs column (line %zu)", c->fs_col_line);
+    const char *names[3] = {n0, n1, "the --fs option"};
+    double given[3] = {c->fs_meta, c->fs_field >= 0 ? c->fs_col : 0.0, c->o.fs};
+    if (!st)
+        st = mrs_io_finish(rec, &c->o, given, names, 3, where_line, (void *)c, err);
     if (st) {
         mrs_recording_destroy(rec);
         return st;
@@ -745,6 +885,18 @@ mrs_status mrs_csv_read_stream(FILE *f, const char *name, const mrs_io_options *
     c.err = err;
     c.fs_field = c.trail_field = c.t_ch = -1;
     mrs_io_options_resolve(opt, &c.o);
+    c.tname = c.o.time_channel && c.o.time_channel[0] ? c.o.time_channel : "t";
+    if (c.o.delimiter && c.o.delimiter != ',' && c.o.delimiter != ';' && c.o.delimiter != '\t')
+        return mrs_error_set(err, MRS_EINVAL,
+                             "%s: delimiter must be ',', ';' or a tab (got '%c')", c.src,
+                             c.o.delimiter);
+    if (c.o.decimal && c.o.decimal != '.' && c.o.decimal != ',')
+        return mrs_error_set(err, MRS_EINVAL, "%s: decimal mark must be '.' or ',' (got '%c')",
+                             c.src, c.o.decimal);
+    if (c.o.decimal == ',' && c.o.delimiter == ',')
+        return mrs_error_set(err, MRS_EINVAL,
+                             "%s: a decimal comma needs another delimiter (';' or a tab)",
+                             c.src);
     if (c.o.fs != 0.0 && (!(c.o.fs > 0.0) || !isfinite(c.o.fs)))
         return mrs_error_set(err, MRS_EINVAL, "%s: --fs must be a positive number of Hz (got %g)",
                              c.src, c.o.fs);
@@ -806,8 +958,10 @@ mrs_status mrs_csv_read_stream(FILE *f, const char *name, const mrs_io_options *
                                  c.src, c.lineno);
             break;
         }
-        if (c.n == 0)
+        if (c.n == 0) {
             c.first_data_line = c.lineno;
+            choose_decimal(&c);
+        }
         if (c.n == c.cap && grow_rows(&c))
             break;
         if (!c.o.csv_force_libcsv && !memchr(line, '"', len)) {

@@ -54,4 +54,16 @@ mrs_status mrs_io_check_time(const double *t, size_t n, const char *src, mrs_io_
 mrs_status mrs_io_choose_fs(const char *src, const double *given, const char *const *names,
                             size_t ng, double fs_t, size_t n_t, double *fs, mrs_error *err);
 
+/**
+ * What every reader ends with, on the recording it built (provisional fs):
+ * the units given in the options, the conversion to SI (unless keep_units),
+ * missing samples (the policy), the time column (o->time_channel or "t":
+ * uniform, its rate, t0 = its first sample) and the sample rate from the
+ * @p ng explicit sources (mrs_io_choose_fs). @p where names sample i for
+ * messages (in the reader's own numbering).
+ */
+mrs_status mrs_io_finish(mrs_recording *rec, const mrs_io_options *o, const double *given,
+                         const char *const *names, size_t ng, mrs_io_where_fn where, void *wctx,
+                         mrs_error *err);
+
 #endif

@@ -433,21 +433,10 @@ mrs_status mrs_mat_read(const char *path, const mrs_io_options *opt, mrs_recordi
                                "%s: vectors of different lengths: '%s' has %zu samples, '%s' "
                                "has %zu",
                                path, r.p[0].name, n, r.p[k].name, r.p[k].n);
-    double fs = 0.0;
-    if (!st) {
-        double fs_t = 0.0;
-        for (size_t k = 0; k < r.np && !st; k++)
-            if (strcmp(r.p[k].name, "t") == 0) {
-                st = mrs_io_check_time(r.p[k].data, n, path, where_sample, NULL, &fs_t, err);
-            }
-        const char *names[2] = {fs_name ? fs_name : "", "the --fs option"};
-        double given[2] = {fs_file, o.fs};
-        if (!st)
-            st = mrs_io_choose_fs(path, given, names, 2, fs_t, n, &fs, err);
-    }
     mrs_recording *rec = NULL;
     if (!st) {
-        rec = mrs_recording_create(fs, n, err);
+        /* fs 1 until mrs_io_finish weighs the sources */
+        rec = mrs_recording_create(1.0, n, err);
         if (!rec)
             st = err->code;
     }
@@ -476,8 +465,10 @@ mrs_status mrs_mat_read(const char *path, const mrs_io_options *opt, mrs_recordi
     }
     for (size_t k = 0; k < nmeta && !st; k++)
         st = mrs_recording_set_meta(rec, meta[k], meta[nmeta + k], err);
-    if (!st)
-        st = mrs_recording_check_finite(rec, err); /* NaN/Inf: names channel and sample */
+    const char *names[2] = {fs_name ? fs_name : "", "the --fs option"};
+    double given[2] = {fs_file, o.fs};
+    if (!st) /* units, NaN/Inf (names channel and sample), the time column, fs */
+        st = mrs_io_finish(rec, &o, given, names, 2, where_sample, NULL, err);
     for (size_t k = 0; k < r.np; k++) {
         mrs_free(r.p[k].name);
         mrs_free(r.p[k].data);
