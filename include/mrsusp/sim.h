@@ -309,6 +309,29 @@ mrs_status mrs_sim_settle(mrs_sim *s, double duration, mrs_error *err);
 mrs_status mrs_sim_step(mrs_sim *s, const double i_next[4], const double f_next[2],
                         mrs_error *err);
 
+/**
+ * Restart as mrs_sim_reset() (state @p X0, currents @p i0), but with the
+ * exciter motion GIVEN sample by sample instead of eq. 1 (SPEC §10: a
+ * measured road replayed, or a random displacement): @p road0 = {z_r,fr,
+ * z_r,fl [m], ż_r,fr, ż_r,fl [m/s]} at the present sample. Between samples
+ * the road is the cubic Hermite interpolant of the displacements and
+ * velocities at both ends, so z_r is continuous with a continuous velocity
+ * (what the adaptive and the fixed-step integrators both need); settling holds
+ * z_r at its present value with ż_r = 0. Advance with mrs_sim_step_road().
+ * MRS_EINVAL for a non-finite value.
+ */
+mrs_status mrs_sim_reset_road(mrs_sim *s, const double X0[MRS_NX], const double i0[4],
+                              const double road0[4], mrs_error *err);
+
+/**
+ * Advance one output interval with the given road, to @p road_next (z_r,fr,
+ * z_r,fl, ż_r,fr, ż_r,fl at the next sample) and the currents to @p i_next
+ * (NULL: unchanged). MRS_EINVAL unless started with mrs_sim_reset_road() (and
+ * mrs_sim_step() is MRS_EINVAL after it). Errors as mrs_sim_step().
+ */
+mrs_status mrs_sim_step_road(mrs_sim *s, const double i_next[4], const double road_next[4],
+                             mrs_error *err);
+
 /** Present time [s], state (MRS_NX values), exciter phases [rad] and road. */
 double mrs_sim_time(const mrs_sim *s);
 const double *mrs_sim_state(const mrs_sim *s);

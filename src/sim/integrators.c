@@ -239,6 +239,10 @@ static mrs_status rk4_diagnose(unsigned m, mrs_sim_interval *iv, const double X0
  * mrs_sim_interval_input up to rounding, without two sincos per stage time. */
 static inline void rk4_road(const mrs_sim_interval *iv, double tau, double road[4])
 {
+    if (iv->road_given) {
+        mrs_sim_road_hermite(iv, tau, road);
+        return;
+    }
     const double s = tau * iv->inv_h;
     for (int b = 0; b < 2; b++) {
         const double w = iv->w0[b] + iv->dw[b] * s;
@@ -293,7 +297,10 @@ static mrs_status rk4_apply(void *state, mrs_sim_interval *iv, double X[MRS_NX],
         rk4_dampers(iv, 0.0, 0, &dbuf[0]);
         dA = &dbuf[0];
     }
-    mrs_sim_road0(iv->A, iv->cs0, iv->w0, rA);
+    if (iv->road_given) /* exactly the given sample, as mrs_sim_input reports it */
+        memcpy(rA, (const double[4]){iv->rz0[0], iv->rz0[1], iv->rv0[0], iv->rv0[1]}, sizeof rA);
+    else
+        mrs_sim_road0(iv->A, iv->cs0, iv->w0, rA);
     for (unsigned j = 0; j < m; j++) {
         const double tau = hs * (double)j;
         const int last = j + 1 == m;

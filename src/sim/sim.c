@@ -205,6 +205,8 @@ struct mrs_sim {
                            mrs_sim_step) */
     mrs_vehicle_dampers d; /* the dampers at the currents i (eq. 9) */
     unsigned long steps, rhs_evals;
+    int road_given;     /* 1: the road is given sample by sample (mrs_sim_reset_road) */
+    double road[4];     /* then: z_r r, l [m], ż_r r, l [m/s] at the present sample */
 };
 
 /* cs is advanced by rotation (two multiplications per exciter instead of a
@@ -289,7 +291,34 @@ mrs_status mrs_sim_reset(mrs_sim *s, const double X0[MRS_NX], const double i0[4]
     mrs_vehicle_dampers_at(s->veh, s->i, &s->d);
     s->n = 0;
     s->steps = s->rhs_evals = 0;
+    s->road_given = 0;
+    memset(s->road, 0, sizeof s->road);
     s->type->reset(s->istate);
+    return MRS_OK;
+}
+
+static mrs_status check_road(const double road[4], const char *what, mrs_error *err)
+{
+    static const char *const N[4] = {"z_r_fr", "z_r_fl", "dz_r_fr", "dz_r_fl"};
+    for (int k = 0; k < 4; k++)
+        if (!isfinite(road[k]))
+            return mrs_error_set(err, MRS_EINVAL, "%s: road input %s = %g is not finite", what,
+                                 N[k], road[k]);
+    return MRS_OK;
+}
+
+mrs_status mrs_sim_reset_road(mrs_sim *s, const double X0[MRS_NX], const double i0[4],
+                              const double road0[4], mrs_error *err)
+{
+    if (!s || !road0)
+        return mrs_error_set(err, MRS_EINVAL, "mrs_sim_reset_road: NULL simulator or road");
+    mrs_status st = check_road(road0, "mrs_sim_reset_road", err);
+    if (!st)
+        st = mrs_sim_reset(s, X0, i0, NULL, err);
+    if (st)
+        return st;
+    s->road_given = 1;
+    memcpy(s->road, road0, sizeof s->road);
     return MRS_OK;
 }
 
@@ -311,6 +340,11 @@ static void interval_setup(const mrs_sim *s, mrs_sim_interval *iv, const double 
         iv->dw[b] = f_next ? TWO_PI * (f_next[b] - s->f[b]) : 0.0;
     }
     memcpy(iv->cs0, s->cs, sizeof iv->cs0);
+    iv->road_given = s->road_given;
+    for (int b = 0; b < 2; b++) {
+        iv->rz0[b] = iv->rz1[b] = s->road[b];
+        iv->rv0[b] = iv->rv1[b] = s->road[2 + b];
+    }
     memcpy(iv->i1, i_next ? i_next : s->i, sizeof iv->i1);
     iv->d0 = &s->d;
     iv->k1 = NULL;
@@ -327,8 +361,10 @@ mrs_status mrs_sim_settle(mrs_sim *s, double duration, mrs_error *err)
     const size_t n = (size_t)llround(duration * s->fs);
     mrs_sim_interval iv;
     interval_setup(s, &iv, NULL, NULL);
-    for (int b = 0; b < 2; b++)
+    for (int b = 0; b < 2; b++) {
         iv.w0[b] = iv.dw[b] = 0.0; /* exciters at rest at their present phase */
+        iv.rv0[b] = iv.rv1[b] = 0.0; /* a given road held at its present value */
+    }
     for (size_t k = 0; k < n; k++) {
         iv.t0 = -duration + (double)k / s->fs; /* settling runs before t = 0 */
         mrs_status st = s->type->apply(s->istate, &iv, s->X, err);
@@ -382,11 +418,45 @@ static mrs_status step_interval(mrs_sim *s, mrs_sim_interval *iv, const double i
     return MRS_OK;
 }
 
+/* Interval set-up for the given road: from the present sample to road_next. */
+static void interval_road(const mrs_sim *s, mrs_sim_interval *iv, const double road_next[4])
+{
+    for (int b = 0; b < 2; b++) {
+        iv->rz1[b] = road_next[b];
+        iv->rv1[b] = road_next[2 + b];
+    }
+    (void)s;
+}
+
 mrs_status mrs_sim_step(mrs_sim *s, const double i_next[4], const double f_next[2], mrs_error *err)
 {
+    if (s->road_given)
+        return mrs_error_set(err, MRS_EINVAL,
+                             "mrs_sim_step: the simulator is driven by a given road "
+                             "(mrs_sim_step_road)");
     mrs_sim_interval iv;
     interval_setup(s, &iv, i_next, f_next);
     return step_interval(s, &iv, i_next, f_next, err);
+}
+
+mrs_status mrs_sim_step_road(mrs_sim *s, const double i_next[4], const double road_next[4],
+                             mrs_error *err)
+{
+    if (!s || !road_next)
+        return mrs_error_set(err, MRS_EINVAL, "mrs_sim_step_road: NULL simulator or road");
+    if (!s->road_given)
+        return mrs_error_set(err, MRS_EINVAL,
+                             "mrs_sim_step_road: start the given road with mrs_sim_reset_road");
+    mrs_status st = check_road(road_next, "mrs_sim_step_road", err);
+    if (st)
+        return st;
+    mrs_sim_interval iv;
+    interval_setup(s, &iv, i_next, NULL);
+    interval_road(s, &iv, road_next);
+    st = step_interval(s, &iv, i_next, NULL, err);
+    if (!st)
+        memcpy(s->road, road_next, sizeof s->road);
+    return st;
 }
 
 mrs_status mrs_sim_output_step(mrs_sim *s, mrs_vehicle_outputs *out, double U[MRS_NU],
@@ -395,6 +465,9 @@ mrs_status mrs_sim_output_step(mrs_sim *s, mrs_vehicle_outputs *out, double U[MR
     double Ul[MRS_NU];
     double *u = U ? U : Ul;
     mrs_sim_input(s, u);
+    if (s->road_given)
+        return mrs_error_set(err, MRS_EINVAL, "mrs_sim_output_step: given road: use "
+                             "mrs_sim_output_step_road");
     if (s->type != mrs_integrator_fast || !i_next) {
         mrs_vehicle_outputs_at(s->veh, s->X, u, out);
         return i_next ? mrs_sim_step(s, i_next, f_next, err) : MRS_OK;
@@ -408,6 +481,32 @@ mrs_status mrs_sim_output_step(mrs_sim *s, mrs_vehicle_outputs *out, double U[MR
     interval_setup(s, &iv, i_next, f_next);
     iv.k1 = k1;
     return step_interval(s, &iv, i_next, f_next, err);
+}
+
+mrs_status mrs_sim_output_step_road(mrs_sim *s, mrs_vehicle_outputs *out, double U[MRS_NU],
+                                    const double i_next[4], const double road_next[4],
+                                    mrs_error *err)
+{
+    double Ul[MRS_NU];
+    double *u = U ? U : Ul;
+    mrs_sim_input(s, u);
+    if (s->type != mrs_integrator_fast || !i_next) {
+        mrs_vehicle_outputs_at(s->veh, s->X, u, out);
+        return i_next ? mrs_sim_step_road(s, i_next, road_next, err) : MRS_OK;
+    }
+    mrs_status st = check_road(road_next, "mrs_sim_step_road", err);
+    if (st)
+        return st;
+    double k1[MRS_NX];
+    mrs_vehicle_rhs_dampers(s->veh, s->X, &s->d, u + MRS_U_ZR_R, k1, out);
+    mrs_sim_interval iv;
+    interval_setup(s, &iv, i_next, NULL);
+    interval_road(s, &iv, road_next);
+    iv.k1 = k1;
+    st = step_interval(s, &iv, i_next, NULL, err);
+    if (!st)
+        memcpy(s->road, road_next, sizeof s->road);
+    return st;
 }
 
 double mrs_sim_time(const mrs_sim *s)
@@ -424,6 +523,10 @@ void mrs_sim_input(const mrs_sim *s, double U[MRS_NU])
 {
     for (int k = 0; k < 4; k++)
         U[k] = mrs_current_clamp(s->i[k], s->params.i_max, NULL);
+    if (s->road_given) {
+        memcpy(U + MRS_U_ZR_R, s->road, sizeof s->road);
+        return;
+    }
     const double w[2] = {TWO_PI * s->f[0], TWO_PI * s->f[1]}; /* as interval_setup's w0 */
     mrs_sim_road0(s->params.A_rf, s->cs, w, U + MRS_U_ZR_R);
 }

@@ -21,6 +21,11 @@ typedef struct mrs_sim_interval {
     double th0[2];      /* phase at tau = 0 [rad] */
     double w0[2], dw[2];/* 2π f at tau = 0 and its change over the interval [rad/s] */
     double cs0[4];      /* cos th0[0], sin th0[0], cos th0[1], sin th0[1] */
+    /* Given road (SPEC §10: a measured or generated exciter displacement in
+     * place of eq. 1): cubic Hermite between the samples' displacements and
+     * velocities, so z_r is C1 across intervals. road_given = 0: eq. 1. */
+    int road_given;
+    double rz0[2], rv0[2], rz1[2], rv1[2]; /* z_r, ż_r (r, l) at tau = 0 and tau = h */
     double i1[4];       /* the currents at tau = h exactly (= i0 + di up to rounding) */
     /* fast integrator only (may be NULL): dampers at i0 (mrs_vehicle_dampers_at),
      * and F_X at (X, U(0)) already evaluated by the caller (the outputs). */
@@ -50,12 +55,32 @@ static inline void mrs_sim_cossin_small(double d, double *cd, double *sd)
     }
 }
 
+/* The given road at local time tau: cubic Hermite through (z0, v0) at 0 and
+ * (z1, v1) at h. */
+static inline void mrs_sim_road_hermite(const mrs_sim_interval *iv, double tau, double road[4])
+{
+    const double s = tau * iv->inv_h, s2 = s * s, s3 = s2 * s, h = iv->h;
+    const double h00 = 2 * s3 - 3 * s2 + 1, h10 = s3 - 2 * s2 + s, h01 = -2 * s3 + 3 * s2,
+                 h11 = s3 - s2;
+    const double d00 = 6 * s2 - 6 * s, d10 = 3 * s2 - 4 * s + 1, d01 = -d00, d11 = 3 * s2 - 2 * s;
+    for (int b = 0; b < 2; b++) {
+        road[b] = h00 * iv->rz0[b] + h10 * h * iv->rv0[b] + h01 * iv->rz1[b] +
+                  h11 * h * iv->rv1[b];
+        road[2 + b] = (d00 * iv->rz0[b] + d01 * iv->rz1[b]) * iv->inv_h + d10 * iv->rv0[b] +
+                      d11 * iv->rv1[b];
+    }
+}
+
 static inline void mrs_sim_interval_input(const mrs_sim_interval *iv, double tau,
                                           double U[MRS_NU])
 {
     const double s = tau * iv->inv_h;
     for (int k = 0; k < 4; k++)
         U[k] = iv->i0[k] + iv->di[k] * s;
+    if (iv->road_given) {
+        mrs_sim_road_hermite(iv, tau, U + MRS_U_ZR_R);
+        return;
+    }
     for (int b = 0; b < 2; b++) {
         const double w = iv->w0[b] + iv->dw[b] * s;
         const double th = iv->th0[b] + tau * (iv->w0[b] + 0.5 * iv->dw[b] * s);
@@ -146,5 +171,9 @@ static inline void mrs_sim_road0(double A, const double cs[4], const double w[2]
  * per sample). U (may be NULL) receives mrs_sim_input. */
 mrs_status mrs_sim_output_step(mrs_sim *s, mrs_vehicle_outputs *out, double U[MRS_NU],
                                const double i_next[4], const double f_next[2], mrs_error *err);
+/* The same for the given road (mrs_sim_step_road). */
+mrs_status mrs_sim_output_step_road(mrs_sim *s, mrs_vehicle_outputs *out, double U[MRS_NU],
+                                    const double i_next[4], const double road_next[4],
+                                    mrs_error *err);
 
 #endif
