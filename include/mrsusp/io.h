@@ -53,6 +53,27 @@ typedef struct mrs_io_options {
      *  1 Hz, and an empty cell reads as NaN (a missing value, which the
      *  table's reader judges). 0 (default): a recording. */
     int csv_table;
+    /** CSV reader: field delimiter ',', ';' or '\t'; 0 (default): detected on the
+     *  header line — the one of the three that occurs most often outside quotes
+     *  (',' when none does). */
+    char delimiter;
+    /** CSV reader: decimal mark '.' or ','; 0 (default): '.', or ',' when the
+     *  delimiter is ';' or tab and the first data row writes a number with a
+     *  comma and none with a point. A comma with the comma delimiter is
+     *  MRS_EINVAL. */
+    char decimal;
+    /** Readers: name of the time column (`--map t=Time` in the CLI); NULL: "t".
+     *  Given but absent: MRS_ENOTFOUND naming it. */
+    const char *time_channel;
+    /** Missing samples (empty cells, nan): MRS_MISSING_REFUSE (default) names the
+     *  first one; DROP and INTERPOLATE as mrs_recording_fill_missing(). */
+    mrs_missing_policy missing;
+    /** Readers: channel units "CH=UNIT[,CH=UNIT...]" set before the conversion
+     *  (for files that state none or a wrong one); NULL: none. */
+    const char *units;
+    /** Readers: 1 keeps the file's units; 0 (default) converts every known unit
+     *  to SI (mrs_recording_units_to_si()) and records each conversion. */
+    int keep_units;
 } mrs_io_options;
 
 void mrs_io_options_default(mrs_io_options *opt);

@@ -455,9 +455,9 @@ static mrs_status read_variables(mat_rd *m, mat_t *mat)
     return st;
 }
 
-/* Channels of one length; the sample rate from the file's variable, the
- * caller's option and a `t` channel (SPEC §11). */
-static mrs_status sample_rate(const mat_rd *m, size_t *n, double *fs)
+/* Channels of one length (the sample rate is weighed after the units and
+ * missing samples, by mrs_io_finish). */
+static mrs_status channel_length(const mat_rd *m, size_t *n)
 {
     const rd *r = &m->r;
     *n = r->np ? r->p[0].n : 0;
@@ -471,23 +471,16 @@ static mrs_status sample_rate(const mat_rd *m, size_t *n, double *fs)
                                  "%s: vectors of different lengths: '%s' has %zu samples, '%s' "
                                  "has %zu",
                                  m->path, r->p[0].name, *n, r->p[k].name, r->p[k].n);
-    double fs_t = 0.0;
-    mrs_status st = MRS_OK;
-    for (size_t k = 0; k < r->np && !st; k++)
-        if (strcmp(r->p[k].name, "t") == 0)
-            st = mrs_io_check_time(r->p[k].data, *n, m->path, where_sample, NULL, &fs_t, m->err);
-    const char *names[2] = {m->fs_name ? m->fs_name : "", "the --fs option"};
-    double given[2] = {m->fs_file, m->o.fs};
-    if (!st)
-        st = mrs_io_choose_fs(m->path, given, names, 2, fs_t, *n, fs, m->err);
-    return st;
+    return MRS_OK;
 }
 
 /* The recording: channels in the written order, their units, the metadata;
- * NaN/Inf refused naming channel and sample. */
-static mrs_status build_recording(mat_rd *m, double fs, size_t n, mrs_recording **out)
+ * then units, missing samples (NaN/Inf refused naming channel and sample by
+ * default), the time column and the sample rate (mrs_io_finish). */
+static mrs_status build_recording(mat_rd *m, size_t n, mrs_recording **out)
 {
-    mrs_recording *rec = *out = mrs_recording_create(fs, n, m->err);
+    /* fs 1 until mrs_io_finish weighs the sources */
+    mrs_recording *rec = *out = mrs_recording_create(1.0, n, m->err);
     if (!rec)
         return m->err->code;
     mrs_status st = mrs_recording_set_source(rec, m->path, m->err);
@@ -515,8 +508,10 @@ static mrs_status build_recording(mat_rd *m, double fs, size_t n, mrs_recording 
     }
     for (size_t k = 0; k < m->nmeta && !st; k++)
         st = mrs_recording_set_meta(rec, m->meta[k], m->meta[m->nmeta + k], m->err);
+    const char *names[2] = {m->fs_name ? m->fs_name : "", "the --fs option"};
+    double given[2] = {m->fs_file, m->o.fs};
     if (!st)
-        st = mrs_recording_check_finite(rec, m->err); /* NaN/Inf: names channel and sample */
+        st = mrs_io_finish(rec, &m->o, given, names, 2, where_sample, NULL, m->err);
     return st;
 }
 
@@ -545,12 +540,11 @@ mrs_status mrs_mat_read(const char *path, const mrs_io_options *opt, mrs_recordi
     st = read_variables(&m, mat);
     Mat_Close(mat);
     size_t n = 0;
-    double fs = 0.0;
     mrs_recording *rec = NULL;
     if (!st)
-        st = sample_rate(&m, &n, &fs);
+        st = channel_length(&m, &n);
     if (!st)
-        st = build_recording(&m, fs, n, &rec);
+        st = build_recording(&m, n, &rec);
     mat_rd_free(&m);
     if (st) {
         mrs_recording_destroy(rec);
