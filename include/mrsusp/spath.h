@@ -25,24 +25,29 @@
  * true weighted relative error is kept.
  *
  * *Conditioning.* The band occupies only ωT ∈ [0.0126, 0.314] rad at 500 Hz:
- * every column z_k^-j of the monomial basis is nearly the same vector, and
- * the monomial least-squares matrix (columns scaled to unit norm) has
- * condition numbers of 1e6 at order 2, 1e11 at order 4 and beyond 1e16 (no
- * digits left) from order 6 on (measured, see the fit report's
- * cond_monomial). So B and A are represented in polynomial bases that are
- * orthonormal on the fit bins under each iteration's weights (built by the
- * Arnoldi/Stieltjes recurrence z·q_j = Σ h_ij q_i, GSL-free but a few lines);
- * each block of the least-squares matrix then has orthonormal columns and the
- * matrix a condition number of about 1e1–1e4 (report field cond), solved by
- * GSL's column-pivoted QR with rank detection. The roots come straight from
- * that representation (eigenvalues of the recurrence matrix with the last
- * column replaced, GSL's nonsymmetric eigensolver) and the model is kept in
- * factored form: gain, zeros, poles and second-order sections. The expanded
- * b, a are derived from the sections (a forward, accurate computation) for
- * the interface and the files, but a high-order polynomial in z⁻¹ with poles
- * near z = 1 cannot be evaluated accurately (Horner loses ~|Σ|a_k|| / |A(z)|,
- * 1e-5 relative at order 12 at 1 Hz, everything beyond order ~16): response and
- * filter use the sections whenever the model has them (nsos > 0).
+ * every column z_k^-j of the monomial basis is nearly the same vector. For
+ * the linearised vehicle's path (481 bins), the monomial least-squares matrix
+ * of the SK step, columns scaled to unit norm, has condition numbers 2.7e3,
+ * 8e5, 4e8, 7e11, 5e15 at n = na = nb = 2, 4, 6, 8, 10 and beyond 1e16 (no
+ * digit left) from n = 11 on (report field cond_monomial). So B and A are
+ * represented in polynomial bases that are orthonormal on the fit bins under
+ * each iteration's weights, built by the Arnoldi (Stieltjes) recurrence
+ * z·q_j = Σ h_ij q_i; each block of the least-squares matrix then has
+ * orthonormal columns, and the matrix condition numbers of 2–40 up to n = 8
+ * and 1e3–1e7 for n = 9–19 (report field cond: what remains is the angle
+ * between the B and A blocks). From n = 20 on the problem itself is nearly
+ * rank deficient (the linearised path has 20 poles, so a common factor of B
+ * and A costs nothing; 1e9–2e15), which GSL's column-pivoted QR with rank
+ * detection, the solver throughout, handles. The
+ * roots come straight from that representation (eigenvalues of the
+ * recurrence matrix with its last column replaced, GSL's nonsymmetric
+ * eigensolver) and the model is kept in factored form: gain, zeros, poles and
+ * second-order sections. The expanded b, a are derived from the sections (a
+ * forward, accurate computation) for the interface and the files, but a
+ * polynomial in z⁻¹ with poles near z = 1 cannot be evaluated accurately in
+ * direct form: for the same fits, Horner on b, a is off by 7e-5 relative at
+ * n = 8, 5e-3 at n = 9 and by 0.6 to 180 (relative) from n = 10 on. Response and
+ * filter therefore use the sections whenever the model has them (nsos > 0).
  *
  * *Stability.* Poles with |p| ≥ 1 are reflected to 1/conj(p), poles beyond
  * r_max (default 0.9999) are pulled back to r_max, and B is then fitted again
@@ -63,10 +68,19 @@
  * 21°), and the criterion would judge the estimator's noise, not the model.
  *
  * **The FIR fit** (::MRS_SPATH_FIR): h[0..L−1] at fs_c (after the delay d)
- * by the same weighted relative least squares plus Tikhonov λ‖h‖² (GSL QR of
- * the augmented system). λ = fir_lambda × the mean squared column norm of
- * the weighted matrix, so it is dimensionless and does not depend on the
- * units of H.
+ * by the same weighted relative least squares plus Tikhonov λ‖h‖².
+ * λ = fir_lambda × the squared norm of each column of the weighted matrix
+ * (all columns have the same, Σ w), so it is dimensionless and does not depend
+ * on the units of H. Solved by GSL's Cholesky of the regularised normal
+ * equations, whose Gram matrix is Toeplitz (λ bounds their condition number by
+ * 1 + L/fir_lambda), or by pivoted QR when fir_lambda = 0. The band alone
+ * hardly determines the taps (the columns e^−jnωT are nearly parallel on
+ * ωT ≤ 0.31: condition 1e16 for 16 taps), so λ matters for the taps but
+ * little for the response: on the linearised vehicle λ = 1e-10 and 1e-4 give
+ * the same errors, but taps whose second half holds 70 % resp. 18 % of the
+ * norm. The length matters: the body mode (1.4 Hz, ζ ≈ 0.2) decays with
+ * τ ≈ 0.55 s, and 256 / 512 / 1024 taps (0.5 / 1 / 2 s) give 29° / 16° / 3.6°
+ * and 4.8 / 2.6 / 0.6 dB maximum errors there.
  *
  * **The FxLMS verdict** (paper sec. 4.4, after its ref. [22]): FxLMS converges
  * when the phase error between the secondary-path model and the actual path
@@ -205,12 +219,13 @@ typedef struct mrs_spath_options {
     const double *weights;       /**< extra per-bin weights (the caller's n values,
                                       finite, ≥ 0), or NULL */
 
-    size_t taps;                 /**< FIR length L, default 512 (1.02 s at 500 Hz:
-                                      the resolution of the band's 1 Hz start),
+    size_t taps;                 /**< FIR length L, default 1024 (2.05 s at 500 Hz,
+                                      ≈ 3.7 decay times of the body mode; see above),
                                       1..MRS_SPATH_MAX_TAPS */
-    double fir_lambda;           /**< FIR Tikhonov weight relative to the mean squared
+    double fir_lambda;           /**< FIR Tikhonov weight relative to the squared
                                       column norm of the weighted matrix, default 1e-4,
-                                      ≥ 0, finite */
+                                      ≥ 0, finite (0: no regularisation, needs
+                                      2 × fit bins ≥ L) */
 
     double resonance_zeta_max;   /**< first resonance: ζ at most, default 0.3, in (0, 1] */
     mrs_progress progress;       /**< automatic order / delay search progress; none by

@@ -41,7 +41,7 @@ void mrs_spath_options_default(mrs_spath_options *o)
     o->coherence_min = 0.9;
     o->coherence_weighting = 1;
     o->weights = NULL;
-    o->taps = 512;
+    o->taps = 1024;
     o->fir_lambda = 1e-4;
     o->resonance_zeta_max = 0.3;
 }
@@ -437,71 +437,136 @@ static int better(const mrs_spath_trial *t, const mrs_spath_trial *best)
 
 /* ---- FIR --------------------------------------------------------------------------- */
 
-/* min Σ w |Σ h_n u_k^n − H_k z_k^d|² + λ‖h‖², by column-pivoted QR of the
- * augmented system [√w E; √λ I] (GSL). */
-static mrs_status fir_fit(const spath_bins *b, size_t L, unsigned d, double lambda_rel,
-                          double fs, const char *nm, mrs_spath_model *m, double *rcond,
-                          mrs_error *err)
+/*
+ * min Σ w |Σ h_n u_k^n − H_k z_k^d|² + λ‖h‖². With λ > 0: the regularised
+ * normal equations (G + λI) h = c, whose Gram matrix is Toeplitz,
+ * G_nm = Σ w cos((n − m) ωT), so they cost O(K L + L³/3) by GSL's Cholesky —
+ * the pivoted QR of the augmented (2K + L) × L system took 4 s at L = 512 and
+ * 21 s at 1024. Squaring the condition number is harmless here: λ bounds it by
+ * 1 + L/λ_rel (≤ 1e7 at the defaults). With λ = 0 (exact recovery of a known
+ * FIR), the rank-revealing pivoted QR of the plain system.
+ */
+static mrs_status fir_normal(const spath_bins *b, size_t L, const double complex *Hd,
+                             double lambda, double *h, double *rcond)
 {
-    size_t rows = 2 * b->K + L;
-    double *X = mrs_calloc(rows * L, sizeof *X);
-    double *y = mrs_calloc(rows, sizeof *y), *res = mrs_malloc(rows * sizeof *res);
-    double *tau = mrs_malloc(L * sizeof *tau), *nrm = mrs_malloc(L * sizeof *nrm);
-    double *h = mrs_malloc(L * sizeof *h), *work = mrs_malloc(3 * L * sizeof *work);
-    size_t *pd = mrs_malloc(L * sizeof *pd);
+    double *G = mrs_malloc(L * L * sizeof *G), *r = mrs_calloc(L, sizeof *r);
+    double *work = mrs_malloc(3 * L * sizeof *work);
     mrs_status st = MRS_OK;
-    if (!X || !y || !res || !tau || !nrm || !h || !work || !pd) {
-        st = mrs_error_set(err, MRS_ENOMEM, "path %s: FIR fit: out of memory", nm);
+    if (!G || !r || !work) {
+        st = MRS_ENOMEM;
         goto done;
     }
-    double wsum = 0.0;
+    memset(h, 0, L * sizeof *h);
+    for (size_t k = 0; k < b->K; k++) {
+        for (size_t n = 0; n < L; n++) {
+            double th = (double)n * b->theta[k];
+            r[n] += b->w[k] * cos(th);
+            h[n] += b->w[k] * (cos(th) * creal(Hd[k]) - sin(th) * cimag(Hd[k]));
+        }
+    }
+    for (size_t i = 0; i < L; i++)
+        for (size_t j = 0; j < L; j++)
+            G[i * L + j] = r[i > j ? i - j : j - i] + (i == j ? lambda : 0.0);
+    gsl_matrix_view Gv = gsl_matrix_view_array(G, L, L);
+    gsl_vector_view hv = gsl_vector_view_array(h, L), wv = gsl_vector_view_array(work, 3 * L);
+    if (gsl_linalg_cholesky_decomp1(&Gv.matrix) ||
+        gsl_linalg_cholesky_svx(&Gv.matrix, &hv.vector)) {
+        st = MRS_ESINGULAR;
+        goto done;
+    }
+    double rc = NAN;
+    if (gsl_linalg_cholesky_rcond(&Gv.matrix, &rc, &wv.vector) == 0 && rc > 0.0)
+        *rcond = sqrt(rc); /* of the least-squares matrix, as the QR path reports */
+done:
+    mrs_free(G);
+    mrs_free(r);
+    mrs_free(work);
+    return st;
+}
+
+static mrs_status fir_qr(const spath_bins *b, size_t L, const double complex *Hd, double *h,
+                         double *rcond)
+{
+    size_t rows = 2 * b->K;
+    if (rows < L)
+        return MRS_ERANGE;
+    double *X = mrs_malloc(rows * L * sizeof *X);
+    double *y = mrs_malloc(rows * sizeof *y), *res = mrs_malloc(rows * sizeof *res);
+    double *tau = mrs_malloc(L * sizeof *tau), *nrm = mrs_malloc(L * sizeof *nrm);
+    double *work = mrs_malloc(3 * L * sizeof *work);
+    size_t *pd = mrs_malloc(L * sizeof *pd);
+    mrs_status st = MRS_OK;
+    if (!X || !y || !res || !tau || !nrm || !work || !pd) {
+        st = MRS_ENOMEM;
+        goto done;
+    }
     for (size_t k = 0; k < b->K; k++) {
         double s = sqrt(b->w[k]);
-        wsum += b->w[k];
         for (size_t j = 0; j < L; j++) {
             double th = (double)j * b->theta[k];
             X[(2 * k) * L + j] = s * cos(th);
             X[(2 * k + 1) * L + j] = -s * sin(th);
         }
-        double complex t = s * b->H[k] * cexp(I * (double)d * b->theta[k]);
-        y[2 * k] = creal(t);
-        y[2 * k + 1] = cimag(t);
+        y[2 * k] = s * creal(Hd[k]);
+        y[2 * k + 1] = s * cimag(Hd[k]);
     }
-    /* every column has squared norm Σ w: λ relative to it is dimensionless */
-    double sl = sqrt(lambda_rel * wsum);
-    for (size_t j = 0; j < L; j++)
-        X[(2 * b->K + j) * L + j] = sl;
     gsl_matrix_view Xv = gsl_matrix_view_array(X, rows, L);
     gsl_vector_view tv = gsl_vector_view_array(tau, L), nv = gsl_vector_view_array(nrm, L);
     gsl_vector_view yv = gsl_vector_view_array(y, rows), rv = gsl_vector_view_array(res, rows);
     gsl_vector_view hv = gsl_vector_view_array(h, L), wv = gsl_vector_view_array(work, 3 * L);
     gsl_permutation perm = {L, pd};
     int signum = 0;
-    if (gsl_linalg_QRPT_decomp(&Xv.matrix, &tv.vector, &perm, &signum, &nv.vector)) {
-        st = mrs_error_set(err, MRS_ENUMERIC, "path %s: FIR (%zu taps): QR failed", nm, L);
-        goto done;
-    }
-    size_t rank = gsl_linalg_QRPT_rank(&Xv.matrix, -1.0);
-    if (rank == 0 || gsl_linalg_QRPT_lssolve2(&Xv.matrix, &tv.vector, &perm, &yv.vector, rank,
-                                              &hv.vector, &rv.vector)) {
-        st = mrs_error_set(err, MRS_ESINGULAR, "path %s: FIR (%zu taps): singular least squares",
-                           nm, L);
+    size_t rank = 0;
+    if (gsl_linalg_QRPT_decomp(&Xv.matrix, &tv.vector, &perm, &signum, &nv.vector) ||
+        (rank = gsl_linalg_QRPT_rank(&Xv.matrix, -1.0)) == 0 ||
+        gsl_linalg_QRPT_lssolve2(&Xv.matrix, &tv.vector, &perm, &yv.vector, rank, &hv.vector,
+                                 &rv.vector)) {
+        st = MRS_ESINGULAR;
         goto done;
     }
     if (gsl_linalg_QRPT_rcond(&Xv.matrix, rcond, &wv.vector))
         *rcond = NAN;
-    st = mrs_spath_model_from_fir(h, L, fs, d, m, err);
-    if (st)
-        mrs_error_prefix(err, "path %s: FIR (%zu taps): ", nm, L);
 done:
     mrs_free(X);
     mrs_free(y);
     mrs_free(res);
     mrs_free(tau);
     mrs_free(nrm);
-    mrs_free(h);
     mrs_free(work);
     mrs_free(pd);
+    return st;
+}
+
+static mrs_status fir_fit(const spath_bins *b, size_t L, unsigned d, double lambda_rel,
+                          double fs, const char *nm, mrs_spath_model *m, double *rcond,
+                          mrs_error *err)
+{
+    double *h = mrs_malloc(L * sizeof *h);
+    double complex *Hd = mrs_malloc(b->K * sizeof *Hd);
+    mrs_status st = MRS_OK;
+    if (!h || !Hd) {
+        st = MRS_ENOMEM;
+    } else {
+        double wsum = 0.0;
+        for (size_t k = 0; k < b->K; k++) {
+            Hd[k] = b->H[k] * cexp(I * (double)d * b->theta[k]); /* the delay removed */
+            wsum += b->w[k];
+        }
+        /* every column has squared norm Σ w: λ relative to it is dimensionless */
+        st = lambda_rel > 0.0 ? fir_normal(b, L, Hd, lambda_rel * wsum, h, rcond)
+                              : fir_qr(b, L, Hd, h, rcond);
+    }
+    if (st == MRS_ENOMEM)
+        mrs_error_set(err, MRS_ENOMEM, "path %s: FIR fit: out of memory", nm);
+    else if (st == MRS_ERANGE)
+        mrs_error_set(err, MRS_ERANGE, "path %s: FIR (%zu taps) without regularisation needs "
+                      "%zu real equations, the %zu fit bins give %zu", nm, L, L, b->K, 2 * b->K);
+    else if (st)
+        mrs_error_set(err, st, "path %s: FIR (%zu taps): singular least squares", nm, L);
+    else if ((st = mrs_spath_model_from_fir(h, L, fs, d, m, err)) != MRS_OK)
+        mrs_error_prefix(err, "path %s: FIR (%zu taps): ", nm, L);
+    mrs_free(h);
+    mrs_free(Hd);
     return st;
 }
 
@@ -688,7 +753,7 @@ mrs_status mrs_spath_fit(const double *f_hz, const double complex *H, const unsi
         report->iterations = s.best_info.iterations;
         report->converged = s.best_info.converged;
         report->cond = s.best_rcond > 0.0 ? 1.0 / s.best_rcond : NAN;
-        report->cond_monomial = spath_cond_monomial(&bins, model);
+        report->cond_monomial = s.ws ? spath_cond_monomial(&bins, model, s.ws) : NAN;
         double wsum = 0.0;
         for (size_t k = 0; k < bins.K; k++)
             wsum += bins.w[k];

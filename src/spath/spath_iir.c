@@ -520,51 +520,41 @@ mrs_status spath_iir_fit(const spath_bins *bins, size_t na, size_t nb, unsigned 
 
 /* ---- the monomial basis, for comparison --------------------------------------- */
 
-double spath_cond_monomial(const spath_bins *bins, const mrs_spath_model *m)
+double spath_cond_monomial(const spath_bins *bins, const mrs_spath_model *m, spath_iir_ws *ws)
 {
     size_t K = bins->K, na = m->na, nb = m->nb, p = nb + 1 + na;
-    if (m->kind != MRS_SPATH_IIR || 2 * K < p)
+    if (m->kind != MRS_SPATH_IIR || 2 * K < p || na > ws->nmax || nb > ws->nmax)
         return NAN;
-    double *X = mrs_malloc(2 * K * p * sizeof *X);
-    double *tau = mrs_malloc(p * sizeof *tau), *nrm = mrs_malloc(p * sizeof *nrm);
-    double *work = mrs_malloc(3 * p * sizeof *work);
-    size_t *pd = mrs_malloc(p * sizeof *pd);
-    double rcond = NAN;
-    if (X && tau && nrm && work && pd) {
-        /* Levy's form B(u) − H' A(u), H' = H z^d, columns u^j and −H' u^j,
-         * weights of SK at m's denominator */
-        for (size_t k = 0; k < K; k++) {
-            double complex u = conj(bins->z[k]), den = 1.0;
-            for (size_t j = 0; j < na; j++)
-                den *= 1.0 - m->poles[j] * u;
-            double s = sqrt(bins->w[k]) / cabs(den);
-            double complex hp = bins->H[k] * cexp(I * (double)m->delay * bins->theta[k]);
-            for (size_t j = 0; j <= nb; j++)
-                put(X, p, k, j, s * cexp(-I * (double)j * bins->theta[k]));
-            for (size_t j = 1; j <= na; j++)
-                put(X, p, k, nb + j, -s * hp * cexp(-I * (double)j * bins->theta[k]));
-        }
-        for (size_t j = 0; j < p; j++) {
-            double c = 0.0;
-            for (size_t i = 0; i < 2 * K; i++)
-                c += X[i * p + j] * X[i * p + j];
-            c = c > 0.0 ? 1.0 / sqrt(c) : 1.0;
-            for (size_t i = 0; i < 2 * K; i++)
-                X[i * p + j] *= c;
-        }
-        gsl_matrix_view Xv = gsl_matrix_view_array(X, 2 * K, p);
-        gsl_vector_view tv = gsl_vector_view_array(tau, p), nv = gsl_vector_view_array(nrm, p);
-        gsl_vector_view wv = gsl_vector_view_array(work, 3 * p);
-        gsl_permutation perm = {p, pd};
-        int signum = 0;
-        if (gsl_linalg_QRPT_decomp(&Xv.matrix, &tv.vector, &perm, &signum, &nv.vector) ||
-            gsl_linalg_QRPT_rcond(&Xv.matrix, &rcond, &wv.vector))
-            rcond = NAN;
+    double *X = ws->X;
+    /* Levy's form B(u) − H' A(u), H' = H z^d, columns u^j and −H' u^j,
+     * weights of SK at m's denominator */
+    for (size_t k = 0; k < K; k++) {
+        double complex u = conj(bins->z[k]), den = 1.0;
+        for (size_t j = 0; j < na; j++)
+            den *= 1.0 - m->poles[j] * u;
+        double s = sqrt(bins->w[k]) / cabs(den);
+        double complex hp = bins->H[k] * cexp(I * (double)m->delay * bins->theta[k]);
+        for (size_t j = 0; j <= nb; j++)
+            put(X, p, k, j, s * cexp(-I * (double)j * bins->theta[k]));
+        for (size_t j = 1; j <= na; j++)
+            put(X, p, k, nb + j, -s * hp * cexp(-I * (double)j * bins->theta[k]));
     }
-    mrs_free(X);
-    mrs_free(tau);
-    mrs_free(nrm);
-    mrs_free(work);
-    mrs_free(pd);
-    return rcond > 0.0 ? 1.0 / rcond : (rcond == 0.0 ? INFINITY : NAN);
+    for (size_t j = 0; j < p; j++) {
+        double c = 0.0;
+        for (size_t i = 0; i < 2 * K; i++)
+            c += X[i * p + j] * X[i * p + j];
+        c = c > 0.0 ? 1.0 / sqrt(c) : 1.0;
+        for (size_t i = 0; i < 2 * K; i++)
+            X[i * p + j] *= c;
+    }
+    gsl_matrix_view Xv = gsl_matrix_view_array(X, 2 * K, p);
+    gsl_vector_view tv = gsl_vector_view_array(ws->tau, p), nv = gsl_vector_view_array(ws->norm, p);
+    gsl_vector_view wv = gsl_vector_view_array(ws->work, 3 * p);
+    gsl_permutation perm = {p, ws->perm};
+    int signum = 0;
+    double rcond = NAN;
+    if (gsl_linalg_QRPT_decomp(&Xv.matrix, &tv.vector, &perm, &signum, &nv.vector) ||
+        gsl_linalg_QRPT_rcond(&Xv.matrix, &rcond, &wv.vector))
+        return NAN;
+    return rcond > 0.0 ? 1.0 / rcond : INFINITY;
 }

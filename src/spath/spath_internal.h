@@ -50,8 +50,8 @@ mrs_status spath_iir_fit(const spath_bins *bins, size_t na, size_t nb, unsigned 
 
 /* Condition number of the weighted least-squares problem of model @p m in the
  * monomial basis (Levy's form, weights of SK at m's denominator), columns
- * scaled to unit norm; NaN on failure (e.g. no memory). */
-double spath_cond_monomial(const spath_bins *bins, const mrs_spath_model *m);
+ * scaled to unit norm, in the workspace's buffers; NaN if not applicable. */
+double spath_cond_monomial(const spath_bins *bins, const mrs_spath_model *m, spath_iir_ws *ws);
 
 /* Set the model from its roots: poles (na of them), finite zeros (nz ≤ nb),
  * gain (the first non-zero b), orders; builds the sections and b, a.
