@@ -317,9 +317,11 @@ mrs_status mrs_spath_fit(const double *f_hz, const double complex *H, const unsi
 /**
  * Errors of @p m against the complex reference @p H_ref on the grid @p f_hz
  * (e.g. the noise-free linearised model, mrs_linear_model_frf()), over the
- * band of @p opt with the criterion of @p opt (NULL: defaults). @p use,
- * @p coherence as for mrs_spath_fit(). Free @p out with mrs_spath_errors_free().
- * Errors as mrs_spath_fit()'s data checks; MRS_ENOMEM.
+ * band of @p opt with the criterion of @p opt (NULL: defaults; opt->fs is not
+ * used: the model's own rate is, and the band must lie below its Nyquist
+ * frequency). @p use, @p coherence as for mrs_spath_fit(). Free @p out with
+ * mrs_spath_errors_free(). Errors as mrs_spath_fit()'s data checks, MRS_EINVAL
+ * for a NULL or malformed model; MRS_ENOMEM.
  */
 mrs_status mrs_spath_evaluate(const mrs_spath_model *m, const double *f_hz,
                               const double complex *H_ref, const unsigned char *use,
