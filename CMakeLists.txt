@@ -58,7 +58,7 @@ endif()
 # library built from src/<module>/*.c; the public libmrsusp is all of them.
 # MRS_DEPS_<m> lists the modules a module calls into (used to link tests of
 # one module without the others, so a module can be tested in isolation).
-set(MRS_MODULES core model sim dsp ident io plot frf fit damper loadstudy report)
+set(MRS_MODULES core model sim dsp ident io plot frf spath fit damper loadstudy control report)
 set(MRS_DEPS_core "")
 set(MRS_DEPS_model core)
 set(MRS_DEPS_sim model core)
@@ -70,6 +70,8 @@ set(MRS_DEPS_frf ident io plot dsp model core)
 set(MRS_DEPS_fit frf ident sim io plot dsp model core)
 set(MRS_DEPS_damper ident sim io plot dsp model core)
 set(MRS_DEPS_loadstudy frf ident sim io plot dsp model core)
+set(MRS_DEPS_spath model core)
+set(MRS_DEPS_control spath sim model core)
 set(MRS_DEPS_report fit damper loadstudy frf ident sim io plot dsp model core)
 
 set(MRS_ALL_OBJECTS "")

@@ -70,6 +70,49 @@ static inline double mrs_poly3(const double c[4], double i)
     return ((c[3] * i + c[2]) * i + c[1]) * i + c[0];
 }
 
+/**
+ * Exact step of eq. 7 for n = 2 with the MR damper's coefficients (eq. 8:
+ * α = λε, β = λ(1−ε), A = λ): ṗ = w(t)·g(p), w = λ s v, with g = 1 − p²
+ * while p v >= 0 (p saturating towards ±1) and g = 1 + (2ε − 1) p² while
+ * p v < 0 (the reversal). The equation is separable, so over a stretch where
+ * v keeps its sign p depends only on @p theta = ∫ λ s v dt: tanh/tan closed
+ * forms, exact and unconditionally stable however stiff the reversal is.
+ * @p a = 2ε − 1. A finite-time blow-up (possible only for ε < 1/2) gives NaN.
+ */
+static inline double mrs_bouc_wen_advance_n2(double p, double theta, double a)
+{
+    if (theta == 0.0)
+        return p;
+    if (p * theta < 0.0) { /* reversal: towards zero, then saturating the other way */
+        if (a > 0.0) {
+            const double r = sqrt(a), f0 = atan(r * p), f = f0 + r * theta;
+            if (f * f0 <= 0.0)
+                return tanh(theta + f0 / r);
+            return tan(f) / r;
+        }
+        if (a == 0.0) {
+            if ((p + theta) * p <= 0.0)
+                return tanh(theta + p);
+            return p + theta;
+        }
+        const double r = sqrt(-a), y0 = r * p;
+        if (fabs(y0) < 1.0) {
+            const double f0 = atanh(y0), f = f0 + r * theta;
+            if (f * f0 <= 0.0)
+                return tanh(theta + f0 / r);
+            return tanh(f) / r;
+        }
+        const double q = atanh(1.0 / y0) + r * theta;
+        return q * atanh(1.0 / y0) > 0.0 ? 1.0 / (r * tanh(q)) : NAN;
+    }
+    const double ap = fabs(p);
+    if (ap < 1.0)
+        return tanh(atanh(p) + theta);
+    if (ap == 1.0)
+        return p;
+    return 1.0 / tanh(atanh(1.0 / p) + theta);
+}
+
 /** Clamp a control current to [0, i_max] (SPEC §3.6). Returns the clamped value
  *  and sets *clamped to 1 when the request was outside (if clamped != NULL). */
 static inline double mrs_current_clamp(double i, double i_max, int *clamped)
