@@ -52,7 +52,7 @@ static char *slurp(const char *path)
     FILE *f = fopen(path, "rb");
     if (!f)
         return NULL;
-    static char buf[1 << 16];
+    static char buf[1 << 18];
     size_t n = fread(buf, 1, sizeof buf - 1, f);
     buf[n] = '\0';
     fclose(f);
@@ -325,6 +325,44 @@ static mrs_recording *rec3(void)
     return r;
 }
 
+/* Every finite double comes back from summary.json bit for bit (cJSON's own
+ * printer loses the last digit of about one in eight). */
+static void test_json_exact_numbers(void **state)
+{
+    (void)state;
+    enum { N = 3000 };
+    static double x[N];
+    unsigned long long r = 88172645463325252ull;
+    for (int i = 0; i < N; i++) {
+        r ^= r << 13;
+        r ^= r >> 7;
+        r ^= r << 17;
+        double u;
+        memcpy(&u, &r, sizeof u);
+        x[i] = isfinite(u) ? u : (double)i * 0.1;
+    }
+    x[0] = 0.1;
+    x[1] = 1.0 / 3.0;
+    x[2] = 5e-324;
+    x[3] = -0.0;
+    mrs_json_builder b;
+    assert_int_equal(mrs_json_builder_init(&b), MRS_OK);
+    mrs_json_nums(&b, b.root, "x", x, N);
+    char path[512];
+    snprintf(path, sizeof path, "%s/exact.json", g_dir);
+    mrs_error e;
+    assert_int_equal(mrs_json_builder_write(&b, path, &e), MRS_OK);
+    mrs_json_builder_free(&b);
+    cJSON *back = cJSON_Parse(slurp(path));
+    assert_non_null(back);
+    cJSON *a = cJSON_GetObjectItem(back, "x");
+    assert_int_equal(cJSON_GetArraySize(a), N);
+    for (int i = 0; i < N; i++)
+        if (cJSON_GetArrayItem(a, i)->valuedouble != x[i])
+            fail_msg("%.17g came back as %.17g", x[i], cJSON_GetArrayItem(a, i)->valuedouble);
+    cJSON_Delete(back);
+}
+
 static void test_map(void **state)
 {
     (void)state;
@@ -434,6 +472,7 @@ int main(void)
         cmocka_unit_test(test_commit),    cmocka_unit_test(test_abort_destroy),
         cmocka_unit_test(test_unwritable), cmocka_unit_test(test_write_error_at_commit),
         cmocka_unit_test(test_json),      cmocka_unit_test(test_json_builder),
+        cmocka_unit_test(test_json_exact_numbers),
         cmocka_unit_test(test_map),       cmocka_unit_test(test_map_file),
     };
     return cmocka_run_group_tests(tests, setup, teardown);

@@ -61,7 +61,9 @@ mrs_status mrs_error_set(mrs_error *err, mrs_status code, const char *fmt, ...)
 
 /**
  * Put a context prefix in front of an existing message ("file.csv: " + msg).
- * Keeps the code; returns it. Does nothing to a NULL @p err.
+ * Keeps the code; returns it. With a NULL @p err it does nothing and returns
+ * MRS_OK: a function that returns `mrs_error_prefix(err, ...)` after a
+ * callee failed must have made @p err non-NULL first (mrs_error_or()).
  */
 mrs_status mrs_error_prefix(mrs_error *err, const char *fmt, ...)
 #if defined(__GNUC__)

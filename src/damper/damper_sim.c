@@ -23,47 +23,8 @@ static inline double pdot_lam(double lam, double eps, double nexp, double s, dou
     return mrs_bouc_wen_pdot(&bw, p, v);
 }
 
-/* n = 2 (eq. 7 with eq. 8): ṗ = w(t) g(p) with w = λ s v and
- *   g = 1 − p²            while p v >= 0 (p moving away from 0, saturating at ±1),
- *   g = 1 + (2ε − 1) p²   while p v < 0  (the reversal, p moving towards 0).
- * The equation is separable, so p after a stretch where v keeps its sign depends
- * only on Θ = ∫ w dt: tanh / tan closed forms, exact and unconditionally
- * stable however stiff the reversal is. Advance p by Θ. */
-static double advance_n2(double p, double th, double a)
-{
-    if (th == 0.0)
-        return p;
-    if (p * th < 0.0) { /* reversal: towards zero, then saturating the other way */
-        if (a > 0.0) {
-            const double r = sqrt(a), f0 = atan(r * p), f = f0 + r * th;
-            if (f * f0 <= 0.0)
-                return tanh(th + f0 / r);
-            return tan(f) / r;
-        }
-        if (a == 0.0) {
-            if ((p + th) * p <= 0.0)
-                return tanh(th + p);
-            return p + th;
-        }
-        const double r = sqrt(-a), y0 = r * p;
-        if (fabs(y0) < 1.0) {
-            const double f0 = atanh(y0), f = f0 + r * th;
-            if (f * f0 <= 0.0)
-                return tanh(th + f0 / r);
-            return tanh(f) / r;
-        }
-        /* |p| >= 1/sqrt(-a): g < 0, |p| grows; finite-time blow-up shows as NaN. */
-        const double q = atanh(1.0 / y0) + r * th;
-        return q * atanh(1.0 / y0) > 0.0 ? 1.0 / (r * tanh(q)) : NAN;
-    }
-    const double ap = fabs(p);
-    if (ap < 1.0)
-        return tanh(atanh(p) + th);
-    if (ap == 1.0)
-        return p;
-    return 1.0 / tanh(atanh(1.0 / p) + th);
-}
-
+/* n = 2: p advances by its closed form over each stretch where v keeps its
+ * sign (mrs_bouc_wen_advance_n2, bouc_wen.h). */
 /* Θ = s ∫ λ v dt over [ta, tb] of the sample interval: λ and v are linear in
  * time, so λ v is quadratic and Simpson's rule is exact. */
 static double theta_segment(double s, double h, double v0, double v1, double l0, double l1,
@@ -96,11 +57,11 @@ static mrs_status p_trajectory_n2(size_t n, double fs, const double *v, const do
         if ((v0 > 0.0 && v1 < 0.0) || (v0 < 0.0 && v1 > 0.0)) {
             /* v changes sign inside: split at its zero. */
             const double tz = h * v0 / (v0 - v1);
-            pk = advance_n2(pk, theta_segment(s, h, v0, v1, lam[k], lam[k + 1], 0.0, tz), a);
-            pk = advance_n2(pk, theta_segment(s, h, v0, v1, lam[k], lam[k + 1], tz, h), a);
+            pk = mrs_bouc_wen_advance_n2(pk, theta_segment(s, h, v0, v1, lam[k], lam[k + 1], 0.0, tz), a);
+            pk = mrs_bouc_wen_advance_n2(pk, theta_segment(s, h, v0, v1, lam[k], lam[k + 1], tz, h), a);
             segs += 2;
         } else {
-            pk = advance_n2(pk, theta_segment(s, h, v0, v1, lam[k], lam[k + 1], 0.0, h), a);
+            pk = mrs_bouc_wen_advance_n2(pk, theta_segment(s, h, v0, v1, lam[k], lam[k + 1], 0.0, h), a);
             segs++;
         }
         if (!isfinite(pk))

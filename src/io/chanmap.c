@@ -168,6 +168,8 @@ mrs_status mrs_channel_map_load(mrs_channel_map *m, const char *path, mrs_error 
 
 mrs_status mrs_channel_map_apply(const mrs_channel_map *m, mrs_recording *rec, mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local); /* the status comes back through err->code */
     if (!m || !rec)
         return mrs_error_set(err, MRS_EINVAL, "mrs_channel_map_apply: NULL argument");
     /* Check first, so a bad map leaves the recording as it was. */

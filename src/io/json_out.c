@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "mrsusp/io.h"
+#include "io_internal.h"
 
 mrs_status mrs_json_write(const cJSON *root, const char *path, mrs_error *err)
 {
@@ -31,9 +32,17 @@ mrs_status mrs_json_write(const cJSON *root, const char *path, mrs_error *err)
     return st;
 }
 
+/* A number written with the shortest of 15–17 digits that reads back to the
+ * same double (cJSON's own printer uses 15 digits whenever they come within
+ * an ulp, so about one number in eight did not come back exactly); non-finite
+ * numbers, which JSON cannot hold, become null. */
 static cJSON *num_or_null(double x)
 {
-    return isfinite(x) ? cJSON_CreateNumber(x) : cJSON_CreateNull();
+    if (!isfinite(x))
+        return cJSON_CreateNull();
+    char buf[40];
+    mrs_io_format_exact(buf, x);
+    return cJSON_CreateRaw(buf);
 }
 
 mrs_status mrs_json_add_number(cJSON *obj, const char *name, double x, mrs_error *err)

@@ -356,6 +356,8 @@ static void interval_setup(const mrs_sim *s, mrs_sim_interval *iv, const double 
 
 mrs_status mrs_sim_settle(mrs_sim *s, double duration, mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local); /* the status comes back through err->code */
     if (!s || !isfinite(duration) || duration < 0.0)
         return mrs_error_set(err, MRS_EINVAL, "settle_time: %g s must be >= 0", duration);
     const size_t n = (size_t)llround(duration * s->fs);
