@@ -7,5 +7,6 @@ cd "$(dirname "$0")/.."
 scripts/install-deps.sh
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j"$(nproc 2>/dev/null || echo 2)" --target mrsusp_cli
-build/mrsusp reproduce -o out/paper "$@"
+# --force: a second run replaces the first run's results (only a folder mrsusp wrote)
+build/mrsusp reproduce -o out/paper --force "$@"
 echo "report: out/paper/report.md" >&2

@@ -453,8 +453,11 @@ static void test_broken_tables_refused(void **state)
 
 /* ----------------------------------------------- the commands' own tables */
 
-static const cli_command *const COMMANDS[] = {&CLI_SIMULATE, &CLI_IDENTIFY, &CLI_FIT,
-                                              &CLI_LOAD_STUDY, &CLI_PARAMS};
+static const cli_command *const COMMANDS[] = {
+    &CLI_SIMULATE,     &CLI_IDENTIFY,          &CLI_FIT,
+    &CLI_LOAD_STUDY,   &CLI_PARAMS,            &CLI_DAMPER_LOOPS,
+    &CLI_DAMPER_FIT,   &CLI_DAMPER_MODULATION, &CLI_DAMPER_BENCHMARK,
+    &CLI_REPRODUCE};
 
 /* Columns of a UTF-8 line. */
 static size_t width(const char *s, size_t n)

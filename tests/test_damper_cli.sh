@@ -33,7 +33,7 @@ check() {
 
 DYKE=../shared/data/mr-damper-dyke/ranran_50.csv
 BENCH=../shared/data/boucwen-benchmark
-DY="--velocity V --displacement D --control Y --force F --length-unit cm --control-range -0.5,2.7"
+DY="--velocity V --displacement D --control Y --force-channel F --length-unit cm --control-range -0.5,2.7"
 
 # --- help ---------------------------------------------------------------------
 "$BIN" damper --help | grep -q "loops" && ok || bad "damper --help"
@@ -107,9 +107,9 @@ expect_fail "no files" 2 "no test data" -- "$BIN" damper fit -o "$T/x"
 # creates the output folder: none of these leaves one.
 expect_fail "missing file" 1 "$T/nothere.csv" -- "$BIN" damper fit "$T/nothere.csv" -o "$T/f1"
 expect_absent "missing file" "$T/f1"
-expect_fail "missing column" 1 "'I'" -- "$BIN" damper fit "$DYKE" --velocity V --control I --force F -o "$T/f2"
+expect_fail "missing column" 1 "'I'" -- "$BIN" damper fit "$DYKE" --velocity V --control I --force-channel F -o "$T/f2"
 expect_absent "missing column" "$T/f2"
-expect_fail "control outside range" 1 "outside the model's range" -- "$BIN" damper fit "$DYKE" --velocity V --control Y --force F --length-unit cm -o "$T/f3"
+expect_fail "control outside range" 1 "outside the model's range" -- "$BIN" damper fit "$DYKE" --velocity V --control Y --force-channel F --length-unit cm -o "$T/f3"
 expect_absent "control outside range" "$T/f3"
 expect_fail "levels needs constant control" 1 "not constant" -- "$BIN" damper fit "$DYKE" $DY --method levels -o "$T/f4"
 expect_absent "levels needs constant control" "$T/f4"

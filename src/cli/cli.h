@@ -30,41 +30,10 @@ void cli_warn(const char *cmd, const char *fmt, ...)
 #endif
     ;
 
-/* The hand-written option parsing below (cli_parse_*, cli_option_error,
- * cli_model_opts_add) serves the commands not yet on the option tables of
- * options.h (damper, reproduce); the tables' groups replace it.
- *
- * Strict number parsing of an option value: the whole string must be a finite
- * number inside [lo, hi]; otherwise a usage error naming the option is
- * printed and CLI_EXIT_USAGE returned (0 on success). */
-int cli_parse_double(const char *cmd, const char *opt, const char *s, double lo, double hi,
-                     double *out);
-int cli_parse_long(const char *cmd, const char *opt, const char *s, long lo, long hi, long *out);
-/* Comma-separated numbers; at most max. */
-int cli_parse_double_list(const char *cmd, const char *opt, const char *s, double lo, double hi,
-                          double *out, size_t max, size_t *n);
-
 /* The usage error for a getopt_long result no case handled: ':' (an option
  * without its value) or anything else (an unknown option). Call it right
  * away: the option is argv[optind - 1]. Returns CLI_EXIT_USAGE. */
 int cli_option_error(const char *cmd, int c, char **argv);
-
-/* The simulation options simulate, fit and load-study share: --protocol NAME,
- * --config 1..4 (the paper's currents into @p cfg), --seed 0..2^31-1,
- * --integrator fast|rkf45, --substeps 1..1000. 0, or CLI_EXIT_USAGE after a
- * usage error naming the option; the output is set only on success. */
-int cli_parse_protocol(const char *cmd, const char *arg, mrs_protocol *out);
-int cli_parse_config(const char *cmd, const char *arg, mrs_sim_config *cfg);
-int cli_parse_seed(const char *cmd, const char *arg, unsigned long *out);
-int cli_parse_integrator(const char *cmd, const char *arg, const mrs_integrator_type **out);
-int cli_parse_substeps(const char *cmd, const char *arg, unsigned *out);
-
-/* The pipeline options identify, fit and load-study share, into @p s:
- * --window-start S|auto, --window-length S|all, --f0 HZ|auto|exciter|none.
- * 0, or CLI_EXIT_USAGE after a usage error naming the option. */
-int cli_parse_window_start(const char *cmd, const char *arg, mrs_ident_settings *s);
-int cli_parse_window_length(const char *cmd, const char *arg, mrs_ident_settings *s);
-int cli_parse_f0(const char *cmd, const char *arg, mrs_ident_settings *s);
 
 /* --params FILE and --set KEY=VALUE, applied in command-line order on top
  * of the defaults. */
@@ -73,8 +42,6 @@ typedef struct cli_model_opts {
     int is_file[256];
     size_t n;
 } cli_model_opts;
-/* Record one option; returns CLI_EXIT_USAGE when there are too many. */
-int cli_model_opts_add(const char *cmd, cli_model_opts *o, const char *value, int is_file);
 /* Defaults + every item in order, then validation. */
 mrs_status cli_model_params(const cli_model_opts *o, mrs_params *p, mrs_error *err);
 
@@ -90,10 +57,6 @@ int cli_interrupted(void);
 /* How many SIGINT/SIGTERM arrived so far (fit: a second one after the fit
  * was stopped also stops the drawing of its figures). */
 unsigned cli_interrupt_count(void);
-
-/* Create a folder (and its parents); error names the path (mrs_make_dir).
- * The result-folder commands use cli_output_open() (options.h) instead. */
-mrs_status cli_make_dir(const char *path, mrs_error *err);
 
 /* The command line as one shell-quoted string (for result files). */
 char *cli_command_line(int argc, char **argv);

@@ -1,5 +1,4 @@
-/* mrsusp reproduce: the paper end to end with the reproduction report (issue 5). */
-#include <getopt.h>
+/* mrsusp reproduce: the paper end to end with the reproduction report (SPEC §9). */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -7,116 +6,147 @@
 #include "cli.h"
 #include "mrsusp/alloc.h"
 #include "mrsusp/reproduce.h"
+#include "options.h"
 
-static const char *const HELP =
-    "usage: mrsusp reproduce [-o DIR] [--quick] [options]\n\n"
-    "Run the whole paper (Krauze 2023) with built-in defaults and write a report that\n"
-    "sets every reported quantity beside the paper's value (SPEC §9):\n"
-    "  - the constant-current case (0.36 A) and the current configurations 1-4\n"
-    "    (0.12/0.08, 0.36/0.15, 0.59/0.24, 0.78/0.32 A) simulated with the paper's\n"
-    "    protocol and identified by the one pipeline (as 'simulate' + 'identify');\n"
-    "  - the correlation table, coherence and |H| per configuration (Figs. 10, 11),\n"
-    "    the force time series (Fig. 7), the model fit on configuration 2 (Fig. 12),\n"
-    "    the load study (Figs. 13, 14) and the damper figures (Figs. 4, 8).\n\n"
-    "Writes DIR/report.md (and report.html): the side-by-side table (quantity, paper,\n"
-    "mrsusp, difference, note) and the figures; DIR/summary.json with the same numbers;\n"
-    "DIR/params.cfg and DIR/command.txt; one folder per case (DIR/config2/recording.mat,\n"
-    "DIR/config2/ident/frf.csv, ...), DIR/load_study/ and DIR/figures/.\n\n"
-    "Options:\n"
-    "  -o DIR                output folder (default out/paper; created)\n"
-    "  --quick               shortened chain (2 kHz, 30 s runs, 20 s windows, shorter\n"
-    "                        fit): every figure and number in under a minute,\n"
-    "                        indicative only\n"
-    "  --seed N              base seed (default 1; case k uses N + k)\n"
-    "  --params FILE         parameter file (see 'mrsusp params')\n"
-    "  --set KEY=VALUE       override a parameter (repeatable)\n"
-    "  --no-recordings       do not keep the recordings (.mat, ~100 MB each in a full run)\n"
-    "  --no-fit, --no-load-study, --no-damper   skip that step\n"
-    "  --no-render           write figure data and scripts, do not run gnuplot\n"
-    "  -h, --help            this help\n";
+typedef struct reproduce_ctx {
+    mrs_reproduce_options o;
+    int no_recordings, no_fit, no_load, no_damper;
+    cli_model_opts mo;
+    cli_output out;
+} reproduce_ctx;
 
-enum { O_QUICK = 256, O_SEED, O_PARAMS, O_SET, O_NOREC, O_NOFIT, O_NOLOAD, O_NODAMPER, O_NORENDER };
+#define RCTX(f) offsetof(reproduce_ctx, f)
 
-int mrs_cmd_reproduce(int argc, char **argv)
+static const cli_opt ROWS[] = {
+    {.kind = CLI_FLAG, .name = "quick", .offset = RCTX(o.quick), .ival = 1,
+     .help = "shortened chain (2 kHz, 30 s runs, 20 s windows, shorter fit): every figure and "
+             "number in under a minute, indicative only"},
+    {.kind = CLI_ULONG, .name = "seed", .offset = RCTX(o.seed), .arg = "N",
+     .check = CLI_MIN | CLI_MAX, .lo = 0, .hi = 2147483647.0,
+     .help = "base seed (default 1; case k uses N + k)"},
+    {.kind = CLI_FLAG, .name = "no-recordings", .offset = RCTX(no_recordings), .ival = 1,
+     .help = "do not keep the recordings (.mat, ~100 MB each in a full run)"},
+    {.kind = CLI_FLAG, .name = "no-fit", .offset = RCTX(no_fit), .ival = 1,
+     .help = "skip the model fit (Fig. 12)"},
+    {.kind = CLI_FLAG, .name = "no-load-study", .offset = RCTX(no_load), .ival = 1,
+     .help = "skip the load study (Figs. 13, 14)"},
+    {.kind = CLI_FLAG, .name = "no-damper", .offset = RCTX(no_damper), .ival = 1,
+     .help = "skip the damper figures (Figs. 4, 8)"},
+    {0}};
+
+/* -o with a default (the README's main job writes out/paper). */
+static const cli_opt OUT_ROWS[] = {
+    {.kind = CLI_STRING, .short_name = 'o', .offset = offsetof(cli_output, dir), .arg = "DIR",
+     .help = "output folder (default out/paper)"},
+    {0}};
+
+static const cli_section SECTIONS[] = {
+    {"Run:", ROWS, 0, NULL, NULL},
+    {"Model:", CLI_MODEL_ROWS, RCTX(mo), NULL, NULL},
+    {"Output:", OUT_ROWS, RCTX(out), NULL, NULL},
+    {NULL, CLI_OUTPUT, RCTX(out), "no-figures no-render force",
+     "DIR appears only when everything is written; an existing DIR is replaced only with "
+     "--force, and only if mrsusp wrote it. The figures are drawn after the numbers, then the "
+     "report links "
+     "those that exist. A gnuplot that is missing or fails is one warning; the run still "
+     "succeeds (--no-render skips drawing)."},
+    {0}};
+
+static void init(void *ctx, const void *user)
+{
+    (void)user;
+    reproduce_ctx *x = ctx;
+    mrs_reproduce_options_default(&x->o);
+    cli_output_default(&x->out);
+    x->out.dir = "out/paper";
+}
+
+const cli_command CLI_REPRODUCE = {
+    .name = "reproduce",
+    .usage = "reproduce [-o DIR] [--quick] [options]",
+    .about = "Run the whole paper (Krauze 2023) with built-in defaults and write a report\n"
+             "that sets every reported quantity beside the paper's value (SPEC §9):\n"
+             "  * the constant-current case (0.36 A) and the current configurations 1-4\n"
+             "    (0.12/0.08, 0.36/0.15, 0.59/0.24, 0.78/0.32 A) simulated with the paper's\n"
+             "    protocol and identified by the one pipeline (as 'simulate' + 'identify');\n"
+             "  * the correlation table, coherence and |H| per configuration (Figs. 10, 11),\n"
+             "    the force time series (Fig. 7), the model fit on configuration 2 (Fig. 12),\n"
+             "    the load study (Figs. 13, 14) and the damper figures (Figs. 4, 8).\n\n"
+             "Writes DIR/report.md (and report.html): the side-by-side table (quantity,\n"
+             "paper, mrsusp, difference, note) and the figures; DIR/summary.json with the\n"
+             "same numbers; DIR/params.cfg and DIR/command.txt; one folder per case\n"
+             "(DIR/config2/recording.mat, DIR/config2/ident/frf.csv, ...), DIR/fit/,\n"
+             "DIR/load_study/ and DIR/figures/.\n",
+    .sections = SECTIONS,
+    .ctx_size = sizeof(reproduce_ctx),
+    .init = init,
+};
+
+typedef struct report_job {
+    const mrs_reproduce_result *res;
+    const char *command;
+} report_job;
+
+/* The report, once the figures it links are drawn. */
+static mrs_status write_report(void *user, const char *dir, mrs_error *err)
+{
+    const report_job *j = user;
+    return mrs_reproduce_write_report(j->res, dir, j->command, err);
+}
+
+static int run(reproduce_ctx *x, int argc, char **argv)
 {
     const char *cmd = "reproduce";
-    static const struct option opts[] = {
-        {"quick", no_argument, NULL, O_QUICK},
-        {"seed", required_argument, NULL, O_SEED},
-        {"params", required_argument, NULL, O_PARAMS},
-        {"set", required_argument, NULL, O_SET},
-        {"no-recordings", no_argument, NULL, O_NOREC},
-        {"no-fit", no_argument, NULL, O_NOFIT},
-        {"no-load-study", no_argument, NULL, O_NOLOAD},
-        {"no-damper", no_argument, NULL, O_NODAMPER},
-        {"no-render", no_argument, NULL, O_NORENDER},
-        {"help", no_argument, NULL, 'h'},
-        {NULL, 0, NULL, 0}};
-    mrs_reproduce_options o;
-    mrs_reproduce_options_default(&o);
-    cli_model_opts mo = {0};
-    const char *outdir = "out/paper";
-    long lv;
-    int rc = 0, c;
-    optind = 0;
-    opterr = 0;
-    while ((c = getopt_long(argc, argv, ":o:h", opts, NULL)) != -1) {
-        switch (c) {
-        case 'o': outdir = optarg; break;
-        case 'h': fputs(HELP, stdout); return CLI_EXIT_OK;
-        case O_QUICK: o.quick = 1; break;
-        case O_SEED:
-            rc = cli_parse_long(cmd, "--seed", optarg, 0, 2147483647L, &lv);
-            o.seed = (unsigned long)lv;
-            break;
-        case O_PARAMS:
-        case O_SET: rc = cli_model_opts_add(cmd, &mo, optarg, c == O_PARAMS); break;
-        case O_NOREC: o.keep_recordings = 0; break;
-        case O_NOFIT: o.fit = 0; break;
-        case O_NOLOAD: o.load_study = 0; break;
-        case O_NODAMPER: o.damper = 0; break;
-        case O_NORENDER: o.render = 0; break;
-        default: return cli_option_error(cmd, c, argv); /* ':' or unknown */
-        }
-        if (rc)
-            return rc;
-    }
-    if (optind < argc)
-        return cli_usage_error(cmd, "unexpected argument '%s'", argv[optind]);
-    if (!*outdir)
-        return cli_usage_error(cmd, "-o: empty folder name");
-
     mrs_error err = {0};
     mrs_params p;
-    if (cli_model_params(&mo, &p, &err))
+    if (cli_model_params(&x->mo, &p, &err))
         return cli_fail(cmd, &err);
-    if (cli_make_dir(outdir, &err))
-        return cli_fail(cmd, &err);
-    /* The run information first: an unwritable folder fails before minutes of work. */
-    if (cli_write_run_info(outdir, argc, argv, &p, &err))
-        return cli_fail(cmd, &err);
+    x->o.keep_recordings = !x->no_recordings;
+    x->o.fit = !x->no_fit;
+    x->o.load_study = !x->no_load;
+    x->o.damper = !x->no_damper;
+    x->o.render = 0; /* drawn all at once at the end, in parallel */
+    mrs_output_dir *od = NULL;
+    int rc = cli_output_open(cmd, &x->out, &od);
+    if (rc)
+        return rc;
     char *cl = cli_command_line(argc, argv);
-    o.command = cl;
-    o.progress.fn = cli_progress;
-    o.progress.user = (void *)"reproduce";
-    cli_install_signals();
-
+    x->o.command = cl;
+    x->o.progress.fn = cli_progress;
+    x->o.progress.user = (void *)"reproduce";
     mrs_reproduce_result *res = NULL;
-    mrs_status st = mrs_reproduce_run(&p, &o, outdir, &res, &err);
+    mrs_status st = mrs_reproduce_run(&p, &x->o, mrs_output_dir_path(od), &res, &err);
     cli_progress_done();
-    if (!st)
-        st = mrs_reproduce_write_report(res, outdir, cl, &err);
-    int code = CLI_EXIT_OK;
     if (st) {
-        code = cli_fail(cmd, &err);
+        rc = cli_output_fail(cmd, od, &err);
     } else {
-        printf("report: %s/report.md (%.1f s%s)\n", outdir, mrs_reproduce_result_time(res),
-               o.quick ? ", quick" : "");
+        report_job job = {res, cl};
+        rc = cli_output_close_after(cmd, &x->out, od, argc, argv, &p, 0, write_report, &job);
+    }
+    if (!rc) {
+        printf("report: %s/report.md (%.1f s%s)\n", x->out.dir, mrs_reproduce_result_time(res),
+               x->o.quick ? ", quick" : "");
         const size_t nn = mrs_reproduce_result_note_count(res);
         if (nn)
             printf("%zu notes in the report (skipped steps, warnings)\n", nn);
     }
     mrs_reproduce_result_free(res);
     mrs_free(cl);
-    return code;
+    return rc;
+}
+
+int mrs_cmd_reproduce(int argc, char **argv)
+{
+    reproduce_ctx *x = mrs_calloc(1, sizeof *x);
+    if (!x) {
+        fprintf(stderr, "mrsusp reproduce: out of memory\n");
+        return CLI_EXIT_FAIL;
+    }
+    cli_parsed P;
+    int rc = cli_parse(&CLI_REPRODUCE, argc, argv, x, &P);
+    if (!rc)
+        rc = run(x, argc, argv);
+    cli_parsed_free(&P);
+    mrs_free(x);
+    return rc == CLI_SHOWN_HELP ? CLI_EXIT_OK : rc;
 }

@@ -185,7 +185,15 @@ mrs_status cli_refused(const cli_opt *o, const mrs_error *e, mrs_error *err);
 const char *cli_strip_key(const char *msg);
 
 /* The commands' tables (each in its cmd_*.c; the tests check them all). */
-extern const cli_command CLI_SIMULATE, CLI_IDENTIFY, CLI_FIT, CLI_LOAD_STUDY, CLI_PARAMS;
+extern const cli_command CLI_SIMULATE, CLI_IDENTIFY, CLI_FIT, CLI_LOAD_STUDY, CLI_PARAMS,
+    CLI_DAMPER_LOOPS, CLI_DAMPER_MODULATION, CLI_DAMPER_BENCHMARK, CLI_DAMPER_FIT, CLI_REPRODUCE;
+
+/* A command's work after its options are parsed into @p ctx (argv: the whole
+ * command line, for the files that record it). Returns the exit code. */
+typedef int (*cli_runner)(void *ctx, const cli_parsed *P, int argc, char **argv);
+int cli_damper_fit_run(void *ctx, const cli_parsed *P, int argc, char **argv);
+int cli_damper_modulation_run(void *ctx, const cli_parsed *P, int argc, char **argv);
+int cli_damper_benchmark_run(void *ctx, const cli_parsed *P, int argc, char **argv);
 
 /* ---- shared groups (groups.c) ------------------------------------------- */
 
@@ -250,5 +258,13 @@ int cli_output_fail(const char *cmd, mrs_output_dir *od, const mrs_error *err);
  * exit code; messages printed; @p od is destroyed. */
 int cli_output_close(const char *cmd, const cli_output *o, mrs_output_dir *od, int argc,
                      char **argv, const mrs_params *p, unsigned interrupts_seen);
+/* The same, calling @p after (with the folder being written) once the figures
+ * are drawn and before the folder moves into place: for files that refer to
+ * the drawn images (reproduce's report). A failure of @p after fails the
+ * command. */
+typedef mrs_status (*cli_after_draw_fn)(void *user, const char *dir, mrs_error *err);
+int cli_output_close_after(const char *cmd, const cli_output *o, mrs_output_dir *od, int argc,
+                           char **argv, const mrs_params *p, unsigned interrupts_seen,
+                           cli_after_draw_fn after, void *user);
 
 #endif

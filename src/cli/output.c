@@ -87,6 +87,13 @@ static mrs_status draw(const mrs_output_dir *od, unsigned seen, char *warning, s
 int cli_output_close(const char *cmd, const cli_output *o, mrs_output_dir *od, int argc,
                      char **argv, const mrs_params *p, unsigned interrupts_seen)
 {
+    return cli_output_close_after(cmd, o, od, argc, argv, p, interrupts_seen, NULL, NULL);
+}
+
+int cli_output_close_after(const char *cmd, const cli_output *o, mrs_output_dir *od, int argc,
+                           char **argv, const mrs_params *p, unsigned interrupts_seen,
+                           cli_after_draw_fn after, void *user)
+{
     mrs_error e;
     mrs_error_clear(&e);
     if (p && cli_write_run_info(mrs_output_dir_path(od), argc, argv, p, &e))
@@ -95,6 +102,9 @@ int cli_output_close(const char *cmd, const cli_output *o, mrs_output_dir *od, i
     mrs_status st = MRS_OK;
     if (o->oo.figures && o->render)
         st = draw(od, interrupts_seen, warning, sizeof warning);
+    if (st == MRS_OK && after && cli_interrupt_count() <= interrupts_seen &&
+        after(user, mrs_output_dir_path(od), &e) != MRS_OK)
+        return cli_output_fail(cmd, od, &e);
     if (st == MRS_EINTERRUPTED || cli_interrupt_count() > interrupts_seen) {
         mrs_error_set(&e, MRS_EINTERRUPTED, "interrupted; nothing written to %s",
                       mrs_output_dir_final(od));
