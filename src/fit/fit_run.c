@@ -76,43 +76,43 @@ static void ctx_free(fit_ctx *c)
 static mrs_status check_settings(const mrs_fit_settings *s, mrs_error *err)
 {
     if (s->n_params < 1 || s->n_params > MRS_FIT_MAX_PARAMS)
-        return mrs_error_set(err, MRS_EINVAL, "fit: 1 to %d parameters to fit (got %zu)",
+        return mrs_error_set(err, MRS_EINVAL, "n_params: 1 to %d parameters to fit (got %zu)",
                              MRS_FIT_MAX_PARAMS, s->n_params);
     if (!(s->bound_factor > 1.0 && s->bound_factor <= 1e6))
-        return mrs_error_set(err, MRS_EINVAL, "fit: bound factor must be in (1, 1e6] (got %g)",
+        return mrs_error_set(err, MRS_EINVAL, "bound_factor: must be in (1, 1e6] (got %g)",
                              s->bound_factor);
     if (!(s->f_lo >= 0.0) || !(s->f_hi > s->f_lo) || !isfinite(s->f_hi))
-        return mrs_error_set(err, MRS_EINVAL, "fit: bad error band %g-%g Hz", s->f_lo, s->f_hi);
+        return mrs_error_set(err, MRS_EINVAL, "f_lo, f_hi: bad error band %g-%g Hz", s->f_lo, s->f_hi);
     if (s->n_bands > MRS_FIT_MAX_BANDS)
-        return mrs_error_set(err, MRS_EINVAL, "fit: at most %d excluded bands", MRS_FIT_MAX_BANDS);
+        return mrs_error_set(err, MRS_EINVAL, "bands: at most %d excluded bands", MRS_FIT_MAX_BANDS);
     for (size_t i = 0; i < s->n_bands; i++)
         if (!(s->bands[i].lo >= 0.0) || !(s->bands[i].hi > s->bands[i].lo))
-            return mrs_error_set(err, MRS_EINVAL, "fit: excluded band %zu (%g-%g Hz) is empty",
+            return mrs_error_set(err, MRS_EINVAL, "bands: excluded band %zu (%g-%g Hz) is empty",
                                  i + 1, s->bands[i].lo, s->bands[i].hi);
     if (s->sim_decimate < 1 || s->sim_decimate > 1000)
-        return mrs_error_set(err, MRS_EINVAL, "fit: simulation decimation must be 1..1000 (got %u)",
+        return mrs_error_set(err, MRS_EINVAL, "sim_decimate: simulation decimation must be 1..1000 (got %u)",
                              s->sim_decimate);
     if (s->starts < 1 || s->starts > 256)
-        return mrs_error_set(err, MRS_EINVAL, "fit: starts must be 1..256 (got %zu)", s->starts);
+        return mrs_error_set(err, MRS_EINVAL, "starts: must be 1..256 (got %zu)", s->starts);
     if (s->maxeval < 1 || s->maxeval > 100000000)
-        return mrs_error_set(err, MRS_EINVAL, "fit: evaluations per run must be >= 1 (got %zu)",
+        return mrs_error_set(err, MRS_EINVAL, "maxeval: evaluations per run must be >= 1 (got %zu)",
                              s->maxeval);
     if (s->global != MRS_FIT_GLOBAL_NONE && (s->global_maxeval < 1 || s->global_maxeval > 100000000))
-        return mrs_error_set(err, MRS_EINVAL, "fit: global evaluations must be >= 1 (got %zu)",
+        return mrs_error_set(err, MRS_EINVAL, "global_maxeval: must be >= 1 (got %zu)",
                              s->global_maxeval);
     if ((unsigned)s->method > MRS_FIT_MMA || (unsigned)s->global > MRS_FIT_GLOBAL_DIRECT)
-        return mrs_error_set(err, MRS_EINVAL, "fit: unknown optimisation method");
+        return mrs_error_set(err, MRS_EINVAL, "method: unknown optimisation method");
     if (!(s->xtol > 0.0) || !(s->ftol >= 0.0) || !(s->fd_step > 0.0 && s->fd_step < 1.0) ||
         !(s->initial_step > 0.0 && s->initial_step <= 10.0) || !(s->maxtime >= 0.0) ||
         !isfinite(s->maxtime) || !isfinite(s->xtol) || !isfinite(s->ftol))
         return mrs_error_set(err, MRS_EINVAL,
-                             "fit: bad tolerances (xtol %g > 0, ftol %g >= 0, fd step %g in (0,1), "
+                             "bad tolerances (xtol %g > 0, ftol %g >= 0, fd step %g in (0,1), "
                              "initial step %g in (0,10], time limit %g >= 0)",
                              s->xtol, s->ftol, s->fd_step, s->initial_step, s->maxtime);
     if (s->threads < 0 || s->threads > 1024)
-        return mrs_error_set(err, MRS_EINVAL, "fit: threads must be 0..1024 (got %d)", s->threads);
+        return mrs_error_set(err, MRS_EINVAL, "threads: must be 0..1024 (got %d)", s->threads);
     if (s->ident.n_inputs < 1 || s->ident.n_inputs > MRS_IDENT_MAX_INPUTS)
-        return mrs_error_set(err, MRS_EINVAL, "fit: 1 to %d paths (got %zu)", MRS_IDENT_MAX_INPUTS,
+        return mrs_error_set(err, MRS_EINVAL, "ident.n_inputs: 1 to %d paths (got %zu)", MRS_IDENT_MAX_INPUTS,
                              s->ident.n_inputs);
     return MRS_OK;
 }
@@ -234,7 +234,7 @@ static mrs_status check_ident_channels(const mrs_recording *rec, const mrs_ident
     for (size_t b = 0; b < is->n_inputs; b++) {
         const char *in = is->inputs[b];
         if (!in)
-            return mrs_error_set(err, MRS_EINVAL, "fit: input %zu has no channel name", b + 1);
+            return mrs_error_set(err, MRS_EINVAL, "input %zu has no channel name", b + 1);
         if (has(rec, in))
             continue;
         if (is->spring_compensation && strncmp(in, "F_mr_", 5) == 0) {
@@ -289,7 +289,7 @@ static mrs_status prepare(fit_ctx *c, const mrs_recording *rec, const mrs_params
     c->rec = rec;
     c->s = s;
     if (!rec || !start || !s)
-        return mrs_error_set(err, MRS_EINVAL, "fit: NULL recording, parameters or settings");
+        return mrs_error_set(err, MRS_EINVAL, "NULL recording, parameters or settings");
     c->start = *start;
     c->ident = s->ident;
     c->target = target;
@@ -327,7 +327,7 @@ static mrs_status prepare(fit_ctx *c, const mrs_recording *rec, const mrs_params
         if (has(rec, "z_r_fr") && has(rec, "z_r_fl")) {
             st = mrs_fit_estimate_phase_offset(rec, &c->phase_offset, err);
             if (st)
-                return mrs_error_prefix(err, "fit: ");
+                return mrs_error_prefix(err, "exciter phase from z_r_fr, z_r_fl: ");
             c->phase_source = "z_r";
         } else if (meta) {
             char *end;
@@ -368,7 +368,7 @@ static mrs_status prepare(fit_ctx *c, const mrs_recording *rec, const mrs_params
     c->sim.phase_offset = c->phase_offset;
     st = mrs_sim_config_validate(&c->sim, start, err);
     if (st)
-        return mrs_error_prefix(err, "fit: simulation driven by %s: ", src_name(rec));
+        return mrs_error_prefix(err, "simulation driven by %s: ", src_name(rec));
     return MRS_OK;
 }
 
@@ -843,7 +843,7 @@ static mrs_status own_target(fit_ctx *c, mrs_error *err)
     mrs_ident_result *res = NULL;
     mrs_status st = mrs_identify(c->rec, &c->start, &c->s->ident, &res, err);
     if (st)
-        return mrs_error_prefix(err, "fit: identification of the target recording: ");
+        return mrs_error_prefix(err, "identification of the target recording: ");
     mrs_frf *table = NULL;
     mrs_fit_target *t = NULL;
     st = mrs_frf_from_ident(res, NULL, NULL, &table, err);
@@ -975,14 +975,14 @@ static mrs_status start_point(fit_job *f, int pin, mrs_error *err)
     mrs_status st = simulate_identify(c, x0, &res0, err);
     if (st) {
         if (st != MRS_EINTERRUPTED)
-            mrs_error_prefix(err, "fit: at the start point: ");
+            mrs_error_prefix(err, "at the start point: ");
         return st;
     }
     if (pin)
         pin_automatic(c, res0);
     st = error_of(c, res0, &f->r0.work, err);
     if (st)
-        mrs_error_prefix(err, "fit: ");
+        mrs_error_prefix(err, "at the start point: ");
     if (!st) {
         R->window_start = res0->window_start;
         R->window_length = res0->window_length;
@@ -1120,7 +1120,7 @@ mrs_status mrs_fit_run(const mrs_recording *rec, const mrs_params *start,
     mrs_error err_local; /* prefixed callee errors return the code read from err */
     err = mrs_error_or(err, &err_local);
     if (!out)
-        return mrs_error_set(err, MRS_EINVAL, "fit: NULL result");
+        return mrs_error_set(err, MRS_EINVAL, "NULL result");
     *out = NULL;
     mrs_library_init();
     fit_job f;

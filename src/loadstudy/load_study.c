@@ -41,53 +41,53 @@ mrs_status mrs_load_study_options_validate(const mrs_load_study_options *o,
     mrs_error err_local; /* the prefixed errors below return the code read from err */
     err = mrs_error_or(err, &err_local);
     if (!o)
-        return mrs_error_set(err, MRS_EINVAL, "load study: NULL options");
+        return mrs_error_set(err, MRS_EINVAL, "NULL options");
     if (o->n_masses < 1 || o->n_masses > MRS_LOAD_STUDY_MAX_MASSES)
-        return mrs_error_set(err, MRS_EINVAL, "load study: %zu loaded masses (need 1..%d)",
+        return mrs_error_set(err, MRS_EINVAL, "%zu loaded masses (need 1..%d)",
                              o->n_masses, MRS_LOAD_STUDY_MAX_MASSES);
     for (size_t i = 0; i < o->n_masses; i++)
         if (!isfinite(o->masses[i]) || o->masses[i] <= 0.0 || o->masses[i] > 1e5)
             return mrs_error_set(err, MRS_EINVAL,
-                                 "load study: loaded mass %g kg (masses[%zu]) is outside "
+                                 "loaded mass %g kg (masses[%zu]) is outside "
                                  "(0, 1e5] kg", o->masses[i], i);
     for (size_t i = 0; i < o->n_masses; i++)
         for (size_t j = 0; j < i; j++)
             if (o->masses[i] == o->masses[j])
-                return mrs_error_set(err, MRS_EINVAL, "load study: loaded mass %g kg is listed "
+                return mrs_error_set(err, MRS_EINVAL, "loaded mass %g kg is listed "
                                      "twice", o->masses[i]);
     if (!isfinite(o->band_lo) || !isfinite(o->band_hi) || o->band_lo < 0.0 ||
         !(o->band_hi > o->band_lo))
         return mrs_error_set(err, MRS_EINVAL,
-                             "load study: analysed band [%g, %g] Hz needs 0 <= lo < hi",
+                             "analysed band [%g, %g] Hz needs 0 <= lo < hi",
                              o->band_lo, o->band_hi);
     if (!isfinite(o->resonance_lo) || o->resonance_lo <= 0.0 || o->resonance_lo >= o->band_hi)
         return mrs_error_set(err, MRS_EINVAL,
-                             "load study: resonance_lo = %g Hz must be in (0, band_hi)",
+                             "resonance_lo = %g Hz must be in (0, band_hi)",
                              o->resonance_lo);
     if (!isfinite(o->resonance_prominence_db) || o->resonance_prominence_db <= 0.0)
         return mrs_error_set(err, MRS_EINVAL,
-                             "load study: resonance_prominence_db = %g must be > 0",
+                             "resonance_prominence_db = %g must be > 0",
                              o->resonance_prominence_db);
     if (!isfinite(o->lin_f_lo) || !isfinite(o->lin_f_hi) || !isfinite(o->lin_df) ||
         o->lin_f_lo <= 0.0 || !(o->lin_f_hi > o->lin_f_lo) || o->lin_df <= 0.0)
         return mrs_error_set(err, MRS_EINVAL,
-                             "load study: linear grid %g..%g Hz step %g needs 0 < lo < hi, "
+                             "linear grid %g..%g Hz step %g needs 0 < lo < hi, "
                              "step > 0", o->lin_f_lo, o->lin_f_hi, o->lin_df);
     if ((o->lin_f_hi - o->lin_f_lo) / o->lin_df > 1e5)
         return mrs_error_set(err, MRS_EINVAL,
-                             "load study: linear grid %g..%g Hz step %g has more than 100000 "
+                             "linear grid %g..%g Hz step %g has more than 100000 "
                              "points", o->lin_f_lo, o->lin_f_hi, o->lin_df);
     if (!(o->coherence_min >= 0.0 && o->coherence_min <= 1.0))
-        return mrs_error_set(err, MRS_EINVAL, "load study: coherence_min = %g outside [0, 1]",
+        return mrs_error_set(err, MRS_EINVAL, "coherence_min = %g outside [0, 1]",
                              o->coherence_min);
     if (o->experiment) {
         if (o->ident.n_inputs != 2)
             return mrs_error_set(err, MRS_EINVAL,
-                                 "load study: the pipeline must have the 2 inputs (right, "
+                                 "the pipeline must have the 2 inputs (right, "
                                  "left front damper forces), not %zu", o->ident.n_inputs);
         mrs_status st = mrs_sim_config_validate(&o->sim, p, err);
         if (st)
-            return mrs_error_prefix(err, "load study: ");
+            return mrs_error_prefix(err, "sim.");
     }
     return MRS_OK;
 }
@@ -148,16 +148,16 @@ mrs_status mrs_load_compare_paths(const mrs_load_paths *u, const mrs_load_paths 
                                   mrs_load_compare *out, mrs_error *err)
 {
     if (!u || !l || !out || !u->f || !l->f || !u->H || !l->H || !u->valid || !l->valid)
-        return mrs_error_set(err, MRS_EINVAL, "load study compare: NULL argument");
+        return mrs_error_set(err, MRS_EINVAL, "comparing the loads: NULL argument");
     if (u->nf != l->nf)
         return mrs_error_set(err, MRS_EINVAL,
-                             "load study compare: %zu vs %zu frequencies (the loads must be "
+                             "comparing the loads: %zu vs %zu frequencies (the loads must be "
                              "analysed on the same grid)", u->nf, l->nf);
     size_t nf = u->nf;
     for (size_t k = 0; k < nf; k++)
         if (fabs(u->f[k] - l->f[k]) > 1e-9 * (fabs(u->f[k]) + 1.0))
             return mrs_error_set(err, MRS_EINVAL,
-                                 "load study compare: frequency %zu differs (%g vs %g Hz)", k,
+                                 "comparing the loads: frequency %zu differs (%g vs %g Hz)", k,
                                  u->f[k], l->f[k]);
     memset(out, 0, sizeof *out);
     out->m_unloaded = u->m_s;
@@ -165,7 +165,7 @@ mrs_status mrs_load_compare_paths(const mrs_load_paths *u, const mrs_load_paths 
     out->mass_ratio = l->m_s / u->m_s;
     double *ratio = mrs_malloc((nf ? nf : 1) * sizeof *ratio);
     if (!ratio)
-        return mrs_error_set(err, MRS_ENOMEM, "load study compare: out of memory");
+        return mrs_error_set(err, MRS_ENOMEM, "comparing the loads: out of memory");
     for (int b = 0; b < 2; b++) {
         const double complex *Hu = u->H + (size_t)b * nf, *Hl = l->H + (size_t)b * nf;
         size_t na = 0;
@@ -189,7 +189,7 @@ mrs_status mrs_load_compare_paths(const mrs_load_paths *u, const mrs_load_paths 
         if (na == 0) {
             mrs_free(ratio);
             return mrs_error_set(err, MRS_ESHORT,
-                                 "load study compare: no usable frequency in the analysed band "
+                                 "comparing the loads: no usable frequency in the analysed band "
                                  "[%g, %g] Hz", band_lo, band_hi);
         }
         qsort(ratio, na, sizeof *ratio, cmp_double);
@@ -265,7 +265,7 @@ static mrs_status paths_alloc(mrs_load_paths *pa, size_t nf, int with_coherence,
     if (with_coherence)
         pa->coherence = mrs_calloc(nf, sizeof *pa->coherence);
     if (!pa->f || !pa->H || !pa->valid || (with_coherence && !pa->coherence))
-        return mrs_error_set(err, MRS_ENOMEM, "load study: out of memory (%zu frequencies)", nf);
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory (%zu frequencies)", nf);
     return MRS_OK;
 }
 
@@ -277,7 +277,7 @@ static mrs_status paths_extrema(mrs_load_paths *pa, const mrs_load_study_options
 {
     double *a = mrs_malloc(pa->nf * sizeof *a);
     if (!a)
-        return mrs_error_set(err, MRS_ENOMEM, "load study: out of memory");
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory");
     mrs_extremum e[MRS_LOAD_STUDY_MAX_NOTES];
     for (int b = 0; b < 2; b++) {
         for (size_t k = 0; k < pa->nf; k++)
@@ -309,10 +309,10 @@ static mrs_status linear_case(const mrs_params *p, const mrs_load_study_options 
     fo.hysteresis = o->linear_hysteresis;
     mrs_linear_model *lm = mrs_malloc(sizeof *lm);
     if (!lm)
-        return mrs_error_set(err, MRS_ENOMEM, "load study: out of memory");
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory");
     size_t nf = lin_grid_size(o);
     double *hr = mrs_malloc(2 * nf * sizeof *hr), *hi = mrs_malloc(2 * nf * sizeof *hi);
-    mrs_status st = (!hr || !hi) ? mrs_error_set(err, MRS_ENOMEM, "load study: out of memory")
+    mrs_status st = (!hr || !hi) ? mrs_error_set(err, MRS_ENOMEM, "out of memory")
                                  : paths_alloc(pa, nf, 0, err);
     if (!st)
         st = mrs_linearize_force_paths(p, &fo, lm, err);
@@ -443,7 +443,7 @@ static mrs_status collect_bands(mrs_load_study_result *r, mrs_error *err)
         size_t nb = (size_t)floor((f_top + o->ident.band_halfwidth) / r->f0) + 1;
         r->bands = mrs_calloc(nb, sizeof *r->bands);
         if (!r->bands)
-            return mrs_error_set(err, MRS_ENOMEM, "load study: out of memory");
+            return mrs_error_set(err, MRS_ENOMEM, "out of memory");
         for (unsigned k = 1; k < nb + 1 && r->n_bands < nb; k++) {
             double fc = k * r->f0;
             if (fc - o->ident.band_halfwidth > f_top)
@@ -468,7 +468,7 @@ static mrs_status collect_bands(mrs_load_study_result *r, mrs_error *err)
         cap += cases[c]->n_bands;
     r->bands = mrs_calloc(cap ? cap : 1, sizeof *r->bands);
     if (!r->bands)
-        return mrs_error_set(err, MRS_ENOMEM, "load study: out of memory");
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory");
     for (size_t c = 0; c < nc; c++) {
         for (size_t j = 0; j < cases[c]->n_bands; j++) {
             const mrs_harmonic_band *b = &cases[c]->bands[j];
@@ -492,7 +492,7 @@ mrs_status mrs_load_study_run(const mrs_params *p, const mrs_load_study_options 
     err = mrs_error_or(err, &err_local);
     mrs_library_init();
     if (!out || !p)
-        return mrs_error_set(err, MRS_EINVAL, "load study: NULL argument");
+        return mrs_error_set(err, MRS_EINVAL, "NULL argument");
     *out = NULL;
     mrs_load_study_options def;
     if (!o) {
@@ -501,13 +501,13 @@ mrs_status mrs_load_study_run(const mrs_params *p, const mrs_load_study_options 
     }
     mrs_status st = mrs_params_validate(p, err);
     if (st)
-        return mrs_error_prefix(err, "load study: ");
+        return st;
     st = mrs_load_study_options_validate(o, p, err);
     if (st)
         return st;
     mrs_load_study_result *r = mrs_calloc(1, sizeof *r);
     if (!r)
-        return mrs_error_set(err, MRS_ENOMEM, "load study: out of memory");
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory");
     r->options = *o;
     r->params_unloaded = *p;
     r->n_masses = o->n_masses;
@@ -528,7 +528,7 @@ mrs_status mrs_load_study_run(const mrs_params *p, const mrs_load_study_options 
             st = experiment_case(&r->params_loaded[i], o, progress, i + 1, nruns,
                                  &r->exp_loaded[i], err);
         if (!st && mrs_progress_report(progress, 1.0, "load-study"))
-            st = mrs_error_set(err, MRS_EINTERRUPTED, "load study: interrupted");
+            st = mrs_error_set(err, MRS_EINTERRUPTED, "interrupted");
     }
     if (!st)
         st = collect_bands(r, err);

@@ -605,7 +605,7 @@ mrs_status mrs_load_study_write(const mrs_load_study_result *r, const char *dir,
                                 const mrs_output_options *o, mrs_error *err)
 {
     if (!r || !dir)
-        return mrs_error_set(err, MRS_EINVAL, "load study output: NULL argument");
+        return mrs_error_set(err, MRS_EINVAL, "load study files: NULL argument");
     mrs_output_options def;
     if (o)
         def = *o;
@@ -615,7 +615,7 @@ mrs_status mrs_load_study_write(const mrs_load_study_result *r, const char *dir,
         def.f_max_plot = 25.0; /* the load study's own default (io.h) */
     o = &def;
     if (!(o->f_max_plot > 0.0) || !isfinite(o->f_max_plot))
-        return mrs_error_set(err, MRS_EINVAL, "load study output: f_max_plot = %g must be > 0",
+        return mrs_error_set(err, MRS_EINVAL, "load study files: f_max_plot = %g must be > 0",
                              o->f_max_plot);
     char path[4096];
     int len = snprintf(path, sizeof path, "%s/summary.json", dir);
@@ -644,7 +644,7 @@ mrs_status mrs_load_study_write(const mrs_load_study_result *r, const char *dir,
             nmax = r->exp_unloaded.nf;
         double *y = mrs_malloc((nmax ? nmax : 1) * sizeof *y);
         if (!y)
-            return mrs_error_set(err, MRS_ENOMEM, "load study output: out of memory");
+            return mrs_error_set(err, MRS_ENOMEM, "load study files: out of memory");
         for (int q = Q_MAG; q <= Q_DPHASE && !st; q++)
             st = figure_paths(r, dir, q, o, y, err);
         if (!st && r->has_experiment)
