@@ -12,7 +12,8 @@ option(MRS_FUZZ "Build the libFuzzer harnesses (clang; see fuzz/build.sh)" OFF)
 set(MRS_FUZZ_CLI_SRCS src/cli/cli.c src/cli/options.c src/cli/groups.c src/cli/output.c
     src/cli/cmd_simulate.c src/cli/cmd_identify.c src/cli/cmd_params.c src/cli/cmd_fit.c
     src/cli/cmd_load_study.c src/cli/cmd_reproduce.c src/cli/cmd_damper.c
-    src/cli/cmd_damper_fit.c src/cli/cmd_damper_studies.c)
+    src/cli/cmd_damper_fit.c src/cli/cmd_damper_studies.c src/cli/cmd_spath.c
+    src/cli/cmd_control.c)
 
 # mrs_fuzz_harness(FORMAT SOURCES f.c... MODULES m...)
 function(mrs_fuzz_harness fmt)
@@ -56,4 +57,4 @@ endif()
 mrs_fuzz_harness(csv MODULES io)
 mrs_fuzz_harness(mat MODULES io)
 mrs_fuzz_harness(params MODULES model)
-mrs_fuzz_harness(cli SOURCES ${MRS_FUZZ_CLI_SRCS} MODULES report)
+mrs_fuzz_harness(cli SOURCES ${MRS_FUZZ_CLI_SRCS} MODULES report control)

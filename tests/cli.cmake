@@ -5,5 +5,6 @@ mrs_test(test_cli_options SOURCES tests/test_cli_options.c src/cli/cli.c src/cli
          src/cli/groups.c src/cli/output.c src/cli/cmd_simulate.c src/cli/cmd_identify.c
          src/cli/cmd_fit.c src/cli/cmd_load_study.c src/cli/cmd_params.c src/cli/cmd_damper.c
          src/cli/cmd_damper_fit.c src/cli/cmd_damper_studies.c src/cli/cmd_reproduce.c
-         MODULES report)
+         src/cli/cmd_spath.c src/cli/cmd_control.c
+         MODULES report control)
 mrs_cli_test(cli_output SCRIPT tests/cli_output.sh TIMEOUT 300)

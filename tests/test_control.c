@@ -1,7 +1,8 @@
 /* The control module (SPEC §10): Wk against its formula, the semi-active
  * mapping's constraint, FxLMS on known linear plants (the analytic optimum,
  * the 90° condition), the classical laws' sign conventions, the closed loop
- * against the open-loop simulator, and bad input. */
+ * against the open-loop simulator, the study from an FRF to controllers and
+ * its files, and bad input. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -14,7 +15,13 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <unistd.h>
+
+#include <cjson/cJSON.h>
+
 #include "mrsusp/control.h"
+#include "mrsusp/control_study.h"
+#include "mrsusp/linearize.h"
 #include "mrsusp/sim.h"
 
 #include "fail_alloc.h"
@@ -530,6 +537,204 @@ static void test_allocation_failures(void **state)
     }
 }
 
+
+/* ---- the study (control_study.h) ----------------------------------------------- */
+
+/* The linearised car's paths as a measured frf.csv would carry them: 0.25 Hz
+ * bins over 0.5-50 Hz, coherence 1. */
+static void write_linear_frf(const char *path)
+{
+    mrs_params p;
+    mrs_params_default(&p);
+    mrs_linear_model lm;
+    mrs_error e;
+    assert_int_equal(mrs_linearize_force_paths(&p, NULL, &lm, &e), MRS_OK);
+    enum { NF = 199 };
+    mrs_frf *t = NULL;
+    assert_int_equal(mrs_frf_alloc(2, 1, NF, &t, &e), MRS_OK);
+    double f[NF], hr[2 * NF], hi[2 * NF];
+    for (size_t k = 0; k < NF; k++)
+        f[k] = 0.5 + 0.25 * (double)k;
+    assert_int_equal(mrs_linear_model_frf(&lm, f, NF, hr, hi, &e), MRS_OK);
+    for (size_t k = 0; k < NF; k++) {
+        t->f[k] = f[k];
+        t->coherence[k] = 1.0;
+        for (size_t b = 0; b < 2; b++)
+            t->H[mrs_frf_index(t, 0, b, k)] = hr[2 * k + b] + I * hi[2 * k + b];
+    }
+    assert_int_equal(mrs_frf_set_input(t, 0, "F_mr_fr", "N", &e), MRS_OK);
+    assert_int_equal(mrs_frf_set_input(t, 1, "F_mr_fl", "N", &e), MRS_OK);
+    assert_int_equal(mrs_frf_set_output(t, 0, "a_sf", "m/s^2", &e), MRS_OK);
+    assert_int_equal(mrs_frf_write(t, path, &e), MRS_OK);
+    mrs_frf_free(t);
+}
+
+static const mrs_control_entry *entry(const mrs_control_study_result *r, const char *name)
+{
+    for (size_t k = 0; k < r->n_entries; k++)
+        if (!strcmp(r->entries[k].name, name))
+            return &r->entries[k];
+    fail_msg("no entry %s", name);
+    return NULL;
+}
+
+static void rm_rf(const char *dir)
+{
+    char cmd[600];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    assert_int_equal(system(cmd), 0);
+}
+
+static void study_options(mrs_control_study_options *o, const char *frf)
+{
+    mrs_control_study_options_default(o);
+    o->frf_path = frf;
+    o->controllers = "passive,skyhook,fxlms";
+    o->scenario.duration = 8.0;
+    o->scenario.sim.settle_time = 2.0;
+    o->passive_step = 0.7;
+    o->linear_duration = 20.0;
+}
+
+static void test_study_from_frf(void **state)
+{
+    (void)state;
+    char dir[64] = "/tmp/mrs_test_control_XXXXXX", frf[128], path[160];
+    assert_non_null(mkdtemp(dir));
+    snprintf(frf, sizeof frf, "%s/frf.csv", dir);
+    write_linear_frf(frf);
+    mrs_params p;
+    mrs_params_default(&p);
+    mrs_control_study_options o;
+    study_options(&o, frf);
+    mrs_control_study_result *r = NULL;
+    mrs_error e;
+    if (mrs_control_study_run(&p, &o, dir, &r, &e) != MRS_OK)
+        fail_msg("%s", e.msg);
+    /* the models of an exact FRF match the linearised car they came from
+     * (within the order criterion's 20 deg / 2 dB; the fit itself is spath's test) */
+    for (int b = 0; b < 2; b++) {
+        assert_true(r->models[b].kind == MRS_SPATH_IIR && r->models[b].fs == 500.0);
+        assert_true(fabs(r->vs_linear[b].max_phase_error_deg) < 20.0);
+    }
+    assert_true(fabs(r->f0_hz - 11.9) < 0.2);
+    /* the passive sweep: 0, 0.7, 1.4 A and its best is its minimum */
+    assert_int_equal(r->n_passive, 3);
+    for (size_t k = 0; k < r->n_passive; k++) {
+        assert_true(fabs(r->passive_current[k] - 0.7 * (double)k) < 1e-12);
+        assert_true(r->passive_rms_wk[r->passive_best] <= r->passive_rms_wk[k]);
+        /* Wk attenuates everything above 8 Hz: the weighted RMS is the smaller */
+        assert_true(r->passive_rms_wk[k] < r->passive_rms[k]);
+    }
+    const mrs_control_entry *best = entry(r, "passive_best");
+    assert_true(best->metrics.rms_a_sf_wk == r->passive_rms_wk[r->passive_best]);
+    assert_true(best->wk_vs_passive_db <= 0.0);
+    /* the semi-active laws never ask the damper for energy it cannot give */
+    const char *laws[] = {"skyhook", "fxlms", "fxlms_loaded", "fxlms_delayed"};
+    for (int k = 0; k < 4; k++) {
+        const mrs_control_entry *x = entry(r, laws[k]);
+        assert_int_equal(x->metrics.energy_violations, 0);
+        assert_true(isfinite(x->metrics.rms_a_sf_wk) && x->metrics.rms_a_sf_wk > 0.0);
+        assert_true(x->metrics.i_min >= 0.0 && x->metrics.i_max <= 1.4);
+    }
+    assert_true(entry(r, "fxlms_loaded")->plant_m_s == 460.0);
+    assert_true(entry(r, "passive_loaded")->plant_m_s == 460.0);
+    assert_true(entry(r, "fxlms_loaded")->n_weights > 0);
+    /* the 90 deg claim on the active linearised car: the exact model converges
+     * by more than 20 dB; the model delayed past 120 deg does not */
+    assert_int_equal(r->n_linear, 3);
+    assert_string_equal(r->linear[0].name, "unloaded");
+    assert_string_equal(r->linear[2].name, "delayed");
+    assert_true(r->linear[0].converged && r->linear[0].attenuation_db < -20.0);
+    assert_true(r->linear[1].converged && fabs(r->linear[1].model_phase_error_deg) < 90.0);
+    assert_true(!r->linear[2].converged && fabs(r->linear[2].model_phase_error_deg) > 120.0);
+    /* the written files: each run's recording is a SPEC §11 recording at 2 kHz */
+    snprintf(path, sizeof path, "%s/fxlms/recording.mat", dir);
+    mrs_recording *rec = NULL;
+    assert_int_equal(mrs_recording_read(path, NULL, &rec, &e), MRS_OK);
+    assert_true(mrs_recording_fs(rec) == 2000.0);
+    assert_int_equal(mrs_recording_length(rec), 16000);
+    assert_non_null(mrs_recording_get(rec, "a_sf"));
+    assert_non_null(mrs_recording_get(rec, "F_des_fr"));
+    assert_non_null(mrs_recording_get(rec, "i_cmd_fl"));
+    mrs_recording_destroy(rec);
+    snprintf(path, sizeof path, "%s/passive_best/recording.mat", dir);
+    assert_int_equal(mrs_recording_read(path, NULL, &rec, &e), MRS_OK);
+    assert_null(mrs_recording_get(rec, "F_des_fr")); /* no force asked: left out */
+    mrs_recording_destroy(rec);
+    mrs_output_options oo;
+    mrs_output_options_default(&oo);
+    oo.figures = 0;
+    assert_int_equal(mrs_control_study_write(r, dir, &oo, &e), MRS_OK);
+    snprintf(path, sizeof path, "%s/summary.json", dir);
+    FILE *fp = fopen(path, "r");
+    assert_non_null(fp);
+    static char buf[1 << 20];
+    const size_t nread = fread(buf, 1, sizeof buf - 1, fp);
+    fclose(fp);
+    buf[nread] = 0;
+    cJSON *j = cJSON_Parse(buf);
+    assert_non_null(j);
+    const cJSON *c = cJSON_GetObjectItem(cJSON_GetObjectItem(j, "controllers"), "fxlms");
+    assert_non_null(c);
+    assert_true(cJSON_GetObjectItem(c, "rms_a_sf_wk")->valuedouble ==
+                entry(r, "fxlms")->metrics.rms_a_sf_wk);
+    assert_non_null(cJSON_GetObjectItem(cJSON_GetObjectItem(j, "linear_car"), "delayed"));
+    assert_true(cJSON_IsArray(cJSON_GetObjectItem(j, "verdict")));
+    cJSON_Delete(j);
+    snprintf(path, sizeof path, "%s/spath/spath.json", dir);
+    assert_int_equal(access(path, R_OK), 0);
+    mrs_control_study_result_free(r);
+    mrs_control_study_result_free(NULL);
+    rm_rf(dir);
+}
+
+static void test_study_bad_input(void **state)
+{
+    (void)state;
+    char dir[64] = "/tmp/mrs_test_control_XXXXXX", frf[128];
+    assert_non_null(mkdtemp(dir));
+    mrs_params p;
+    mrs_params_default(&p);
+    mrs_control_study_options o;
+    mrs_control_study_result *r = NULL;
+    mrs_error e;
+    study_options(&o, "/nonexistent/frf.csv");
+    assert_int_not_equal(mrs_control_study_run(&p, &o, dir, &r, &e), MRS_OK);
+    assert_null(r);
+    assert_non_null(strstr(e.msg, "/nonexistent/frf.csv"));
+    snprintf(frf, sizeof frf, "%s/frf.csv", dir);
+    write_linear_frf(frf);
+    study_options(&o, frf);
+    o.controllers = "passive,lqr";
+    assert_int_equal(mrs_control_study_run(&p, &o, dir, &r, &e), MRS_EINVAL);
+    assert_non_null(strstr(e.msg, "'lqr'"));
+    study_options(&o, frf);
+    o.record_fs = 3000.0;
+    assert_int_equal(mrs_control_study_run(&p, &o, dir, &r, &e), MRS_EINVAL);
+    assert_non_null(strstr(e.msg, "record_fs"));
+    study_options(&o, frf);
+    o.passive_step = 0.0;
+    assert_int_equal(mrs_control_study_run(&p, &o, dir, &r, &e), MRS_EINVAL);
+    study_options(&o, frf);
+    o.loaded_mass = NAN;
+    assert_int_equal(mrs_control_study_run(&p, &o, dir, &r, &e), MRS_EINVAL);
+    assert_int_equal(mrs_control_study_run(NULL, &o, dir, &r, &e), MRS_EINVAL);
+    assert_int_equal(mrs_control_study_run(&p, &o, dir, NULL, &e), MRS_EINVAL);
+    /* an FRF whose bins are all invalid: refused, naming the models' step */
+    mrs_frf *t = NULL;
+    assert_int_equal(mrs_frf_read(frf, &t, &e), MRS_OK);
+    memset(t->valid, 0, t->nf);
+    assert_int_equal(mrs_frf_write(t, frf, &e), MRS_OK);
+    mrs_frf_free(t);
+    study_options(&o, frf);
+    assert_int_not_equal(mrs_control_study_run(&p, &o, dir, &r, &e), MRS_OK);
+    assert_null(r);
+    if (!strstr(e.msg, "path models"))
+        fail_msg("%s", e.msg);
+    rm_rf(dir);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -544,6 +749,8 @@ int main(void)
         cmocka_unit_test(test_loop_semiactive_never_violated),
         cmocka_unit_test(test_bad_input),
         cmocka_unit_test(test_allocation_failures),
+        cmocka_unit_test(test_study_from_frf),
+        cmocka_unit_test(test_study_bad_input),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -424,6 +424,91 @@ static void test_linear_model(void **state)
     free(lp);
 }
 
+
+/* An FRF table (frf.h) as identify writes it: a DC bin, bins flagged invalid
+ * or removed carrying garbage; the fit from the table is the fit of the bins
+ * it vouches for, and its errors against the linearised vehicle are
+ * mrs_spath_evaluate()'s. */
+static void test_fit_frf(void **state)
+{
+    (void)state;
+    linpaths *lp = malloc(sizeof *lp);
+    assert_non_null(lp);
+    linear_paths(lp);
+    mrs_error err;
+    mrs_frf *t = NULL;
+    assert_status(mrs_frf_alloc(2, 1, NL + 1, &t, &err), MRS_OK, &err);
+    assert_status(mrs_frf_set_input(t, 0, "F_mr_fr", "N", &err), MRS_OK, &err);
+    assert_status(mrs_frf_set_input(t, 1, "F_mr_fl", "N", &err), MRS_OK, &err);
+    unsigned char use[NL];
+    t->f[0] = 0.0;
+    for (size_t k = 0; k < NL; k++) {
+        t->f[k + 1] = lp->f[k];
+        t->coherence[k + 1] = 1.0;
+        use[k] = k % 7 != 3 && k % 11 != 5;
+        t->valid[k + 1] = k % 7 != 3;
+        t->removed[k + 1] = k % 11 == 5;
+        for (size_t b = 0; b < 2; b++)
+            t->H[mrs_frf_index(t, 0, b, k + 1)] = use[k] ? lp->H[b][k] : 1e3 * (1.0 + I);
+    }
+    t->coherence[0] = 1.0;
+    t->H[mrs_frf_index(t, 0, 0, 0)] = t->H[mrs_frf_index(t, 0, 1, 0)] = 1e6;
+    mrs_params p;
+    mrs_params_default(&p);
+    mrs_linear_model lm;
+    assert_status(mrs_linearize_force_paths(&p, NULL, &lm, &err), MRS_OK, &err);
+    for (size_t b = 0; b < 2; b++) {
+        mrs_spath_model m, ref;
+        mrs_spath_fit_report r, rr;
+        mrs_spath_errors vl, e;
+        assert_status(mrs_spath_fit_frf(t, 0, b, NULL, &lm, (int)b, &m, &r, &vl, &err), MRS_OK,
+                      &err);
+        mrs_spath_options o;
+        mrs_spath_options_default(&o);
+        o.name = b ? "F_mr_fl" : "F_mr_fr";
+        double coh[NL];
+        for (size_t k = 0; k < NL; k++)
+            coh[k] = 1.0;
+        assert_status(mrs_spath_fit(lp->f, lp->H[b], use, coh, NL, &o, &ref, &rr, &err), MRS_OK,
+                      &err);
+        assert_string_equal(m.name, o.name);
+        assert_int_equal(m.na, ref.na);
+        for (size_t j = 0; j <= m.na; j++)
+            assert_true(m.a[j] == ref.a[j] && m.b[j] == ref.b[j]);
+        assert_status(mrs_spath_evaluate(&m, lp->f, lp->H[b], use, NULL, NL, NULL, &e, &err),
+                      MRS_OK, &err);
+        assert_true(vl.max_phase_error_deg == e.max_phase_error_deg);
+        assert_true(vl.max_magnitude_error_db == e.max_magnitude_error_db);
+        assert_true(vl.max_phase_error_deg < 20.0);
+        mrs_spath_errors_free(&vl);
+        mrs_spath_errors_free(&e);
+        mrs_spath_fit_report_free(&r);
+        mrs_spath_fit_report_free(&rr);
+    }
+    /* no linearised vehicle: vs_linear stays empty */
+    mrs_spath_model m;
+    mrs_spath_fit_report r;
+    mrs_spath_errors vl;
+    assert_status(mrs_spath_fit_frf(t, 0, 1, NULL, NULL, -1, &m, &r, &vl, &err), MRS_OK, &err);
+    assert_int_equal(vl.n, 0);
+    mrs_spath_fit_report_free(&r);
+    /* indices outside the table, NULL */
+    assert_status(mrs_spath_fit_frf(t, 1, 0, NULL, NULL, -1, &m, &r, NULL, &err), MRS_EINVAL,
+                  &err);
+    assert_status(mrs_spath_fit_frf(t, 0, 2, NULL, NULL, -1, &m, &r, NULL, &err), MRS_EINVAL,
+                  &err);
+    assert_status(mrs_spath_fit_frf(NULL, 0, 0, NULL, NULL, -1, &m, &r, NULL, &err), MRS_EINVAL,
+                  &err);
+    assert_status(mrs_spath_fit_frf(t, 0, 0, NULL, &lm, 0, &m, &r, NULL, &err), MRS_EINVAL, &err);
+    /* nothing usable in the band: the path named */
+    memset(t->valid, 0, t->nf);
+    assert_status(mrs_spath_fit_frf(t, 0, 0, NULL, NULL, -1, &m, &r, NULL, &err), MRS_ERANGE,
+                  &err);
+    assert_non_null(strstr(err.msg, "path F_mr_fr"));
+    mrs_frf_free(t);
+    free(lp);
+}
+
 /* ---- noise ------------------------------------------------------------------------ */
 
 static void test_noise(void **state)
@@ -1285,6 +1370,7 @@ int main(void)
         cmocka_unit_test(test_exact_discrete),
         cmocka_unit_test(test_continuous_2dof),
         cmocka_unit_test(test_linear_model),
+        cmocka_unit_test(test_fit_frf),
         cmocka_unit_test(test_noise),
         cmocka_unit_test(test_stabilisation),
         cmocka_unit_test(test_fir),

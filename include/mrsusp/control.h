@@ -198,6 +198,13 @@ typedef struct mrs_controller_config {
 /** Fill @p c with the defaults above (no path models: kind FIR, nb = 0, b = 0). */
 void mrs_controller_config_default(mrs_controller_config *c);
 
+/**
+ * Check every field of @p c against the ranges above except the path models
+ * (the FxLMS types check those at create, against their own needs).
+ * MRS_EINVAL naming the field ("controller: mu = 5 outside (0, 1]").
+ */
+mrs_status mrs_controller_config_validate(const mrs_controller_config *c, mrs_error *err);
+
 /** A control law; opaque, compare pointers (GSL-style const vtables). */
 typedef struct mrs_controller_type mrs_controller_type;
 

@@ -100,7 +100,9 @@
 #include <stddef.h>
 
 #include "mrsusp/core.h"
+#include "mrsusp/frf.h"
 #include "mrsusp/io.h"
+#include "mrsusp/linearize.h"
 #include "mrsusp/status.h"
 
 #ifdef __cplusplus
@@ -327,6 +329,22 @@ mrs_status mrs_spath_evaluate(const mrs_spath_model *m, const double *f_hz,
                               const double complex *H_ref, const unsigned char *use,
                               const double *coherence, size_t n, const mrs_spath_options *opt,
                               mrs_spath_errors *out, mrs_error *err);
+
+/**
+ * Fit the path from input @p b to output @p o of the FRF table @p t (frf.h):
+ * its bins above 0 Hz (the DC bin is no path estimate), used where the table
+ * marks them valid, not removed, and |H| > 0, with the table's coherence
+ * when it has one; opt->name (NULL: the input's name) names the path in
+ * errors. When @p lm is given and @p side is 0 (fr) or 1 (fl), also the
+ * model's errors against that input of the linearised vehicle on the same
+ * bins (the honest error, the FRF being noisy) into @p vs_linear (free with
+ * mrs_spath_errors_free(); zeroed otherwise). Errors: MRS_EINVAL (NULL,
+ * indices), those of mrs_spath_fit() and mrs_linear_model_frf(), MRS_ENOMEM.
+ */
+mrs_status mrs_spath_fit_frf(const mrs_frf *t, size_t o, size_t b, const mrs_spath_options *opt,
+                             const mrs_linear_model *lm, int side, mrs_spath_model *model,
+                             mrs_spath_fit_report *report, mrs_spath_errors *vs_linear,
+                             mrs_error *err);
 
 /* ---- models ------------------------------------------------------------- */
 

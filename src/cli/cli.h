@@ -78,5 +78,7 @@ int mrs_cmd_damper(int argc, char **argv);
 int mrs_cmd_fit(int argc, char **argv);
 int mrs_cmd_load_study(int argc, char **argv);
 int mrs_cmd_reproduce(int argc, char **argv);
+int mrs_cmd_spath(int argc, char **argv);
+int mrs_cmd_control(int argc, char **argv);
 
 #endif

@@ -186,7 +186,10 @@ const char *cli_strip_key(const char *msg);
 
 /* The commands' tables (each in its cmd_*.c; the tests check them all). */
 extern const cli_command CLI_SIMULATE, CLI_IDENTIFY, CLI_FIT, CLI_LOAD_STUDY, CLI_PARAMS,
-    CLI_DAMPER_LOOPS, CLI_DAMPER_MODULATION, CLI_DAMPER_BENCHMARK, CLI_DAMPER_FIT, CLI_REPRODUCE;
+    CLI_DAMPER_LOOPS, CLI_DAMPER_MODULATION, CLI_DAMPER_BENCHMARK, CLI_DAMPER_FIT, CLI_REPRODUCE,
+    CLI_SPATH, CLI_CONTROL;
+/* The path-model rows of spath (over mrs_spath_options), shared by control. */
+extern const cli_opt CLI_SPATH_ROWS[];
 
 /* A command's work after its options are parsed into @p ctx (argv: the whole
  * command line, for the files that record it). Returns the exit code. */

@@ -41,8 +41,12 @@ void mrs_controller_config_default(mrs_controller_config *c)
             return mrs_error_set(err, MRS_EINVAL, "controller: " field " " __VA_ARGS__);         \
     } while (0)
 
-static mrs_status validate(const mrs_controller_config *c, mrs_error *err)
+mrs_status mrs_controller_config_validate(const mrs_controller_config *c, mrs_error *err)
 {
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
+    if (!c)
+        return mrs_error_set(err, MRS_EINVAL, "controller: NULL configuration");
     CHECK(c->fs >= 50.0 && c->fs <= 10000.0, "fs", "= %g Hz outside [50, 10000]", c->fs);
     mrs_status st = mrs_params_validate(&c->params, err);
     if (st)
@@ -102,7 +106,7 @@ mrs_controller *mrs_controller_create(const mrs_controller_type *t,
         mrs_error_set(err, MRS_EINVAL, "controller: NULL type or configuration");
         return NULL;
     }
-    if (validate(c, err) != MRS_OK)
+    if (mrs_controller_config_validate(c, err) != MRS_OK)
         return NULL;
     mrs_controller *ct = mrs_calloc(1, sizeof *ct);
     if (!ct) {
