@@ -70,7 +70,7 @@ set(MRS_DEPS_frf ident io plot dsp model core)
 set(MRS_DEPS_spath frf ident io plot dsp model core)
 set(MRS_DEPS_fit frf ident sim io plot dsp model core)
 set(MRS_DEPS_damper ident sim io plot dsp model core)
-set(MRS_DEPS_loadstudy frf ident sim io plot dsp model core)
+set(MRS_DEPS_loadstudy spath frf ident sim io plot dsp model core)
 set(MRS_DEPS_control spath frf ident sim io plot dsp model core)
 set(MRS_DEPS_report fit damper loadstudy frf ident sim io plot dsp model core)
 

@@ -512,6 +512,64 @@ static void test_bad_input(void **state)
     assert_non_null(strstr(e.msg, "'bumpy'"));
 }
 
+
+/* Real-time safe: after create, a step (and a reset) allocates nothing — every
+ * type runs 2000 steps with every allocation failing, and gives the same
+ * commands as with a working allocator. */
+static void test_step_allocates_nothing(void **state)
+{
+    (void)state;
+    mrs_controller_config cc;
+    model_config(&cc, 0, 1e-4);
+    cc.active = 0;
+    mrs_params_default(&cc.params);
+    cc.F_max = 3000.0;
+    for (size_t t = 0; t < mrs_controller_type_count(); t++) {
+        const mrs_controller_type *type = mrs_controller_type_at(t);
+        mrs_error e;
+        mrs_controller *c[2] = {mrs_controller_create(type, &cc, &e),
+                                mrs_controller_create(type, &cc, &e)};
+        if (!c[0] || !c[1])
+            fail_msg("%s: %s", mrs_controller_type_name(type), e.msg);
+        static double cmd[2000][2];
+        int differ = 0, moved = 0;
+        for (int pass = 0; pass < 2; pass++) {
+            if (pass == 1)
+                fail_alloc_begin(0, FAIL_FROM);
+            mrs_controller_reset(c[pass]);
+            for (int i = 0; i < 2000; i++) {
+                const double tt = i / 500.0, w = 2.0 * MRS_PI * 12.0;
+                mrs_control_input in;
+                memset(&in, 0, sizeof in);
+                in.t = tt;
+                in.a_sf = 2.0 * sin(w * tt);
+                in.z_sa[0] = 0.01 * sin(w * tt + 0.4);
+                in.z_sa[1] = 0.01 * sin(w * tt + 0.5);
+                in.z_r[0] = in.z_r[1] = 0.003 * sin(w * tt);
+                in.f_exc[0] = in.f_exc[1] = 12.0;
+                mrs_control_output out;
+                assert_int_equal(mrs_controller_step(c[pass], &in, &out), MRS_OK);
+                for (int b = 0; b < 2; b++) {
+                    if (pass)
+                        differ |= cmd[i][b] != out.i_cmd[b];
+                    else
+                        cmd[i][b] = out.i_cmd[b];
+                    moved |= out.i_cmd[b] != cmd[0][b];
+                }
+            }
+            if (pass == 1)
+                assert_int_equal(fail_alloc_calls(), 0);
+            fail_alloc_end();
+        }
+        if (differ)
+            fail_msg("%s: the commands differ without an allocator", mrs_controller_type_name(type));
+        /* every law but the constant current did command something */
+        assert_true(moved == (type != mrs_controller_passive));
+        mrs_controller_destroy(c[0]);
+        mrs_controller_destroy(c[1]);
+    }
+}
+
 static void test_allocation_failures(void **state)
 {
     (void)state;
@@ -749,6 +807,7 @@ int main(void)
         cmocka_unit_test(test_loop_semiactive_never_violated),
         cmocka_unit_test(test_bad_input),
         cmocka_unit_test(test_allocation_failures),
+        cmocka_unit_test(test_step_allocates_nothing),
         cmocka_unit_test(test_study_from_frf),
         cmocka_unit_test(test_study_bad_input),
     };

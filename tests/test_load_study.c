@@ -627,8 +627,8 @@ static void check_experiment_vs_linear(const mrs_load_study_result *r)
                           lin_at_max, cl->max_abs_phase_change_deg[b],
                           cl->max_abs_phase_change_at_hz[b], med, p90, nd);
             assert_true(nd > 200);
-            assert_true(fabs(eu - lu) < 0.2);
-            assert_true(fabs(el - ll) < 0.2);
+            assert_true(fabs(eu - lu) < 0.05); /* the model-based resonance */
+            assert_true(fabs(el - ll) < 0.05);
             assert_true(el < eu - 0.15); /* the resonance falls with the load */
             assert_true(fabs((el - eu) - (ll - lu)) < 0.2);
             assert_true(fabs(ce->magnitude_ratio[b] - cl->magnitude_ratio[b]) < 0.03);
@@ -639,7 +639,14 @@ static void check_experiment_vs_linear(const mrs_load_study_result *r)
                         8.0);
             assert_true(lin_at_max > 0.75 * cl->max_abs_phase_change_deg[b]);
             assert_int_equal(ce->fxlms_condition_met[b], cl->fxlms_condition_met[b]);
+            /* the resonance is a mode of a fitted model, with a damping ratio */
+            assert_true(eu_p->first_resonance_from_model[b] && el_p->first_resonance_from_model[b]);
+            assert_true(eu_p->first_resonance_zeta[b] > 0.0 && eu_p->first_resonance_zeta[b] < 0.3);
         }
+        /* one body mode, one frequency: the right and left paths agree to 0.05 Hz
+         * (the peak pick of the same bins differs by up to 0.2 Hz) */
+        assert_true(fabs(eu_p->first_resonance_hz[0] - eu_p->first_resonance_hz[1]) < 0.05);
+        assert_true(fabs(el_p->first_resonance_hz[0] - el_p->first_resonance_hz[1]) < 0.05);
     }
     free(dev);
     free(Lu);

@@ -62,8 +62,11 @@ typedef struct mrs_control_study_options {
     mrs_spath_options spath;       /**< IIR, automatic order, fs 500 Hz, band 1–25 Hz */
     /* 3. the closed loop */
     mrs_control_scenario scenario; /**< mrs_control_scenario_default(): the station hold */
-    mrs_controller_config controller; /**< the laws' settings (mrs_controller_config_default());
-                                        fs is set to spath.fs and the path models filled in */
+    mrs_controller_config controller; /**< the laws' settings: mrs_controller_config_default()
+                                        but mu 0.002, leakage 1e-3 (the semi-active FxLMS's
+                                        anti-windup); fs is set to spath.fs and the path
+                                        models filled in. The linearised-car runs keep the
+                                        active defaults' mu and leakage */
     mrs_control_loop_options loop; /**< mrs_control_loop_options_default(); record is
                                         forced on (the recordings are written) */
     const char *controllers;       /**< comma-separated types to run (control.h names); NULL

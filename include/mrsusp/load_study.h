@@ -84,6 +84,10 @@ typedef struct mrs_load_study_options {
                                    < band_hi (0.5) */
     double resonance_prominence_db; /**< smallest prominence of the first resonance [dB],
                                          > 0 (3) */
+    double resonance_hi;      /**< upper end of the band the first-resonance model is fitted
+                                   over [Hz], in (resonance_lo, band_hi] (5: the body modes,
+                                   clear of the wheel-hop anti-resonances whose poor
+                                   coherence would steer a wider fit) */
     double lin_f_lo;          /**< linear-model grid: first frequency [Hz], > 0 (0.5) */
     double lin_f_hi;          /**< last frequency [Hz], > lin_f_lo (30) */
     double lin_df;            /**< step [Hz], > 0, at most 100000 points (0.01) */
@@ -116,7 +120,16 @@ typedef struct mrs_load_paths {
     double *coherence;            /**< [nf] multiple coherence γ² (experiment); NULL (linear) */
     unsigned char *valid;         /**< [nf] 1: H usable (experiment: well conditioned and not
                                        in a removed band; linear: always 1) */
-    double first_resonance_hz[2]; /**< right, left; NaN when no peak qualifies */
+    double first_resonance_hz[2]; /**< right, left: the lowest mode (ζ <= 0.3) of an IIR
+                                       model of the path fitted over [resonance_lo,
+                                       resonance_hi] (spath.h; robust to the bin noise a
+                                       peak pick follows); the first peak where no model
+                                       meets the fit criterion (20°, 2 dB); NaN when
+                                       neither qualifies */
+    double first_resonance_zeta[2]; /**< damping ratio of that mode; NaN for a peak */
+    int first_resonance_from_model[2]; /**< 1: from the model's modes; 0: the first peak */
+    double first_peak_hz[2];      /**< lowest peak of |H| in [resonance_lo, band_hi] with
+                                       the prominence below, parabola-refined; NaN if none */
     double antiresonance_hz[2][MRS_LOAD_STUDY_MAX_NOTES]; /**< minima of |H_b| in
                                        [resonance_lo, band_hi], prominence as for peaks */
     size_t n_antiresonances[2];

@@ -100,9 +100,9 @@ static const cli_opt SCENARIO_ROWS[] = {
 
 static const cli_opt LAW_ROWS[] = {
     {.kind = CLI_DOUBLE, .name = "mu", .offset = CO(mu), .arg = "X",
-     .help = "FxLMS normalised step size (default 0.02)"},
+     .help = "FxLMS normalised step size (default 0.002; the linearised-car runs use 0.02)"},
     {.kind = CLI_DOUBLE, .name = "leakage", .offset = CO(leakage), .arg = "X",
-     .help = "FxLMS leakage per update (default 1e-4)"},
+     .help = "FxLMS leakage per update (default 1e-3, the anti-windup of the clipped requests; the linearised-car runs use 1e-4)"},
     {.kind = CLI_CALL, .name = "harmonics", .arg = "K[,K...]", .call = call_harmonics,
      .help = "narrowband FxLMS: harmonics of the road fundamental (default 1,2,3)"},
     {.kind = CLI_CHOICE, .name = "reference", .offset = CO(freq_source), .arg = "exciter|track",

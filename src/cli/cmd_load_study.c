@@ -56,6 +56,9 @@ static const cli_opt COMPARISON_ROWS[] = {
      .arg = "LO,HI", .help = "analysed band [Hz] (default 1.2,25)"},
     {.kind = CLI_DOUBLE, .name = "resonance-from", .offset = CTX(o.resonance_lo), .arg = "HZ",
      .help = "lower end of the first-resonance search (default 0.5)"},
+    {.kind = CLI_DOUBLE, .name = "resonance-to", .offset = CTX(o.resonance_hi), .arg = "HZ",
+     .help = "upper end of the band the first-resonance model is fitted over (default 5; "
+             "the first peak of |H| is searched up to the band's end)"},
     {.kind = CLI_DOUBLE, .name = "prominence", .offset = CTX(o.resonance_prominence_db),
      .arg = "DB", .help = "smallest prominence of a resonance (default 3)"},
     {.kind = CLI_DOUBLE, .name = "coherence-min", .offset = CTX(o.coherence_min), .arg = "X",

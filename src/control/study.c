@@ -16,6 +16,12 @@ void mrs_control_study_options_default(mrs_control_study_options *o)
     mrs_spath_options_default(&o->spath);
     mrs_control_scenario_default(&o->scenario);
     mrs_controller_config_default(&o->controller);
+    /* the semi-active FxLMS: a tenth of the active step and ten times the
+     * leakage — the leak is its anti-windup, the weights otherwise grow
+     * towards forces the damper cannot give (the clipped part of the request
+     * never shows in the error) */
+    o->controller.mu = 0.002;
+    o->controller.leakage = 1e-3;
     mrs_control_loop_options_default(&o->loop);
     o->passive_step = 0.1;
     o->loaded_mass = 460.0;

@@ -430,15 +430,22 @@ static mrs_status linear_car(ctl_study *s, const mrs_params *loaded, mrs_error *
     mrs_status st = mrs_linearize_force_paths(s->p, NULL, &plants[0], err);
     if (!st && loaded)
         st = mrs_linearize_force_paths(loaded, NULL, &plants[1], err);
-    mrs_controller_config delayed = s->cc;
+    /* the active FxLMS's own step and leakage (mrs_controller_config_default()):
+     * with an actuator that gives any force there is no windup to leak away */
+    mrs_controller_config active = s->cc;
+    mrs_controller_config defaults;
+    mrs_controller_config_default(&defaults);
+    active.mu = defaults.mu;
+    active.leakage = defaults.leakage;
+    mrs_controller_config delayed = active;
     delayed.path[0].delay += r->delayed_samples;
     delayed.path[1].delay += r->delayed_samples;
     const struct {
         const char *name;
         const mrs_linear_model *plant;
         const mrs_controller_config *cc;
-    } RUNS[3] = {{"unloaded", &plants[0], &s->cc},
-                 {"loaded", loaded ? &plants[1] : NULL, &s->cc},
+    } RUNS[3] = {{"unloaded", &plants[0], &active},
+                 {"loaded", loaded ? &plants[1] : NULL, &active},
                  {"delayed", &plants[0], &delayed}};
     for (int k = 0; k < 3 && !st; k++) {
         if (!RUNS[k].plant)

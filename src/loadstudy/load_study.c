@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "mrsusp/alloc.h"
+#include "mrsusp/spath.h"
 
 
 void mrs_load_study_options_default(mrs_load_study_options *o)
@@ -23,6 +24,7 @@ void mrs_load_study_options_default(mrs_load_study_options *o)
     o->band_lo = 1.2;
     o->band_hi = 25.0;
     o->resonance_lo = 0.5;
+    o->resonance_hi = 5.0;
     o->resonance_prominence_db = 3.0;
     o->lin_f_lo = 0.5;
     o->lin_f_hi = 30.0;
@@ -64,6 +66,10 @@ mrs_status mrs_load_study_options_validate(const mrs_load_study_options *o,
         return mrs_error_set(err, MRS_EINVAL,
                              "resonance_lo = %g Hz must be in (0, band_hi)",
                              o->resonance_lo);
+    if (!(o->resonance_hi > o->resonance_lo && o->resonance_hi <= o->band_hi))
+        return mrs_error_set(err, MRS_EINVAL,
+                             "resonance_hi = %g Hz must be in (resonance_lo, band_hi]",
+                             o->resonance_hi);
     if (!isfinite(o->resonance_prominence_db) || o->resonance_prominence_db <= 0.0)
         return mrs_error_set(err, MRS_EINVAL,
                              "resonance_prominence_db = %g must be > 0",
@@ -269,6 +275,48 @@ static mrs_status paths_alloc(mrs_load_paths *pa, size_t nf, int with_coherence,
     return MRS_OK;
 }
 
+/* First resonance of both paths (load_study.h): the lowest mode of an IIR
+ * model fitted to the complex path over [resonance_lo, resonance_hi]
+ * (spath.h, automatic order, the path's coherence as weights when known), so
+ * that the right and left paths of one body mode give one frequency where the
+ * peak pick follows the bin noise (1.57 vs 1.37 Hz). A path no model fits to
+ * the criterion (coarse or noisy bins) keeps its first peak. Only MRS_ENOMEM
+ * is an error here. */
+static mrs_status paths_modes(mrs_load_paths *pa, const mrs_load_study_options *o,
+                              mrs_error *err)
+{
+    unsigned char *use = mrs_malloc(pa->nf);
+    if (!use)
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory");
+    for (size_t k = 0; k < pa->nf; k++)
+        use[k] = pa->valid[k] && pa->f[k] > 0.0;
+    mrs_status st = MRS_OK;
+    for (int b = 0; b < 2 && !st; b++) {
+        mrs_spath_options so;
+        mrs_spath_options_default(&so);
+        so.name = b ? "l" : "r";
+        so.band_lo = o->resonance_lo;
+        so.band_hi = o->resonance_hi;
+        mrs_spath_model *m = mrs_malloc(sizeof *m);
+        mrs_spath_fit_report rep;
+        mrs_error e;
+        mrs_status fs = m ? mrs_spath_fit(pa->f, pa->H + (size_t)b * pa->nf, use, pa->coherence,
+                                          pa->nf, &so, m, &rep, &e)
+                          : MRS_ENOMEM;
+        if (!fs)
+            mrs_spath_fit_report_free(&rep);
+        if (fs == MRS_ENOMEM)
+            st = mrs_error_set(err, MRS_ENOMEM, "out of memory");
+        const int from_model = !fs && m->criterion_met && isfinite(m->first_resonance_hz);
+        pa->first_resonance_from_model[b] = from_model;
+        pa->first_resonance_hz[b] = from_model ? m->first_resonance_hz : pa->first_peak_hz[b];
+        pa->first_resonance_zeta[b] = from_model ? m->first_resonance_zeta : NAN;
+        mrs_free(m);
+    }
+    mrs_free(use);
+    return st;
+}
+
 /* First resonance and anti-resonances of both paths (load_study.h): the
  * lowest-frequency extrema of the usable bins, parabola-refined
  * (mrs_find_extrema, dsp.h). */
@@ -284,7 +332,7 @@ static mrs_status paths_extrema(mrs_load_paths *pa, const mrs_load_study_options
             a[k] = cabs(pa->H[(size_t)b * pa->nf + k]);
         size_t n = mrs_find_extrema(pa->f, a, pa->valid, pa->nf, o->resonance_lo, o->band_hi, +1,
                                     o->resonance_prominence_db, 1, MRS_EXTREMA_FIRST, e, 1);
-        pa->first_resonance_hz[b] = n ? e[0].f : NAN;
+        pa->first_peak_hz[b] = n ? e[0].f : NAN;
         n = mrs_find_extrema(pa->f, a, pa->valid, pa->nf, o->resonance_lo, o->band_hi, -1,
                              o->resonance_prominence_db, 1, MRS_EXTREMA_FIRST, e,
                              MRS_LOAD_STUDY_MAX_NOTES);
@@ -293,7 +341,7 @@ static mrs_status paths_extrema(mrs_load_paths *pa, const mrs_load_study_options
             pa->antiresonance_hz[b][j] = e[j].f;
     }
     mrs_free(a);
-    return MRS_OK;
+    return paths_modes(pa, o, err);
 }
 
 static mrs_status linear_case(const mrs_params *p, const mrs_load_study_options *o,

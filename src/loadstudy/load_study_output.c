@@ -60,6 +60,12 @@ static void add_metrics(mrs_json_builder *b, cJSON *o, const mrs_load_study_resu
     double shift[2] = {l->first_resonance_hz[0] - u->first_resonance_hz[0],
                        l->first_resonance_hz[1] - u->first_resonance_hz[1]};
     mrs_json_nums(b, o, "first_resonance_shift_hz", shift, 2);
+    cJSON *fz = mrs_json_obj(b, o, "first_resonance_zeta");
+    mrs_json_nums(b, fz, "unloaded", u->first_resonance_zeta, 2);
+    mrs_json_nums(b, fz, "loaded", l->first_resonance_zeta, 2);
+    cJSON *fp = mrs_json_obj(b, o, "first_peak_hz");
+    mrs_json_nums(b, fp, "unloaded", u->first_peak_hz, 2);
+    mrs_json_nums(b, fp, "loaded", l->first_peak_hz, 2);
     mrs_json_nums(b, o, "magnitude_ratio", c->magnitude_ratio, 2);
     cJSON *iqr = mrs_json_arr(b, o, "magnitude_ratio_quartiles");
     for (int s = 0; s < 2; s++) {
