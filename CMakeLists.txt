@@ -72,7 +72,7 @@ set(MRS_DEPS_fit frf ident sim io plot dsp model core)
 set(MRS_DEPS_damper ident sim io plot dsp model core)
 set(MRS_DEPS_loadstudy spath frf ident sim io plot dsp model core)
 set(MRS_DEPS_control spath frf ident sim io plot dsp model core)
-set(MRS_DEPS_report fit damper loadstudy frf ident sim io plot dsp model core)
+set(MRS_DEPS_report control spath fit damper loadstudy frf ident sim io plot dsp model core)
 
 set(MRS_ALL_OBJECTS "")
 set(MRS_PRESENT_MODULES "")

@@ -91,6 +91,10 @@ if "$BIN" reproduce --quick -o "$T/q" >"$T/out" 2>"$T/err"; then
     echo "$figs" | grep -qx "$need" && ok || bad "report does not show $need"
   done
   [ "$nfig" -ge 6 ] && ok || bad "only $nfig figures in the report"
+  grep -q '^## Beyond the paper: the identified paths in closed loop' "$R" && ok \
+    || bad "report lacks the Beyond the paper section"
+  grep -q '^| fxlms | 300 |' "$R" && ok || bad "report lacks the FxLMS row"
+  echo "$figs" | grep -qx control/psd && ok || bad "report does not show control/psd"
   # The HTML page names the same figures.
   grep -q '<img src="figures/fig07_force.png"' "$T/q/report.html" && ok || bad "report.html lacks Fig. 7"
   # Machine-readable numbers.
@@ -129,11 +133,22 @@ for c in cases[1:]:
         assert p["exciter_resonance_hz"][b] is None or 7.5 < p["exciter_resonance_hz"][b] < 10.0
 lin = d["linear_first_resonance_hz"]
 assert all(1.3 < x < 1.6 for x in lin), lin
+# Beyond the paper: config 2's paths in closed loop
+ctl = d["control"]
+assert ctl["ran"] is True, ctl
+cs = ctl["controllers"]
+for k in ("passive_best", "skyhook", "fxlms", "fxlms_loaded", "fxlms_delayed"):
+    assert k in cs and 0 < cs[k]["rms_a_sf_wk"] < cs[k]["rms_a_sf"], k
+assert cs["passive_best"]["wk_vs_passive_db"] <= 0
+assert cs["fxlms_loaded"]["m_s_kg"] == 460
+assert any("delayed" in v and "does not converge" in v for v in ctl["verdict"]), ctl["verdict"]
+assert any("unloaded" in v and " converges" in v for v in ctl["verdict"]), ctl["verdict"]
 PYEOF
   then ok; else bad "summary.json content"; fi
   # Each step can be opened on its own.
   for f in params.cfg command.txt config2/recording.mat config2/ident/frf.csv \
-           config2/ident/summary.json constant/recording.mat config4/ident/bode.png; do
+           config2/ident/summary.json constant/recording.mat config4/ident/bode.png \
+           control/summary.json control/spath/spath.json control/fxlms/recording.mat; do
     [ -s "$T/q/$f" ] && ok || bad "missing $f"
   done
   find "$T/q" -name '*.tmp' | grep -q . && bad "temporary files left" || ok
@@ -151,7 +166,7 @@ fi
 # --- determinism: the same seed gives the same numbers, fit included ---------
 # (the fit runs its starts in parallel threads; the result must not depend on them)
 for d in d1 d2; do
-  "$BIN" reproduce --quick --seed 7 --no-load-study --no-damper --no-render \
+  "$BIN" reproduce --quick --seed 7 --no-load-study --no-damper --no-control --no-render \
     --no-recordings -o "$T/$d" >/dev/null 2>"$T/err_$d" || bad "determinism run $d: $(cat "$T/err_$d")"
 done
 if [ -s "$T/d1/summary.json" ] && [ -s "$T/d2/summary.json" ]; then

@@ -175,6 +175,17 @@ mrs_status mrs_control_study_write(const mrs_control_study_result *r, const char
 void mrs_control_study_result_free(mrs_control_study_result *r);
 
 /**
+ * The study's conclusions as sentences (summary.json's `verdict`): FxLMS
+ * against the best constant current and against Skyhook (Wk RMS and the road
+ * fundamental, in dB), and each linearised-car run (model phase error,
+ * attenuation, convergence). Returns how many there are; sentence @p i (when
+ * < that) is written to @p buf (@p cap bytes, truncated; buf may be NULL to
+ * count). NULL @p r: 0.
+ */
+size_t mrs_control_study_verdict(const mrs_control_study_result *r, size_t i, char *buf,
+                                 size_t cap);
+
+/**
  * The active FxLMS of @p cc (cc->active is forced on) on the linear plant
  * @p plant (force inputs at the front dampers, â_sf out; linearize.h)
  * against a disturbance at â_sf of the fundamental @p f0 [Hz] and its

@@ -11,8 +11,11 @@
  *  - the model fit on configuration 2 (fit.h; Fig. 12), the load study
  *    (load_study.h; Figs. 13–14) and the damper figures (damper.h; Figs. 4,
  *    8: mrs_damper_plot_loops and mrs_damper_plot_modulation, the figures of
- *    `mrsusp damper loops|modulation`); a step turned off in the options or
- *    failing is listed in the notes, never silently dropped;
+ *    `mrsusp damper loops|modulation`) and, beyond the paper, config 2's
+ *    identified paths in closed loop (control_study.h: path models, the
+ *    passive sweep, Skyhook, groundhook, ADD, FxLMS, robustness); a step
+ *    turned off in the options or failing is listed in the notes, never
+ *    silently dropped;
  *  - the overlay figures: Fig. 7 (F_sa_fl, offset removed, whole experiment,
  *    50–52 s, 51.6–52 s), Fig. 10 (coherence), Fig. 11 (|H_r|, |H_l|).
  * mrs_reproduce_write_report() then writes DIR/report.md, DIR/report.html and
@@ -25,7 +28,7 @@
  *       parameters as param.<key>), ident/ (frf.csv, summary.json, bode, coherence, psd)
  *       params.cfg, command.txt (with the single simulate/identify commands that
  *       repeat the step exactly)
- *   DIR/fit/, DIR/load_study/   (the optional steps' own outputs)
+ *   DIR/fit/, DIR/load_study/, DIR/control/   (the optional steps' own outputs)
  *   DIR/figures/   fig04_loops, fig07_force, fig08_modulation, fig10_coherence,
  *                  fig11_abs_h (.png .svg .csv .gp); Fig. 12 is DIR/fit/fit.png,
  *                  Figs. 13–14 DIR/load_study/magnitude.png, phase.png
@@ -66,6 +69,8 @@ typedef struct mrs_reproduce_options {
     int fit;               /**< 1 (default): run the model fit */
     int load_study;        /**< 1 (default): run the load study */
     int damper;            /**< 1 (default): run the damper figures */
+    int control;           /**< 1 (default): beyond the paper, config 2's paths in closed
+                                loop (control_study.h; DIR/control/) */
     const char *command;   /**< command line recorded in the files (may be NULL) */
     /** Progress (core.h): fraction of the whole run and the step's name
      *  ("config2: simulate"); a non-zero answer stops the run

@@ -10,7 +10,7 @@
 
 typedef struct reproduce_ctx {
     mrs_reproduce_options o;
-    int no_recordings, no_fit, no_load, no_damper;
+    int no_recordings, no_fit, no_load, no_damper, no_control;
     cli_model_opts mo;
     cli_output out;
 } reproduce_ctx;
@@ -32,6 +32,8 @@ static const cli_opt ROWS[] = {
      .help = "skip the load study (Figs. 13, 14)"},
     {.kind = CLI_FLAG, .name = "no-damper", .offset = RCTX(no_damper), .ival = 1,
      .help = "skip the damper figures (Figs. 4, 8)"},
+    {.kind = CLI_FLAG, .name = "no-control", .offset = RCTX(no_control), .ival = 1,
+     .help = "skip the closed-loop control study (beyond the paper)"},
     {0}};
 
 /* -o with a default (the README's main job writes out/paper). */
@@ -71,12 +73,15 @@ const cli_command CLI_REPRODUCE = {
              "    protocol and identified by the one pipeline (as 'simulate' + 'identify');\n"
              "  * the correlation table, coherence and |H| per configuration (Figs. 10, 11),\n"
              "    the force time series (Fig. 7), the model fit on configuration 2 (Fig. 12),\n"
-             "    the load study (Figs. 13, 14) and the damper figures (Figs. 4, 8).\n\n"
+             "    the load study (Figs. 13, 14) and the damper figures (Figs. 4, 8);\n"
+             "  * beyond the paper: config 2's identified paths in closed loop (as 'mrsusp\n"
+             "    control --frf DIR/config2/ident/frf.csv'): the passive sweep, Skyhook,\n"
+             "    groundhook, ADD and FxLMS compared, and the 90 deg claim tested.\n\n"
              "Writes DIR/report.md (and report.html): the side-by-side table (quantity,\n"
              "paper, mrsusp, difference, note) and the figures; DIR/summary.json with the\n"
              "same numbers; DIR/params.cfg and DIR/command.txt; one folder per case\n"
              "(DIR/config2/recording.mat, DIR/config2/ident/frf.csv, ...), DIR/fit/,\n"
-             "DIR/load_study/ and DIR/figures/.\n",
+             "DIR/load_study/, DIR/control/ and DIR/figures/.\n",
     .sections = SECTIONS,
     .ctx_size = sizeof(reproduce_ctx),
     .init = init,
@@ -105,6 +110,7 @@ static int run(reproduce_ctx *x, int argc, char **argv)
     x->o.fit = !x->no_fit;
     x->o.load_study = !x->no_load;
     x->o.damper = !x->no_damper;
+    x->o.control = !x->no_control;
     x->o.render = 0; /* drawn all at once at the end, in parallel */
     mrs_output_dir *od = NULL;
     int rc = cli_output_open(cmd, &x->out, &od);

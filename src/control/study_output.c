@@ -65,12 +65,15 @@ static void path_json(mrs_json_builder *b, cJSON *o, const mrs_spath_model *m,
     mrs_json_bool(b, v, "fxlms_condition_met", lin->fxlms_condition_met);
 }
 
-/* Plain sentences for the reader of summary.json and the README. */
-static void verdict(mrs_json_builder *b, cJSON *root, const mrs_control_study_result *r)
+/* Plain sentences for the reader of summary.json, the report and the README. */
+size_t mrs_control_study_verdict(const mrs_control_study_result *r, size_t i, char *buf,
+                                 size_t cap)
 {
-    cJSON *v = mrs_json_arr(b, root, "verdict");
+    if (!r)
+        return 0;
     const mrs_control_entry *fx = find(r, "fxlms"), *best = find(r, "passive_best"),
                             *sky = find(r, "skyhook");
+    size_t n = 0;
     char s[512];
     if (fx && best) {
         const double d = 20.0 * log10(fx->metrics.rms_a_sf_wk / best->metrics.rms_a_sf_wk);
@@ -79,13 +82,15 @@ static void verdict(mrs_json_builder *b, cJSON *root, const mrs_control_study_re
                  "FxLMS vs the best constant current (%.2f A): Wk RMS %+.2f dB, road "
                  "fundamental %+.2f dB (%s)",
                  best->metrics.i_mean[0], d, dh, d < 0.0 ? "FxLMS better" : "FxLMS not better");
-        mrs_json_str(b, v, NULL, s);
+        if (n++ == i && buf)
+            snprintf(buf, cap, "%s", s);
     }
     if (fx && sky) {
         const double d = 20.0 * log10(fx->metrics.rms_a_sf_wk / sky->metrics.rms_a_sf_wk);
         snprintf(s, sizeof s, "FxLMS vs Skyhook: Wk RMS %+.2f dB (%s)", d,
                  d < 0.0 ? "FxLMS better" : "FxLMS not better");
-        mrs_json_str(b, v, NULL, s);
+        if (n++ == i && buf)
+            snprintf(buf, cap, "%s", s);
     }
     for (size_t k = 0; k < r->n_linear; k++) {
         snprintf(s, sizeof s,
@@ -94,6 +99,19 @@ static void verdict(mrs_json_builder *b, cJSON *root, const mrs_control_study_re
                  r->linear[k].name, r->linear[k].model_phase_error_deg,
                  r->linear[k].attenuation_db, r->linear[k].converged ? "converges" : "does not "
                                                                                     "converge");
+        if (n++ == i && buf)
+            snprintf(buf, cap, "%s", s);
+    }
+    return n;
+}
+
+static void verdict(mrs_json_builder *b, cJSON *root, const mrs_control_study_result *r)
+{
+    cJSON *v = mrs_json_arr(b, root, "verdict");
+    char s[512];
+    const size_t n = mrs_control_study_verdict(r, 0, NULL, 0);
+    for (size_t i = 0; i < n; i++) {
+        mrs_control_study_verdict(r, i, s, sizeof s);
         mrs_json_str(b, v, NULL, s);
     }
 }

@@ -6,7 +6,9 @@
 #define MRSUSP_REPORT_INTERNAL_H
 
 #include <stddef.h>
+#include <stdio.h>
 
+#include "mrsusp/io.h"
 #include "mrsusp/params.h"
 #include "mrsusp/reproduce.h"
 
@@ -117,6 +119,25 @@ typedef struct repro_damper {
     double time;
 } repro_damper;
 
+/** Beyond the paper: the identified paths of config 2 in closed loop
+ *  (control_study.h, issue 10). */
+#define REPRO_CONTROL_MAX 16
+#define REPRO_VERDICT_MAX 8
+typedef struct repro_control {
+    int ran;
+    size_t n;                                /**< controllers run */
+    char name[REPRO_CONTROL_MAX][32];
+    double m_s[REPRO_CONTROL_MAX];           /**< body mass of the plant [kg] */
+    double rms_wk[REPRO_CONTROL_MAX], rms[REPRO_CONTROL_MAX], harmonic[REPRO_CONTROL_MAX];
+    double vs_passive_db[REPRO_CONTROL_MAX]; /**< Wk RMS against 0 A on the same plant */
+    double i_mean[REPRO_CONTROL_MAX];        /**< mean front-right current [A] */
+    int converged[REPRO_CONTROL_MAX];
+    size_t n_verdict;
+    char verdict[REPRO_VERDICT_MAX][256];
+    double duration;                         /**< of each closed-loop run [s] */
+    double time;
+} repro_control;
+
 /** Everything the run found; plain data (no pointers to free). */
 struct mrs_reproduce_result {
     int quick;
@@ -136,10 +157,17 @@ struct mrs_reproduce_result {
     repro_fit fit;
     repro_load load;
     repro_damper damper;
+    repro_control control;
     char notes[REPRO_MAX_NOTES][REPRO_NOTE_SIZE];
     size_t n_notes;
     double time_total;           /**< wall time of mrs_reproduce_run [s] */
 };
+
+/* The "Beyond the paper" section of report.md, report.html, summary.json
+ * (reproduce_control.c). */
+void repro_control_md(FILE *f, const mrs_reproduce_result *res, const char *dir);
+void repro_control_html(FILE *f, const mrs_reproduce_result *res, const char *dir);
+void repro_control_json(mrs_json_builder *b, struct cJSON *root, const mrs_reproduce_result *res);
 
 /** Every number NaN, every flag 0, names and currents of the five cases. */
 void repro_result_init(mrs_reproduce_result *res);

@@ -44,6 +44,7 @@ void mrs_reproduce_options_default(mrs_reproduce_options *o)
     o->fit = 1;
     o->load_study = 1;
     o->damper = 1;
+    o->control = 1;
 }
 
 static void nan_fill(double *x, size_t n)
@@ -622,6 +623,15 @@ static void run_steps(const mrs_params *p, const mrs_reproduce_options *o, const
         repro_progress_end(pg);
     } else {
         repro_note(res, "damper figures (Figs. 4, 8) not run: turned off");
+    }
+    if (pg->stopped)
+        return;
+    if (o->control) {
+        repro_progress_begin(pg, "control", 1.0);
+        repro_step_control(p, o, dir, res, pg);
+        repro_progress_end(pg);
+    } else {
+        repro_note(res, "closed-loop control (beyond the paper) not run: turned off");
     }
 }
 

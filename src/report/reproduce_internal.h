@@ -1,7 +1,8 @@
 /* The pieces of a reproduction run shared by reproduce.c (the options, the
  * experiments and the run's order), reproduce_analysis.c (the experiments'
- * numbers and figures) and reproduce_steps.c (the fit, the load study, the
- * damper figures). Private to the report module. */
+ * numbers and figures), reproduce_steps.c (the fit, the load study, the
+ * damper figures) and reproduce_control.c (beyond the paper: closed loop).
+ * Private to the report module. */
 #ifndef MRSUSP_REPRODUCE_INTERNAL_H
 #define MRSUSP_REPRODUCE_INTERNAL_H
 
@@ -93,5 +94,8 @@ void repro_step_load_study(const mrs_params *p, const mrs_reproduce_options *o,
                            const char *dir, mrs_reproduce_result *res, progress *pg);
 void repro_step_damper(const mrs_params *p, const mrs_reproduce_options *o, const char *figdir,
                        mrs_reproduce_result *res, progress *pg);
+/* reproduce_control.c: config 2's paths (DIR/config2/ident/frf.csv) in closed loop */
+void repro_step_control(const mrs_params *p, const mrs_reproduce_options *o, const char *dir,
+                        mrs_reproduce_result *res, progress *pg);
 
 #endif

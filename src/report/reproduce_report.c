@@ -178,6 +178,7 @@ static void write_md(FILE *f, const mrs_reproduce_result *res, const table *t, c
     md_header(f, res, command);
     md_table(f, t);
     md_experiments(f, res, dir);
+    repro_control_md(f, res, dir);
     md_figures_notes(f, res, dir);
 }
 
@@ -242,6 +243,7 @@ static void write_html(FILE *f, const mrs_reproduce_result *res, const table *t,
         fprintf(f, "\"></p><p><a href=\"%s.svg\">SVG</a> · <a href=\"%s.csv\">data</a></p>\n",
                 FIGS[i].path, FIGS[i].path);
     }
+    repro_control_html(f, res, dir);
     fputs("<h2>Notes</h2>\n<ul>\n", f);
     for (size_t i = 0; i < res->n_notes; i++) {
         fputs("<li>", f);
@@ -474,6 +476,7 @@ static void build_json(mrs_json_builder *b, const mrs_reproduce_result *res, con
     json_fields(b, mrs_json_obj(b, root, "fit"), FIELDS(FIT_FIELDS), &res->fit);
     json_fields(b, mrs_json_obj(b, root, "load_study"), FIELDS(LOAD_FIELDS), &res->load);
     json_fields(b, mrs_json_obj(b, root, "damper"), FIELDS(DAMPER_FIELDS), &res->damper);
+    repro_control_json(b, root, res);
     cJSON *tab = mrs_json_arr(b, root, "table");
     for (size_t i = 0; i < t->n && tab; i++) {
         cJSON *o = mrs_json_obj(b, tab, NULL);
