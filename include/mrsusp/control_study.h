@@ -175,10 +175,11 @@ mrs_status mrs_control_study_write(const mrs_control_study_result *r, const char
 void mrs_control_study_result_free(mrs_control_study_result *r);
 
 /**
- * The study's conclusions as sentences (summary.json's `verdict`): FxLMS
- * against the best constant current and against Skyhook (Wk RMS and the road
- * fundamental, in dB), and each linearised-car run (model phase error,
- * attenuation, convergence). Returns how many there are; sentence @p i (when
+ * The study's conclusions as sentences (summary.json's `verdict`): each
+ * FxLMS that ran (narrowband, broadband) against the best constant current
+ * and against Skyhook (Wk RMS and, with a road fundamental, its component, in
+ * dB), and each linearised-car run (model phase error, attenuation,
+ * convergence). Returns how many there are; sentence @p i (when
  * < that) is written to @p buf (@p cap bytes, truncated; buf may be NULL to
  * count). NULL @p r: 0.
  */

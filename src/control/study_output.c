@@ -71,26 +71,38 @@ size_t mrs_control_study_verdict(const mrs_control_study_result *r, size_t i, ch
 {
     if (!r)
         return 0;
-    const mrs_control_entry *fx = find(r, "fxlms"), *best = find(r, "passive_best"),
-                            *sky = find(r, "skyhook");
+    const mrs_control_entry *best = find(r, "passive_best"), *sky = find(r, "skyhook");
+    static const struct {
+        const char *name, *label;
+    } FX[2] = {{"fxlms", "FxLMS"}, {"fxlms_broadband", "broadband FxLMS"}};
     size_t n = 0;
     char s[512];
-    if (fx && best) {
-        const double d = 20.0 * log10(fx->metrics.rms_a_sf_wk / best->metrics.rms_a_sf_wk);
-        const double dh = 20.0 * log10(fx->metrics.harmonic_a_sf / best->metrics.harmonic_a_sf);
-        snprintf(s, sizeof s,
-                 "FxLMS vs the best constant current (%.2f A): Wk RMS %+.2f dB, road "
-                 "fundamental %+.2f dB (%s)",
-                 best->metrics.i_mean[0], d, dh, d < 0.0 ? "FxLMS better" : "FxLMS not better");
-        if (n++ == i && buf)
-            snprintf(buf, cap, "%s", s);
-    }
-    if (fx && sky) {
-        const double d = 20.0 * log10(fx->metrics.rms_a_sf_wk / sky->metrics.rms_a_sf_wk);
-        snprintf(s, sizeof s, "FxLMS vs Skyhook: Wk RMS %+.2f dB (%s)", d,
-                 d < 0.0 ? "FxLMS better" : "FxLMS not better");
-        if (n++ == i && buf)
-            snprintf(buf, cap, "%s", s);
+    for (int v = 0; v < 2; v++) {
+        const mrs_control_entry *fx = find(r, FX[v].name);
+        if (fx && best) {
+            const double d = 20.0 * log10(fx->metrics.rms_a_sf_wk / best->metrics.rms_a_sf_wk);
+            const double dh =
+                20.0 * log10(fx->metrics.harmonic_a_sf / best->metrics.harmonic_a_sf);
+            if (isfinite(dh))
+                snprintf(s, sizeof s,
+                         "%s vs the best constant current (%.2f A): Wk RMS %+.2f dB, road "
+                         "fundamental %+.2f dB (%s)",
+                         FX[v].label, best->metrics.i_mean[0], d, dh,
+                         d < 0.0 ? "better" : "not better");
+            else
+                snprintf(s, sizeof s,
+                         "%s vs the best constant current (%.2f A): Wk RMS %+.2f dB (%s)",
+                         FX[v].label, best->metrics.i_mean[0], d, d < 0.0 ? "better" : "not better");
+            if (n++ == i && buf)
+                snprintf(buf, cap, "%s", s);
+        }
+        if (fx && sky) {
+            const double d = 20.0 * log10(fx->metrics.rms_a_sf_wk / sky->metrics.rms_a_sf_wk);
+            snprintf(s, sizeof s, "%s vs Skyhook: Wk RMS %+.2f dB (%s)", FX[v].label, d,
+                     d < 0.0 ? "better" : "not better");
+            if (n++ == i && buf)
+                snprintf(buf, cap, "%s", s);
+        }
     }
     for (size_t k = 0; k < r->n_linear; k++) {
         snprintf(s, sizeof s,
