@@ -41,7 +41,8 @@ assert d["fitted_members"]["c_us_rl"] == d["fitted"]["c_us"]
 assert d["start"]["c_us"] == 300
 print(f"error {d['error_before']:.4g} -> {d['error_after']:.4g}, {d['evaluations']} evaluations")
 assert d["error_after"] * 10 <= d["error_before"]
-assert abs(d["drive"]["phase_offset_rad"] - 0.5) < 1e-6 and d["drive"]["phase_offset_source"] == "z_r"
+assert d["drive"]["source"] == "road" and d["drive"]["lead_in_s"] == 0, d["drive"]
+assert "z_r_fr, z_r_fl" in d["drive"]["note"], d["drive"]
 assert d["interrupted"] is False
 EOF
 # fitted.cfg is a parameter file every command loads.

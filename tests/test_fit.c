@@ -450,7 +450,7 @@ static void test_missing_drive_channel(void **state)
     assert_int_equal(mrs_fit_set_params(&s, "c_us", &err), MRS_OK);
     assert_int_equal(mrs_fit_validate(rec, &p, NULL, &s, &err), MRS_ENOTFOUND);
     assert_non_null(strstr(err.msg, "i_fl"));
-    assert_non_null(strstr(err.msg, "measured currents"));
+    assert_non_null(strstr(err.msg, "measured front currents"));
     mrs_fit_result *res = (mrs_fit_result *)(uintptr_t)1;
     assert_int_equal(mrs_fit_run(rec, &p, NULL, &s, &res, &err), MRS_ENOTFOUND);
     assert_null(res);
@@ -634,8 +634,9 @@ static void test_recovery(void **state)
     for (int k = 0; k < 4; k++)
         assert_true(r->fitted.c_us[k] == v->fitted[k] && v->start[k] == 300.0);
     assert_true(r->fitted.k_t[MRS_FL] == start.k_t[MRS_FL]); /* not fitted: untouched */
-    assert_string_equal(r->phase_source, "z_r");
-    assert_true(fabs(r->phase_offset) < 1e-6);
+    assert_int_equal(r->drive, MRS_DRIVE_ROAD); /* the recording has z_r: the measured road */
+    assert_null(r->phase_source);
+    assert_true(r->lead_in == 0.0); /* mrsusp's own recording: its own start */
     assert_false(r->interrupted);
     assert_int_equal(r->failed_evaluations, 0);
     /* Curves for the figure: the fitted one lies on the target where used. */
@@ -820,7 +821,7 @@ static void test_deterministic_across_threads(void **state)
     assert_true(r1->error_after == r2->error_after);
     assert_memory_equal(&r1->fitted, &r2->fitted, sizeof r1->fitted);
     assert_true(r1->error_after < r1->error_before);
-    assert_true(fabs(r1->phase_offset - 0.3) < 1e-6);
+    assert_int_equal(r1->drive, MRS_DRIVE_ROAD);
     mrs_fit_result_free(r1);
     mrs_fit_result_free(r2);
 }
@@ -916,6 +917,172 @@ static void test_interrupt_during_start(void **state)
     assert_null(r4);
 }
 
+
+/* ---- the measured road (issue 14) ------------------------------------------ */
+
+/* A 2 kHz hold recording without synchronisation dips, 20 s, from @p p with
+ * exciter phase shift @p delta, cut by @p cut samples at its start (a real
+ * car's recording starts at whatever phase its exciters have). */
+static mrs_recording *cut_recording(const mrs_params *p, double delta, double dip, size_t cut)
+{
+    mrs_sim_config cfg;
+    mrs_sim_config_default(&cfg);
+    cfg.protocol = MRS_PROTOCOL_HOLD;
+    cfg.fs = 2000.0;
+    cfg.t_hold = 20.0;
+    cfg.settle_time = 3.0;
+    cfg.record_truth = 0;
+    cfg.sync_dip = dip;
+    cfg.phase_offset = delta;
+    mrs_recording *rec = NULL, *out;
+    mrs_error err = {0};
+    assert_int_equal(mrs_sim_run(p, &cfg, NULL, &rec, NULL, &err), MRS_OK);
+    out = mrs_recording_slice(rec, cut, mrs_recording_length(rec) - cut, &err);
+    assert_non_null(out);
+    mrs_recording_set_t0(out, 0.0);
+    mrs_recording_destroy(rec);
+    return out;
+}
+
+/* E at @p p itself (one evaluation), the window after the start transient. */
+static double error_at(const mrs_recording *rec, const mrs_params *p, mrs_drive_source drive,
+                       mrs_fit_result **keep)
+{
+    mrs_fit_settings s;
+    short_settings(&s);
+    s.ident.window_start = 4.0;
+    s.ident.window_length = 15.0;
+    s.maxeval = 1;
+    s.drive = drive;
+    mrs_error err = {0};
+    assert_int_equal(mrs_fit_set_params(&s, "c_us", &err), MRS_OK);
+    mrs_fit_result *r = NULL;
+    if (mrs_fit_run(rec, p, NULL, &s, &r, &err))
+        fail_msg("%s", err.msg);
+    const double E = r->error_before;
+    if (keep)
+        *keep = r;
+    else
+        mrs_fit_result_free(r);
+    return E;
+}
+
+/* The issue's check: a quarter period (42 samples at 2 kHz, 12 Hz) cut from
+ * the start. Driven by the measured road the error at the true parameters is
+ * at the identification's noise floor; the v0.1 drive (eq. 1 from the
+ * frequencies, the eccentric at mid-stroke at the first sample) is not. */
+static void test_cut_recording(void **state)
+{
+    (void)state;
+    mrs_params p;
+    mrs_params_default(&p);
+    mrs_recording *rec = cut_recording(&p, 0.0, 0.0, 42);
+    mrs_fit_result *r = NULL;
+    const double E_road = error_at(rec, &p, MRS_DRIVE_AUTO, &r);
+    const double E_protocol = error_at(rec, &p, MRS_DRIVE_PROTOCOL, NULL);
+    printf("  quarter period cut: E = %.3g with the measured road, %.3g with the v0.1 drive\n",
+           E_road, E_protocol);
+    assert_true(E_road <= 1e-6);
+    assert_true(E_protocol > 1e-4);
+    assert_int_equal(r->drive, MRS_DRIVE_ROAD);
+    assert_non_null(strstr(r->drive_note, "z_r_fr, z_r_fl"));
+    assert_true(r->lead_in == 5.0); /* a cut recording: the automatic lead-in */
+    mrs_fit_result_free(r);
+    mrs_recording_destroy(rec);
+}
+
+/* A recording whose exciters run 1.1 rad apart, with an amplitude 1.3 × A_rf
+ * and the synchronisation dips, cut by an arbitrary 27 samples: fitted as
+ * well as the original with its z_r; without z_r the phases and amplitudes
+ * are estimated from the deflections, to 1 % and 1 deg. */
+static void test_shifted_road(void **state)
+{
+    (void)state;
+    mrs_params p, car;
+    mrs_params_default(&p);
+    car = p;
+    car.A_rf *= 1.3;
+    mrs_recording *rec = cut_recording(&car, 1.1, 0.4, 27);
+    const double E_road = error_at(rec, &p, MRS_DRIVE_AUTO, NULL); /* A_rf of p is not used */
+    mrs_recording_remove(rec, "z_r_fr");
+    mrs_recording_remove(rec, "z_r_fl");
+    mrs_fit_result *r = NULL;
+    const double E_est = error_at(rec, &p, MRS_DRIVE_AUTO, &r);
+    /* the truth at the cut: Θ_r = −π/2 + 2π·12·27/2000, Θ_l = Θ_r + 1.1 */
+    const double th_r = -0.5 * MRS_PI + 2.0 * MRS_PI * 12.0 * 27.0 / 2000.0, th_l = th_r + 1.1;
+    printf("  shifted road: E = %.3g (z_r), %.3g (estimated: %s)\n", E_road, E_est,
+           r->drive_note);
+    assert_true(E_road <= 1e-6);
+    assert_true(E_est <= 1e-6);
+    assert_int_equal(r->drive, MRS_DRIVE_ESTIMATE);
+    assert_non_null(strstr(r->drive_note, "estimated from z_sa_fr, z_sa_fl"));
+    for (int b = 0; b < 2; b++) {
+        assert_true(fabs(r->drive_amplitude_m[b] / car.A_rf - 1.0) < 0.01);
+        const double d = remainder(r->drive_phase_rad[b] - (b ? th_l : th_r), 2.0 * MRS_PI);
+        assert_true(fabs(d) < MRS_PI / 180.0);
+    }
+    mrs_fit_result_free(r);
+    mrs_recording_destroy(rec);
+}
+
+/* The recovery check of test_recovery on a cut recording, same tolerances. */
+static void test_recovery_cut(void **state)
+{
+    (void)state;
+    mrs_params truth, start;
+    altered(&truth);
+    mrs_params_default(&start);
+    mrs_recording *rec = cut_recording(&truth, 0.0, 0.4, 42);
+    mrs_fit_settings s;
+    short_settings(&s);
+    s.ident.window_start = 4.0;
+    s.ident.window_length = 12.0;
+    mrs_error err = {0};
+    assert_int_equal(mrs_fit_set_params(&s, "c_us,k_t_fr,zeta_res,g_res", &err), MRS_OK);
+    mrs_fit_result *r = NULL;
+    if (mrs_fit_run(rec, &start, NULL, &s, &r, &err))
+        fail_msg("%s", err.msg);
+    static const char *const keys[] = {"c_us", "k_t_fr", "zeta_res", "g_res"};
+    static const double fac[] = {1.5, 0.8, 2.0, 1.3};
+    check_recovery(r, keys, fac, 4, 1);
+    mrs_fit_result_free(r);
+    mrs_recording_destroy(rec);
+}
+
+/* What cannot drive the model is named, with what would. */
+static void test_drive_refusals(void **state)
+{
+    (void)state;
+    mrs_params p;
+    mrs_params_default(&p);
+    mrs_recording *rec = cut_recording(&p, 0.0, 0.0, 0);
+    mrs_fit_settings s;
+    short_settings(&s);
+    mrs_error err = {0};
+    assert_int_equal(mrs_fit_set_params(&s, "c_us", &err), MRS_OK);
+    mrs_recording_remove(rec, "z_r_fl");
+    s.drive = MRS_DRIVE_ROAD;
+    assert_int_equal(mrs_fit_validate(rec, &p, NULL, &s, &err), MRS_ENOTFOUND);
+    assert_non_null(strstr(err.msg, "z_r_fl"));
+    s.drive = MRS_DRIVE_AUTO;
+    mrs_recording_remove(rec, "f_exc_l");
+    assert_int_equal(mrs_fit_validate(rec, &p, NULL, &s, &err), MRS_ENOTFOUND);
+    assert_non_null(strstr(err.msg, "'f_exc_r' without 'f_exc_l'"));
+    mrs_recording_remove(rec, "f_exc_r");
+    mrs_recording_remove(rec, "z_r_fr");
+    assert_int_equal(mrs_fit_validate(rec, &p, NULL, &s, &err), MRS_ENOTFOUND);
+    assert_non_null(strstr(err.msg, "the road that drove the car is unknown"));
+    s.lead_in = 1000.0;
+    assert_int_equal(mrs_fit_validate(rec, &p, NULL, &s, &err), MRS_EINVAL);
+    assert_non_null(strstr(err.msg, "lead_in"));
+    mrs_drive_source ds;
+    assert_int_equal(mrs_drive_source_parse("estimate", &ds, &err), MRS_OK);
+    assert_int_equal(ds, MRS_DRIVE_ESTIMATE);
+    assert_int_equal(mrs_drive_source_parse("measured", &ds, &err), MRS_EINVAL);
+    assert_non_null(strstr(err.msg, "'measured'"));
+    mrs_recording_destroy(rec);
+}
+
 /* --slow: the paper's whole default subset (nine parameters) from the
  * defaults, with the four altered ones; the others must stay close too. */
 static void test_recovery_full(void **state)
@@ -961,6 +1128,10 @@ int main(int argc, char **argv)
         cmocka_unit_test(test_target_from_frf_table),
         cmocka_unit_test(test_null_arguments),
         cmocka_unit_test(test_recovery),
+        cmocka_unit_test(test_cut_recording),
+        cmocka_unit_test(test_shifted_road),
+        cmocka_unit_test(test_recovery_cut),
+        cmocka_unit_test(test_drive_refusals),
         cmocka_unit_test(test_frf_target_lbfgs),
         cmocka_unit_test(test_sim_decimate),
     };

@@ -4,12 +4,15 @@
  *        vehicle-model parameters so that the simulated |Ĥ_r|, |Ĥ_l| match the
  *        measured |Ȟ_r|, |Ȟ_l| over 1–25 Hz.
  *
- * The model is driven like the experiment: the recording's measured front
- * currents i_fr, i_fl (rear i_rr, i_rl when present, else 0 A), its exciter
- * frequencies f_exc_r, f_exc_l and the phase shift δ between the exciters
- * (estimated from z_r_fr, z_r_fl when present — see
- * mrs_fit_estimate_phase_offset() —, else the recording's metadata
- * `phase_offset`, else mrs_fit_settings.phase_offset). Each simulated
+ * The model is driven by the recording's own inputs (replay.h): its
+ * measured front currents i_fr, i_fl (rear i_rr, i_rl when present, else
+ * 0 A) and the measured road — the exciter displacements z_r_fr, z_r_fl
+ * when present, else the exciter frequencies with each exciter's absolute
+ * phase and amplitude estimated from the deflections at the start
+ * parameters —, after a lead-in in phase with that road (settings.drive,
+ * settings.lead_in; summary.json `drive` says which). The v0.1 drive (eq. 1
+ * from the frequencies with Θ_r(0) = −π/2 and the phase shift δ, see
+ * mrs_fit_estimate_phase_offset()) stays as MRS_DRIVE_PROTOCOL. Each simulated
  * recording goes through mrs_identify() — the one pipeline code path — with
  * the same settings as the target. Automatic choices of those settings (the
  * analysis window, f0 from the exciters or the spectrum) are resolved once,
@@ -66,6 +69,7 @@
 
 #include "mrsusp/frf.h"
 #include "mrsusp/ident.h"
+#include "mrsusp/replay.h"
 #include "mrsusp/io.h"
 #include "mrsusp/params.h"
 #include "mrsusp/recording.h"
@@ -148,8 +152,14 @@ typedef struct mrs_fit_settings {
      *  pipeline then decimates the simulated record to the same analysis rate
      *  as the target. */
     unsigned sim_decimate;
-    mrs_fit_phase_source phase_source; /**< MRS_FIT_PHASE_AUTO */
-    double phase_offset;       /**< δ [rad] for FIXED, or the last fallback of AUTO; 0 */
+    mrs_drive_source drive;    /**< the model's road (replay.h): MRS_DRIVE_AUTO (the
+                                    measured z_r, else the estimate from z_sa) */
+    double lead_in;            /**< ROAD, ESTIMATE: lead-in before the first sample [s],
+                                    at most 600; < 0 (default −1): automatic (replay.h: 0
+                                    for mrsusp's own uncut simulations, else 5) */
+    mrs_fit_phase_source phase_source; /**< MRS_DRIVE_PROTOCOL only: MRS_FIT_PHASE_AUTO */
+    double phase_offset;       /**< MRS_DRIVE_PROTOCOL only: δ [rad] for FIXED, or the last
+                                    fallback of AUTO; 0 */
 
     /* --- optimiser --- */
     mrs_fit_method method;     /**< MRS_FIT_BOBYQA */
@@ -282,8 +292,13 @@ typedef struct mrs_fit_result {
     int interrupted;         /**< 1: stopped by the callback (best point so far) */
     const char *stop_reason; /**< NLopt's reason of the best local run (static string) */
     size_t best_start;       /**< index of the start that gave the best point */
-    double phase_offset;     /**< δ used [rad] */
-    const char *phase_source;/**< "z_r", "metadata" or "setting" (static string) */
+    mrs_drive_source drive;  /**< the road used (never AUTO) */
+    char drive_note[512];    /**< what drove the model and what was assumed (replay.h) */
+    double drive_amplitude_m[2]; /**< ESTIMATE: the exciters' amplitudes [m]; else NaN */
+    double drive_phase_rad[2];   /**< ESTIMATE: their phases at the first sample; else NaN */
+    double lead_in;          /**< [s] */
+    double phase_offset;     /**< PROTOCOL: δ used [rad]; NaN otherwise */
+    const char *phase_source;/**< PROTOCOL: "z_r", "metadata" or "setting"; NULL otherwise */
     double sim_fs;           /**< simulation sample rate [Hz] */
     double window_start, window_length; /**< analysis window used [s] */
     double f0;               /**< harmonic fundamental used [Hz] (NaN: none) */

@@ -81,6 +81,15 @@ const char *mrs_recording_meta_value(const mrs_recording *rec, size_t k);
 double mrs_recording_t0(const mrs_recording *rec);
 void mrs_recording_set_t0(mrs_recording *rec, double t0);
 
+/**
+ * A new recording of samples [i0, i0 + n) of @p rec: every channel (the `t`
+ * column too, its values as they were), units, metadata and source, t0
+ * advanced by i0/fs, and the metadata `slice_from_s` = i0/fs. NULL on error:
+ * MRS_EINVAL (NULL, n = 0, the span past the end), MRS_ENOMEM.
+ */
+mrs_recording *mrs_recording_slice(const mrs_recording *rec, size_t i0, size_t n,
+                                   mrs_error *err);
+
 /** What to do with missing samples (NaN; empty cells in a CSV file). */
 typedef enum mrs_missing_policy {
     MRS_MISSING_REFUSE = 0,  /**< an error naming the first one (default) */

@@ -152,6 +152,20 @@ typedef struct mrs_sim_config {
     const double *ext_current[4];
     /** Given exciter frequencies r, l [Hz] at fs (both or neither; NULL: protocol). */
     const double *ext_f_exc[2];
+    /** Given exciter displacements r, l [m] at fs (both or neither; NULL: eq. 1
+     *  from the frequencies): a measured road replayed. Between samples the
+     *  road is the cubic Hermite interpolant with central-difference
+     *  velocities; the f_exc channels record ext_f_exc when given, else 0. */
+    const double *ext_z_r[2];
+    /** With ext_z_r: a lead-in of this length [s] between the settling and
+     *  t = 0 that brings the car into the motion the given road has at its
+     *  start: each exciter's first seconds (max(1 s, 4 periods)) fitted by
+     *  c + a cos φ + b sin φ (φ at the first sample's frequency: ext_f_exc,
+     *  else the zero crossings) and continued backwards, raised from rest
+     *  over the lead-in's first half by a raised-cosine window, so the start
+     *  transient is gone where the recording begins. 0: the road starts at
+     *  its first value from rest. In [0, 600]; 0. */
+    double lead_in;
 } mrs_sim_config;
 
 /** Fill @p cfg with the defaults documented above. */

@@ -435,3 +435,34 @@ mrs_status mrs_recording_set_fs(mrs_recording *r, double fs, mrs_error *err)
     r->fs = fs;
     return MRS_OK;
 }
+
+mrs_recording *mrs_recording_slice(const mrs_recording *r, size_t i0, size_t n, mrs_error *err)
+{
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
+    if (!r || n == 0 || i0 > r->n || n > r->n - i0) {
+        mrs_error_set(err, MRS_EINVAL, "slice of %zu samples from sample %zu: the recording "
+                      "has %zu", n, i0, r ? r->n : 0);
+        return NULL;
+    }
+    mrs_recording *out = mrs_recording_create(r->fs, n, err);
+    mrs_status st = out ? MRS_OK : err->code;
+    for (size_t c = 0; c < r->nch && !st; c++)
+        st = mrs_recording_add_channel(out, r->ch[c].name, r->ch[c].unit, r->ch[c].data + i0,
+                                       NULL, err);
+    for (size_t k = 0; k < mrs_recording_meta_count(r) && !st; k++)
+        st = mrs_recording_set_meta(out, mrs_recording_meta_key(r, k),
+                                    mrs_recording_meta_value(r, k), err);
+    char buf[64];
+    snprintf(buf, sizeof buf, "%.17g", (double)i0 / r->fs);
+    if (!st)
+        st = mrs_recording_set_meta(out, "slice_from_s", buf, err);
+    if (!st && mrs_recording_source(r))
+        st = mrs_recording_set_source(out, mrs_recording_source(r), err);
+    if (st) {
+        mrs_recording_destroy(out);
+        return NULL;
+    }
+    out->t0 = r->t0 + (double)i0 / r->fs;
+    return out;
+}

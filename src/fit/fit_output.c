@@ -141,8 +141,22 @@ static void json_drive(cJSON *root, const mrs_fit_result *r)
     cJSON *drv = cJSON_AddObjectToObject(root, "drive");
     if (!drv)
         return;
-    cJSON_AddNumberToObject(drv, "phase_offset_rad", r->phase_offset);
-    cJSON_AddStringToObject(drv, "phase_offset_source", r->phase_source ? r->phase_source : "?");
+    cJSON_AddStringToObject(drv, "source", mrs_drive_source_name(r->drive));
+    cJSON_AddStringToObject(drv, "note", r->drive_note);
+    cJSON_AddNumberToObject(drv, "lead_in_s", r->lead_in);
+    if (r->drive == MRS_DRIVE_ESTIMATE) {
+        cJSON *a = cJSON_AddArrayToObject(drv, "estimated_amplitude_m");
+        cJSON *ph = cJSON_AddArrayToObject(drv, "estimated_phase_rad");
+        for (int b = 0; b < 2 && a && ph; b++) {
+            cJSON_AddItemToArray(a, cJSON_CreateNumber(r->drive_amplitude_m[b]));
+            cJSON_AddItemToArray(ph, cJSON_CreateNumber(r->drive_phase_rad[b]));
+        }
+    }
+    if (r->drive == MRS_DRIVE_PROTOCOL) {
+        cJSON_AddNumberToObject(drv, "phase_offset_rad", r->phase_offset);
+        cJSON_AddStringToObject(drv, "phase_offset_source",
+                                r->phase_source ? r->phase_source : "?");
+    }
     cJSON_AddNumberToObject(drv, "sim_fs_hz", r->sim_fs);
     cJSON_AddNumberToObject(drv, "window_start_s", r->window_start);
     cJSON_AddNumberToObject(drv, "window_length_s", r->window_length);

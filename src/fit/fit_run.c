@@ -35,11 +35,9 @@ typedef struct fit_ctx {
     mrs_sim_config sim;       /* with the driving arrays */
     size_t n;                 /* free variables */
     fit_var_rt vars[MRS_FIT_MAX_PARAMS];
-    double *drive[6];         /* i_fr i_fl i_rr i_rl f_exc_r f_exc_l at the simulation rate */
+    mrs_drive drive;          /* the recording's inputs at the simulation rate */
     const mrs_fit_target *target;
     mrs_fit_target *own_target;
-    double phase_offset;
-    const char *phase_source;
     /* shared state (guarded by critical(mrs_fit_state) / atomics) */
     atomic_int stop;          /* 1 callback, 2 time limit */
     size_t evals, failed;
@@ -64,10 +62,8 @@ static void set_stop(fit_ctx *c, int v)
 
 static void ctx_free(fit_ctx *c)
 {
-    for (int k = 0; k < 6; k++)
-        mrs_free(c->drive[k]);
+    mrs_drive_free(&c->drive);
     mrs_fit_target_free(c->own_target);
-    memset(c->drive, 0, sizeof c->drive);
     c->own_target = NULL;
 }
 
@@ -109,6 +105,11 @@ static mrs_status check_settings(const mrs_fit_settings *s, mrs_error *err)
                              "bad tolerances (xtol %g > 0, ftol %g >= 0, fd step %g in (0,1), "
                              "initial step %g in (0,10], time limit %g >= 0)",
                              s->xtol, s->ftol, s->fd_step, s->initial_step, s->maxtime);
+    if ((unsigned)s->drive > MRS_DRIVE_PROTOCOL)
+        return mrs_error_set(err, MRS_EINVAL, "drive: unknown road source %d", (int)s->drive);
+    if (!(isfinite(s->lead_in) && s->lead_in <= 600.0))
+        return mrs_error_set(err, MRS_EINVAL, "lead_in: %g s: at most 600 (< 0: automatic)",
+                             s->lead_in);
     if (s->threads < 0 || s->threads > 1024)
         return mrs_error_set(err, MRS_EINVAL, "threads: must be 0..1024 (got %d)", s->threads);
     if (s->ident.n_inputs < 1 || s->ident.n_inputs > MRS_IDENT_MAX_INPUTS)
@@ -212,16 +213,6 @@ static const char *src_name(const mrs_recording *rec)
     return s ? s : "recording";
 }
 
-static mrs_status require_drive(const mrs_recording *rec, const char *name, const double **d,
-                                mrs_error *err)
-{
-    mrs_status st = mrs_recording_require(rec, name, d, err);
-    if (st)
-        mrs_error_prefix(err, "the fit drives the model with the measured currents i_fr, i_fl and "
-                              "exciter frequencies f_exc_r, f_exc_l: ");
-    return st;
-}
-
 static int has(const mrs_recording *rec, const char *name)
 {
     return mrs_recording_find(rec, name) >= 0;
@@ -301,17 +292,14 @@ static mrs_status prepare(fit_ctx *c, const mrs_recording *rec, const mrs_params
     if (st)
         return st;
 
-    /* Driving channels (SPEC §6: the same measured currents and exciter frequencies). */
-    const double *in[6] = {0};
-    static const char *const NAMES[6] = {"i_fr", "i_fl", "i_rr", "i_rl", "f_exc_r", "f_exc_l"};
-    for (int k = 0; k < 6; k++) {
-        if (k == 2 || k == 3) {
-            in[k] = mrs_recording_get(rec, NAMES[k]); /* rear: 0 A when not recorded */
-            continue;
-        }
-        if ((st = require_drive(rec, NAMES[k], &in[k], err)))
-            return st;
-    }
+    /* the currents first (cheap; the road may take probe simulations) */
+    static const char *const CUR[2] = {"i_fr", "i_fl"};
+    for (int k = 0; k < 2; k++)
+        if (!has(rec, CUR[k]))
+            return mrs_error_set(err, MRS_ENOTFOUND,
+                                 "%s: no channel '%s': the model is driven by the measured front "
+                                 "currents i_fr, i_fl",
+                                 src_name(rec), CUR[k]);
     if (target)
         st = check_target(target, s, err);
     else
@@ -319,53 +307,21 @@ static mrs_status prepare(fit_ctx *c, const mrs_recording *rec, const mrs_params
     if (st)
         return st;
 
-    /* Phase shift between the exciters. */
-    c->phase_offset = s->phase_offset;
-    c->phase_source = "setting";
-    if (s->phase_source == MRS_FIT_PHASE_AUTO) {
-        const char *meta = mrs_recording_meta(rec, "phase_offset");
-        if (has(rec, "z_r_fr") && has(rec, "z_r_fl")) {
-            st = mrs_fit_estimate_phase_offset(rec, &c->phase_offset, err);
-            if (st)
-                return mrs_error_prefix(err, "exciter phase from z_r_fr, z_r_fl: ");
-            c->phase_source = "z_r";
-        } else if (meta) {
-            char *end;
-            double d = strtod(meta, &end);
-            if (end == meta || *end != '\0' || !isfinite(d))
-                return mrs_error_set(err, MRS_EFORMAT,
-                                     "%s: metadata 'phase_offset' = '%s' is not a number",
-                                     src_name(rec), meta);
-            c->phase_offset = d;
-            c->phase_source = "metadata";
-        }
-    }
-
-    /* Inputs at the simulation rate. */
-    const size_t N = mrs_recording_length(rec);
-    const unsigned d = s->sim_decimate;
-    if (N < 2)
-        return mrs_error_set(err, MRS_ESHORT, "%s: %zu samples are too few to drive the model",
-                             src_name(rec), N);
-    const size_t ns = (N - 1) / d + 1;
-    for (int k = 0; k < 6; k++) {
-        if (!in[k])
-            continue;
-        c->drive[k] = mrs_malloc(ns * sizeof *c->drive[k]);
-        if (!c->drive[k])
-            return mrs_error_set(err, MRS_ENOMEM, "out of memory for %zu samples", ns);
-        for (size_t i = 0; i < ns; i++)
-            c->drive[k][i] = in[k][i * d];
-    }
+    /* The recording's own inputs: its currents and its road (replay.h). */
+    mrs_drive_options dro;
+    mrs_drive_options_default(&dro);
+    dro.source = s->drive;
+    dro.lead_in = s->lead_in;
+    dro.decimate = s->sim_decimate;
+    dro.phase_fixed = s->phase_source == MRS_FIT_PHASE_FIXED;
+    dro.phase_offset = s->phase_offset;
+    mrs_sim_config base = s->sim;
+    base.fs = mrs_recording_fs(rec) / s->sim_decimate;
+    st = mrs_drive_from_recording(rec, start, &base, &dro, &c->drive, err);
+    if (st)
+        return st;
     c->sim = s->sim;
-    c->sim.fs = mrs_recording_fs(rec) / d;
-    c->sim.ext_n = ns;
-    for (int k = 0; k < 4; k++)
-        c->sim.ext_current[k] = c->drive[k];
-    c->sim.i_rear[0] = c->sim.i_rear[1] = 0.0;
-    c->sim.ext_f_exc[0] = c->drive[4];
-    c->sim.ext_f_exc[1] = c->drive[5];
-    c->sim.phase_offset = c->phase_offset;
+    mrs_drive_config(&c->drive, &c->sim);
     st = mrs_sim_config_validate(&c->sim, start, err);
     if (st)
         return mrs_error_prefix(err, "simulation driven by %s: ", src_name(rec));
@@ -1108,8 +1064,15 @@ static void collect_best(fit_job *f)
     R->interrupted = get_stop(c) == 1;
     if (get_stop(c) == 2)
         R->stop_reason = "MAXTIME_REACHED";
-    R->phase_offset = c->phase_offset;
-    R->phase_source = c->phase_source;
+    R->drive = c->drive.source;
+    snprintf(R->drive_note, sizeof R->drive_note, "%s", c->drive.note);
+    for (int b = 0; b < 2; b++) {
+        R->drive_amplitude_m[b] = c->drive.amplitude_m[b];
+        R->drive_phase_rad[b] = c->drive.phase_rad[b];
+    }
+    R->lead_in = c->sim.lead_in;
+    R->phase_offset = c->drive.phase_offset;
+    R->phase_source = c->drive.phase_source;
     R->sim_fs = c->sim.fs;
 }
 

@@ -38,6 +38,8 @@ void mrs_fit_settings_default(mrs_fit_settings *s)
     s->sim.record_truth = 0;
     s->sim.record_tires = 0;
     s->sim_decimate = 1;
+    s->drive = MRS_DRIVE_AUTO;
+    s->lead_in = -1.0;
     s->phase_source = MRS_FIT_PHASE_AUTO;
     s->phase_offset = 0.0;
     s->method = MRS_FIT_BOBYQA;

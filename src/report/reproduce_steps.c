@@ -185,42 +185,6 @@ void repro_step_damper(const mrs_params *p, const mrs_reproduce_options *o, cons
 
 /* ---- the fit --------------------------------------------------------------------- */
 
-/* A copy of samples [i0, i1) of @p rec with every channel and the metadata,
- * t rebased to 0. The fit drives the model with the recording's currents and
- * exciter frequencies over its whole length; giving it the analysis window
- * plus a lead-in (instead of the 90 s run with its spin-up) cuts the cost of
- * every evaluation by almost half without changing what is compared. */
-static mrs_recording *crop_recording(const mrs_recording *rec, size_t i0, size_t i1,
-                                     mrs_error *err)
-{
-    double fs = mrs_recording_fs(rec);
-    mrs_recording *out = mrs_recording_create(fs, i1 - i0, err);
-    if (!out)
-        return NULL;
-    mrs_status st = MRS_OK;
-    for (size_t c = 0; c < mrs_recording_channel_count(rec) && !st; c++) {
-        const char *name = mrs_recording_channel_name(rec, c);
-        double *dst = NULL;
-        st = mrs_recording_add_channel(out, name, mrs_recording_channel_unit(rec, c),
-                                       mrs_recording_channel_data_const(rec, c) + i0, &dst, err);
-        if (!st && !strcmp(name, "t"))
-            for (size_t i = 0; i < i1 - i0; i++)
-                dst[i] = (double)i / fs;
-    }
-    for (size_t k = 0; k < mrs_recording_meta_count(rec) && !st; k++)
-        st = mrs_recording_set_meta(out, mrs_recording_meta_key(rec, k),
-                                    mrs_recording_meta_value(rec, k), err);
-    char buf[64];
-    snprintf(buf, sizeof buf, "%.17g", (double)i0 / fs);
-    if (!st)
-        st = mrs_recording_set_meta(out, "cropped_from_s", buf, err);
-    if (st) {
-        mrs_recording_destroy(out);
-        return NULL;
-    }
-    return out;
-}
-
 /* The start of the fit: Table 2 with four values put off (the issue's
  * recovery check); the fit has to find Table 2 back from config 2. */
 static const struct {
@@ -312,8 +276,13 @@ void repro_step_fit(const mrs_params *p, const mrs_reproduce_options *o, const c
     double w0 = c2->window_start, wl = c2->window_length;
     double a = fmax(0.0, w0 - lead), b = w0 + wl + 0.5;
     size_t i0 = (size_t)floor(a * fs), i1 = (size_t)fmin((double)n, ceil(b * fs));
-    mrs_recording *crop = crop_recording(rec, i0, i1, &e);
+    /* The fit drives the model with the recording's inputs over its whole
+     * length: the analysis window plus a lead-in (instead of the 90 s run with
+     * its spin-up) halves the cost of every evaluation without changing what
+     * is compared. The window is then counted from the crop's start. */
+    mrs_recording *crop = mrs_recording_slice(rec, i0, i1 - i0, &e);
     mrs_status st = crop ? MRS_OK : e.code;
+    mrs_recording_set_t0(crop, 0.0);
     mrs_fit_settings fset;
     mrs_fit_settings_default(&fset);
     mrs_params start;

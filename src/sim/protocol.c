@@ -29,7 +29,7 @@ static int has_ext_f(const mrs_sim_config *c)
 
 static int has_ext(const mrs_sim_config *c)
 {
-    int any = has_ext_f(c);
+    int any = has_ext_f(c) || c->ext_z_r[0] != NULL;
     for (int k = 0; k < 4; k++)
         any |= c->ext_current[k] != NULL;
     return any;
@@ -114,9 +114,11 @@ mrs_status mrs_sim_protocol_frequencies(const mrs_sim_config *c, double *f_r, do
     size_t n = mrs_sim_config_samples(c);
     if (n == 0)
         return mrs_error_set(err, MRS_EINVAL, "duration: the protocol has no samples");
-    if (has_ext_f(c)) {
-        memcpy(f_r, c->ext_f_exc[0], n * sizeof *f_r);
-        memcpy(f_l, c->ext_f_exc[1], n * sizeof *f_l);
+    if (has_ext_f(c) || c->ext_z_r[0]) { /* a given road without frequencies: 0 (unknown) */
+        for (size_t k = 0; k < n; k++) {
+            f_r[k] = has_ext_f(c) ? c->ext_f_exc[0][k] : 0.0;
+            f_l[k] = has_ext_f(c) ? c->ext_f_exc[1][k] : 0.0;
+        }
         if (hold_begin)
             *hold_begin = 0;
         if (hold_end)

@@ -19,6 +19,7 @@
 #include "mrsusp/alloc.h"
 #include "mrsusp/core.h"
 #include "mrsusp/bouc_wen.h"
+#include "lead_in.h"
 #include "sim_internal.h"
 #include "sim_rng.h"
 
@@ -84,6 +85,9 @@ static mrs_status write_meta(mrs_recording *r, const mrs_sim_config *c, const mr
         TRY(meta_str(r, key, c->ext_current[k] ? "given" : "none", err));
     }
     TRY(meta_str(r, "ext_f_exc", c->ext_f_exc[0] ? "given" : "none", err));
+    TRY(meta_str(r, "ext_z_r", c->ext_z_r[0] ? "given" : "none", err));
+    if (c->ext_z_r[0])
+        TRY(meta_d(r, "lead_in", c->lead_in, err));
     for (int k = 0; k < 4; k++) {
         snprintf(key, sizeof key, "z_sa_static_%s", mrs_corner_name((size_t)k));
         TRY(meta_d(r, key, rep->z_sa_static[k], err));
@@ -284,8 +288,48 @@ static mrs_status make_inputs(const mrs_params *p, const mrs_sim_config *cfg, si
         for (size_t n = hold0; n < hold1; n++)
             s += fx[b][n];
         rep->f_exc_mean_hold[b] = hold1 > hold0 ? s / (double)(hold1 - hold0) : 0.0;
+        if (cfg->ext_z_r[0]) /* a given road is recorded as given */
+            memcpy(ch[b ? CH_ZR_FL : CH_ZR_FR], cfg->ext_z_r[b], N * sizeof(double));
     }
     return MRS_OK;
+}
+
+/* A given road at sample n: z_r r, l and their central-difference velocities
+ * (one-sided at the ends). */
+static void road_at(const mrs_sim_config *cfg, size_t N, size_t n, double road[4])
+{
+    for (int b = 0; b < 2; b++) {
+        const double *z = cfg->ext_z_r[b];
+        const size_t lo = n > 0 ? n - 1 : n, hi = n + 1 < N ? n + 1 : n;
+        road[b] = z[n];
+        road[2 + b] = hi > lo ? (z[hi] - z[lo]) * cfg->fs / (double)(hi - lo) : 0.0;
+    }
+}
+
+/* The lead-in of a given road (sim.h): from the settled state at rest to the
+ * road's first sample, cfg->lead_in seconds at fs, the currents held at
+ * their first values. */
+static mrs_status lead_in(mrs_sim *sim, const mrs_sim_config *cfg, size_t N, const double i0[4],
+                          mrs_error *err)
+{
+    sim_lead_in L[2];
+    for (int b = 0; b < 2; b++)
+        sim_lead_in_fit(cfg->ext_z_r[b], cfg->ext_f_exc[0] ? cfg->ext_f_exc[b] : NULL, N,
+                        cfg->fs, cfg->lead_in, &L[b]);
+    const size_t n_lead = (size_t)llround(cfg->lead_in * cfg->fs);
+    mrs_status st = MRS_OK;
+    for (size_t k = 1; k <= n_lead && !st; k++) {
+        double road[4];
+        if (k == n_lead) {
+            road_at(cfg, N, 0, road);
+        } else {
+            const double t = -(double)(n_lead - k) / cfg->fs;
+            for (int b = 0; b < 2; b++)
+                sim_lead_in_at(&L[b], t, &road[b], &road[2 + b]);
+        }
+        st = mrs_sim_step_road(sim, i0, road, err);
+    }
+    return st ? mrs_error_prefix(err, "lead-in of the given road: ") : MRS_OK;
 }
 
 /* Settling (SPEC §3.7): X = 0, exciters at rest, mean currents; then the
@@ -321,7 +365,17 @@ static mrs_status settle(mrs_sim *sim, const mrs_params *p, const mrs_sim_config
     rep->settle_residual = r;
     const double i0[4] = {ch[CH_I_FR][0], ch[CH_I_FL][0], ch[CH_I_RR][0], ch[CH_I_RL][0]};
     const double f0[2] = {ch[CH_F_R][0], ch[CH_F_L][0]};
-    return mrs_sim_reset(sim, rep->X_settled, i0, f0, err);
+    if (!cfg->ext_z_r[0])
+        return mrs_sim_reset(sim, rep->X_settled, i0, f0, err);
+    /* a given road: from rest (the lead-in), or from its first value */
+    const size_t N = mrs_sim_config_samples(cfg);
+    double road[4] = {0.0, 0.0, 0.0, 0.0};
+    if (!(cfg->lead_in > 0.0))
+        road_at(cfg, N, 0, road);
+    st = mrs_sim_reset_road(sim, rep->X_settled, i0, road, err);
+    if (st == MRS_OK && cfg->lead_in > 0.0)
+        st = lead_in(sim, cfg, N, i0, err);
+    return st;
 }
 
 /* The recorded experiment: sample n, then step to n + 1. */
@@ -342,12 +396,21 @@ static mrs_status record(mrs_sim *sim, const mrs_sim_config *cfg, const mrs_prog
                               cur[2][more ? n + 1 : n], cur[3][more ? n + 1 : n]};
         const double f1[2] = {fx[0][more ? n + 1 : n], fx[1][more ? n + 1 : n]};
         /* outputs at sample n, then the step to n + 1 (one fused evaluation) */
-        mrs_status st = mrs_sim_output_step(sim, &o, U, more ? i1 : NULL, f1, err);
+        mrs_status st;
+        if (cfg->ext_z_r[0]) {
+            double road1[4];
+            road_at(cfg, N, more ? n + 1 : n, road1);
+            st = mrs_sim_output_step_road(sim, &o, U, more ? i1 : NULL, road1, err);
+        } else {
+            st = mrs_sim_output_step(sim, &o, U, more ? i1 : NULL, f1, err);
+        }
         if (st != MRS_OK)
             return st;
-        ch[CH_T][n] = (double)n / cfg->fs; /* i_*, f_exc_* hold the inputs already */
-        ch[CH_ZR_FR][n] = U[MRS_U_ZR_R];
-        ch[CH_ZR_FL][n] = U[MRS_U_ZR_L];
+        ch[CH_T][n] = (double)n / cfg->fs; /* i_*, f_exc_* (a given z_r) hold the inputs */
+        if (!cfg->ext_z_r[0]) {
+            ch[CH_ZR_FR][n] = U[MRS_U_ZR_R];
+            ch[CH_ZR_FL][n] = U[MRS_U_ZR_L];
+        }
         ch[CH_FSA_FR][n] = o.F_sa[MRS_FR];
         ch[CH_FSA_FL][n] = o.F_sa[MRS_FL];
         ch[CH_ZSA_FR][n] = o.z_sa[MRS_FR] - rep->z_sa_static[MRS_FR]; /* LVDT zeroed when settled */

@@ -158,7 +158,19 @@ mrs_status mrs_sim_config_validate(const mrs_sim_config *c, const mrs_params *p,
     if ((c->ext_f_exc[0] == NULL) != (c->ext_f_exc[1] == NULL))
         return mrs_error_set(err, MRS_EINVAL,
                              "ext_f_exc: give both exciter frequencies (r and l) or neither");
-    int any_ext = c->ext_f_exc[0] != NULL;
+    if ((c->ext_z_r[0] == NULL) != (c->ext_z_r[1] == NULL))
+        return mrs_error_set(err, MRS_EINVAL,
+                             "ext_z_r: give both exciter displacements (r and l) or neither");
+    CHECK(isfinite(c->lead_in) && c->lead_in >= 0.0 && c->lead_in <= 600.0, "lead_in",
+          "%g s outside [0, 600]", c->lead_in);
+    for (int b = 0; b < 2 && c->ext_z_r[0]; b++)
+        for (size_t n = 0; n < c->ext_n; n++)
+            if (!isfinite(c->ext_z_r[b][n]) || fabs(c->ext_z_r[b][n]) > 1.0)
+                return mrs_error_set(err, MRS_EINVAL,
+                                     "ext_z_r_%s: sample %zu (t = %.6f s) = %g m is not a finite "
+                                     "displacement within 1 m",
+                                     b ? "fl" : "fr", n, (double)n / c->fs, c->ext_z_r[b][n]);
+    int any_ext = c->ext_f_exc[0] != NULL || c->ext_z_r[0] != NULL;
     for (int k = 0; k < 4; k++)
         any_ext |= c->ext_current[k] != NULL;
     if (any_ext) {
