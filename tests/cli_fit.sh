@@ -51,6 +51,63 @@ check "c_us in the loaded parameter file" grep -q '^c_us' "$T/p.cfg"
 check "identify --params fitted.cfg" "$M" identify "$T/alt.mat" --window-length 10 \
     --params "$T/fit/fitted.cfg" --no-figures -o "$T/id"
 
+# The time-domain check beside the fit (issue 14): the fitted model replays
+# the car far more closely than the start; a recording with other channel
+# names replays through --map.
+check "replay with the start model" "$M" simulate --replay "$T/alt.mat" -o "$T/rep0" --no-render
+check "replay with the fitted model" "$M" simulate --replay "$T/alt.mat" \
+    --params "$T/fit/fitted.cfg" -o "$T/rep1" --no-render
+for f in recording.mat comparison.json comparison.csv replay.csv replay.gp replay_zoom.gp \
+         params.cfg command.txt; do
+    check "replay writes $f" test -s "$T/rep1/$f"
+done
+/usr/bin/python3 - "$T/rep0/comparison.json" "$T/rep1/comparison.json" <<'EOF' && ok || bad "replay: the fitted model is closer"
+import json, sys
+a, b = (json.load(open(p))["channels"] for p in sys.argv[1:3])
+assert set(a) == set(b) and {"a_sf", "F_sa_fr", "F_sa_fl", "z_sa_fr", "z_sa_fl"} <= set(a), set(a)
+for k in a:
+    print(f"{k}: nrmse start {a[k]['nrmse']:.3g}, fitted {b[k]['nrmse']:.3g}")
+    assert b[k]["nrmse"] < 0.1 * a[k]["nrmse"], k
+    assert b[k]["nrmse"] < 0.01 and b[k]["correlation"] > 0.9999, k
+d = json.load(open(sys.argv[2]))
+assert d["drive"]["source"] == "road" and d["drive"]["lead_in_s"] == 0, d["drive"]
+EOF
+check "replay of the fitted model is a recording identify reads" "$M" identify \
+    "$T/rep1/recording.mat" --window-length 10 --no-figures -o "$T/rep1_id"
+# other channel names: a CSV whose a_sf is 'AccFront' and whose z_r columns are gone
+"$M" simulate --protocol hold --hold 4 --fs 1000 --settle 3 -o "$T/small.csv" 2>/dev/null \
+    && ok || bad "simulate small.csv"
+awk -F, 'BEGIN { OFS = "," }
+  /^#/ { print; next }
+  !h { for (i = 1; i <= NF; i++) { if ($i ~ /^a_sf/) $i = "AccFront [m/s^2]";
+                                    if ($i ~ /^z_r_/) drop[i] = 1 }
+       h = 1 }
+  { line = ""; for (i = 1; i <= NF; i++) if (!drop[i]) line = line (line == "" ? "" : ",") $i
+    print line }' "$T/small.csv" > "$T/renamed.csv"
+check "replay through --map, the road estimated" eval '"$M" simulate --replay "$T/renamed.csv" \
+    --map a_sf=AccFront -o "$T/rep2" --no-figures 2> "$T/rep2.err"'
+check "replay says the road was estimated" grep -q "estimated from z_sa_fr, z_sa_fl" "$T/rep2.err"
+/usr/bin/python3 - "$T/rep2/comparison.json" <<'EOF' && ok || bad "replay through --map: a_sf compared"
+import json, sys
+d = json.load(open(sys.argv[1]))
+assert "a_sf" in d["channels"] and d["drive"]["source"] == "estimate", d
+assert d["channels"]["a_sf"]["correlation"] > 0.99, d["channels"]["a_sf"]
+EOF
+awk -F, 'BEGIN { OFS = "," } /^#/ { print; next }
+  !h { for (i = 1; i <= NF; i++) if ($i !~ /^(t|i_|f_exc_|z_r_)/) drop[i] = 1; h = 1 }
+  { line = ""; for (i = 1; i <= NF; i++) if (!drop[i]) line = line (line == "" ? "" : ",") $i
+    print line }' "$T/small.csv" > "$T/inputs.csv"
+fit_fails 1 "none of the model's outputs" "$T/rep3" simulate --replay "$T/inputs.csv" -o "$T/rep3"
+awk -F, 'BEGIN { OFS = "," } /^#/ { print; next }
+  !h { for (i = 1; i <= NF; i++) if ($i ~ /^(z_r_|f_exc_)/) drop[i] = 1; h = 1 }
+  { line = ""; for (i = 1; i <= NF; i++) if (!drop[i]) line = line (line == "" ? "" : ",") $i
+    print line }' "$T/small.csv" > "$T/noroad.csv"
+fit_fails 1 "the road that drove the car is unknown" "$T/rep4" simulate --replay "$T/noroad.csv" \
+    -o "$T/rep4"
+fit_fails 1 "the road that drove the car is unknown" "$T/b0" fit "$T/noroad.csv" -o "$T/b0" \
+    --window-length 2
+fit_fails 2 "--drive" "$T/rep5" simulate --replay "$T/alt.mat" --drive measured -o "$T/rep5"
+
 # Bad input.
 printf 'f_Hz,absH_F_mr_fr,absH_F_mr_fl\n30,1,1\n40,1,1\n50,1,1\n' > "$T/far.csv"
 fit_fails 1 "no valid frequency in the fitted band 1-25 Hz" "$T/b1" \

@@ -21,6 +21,7 @@
 #include "mrsusp/fit.h"
 #include "mrsusp/ident.h"
 #include "mrsusp/io.h"
+#include "mrsusp/replay.h"
 #include "mrsusp/sim.h"
 
 /* ---- fixtures ------------------------------------------------------------- */
@@ -1083,6 +1084,99 @@ static void test_drive_refusals(void **state)
     mrs_recording_destroy(rec);
 }
 
+
+/* ---- replay (issue 14) ------------------------------------------------------ */
+
+static const mrs_replay_channel *replay_channel(const mrs_replay_result *r, const char *name)
+{
+    for (size_t k = 0; k < r->n_channels; k++)
+        if (!strcmp(r->channels[k].name, name))
+            return &r->channels[k];
+    fail_msg("replay: no channel %s", name);
+    return NULL;
+}
+
+/* A recording mrsusp made, replayed with its own parameters, is reproduced
+ * to the integrator's tolerance (the road given sample by sample instead of
+ * eq. 1: cubic Hermite between the 2 kHz samples); with other parameters it
+ * is not, and the replay says by how much. */
+static void test_replay(void **state)
+{
+    (void)state;
+    mrs_params truth, other;
+    altered(&truth);
+    mrs_params_default(&other);
+    mrs_recording *rec = simulate(&truth, 0.4, 6.0);
+    mrs_replay_options o;
+    mrs_replay_options_default(&o);
+    mrs_recording *sim = NULL;
+    mrs_replay_result r;
+    mrs_error err = {0};
+    if (mrs_replay_run(rec, &truth, &o, &sim, &r, &err))
+        fail_msg("%s", err.msg);
+    assert_int_equal(r.drive.source, MRS_DRIVE_ROAD);
+    assert_true(r.drive.lead_in == 0.0); /* its own start */
+    static const char *const OUT[5] = {"a_sf", "F_sa_fr", "F_sa_fl", "z_sa_fr", "z_sa_fl"};
+    assert_int_equal(r.n_channels, 5); /* the fixture records no truth channels */
+    for (int k = 0; k < 5; k++) {
+        const mrs_replay_channel *c = replay_channel(&r, OUT[k]);
+        printf("  replay, own parameters: %-8s nrmse %.3g, correlation %.12f\n", c->name,
+               c->nrmse, c->correlation);
+        assert_true(c->nrmse < 1e-6);
+        assert_true(c->correlation > 1.0 - 1e-9);
+        assert_true(fabs(c->offset) < 1e-6 * c->rms_measured);
+    }
+    assert_int_equal(mrs_recording_length(sim), mrs_recording_length(rec));
+    assert_memory_equal(mrs_recording_get(sim, "t"), mrs_recording_get(rec, "t"),
+                        mrs_recording_length(rec) * sizeof(double));
+    assert_non_null(mrs_recording_meta(sim, "replay_of"));
+    assert_null(mrs_recording_get(sim, "nope"));
+    /* the files */
+    tmpdir t;
+    tmp_make(&t);
+    mrs_output_options oo;
+    mrs_output_options_default(&oo);
+    oo.render = 0;
+    assert_int_equal(mrs_replay_write(rec, sim, &r, t.path, &oo, &err), MRS_OK);
+    char path[256];
+    static const char *const FILES[] = {"comparison.json", "comparison.csv", "replay.csv",
+                                        "replay.gp", "replay_zoom.csv", "replay_zoom.gp", NULL};
+    for (size_t i = 0; FILES[i]; i++) {
+        tmp_file(&t, FILES[i], path, sizeof path);
+        assert_int_equal(access(path, R_OK), 0);
+    }
+    tmp_remove(&t, FILES);
+    /* zoom: 0.5 s in the middle */
+    assert_true(fabs((r.zoom_to - r.zoom_from) - 0.5) < 1e-12);
+    assert_true(fabs(0.5 * (r.zoom_from + r.zoom_to) - 0.5 * (r.t_from + r.t_to)) < 1e-9);
+    mrs_recording_destroy(sim);
+    mrs_replay_result_free(&r);
+    /* the default model against the altered car: the replay shows the mismatch */
+    assert_int_equal(mrs_replay_run(rec, &other, &o, &sim, &r, &err), MRS_OK);
+    const mrs_replay_channel *c = replay_channel(&r, "a_sf");
+    printf("  replay, default parameters on the altered car: a_sf nrmse %.3g\n", c->nrmse);
+    assert_true(c->nrmse > 0.02);
+    mrs_recording_destroy(sim);
+    mrs_replay_result_free(&r);
+    /* refusals */
+    o.skip = 100.0;
+    assert_int_equal(mrs_replay_run(rec, &truth, &o, &sim, &r, &err), MRS_EINVAL);
+    assert_non_null(strstr(err.msg, "skip"));
+    mrs_replay_options_default(&o);
+    o.zoom_length = 0.0;
+    assert_int_equal(mrs_replay_run(rec, &truth, &o, &sim, &r, &err), MRS_EINVAL);
+    mrs_replay_options_default(&o);
+    static const char *const KEEP_INPUTS_ONLY[] = {"a_sf", "F_sa_fr", "F_sa_fl", "z_sa_fr",
+                                                   "z_sa_fl"};
+    for (int k = 0; k < 5; k++)
+        mrs_recording_remove(rec, KEEP_INPUTS_ONLY[k]);
+    assert_int_equal(mrs_replay_run(rec, &truth, &o, &sim, &r, &err), MRS_ENOTFOUND);
+    assert_non_null(strstr(err.msg, "none of the model's outputs"));
+    assert_null(sim);
+    assert_int_equal(mrs_replay_run(NULL, &truth, &o, &sim, &r, &err), MRS_EINVAL);
+    mrs_recording_destroy(rec);
+}
+
 /* --slow: the paper's whole default subset (nine parameters) from the
  * defaults, with the four altered ones; the others must stay close too. */
 static void test_recovery_full(void **state)
@@ -1132,6 +1226,7 @@ int main(int argc, char **argv)
         cmocka_unit_test(test_shifted_road),
         cmocka_unit_test(test_recovery_cut),
         cmocka_unit_test(test_drive_refusals),
+        cmocka_unit_test(test_replay),
         cmocka_unit_test(test_frf_target_lbfgs),
         cmocka_unit_test(test_sim_decimate),
     };

@@ -130,7 +130,9 @@ void mrs_drive_free(mrs_drive *d);
 typedef struct mrs_replay_options {
     mrs_drive_options drive;  /**< the model's inputs (decimate must be 1) */
     mrs_sim_config sim;       /**< numerics, settling, sensors (noise 0: the model itself);
-                                   mrs_sim_config_default() with record_truth = 1 */
+                                   mrs_sim_config_default() with record_truth = 1. A
+                                   recording that mrsusp simulated (mrs_drive_own_start())
+                                   brings its own integrator, tolerances and settle time */
     double skip;              /**< seconds at the start left out of the comparison, in
                                    [0, duration); 0 */
     double zoom_length;       /**< length of the zoomed overlay [s], > 0; 0.5 */
@@ -144,12 +146,13 @@ void mrs_replay_options_default(mrs_replay_options *o);
 typedef struct mrs_replay_channel {
     char name[32];
     char unit[16];
-    double rms_residual;      /**< RMS of simulated − measured [unit] */
+    double offset;            /**< mean of simulated − measured [unit] (sensor zeros differ) */
+    double rms_residual;      /**< RMS of simulated − measured about that offset [unit] */
     double rms_measured;      /**< RMS of the measured channel about its mean [unit] */
     double nrmse;             /**< rms_residual / rms_measured [1] (Inf when the measured is
                                    constant) */
     double correlation;       /**< Pearson correlation [−1, 1] (NaN when constant) */
-    double max_abs_residual;  /**< [unit] */
+    double max_abs_residual;  /**< largest |simulated − measured|, offset included [unit] */
 } mrs_replay_channel;
 
 typedef struct mrs_replay_result {

@@ -150,6 +150,12 @@ typedef struct mrs_sim_config {
     /** Given currents per corner at fs (NULL: generated/constant as above). A
      *  given front current replaces the random one; the settling uses its mean. */
     const double *ext_current[4];
+    /** Bit k (corner k, fr fl rr rl): a given current of that corner settles at
+     *  the nominal current (current_mean for the fronts, i_rear for the rears)
+     *  instead of the mean of the given samples — how a recording that mrsusp
+     *  generated the currents of was settled, so its replay starts from the
+     *  same state. 0 */
+    unsigned ext_settle_nominal;
     /** Given exciter frequencies r, l [Hz] at fs (both or neither; NULL: protocol). */
     const double *ext_f_exc[2];
     /** Given exciter displacements r, l [m] at fs (both or neither; NULL: eq. 1

@@ -118,9 +118,26 @@ static const cli_opt ERROR_ROWS[] = {
      .ival = 0, .help = "do not leave out the removed harmonic bands"},
     {0}};
 
+static const cli_word DRIVES[] = {{"auto", MRS_DRIVE_AUTO},
+                                  {"road", MRS_DRIVE_ROAD},
+                                  {"estimate", MRS_DRIVE_ESTIMATE},
+                                  {"protocol", MRS_DRIVE_PROTOCOL},
+                                  {NULL, 0}};
+
 static const cli_opt DRIVE_ROWS[] = {
+    {.kind = CLI_CHOICE, .name = "drive", .offset = CTX(s.drive),
+     .arg = "auto|road|estimate|protocol", .words = DRIVES,
+     .help = "the model's road: road (the recording's z_r_fr, z_r_fl), estimate (each "
+             "exciter's phase and amplitude from z_sa at the start parameters), protocol (eq. 1 "
+             "from f_exc with --phase-offset: v0.1), auto (default: road with z_r, else "
+             "estimate)"},
+    {.kind = CLI_DOUBLE, .name = "lead-in", .offset = CTX(s.lead_in), .arg = "S|auto",
+     .words = (const cli_word[]){{"auto", -1.0}, {NULL, 0}},
+     .help = "road, estimate: lead-in before the first sample in phase with the road (default "
+             "auto: 0 for mrsusp's own uncut recordings, else 5)"},
     {.kind = CLI_CALL, .name = "phase-offset", .arg = "RAD|auto", .call = call_phase,
-     .help = "exciter phase shift (default auto, see above)"},
+     .help = "protocol: exciter phase shift (default auto: from z_r, else the metadata "
+             "'phase_offset', else 0)"},
     {.kind = CLI_UINT, .name = "sim-decimate", .offset = CTX(s.sim_decimate), .arg = "Q",
      .help = "simulate at fs/Q, taking every Q-th measured input sample (default 1; e.g. 5 for "
              "a 10 kHz recording)"},
@@ -179,22 +196,25 @@ const cli_command CLI_FIT = {
     .about =
         "Fit vehicle-model parameters so that the simulated control-related paths\n"
         "|H_r|, |H_l| match the measured ones over 1-25 Hz (SPEC §6, paper sec. 4.3,\n"
-        "eq. 17). The model is driven like the experiment: the recording's measured\n"
-        "front currents i_fr, i_fl (rear i_rr, i_rl if present, else 0 A), its exciter\n"
-        "frequencies f_exc_r, f_exc_l and the phase shift between the exciters (from\n"
-        "z_r_fr, z_r_fl when present, else the metadata 'phase_offset', else\n"
-        "--phase-offset). Every simulated recording goes through the same\n"
-        "identification pipeline, with the same settings, as the target. The error is\n"
-        "the mean squared difference of log10|H| over both paths and the band, leaving\n"
-        "out the removed road-harmonic bands, bins where either estimate is invalid,\n"
-        "and the bands given with --exclude.\n\n"
+        "eq. 17). The model is driven by the recording's own inputs: its measured\n"
+        "front currents i_fr, i_fl (rear i_rr, i_rl if present, else 0 A) and its\n"
+        "measured road, the exciter displacements z_r_fr, z_r_fl (when the recording\n"
+        "lacks them: the exciter frequencies with each exciter's phase and amplitude\n"
+        "estimated from the deflections z_sa_fr, z_sa_fl at the start parameters;\n"
+        "summary.json's 'drive' says which), after a lead-in in phase with that road.\n"
+        "Every simulated recording goes through the same identification pipeline, with\n"
+        "the same settings, as the target. The error is the mean squared difference\n"
+        "of log10|H| over both paths and the band, leaving out the removed\n"
+        "road-harmonic bands, bins where either estimate is invalid, and the bands\n"
+        "given with --exclude.\n\n"
         "Writes DIR/fitted.cfg (the fitted parameter set: load it with --params),\n"
         "DIR/summary.json (error_before, error_after, fitted: key -> value, start\n"
         "values, factors, bounds, evaluations, time), the overlay figure\n"
         "DIR/fit.png/.svg (with fit.csv and fit.gp; the paper's Fig. 12),\n"
-        "DIR/params.cfg (the start parameters) and DIR/command.txt. Ctrl-C stops the\n"
-        "fit and writes DIR with the best point so far (exit status 130); a second\n"
-        "Ctrl-C while its figure is drawn removes DIR.\n",
+        "DIR/params.cfg (the start parameters) and DIR/command.txt. The time-domain\n"
+        "check of the result: 'mrsusp simulate --replay REC --params DIR/fitted.cfg'.\n"
+        "Ctrl-C stops the fit and writes DIR with the best point so far (exit status\n"
+        "130); a second Ctrl-C while its figure is drawn removes DIR.\n",
     .sections = SECTIONS,
     .ctx_size = sizeof(fit_ctx),
     .init = init,
@@ -219,6 +239,8 @@ static mrs_status check(void *ctx, void *user, mrs_error *err)
 
 static void warn_result(const mrs_fit_result *res)
 {
+    if (res->drive == MRS_DRIVE_ESTIMATE) /* say what is assumed */
+        cli_warn("fit", "%s", res->drive_note);
     if (res->failed_evaluations)
         cli_warn("fit", "%zu of %zu evaluations failed and were penalised (first: %s)",
                  res->failed_evaluations, res->evaluations, res->failure_msg);

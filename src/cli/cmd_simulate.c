@@ -8,6 +8,7 @@
 #include "mrsusp/alloc.h"
 #include "mrsusp/core.h"
 #include "mrsusp/io.h"
+#include "mrsusp/replay.h"
 #include "mrsusp/sim.h"
 #include "options.h"
 
@@ -16,6 +17,12 @@ typedef struct simulate_ctx {
     mrs_io_options io;
     cli_model_opts mo;
     const char *out;
+    /* --replay */
+    const char *replay;
+    cli_recording rec;
+    mrs_replay_options ro;
+    double zoom[2];
+    cli_output of; /* --no-figures, --no-render, --force of the replay's folder */
 } simulate_ctx;
 
 static void init(void *ctx, const void *user)
@@ -24,6 +31,11 @@ static void init(void *ctx, const void *user)
     simulate_ctx *x = ctx;
     mrs_sim_config_default(&x->cfg);
     mrs_io_options_default(&x->io);
+    cli_recording_default(&x->rec);
+    mrs_replay_options_default(&x->ro);
+    x->zoom[0] = -1.0;
+    x->zoom[1] = x->ro.zoom_length;
+    cli_output_default(&x->of);
 }
 
 #define CTX(f) offsetof(simulate_ctx, f)
@@ -40,8 +52,35 @@ static const cli_opt RECORDING_ROWS[] = {
     {0}};
 
 static const cli_opt OUTPUT_ROWS[] = {
-    {.kind = CLI_STRING, .short_name = 'o', .offset = CTX(out), .arg = "REC.csv|REC.mat",
-     .required = 1, .help = "output recording (.csv or .mat), written atomically"},
+    {.kind = CLI_STRING, .short_name = 'o', .offset = CTX(out), .arg = "REC.csv|REC.mat|DIR",
+     .required = 1,
+     .help = "output recording (.csv or .mat), written atomically; with --replay a result "
+             "folder"},
+    {0}};
+
+static const cli_word DRIVES[] = {{"auto", MRS_DRIVE_AUTO},
+                                  {"road", MRS_DRIVE_ROAD},
+                                  {"estimate", MRS_DRIVE_ESTIMATE},
+                                  {"protocol", MRS_DRIVE_PROTOCOL},
+                                  {NULL, 0}};
+
+static const cli_opt REPLAY_ROWS[] = {
+    {.kind = CLI_STRING, .name = "replay", .offset = CTX(replay), .arg = "REC",
+     .help = "run the model with the inputs of recording REC (its currents and road) on its "
+             "time axis and compare it with REC channel by channel, into the folder -o DIR"},
+    {.kind = CLI_CHOICE, .name = "drive", .offset = CTX(ro.drive.source),
+     .arg = "auto|road|estimate|protocol", .words = DRIVES,
+     .help = "the model's road: road (REC's z_r_fr, z_r_fl), estimate (phase and amplitude from "
+             "z_sa at the given parameters), protocol (eq. 1 from f_exc, v0.1), auto (default: "
+             "road when REC has z_r, else estimate)"},
+    {.kind = CLI_DOUBLE, .name = "lead-in", .offset = CTX(ro.drive.lead_in), .arg = "S|auto",
+     .words = (const cli_word[]){{"auto", -1.0}, {NULL, 0}},
+     .help = "lead-in before REC's first sample in phase with its road (default auto: 0 for "
+             "mrsusp's own uncut recordings, else 5)"},
+    {.kind = CLI_DOUBLE, .name = "skip", .offset = CTX(ro.skip), .arg = "S",
+     .help = "leave the first S seconds out of the comparison (default 0)"},
+    {.kind = CLI_PAIR, .name = "zoom", .offset = CTX(zoom[0]), .offset2 = CTX(zoom[1]),
+     .arg = "START,LEN", .help = "the zoomed overlay [s] (default: 0.5 s in the middle)"},
     {0}};
 
 static const cli_section SECTIONS[] = {
@@ -50,20 +89,36 @@ static const cli_section SECTIONS[] = {
     {"Integration (SPEC §3.10):", CLI_SIM_INTEGRATION, CTX(cfg), NULL, NULL},
     {"Sensors and recording:", CLI_SIM_SENSORS, CTX(cfg), NULL, NULL},
     {NULL, RECORDING_ROWS, 0, NULL, NULL},
+    {"Replay (time-domain validation of a model against a recording):", REPLAY_ROWS, 0, NULL,
+     NULL},
+    {NULL, CLI_RECORDING, CTX(rec), "map map-file",
+     "--map and --map-file name REC's channels (its sample rate from the file: fs metadata or "
+     "its time column). The integration options apply to the replay; a "
+     "recording mrsusp simulated replays with its own integrator and settle time. Writes "
+     "DIR/recording.mat (the simulated channels on REC's time axis), DIR/comparison.json and "
+     "comparison.csv (per channel present in both: offset, rms_residual, nrmse, "
+     "correlation, max_abs_residual), the figures replay and replay_zoom (measured vs "
+     "simulated), DIR/params.cfg and DIR/command.txt."},
+    {NULL, CLI_OUTPUT, CTX(of), "no-figures no-render force", NULL},
     {"Model:", CLI_MODEL_ROWS, CTX(mo), NULL, NULL},
     {"Output:", OUTPUT_ROWS, 0, NULL, NULL},
     {0}};
 
 const cli_command CLI_SIMULATE = {
     .name = "simulate",
-    .usage = "simulate -o REC.csv|REC.mat [options]",
+    .usage = "simulate -o REC.csv|REC.mat [options]\n"
+             "       mrsusp simulate --replay REC -o DIR [--params FILE] [options]",
     .about =
         "Simulate the identification experiment of the paper (SPEC §4): the 24-state\n"
         "vehicle with four Bouc-Wen MR dampers on the diagnostic station, settled under\n"
         "gravity, driven by the exciter protocol and random front currents, sampled by\n"
         "the sensors. The recording (CSV or MAT by the extension) holds every channel\n"
         "of SPEC §11 with units, and as metadata the sample rate, the seed, the\n"
-        "protocol and every parameter, so the run can be repeated exactly.\n",
+        "protocol and every parameter, so the run can be repeated exactly.\n\n"
+        "With --replay REC: the model driven by a recording's own inputs (its measured\n"
+        "currents and road) and compared with it, the time-domain check beside the\n"
+        "fit's |H| (after 'mrsusp fit', --params fit/fitted.cfg shows how much closer\n"
+        "the fitted model is, channel by channel).\n",
     .sections = SECTIONS,
     .ctx_size = sizeof(simulate_ctx),
     .init = init,
@@ -121,9 +176,63 @@ static void warn_report(const mrs_sim_report *rep, const mrs_params *p)
                      rep->clipped[k], mrs_sim_sensor_name(k));
 }
 
+/* --replay REC -o DIR */
+static int run_replay(simulate_ctx *x, int argc, char **argv)
+{
+    const char *cmd = "simulate";
+    mrs_error err = {0};
+    mrs_params p;
+    if (cli_model_params(&x->mo, &p, &err))
+        return cli_fail(cmd, &err);
+    mrs_recording *rec = NULL;
+    if (cli_recording_read(&x->rec, x->replay, &rec, &err))
+        return cli_fail(cmd, &err);
+    x->ro.sim = x->cfg; /* the integration options */
+    x->ro.sim.record_truth = 1;
+    x->ro.sim.noise_current = x->ro.sim.noise_force = x->ro.sim.noise_lvdt = 0.0;
+    x->ro.sim.noise_accel = 0.0;
+    x->ro.sim.quant_bits = 0;
+    x->ro.zoom_start = x->zoom[0];
+    x->ro.zoom_length = x->zoom[1];
+    x->ro.progress = (mrs_progress){cli_progress, (void *)"replay"};
+    cli_output out = x->of;
+    out.dir = x->out;
+    mrs_output_dir *od = NULL;
+    int rc = cli_output_open(cmd, &out, &od);
+    if (rc) {
+        mrs_recording_destroy(rec);
+        return rc;
+    }
+    char *cl = cli_command_line(argc, argv);
+    mrs_output_options oo = cli_output_writer_options(&out, cl);
+    mrs_recording *sim = NULL;
+    mrs_replay_result res;
+    mrs_status st = mrs_replay_run(rec, &p, &x->ro, &sim, &res, &err);
+    cli_progress_done();
+    char path[4096];
+    if (!st)
+        st = mrs_path_join(path, sizeof path, mrs_output_dir_path(od), "recording.mat", &err);
+    if (!st)
+        st = mrs_recording_set_meta(sim, "command", cl ? cl : "?", &err);
+    if (!st)
+        st = mrs_recording_write(sim, path, &x->io, &err);
+    if (!st)
+        st = mrs_replay_write(rec, sim, &res, mrs_output_dir_path(od), &oo, &err);
+    rc = st ? cli_output_fail(cmd, od, &err) : cli_output_close(cmd, &out, od, argc, argv, &p, 0);
+    if (!rc && res.drive.source == MRS_DRIVE_ESTIMATE)
+        cli_warn(cmd, "%s", res.drive.note);
+    mrs_free(cl);
+    mrs_replay_result_free(&res);
+    mrs_recording_destroy(sim);
+    mrs_recording_destroy(rec);
+    return rc;
+}
+
 static int run(simulate_ctx *x, const cli_parsed *P, int argc, char **argv)
 {
     const char *cmd = "simulate";
+    if (x->replay)
+        return run_replay(x, argc, argv);
     const char *ext = strrchr(x->out, '.');
     if (!ext || (strcasecmp(ext, ".csv") != 0 && strcasecmp(ext, ".mat") != 0))
         return cli_usage_error(cmd, "-o %s: the output must end in .csv or .mat", x->out);

@@ -340,14 +340,27 @@ static mrs_status settle(mrs_sim *sim, const mrs_params *p, const mrs_sim_config
     const double f_rest[2] = {0.0, 0.0};
     double i_settle[4];
     for (int k = 0; k < 4; k++) {
-        if (cfg->ext_current[k])
+        if (cfg->ext_current[k] && !((cfg->ext_settle_nominal >> k) & 1u))
             i_settle[k] = rep->current_mean[k];
         else if (k < 2)
             i_settle[k] = mrs_current_clamp(cfg->current_mean, p->i_max, NULL);
         else
             i_settle[k] = cfg->i_rear[k - 2];
     }
-    mrs_status st = mrs_sim_reset(sim, NULL, i_settle, f_rest, err);
+    /* the exciters rest where the recorded road starts: at z_r(0) for a given
+     * road without lead-in (as the eccentric of eq. 1 rests at its first
+     * phase), at 0 before a lead-in (which rises from rest) */
+    mrs_status st;
+    const size_t N = mrs_sim_config_samples(cfg);
+    double road0[4] = {0.0, 0.0, 0.0, 0.0};
+    if (cfg->ext_z_r[0]) {
+        if (!(cfg->lead_in > 0.0))
+            road_at(cfg, N, 0, road0);
+        road0[2] = road0[3] = 0.0;
+        st = mrs_sim_reset_road(sim, NULL, i_settle, road0, err);
+    } else {
+        st = mrs_sim_reset(sim, NULL, i_settle, f_rest, err);
+    }
     if (st == MRS_OK)
         st = mrs_sim_settle(sim, cfg->settle_time, err);
     if (st != MRS_OK)
@@ -368,7 +381,6 @@ static mrs_status settle(mrs_sim *sim, const mrs_params *p, const mrs_sim_config
     if (!cfg->ext_z_r[0])
         return mrs_sim_reset(sim, rep->X_settled, i0, f0, err);
     /* a given road: from rest (the lead-in), or from its first value */
-    const size_t N = mrs_sim_config_samples(cfg);
     double road[4] = {0.0, 0.0, 0.0, 0.0};
     if (!(cfg->lead_in > 0.0))
         road_at(cfg, N, 0, road);
