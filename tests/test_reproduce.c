@@ -140,6 +140,11 @@ static mrs_reproduce_result *fake_result(void)
     r->fit.values[0] = 301;
     r->fit.truth[0] = 300;
     r->fit.evaluations = 80;
+    r->fit.replay_ran = 1;
+    for (int k = 0; k < 5; k++) {
+        r->fit.replay_nrmse_start[k] = 0.2 + 0.1 * k;
+        r->fit.replay_nrmse_fitted[k] = 0.002 + 0.001 * k;
+    }
     r->load.ran = 0; /* the load study "failed" */
     repro_note(r, "load study failed: made-up reason");
     return r;
@@ -306,12 +311,16 @@ static void test_table_rows(void **state)
     check_numbers(row, "mrsusp", NUMS(450, 301, 300));
     check_numbers(row, "difference", NUMS(0.3));
     assert_non_null(strstr(cell(row, "note"), "Recovered within 5 %"));
+    /* The time-domain replay: start → fitted per channel, the a_sf ratio */
+    row = table_row(root, "time-domain replay of config 2, NRMSE (start → fitted)");
+    check_numbers(row, "mrsusp", NUMS(0.2, 0.002, 0.3, 0.003, 0.4, 0.004, 0.5, 0.005, 0.6, 0.006));
+    assert_string_equal(cell(row, "difference"), "a_sf 100-fold closer");
     /* The Markdown table holds the same rows under its header. */
     assert_non_null(strstr(md, "| quantity | paper | mrsusp | difference | note |"));
     assert_non_null(strstr(md, "| fitted c_us (start → fitted) | (paper: tuned, values in "
                                "Table 2) | 450 → 301 (simulated with 300) |"));
     const cJSON *table = cJSON_GetObjectItem(root, "table");
-    assert_int_equal(cJSON_GetArraySize(table), 32); /* 31 rows + 1 fitted parameter */
+    assert_int_equal(cJSON_GetArraySize(table), 33); /* 32 rows + 1 fitted parameter */
     cJSON_Delete(root);
     free(md);
     free(r);
@@ -506,7 +515,7 @@ static void test_absent_steps(void **state)
     assert_string_equal(cell(row, "mrsusp"), "not run");
     /* No fitted-parameter rows without a fit. */
     const cJSON *table = cJSON_GetObjectItem(root, "table");
-    assert_int_equal(cJSON_GetArraySize(table), 31);
+    assert_int_equal(cJSON_GetArraySize(table), 32);
     row = table_row(root, "correlation coefficient, config 3 (0.59/0.24 A), before → after");
     assert_string_equal(cell(row, "mrsusp"), "not identified");
     check_numbers(row, "paper", NUMS(0.28, 0.14));

@@ -82,8 +82,16 @@ typedef struct repro_fit {
     double start[24];            /**< start values (Table 2 put off, see the report) */
     double truth[24];            /**< the values config 2 was simulated with */
     size_t evaluations;          /**< objective evaluations */
+    /* The time-domain replay of config 2 (replay.h, issue 14): NRMSE of
+     * a_sf, F_sa_fr, F_sa_fl, z_sa_fr, z_sa_fl with the start and the fitted
+     * model (NaN: not run). */
+    int replay_ran;
+    double replay_nrmse_start[5], replay_nrmse_fitted[5];
     double time;                 /**< wall time [s] */
 } repro_fit;
+
+/** The channels of repro_fit's replay figures, in order. */
+extern const char *const REPRO_REPLAY_CHANNELS[5];
 
 /** The load study (SPEC §7, Figs. 13–14). Index b: right, left. */
 typedef struct repro_load {

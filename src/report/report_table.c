@@ -364,6 +364,24 @@ static void get_fit_error(const mrs_reproduce_result *res, const row_desc *d, in
         snprintf(v->d_text, sizeof v->d_text, "n/a");
 }
 
+static void get_fit_replay(const mrs_reproduce_result *res, const row_desc *d, int arg,
+                           row_vals *v)
+{
+    (void)d;
+    (void)arg;
+    const repro_fit *F = &res->fit;
+    for (int k = 0; k < 5; k++) {
+        v->v[2 * k] = F->replay_nrmse_start[k];
+        v->v[2 * k + 1] = F->replay_nrmse_fitted[k];
+    }
+    v->na = !F->replay_ran;
+    const double a = F->replay_nrmse_start[0], b = F->replay_nrmse_fitted[0];
+    if (F->replay_ran && b > 0.0)
+        snprintf(v->d_text, sizeof v->d_text, "a_sf %.3g-fold closer", a / b);
+    else
+        snprintf(v->d_text, sizeof v->d_text, "n/a");
+}
+
 static size_t count_fitted(const mrs_reproduce_result *res)
 {
     return res->fit.ran ? res->fit.n_fitted : 0;
@@ -609,8 +627,15 @@ static const note_part NOTE_FIT[] = {
     {0, "Here the 'measurement' is the simulated config 2 (Table 2 values), so the fit starts "
         "from Table 2 with four values put off (c_us ×1.5, k_t_fr ×0.8, ζ_res ×2, g_res ×1.3) "
         "and must find them back; the paper fitted its model to the measured car. The fit "
-        "drives the model with config 2's currents and exciter frequencies over the analysis "
-        "window plus a lead-in (not the whole run, to save time)."},
+        "drives the model with config 2's currents and its measured road (z_r) over the "
+        "analysis window plus a lead-in in phase with that road (not the whole run, to save "
+        "time)."},
+    {0, NULL}};
+static const note_part NOTE_REPLAY[] = {
+    {0, "Config 2 replayed by the start and by the fitted model with its own measured currents "
+        "and road (as 'mrsusp simulate --replay', fit/replay/): the RMS of simulated − measured "
+        "over the RMS of the measured channel. The time-domain check beside the |H| fit of "
+        "Fig. 12."},
     {0, NULL}};
 static const note_part NOTE_FITTED[] = {
     {F_A, "Recovered within 5 %."},
@@ -713,6 +738,11 @@ static const row_desc ROWS[] = {
     {SEC_MODEL, "fitted {s0} (start → fitted)", "(paper: tuned, values in Table 2)", NOPAPER,
      STEP_FIT, get_fitted, 0, count_fitted, "{0:.5g} → {1:.5g} (simulated with {2:.5g})",
      {D_REL, 1, " %", "", "", " from the simulated value"}, NOTE_FITTED},
+    {SEC_MODEL, "time-domain replay of config 2, NRMSE (start → fitted)", "(not in the paper)",
+     NOPAPER, STEP_FIT, get_fit_replay, 0, NULL,
+     "a_sf {0:.3g} → {1:.3g}; F_sa_fr {2:.3g} → {3:.3g}; F_sa_fl {4:.3g} → {5:.3g}; "
+     "z_sa_fr {6:.3g} → {7:.3g}; z_sa_fl {8:.3g} → {9:.3g}",
+     DIFF_VERDICT, NOTE_REPLAY},
     {SEC_MODEL, "first resonance, model unloaded", "1.8 Hz", {1.8, 1.8, NAN, NAN}, STEP_NONE,
      get_load_resonance, 0, NULL,
      "experiment {0:.2f} / {1:.2f} Hz; linearised model {2:.2f} / {3:.2f} Hz (right / left)",

@@ -36,6 +36,7 @@ static const figure FIGS[] = {
     {"figures/fig10_coherence", "Fig. 10: multiple coherence per configuration"},
     {"figures/fig11_abs_h", "Fig. 11: |H_r|, |H_l| per configuration"},
     {"fit/fit", "Fig. 12: |H| of config 2 (target), of the start and of the fitted model"},
+    {"fit/replay/replay_zoom", "Config 2 replayed by the fitted model: measured vs simulated"},
     {"load_study/magnitude", "Fig. 13: |H| unloaded vs loaded"},
     {"load_study/phase", "Fig. 14: arg H unloaded vs loaded"},
     {"load_study/phase_change", "Phase change loaded − unloaded with the ±90° FxLMS limits"},

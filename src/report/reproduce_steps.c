@@ -12,6 +12,7 @@
 #include "mrsusp/fit.h"
 #include "mrsusp/load_study.h"
 #include "mrsusp/recording.h"
+#include "mrsusp/replay.h"
 #include "report_internal.h"
 #include "reproduce_internal.h"
 
@@ -260,6 +261,50 @@ static void fit_numbers(const mrs_fit_result *fr, const mrs_params *p,
                    fr->failed_evaluations, fr->evaluations, fr->failure_msg);
 }
 
+const char *const REPRO_REPLAY_CHANNELS[5] = {"a_sf", "F_sa_fr", "F_sa_fl", "z_sa_fr",
+                                               "z_sa_fl"};
+
+/* The time-domain check beside Fig. 12: config 2 replayed with the start and
+ * the fitted model (as 'mrsusp simulate --replay'); the fitted model's
+ * comparison and figures into DIR/fit/replay/. A failure is a note. */
+static void fit_replay(const mrs_reproduce_options *o, const mrs_recording *crop,
+                       const mrs_params *start, const mrs_params *fitted, const char *fitdir,
+                       mrs_reproduce_result *res)
+{
+    repro_fit *F = &res->fit;
+    for (int k = 0; k < 5; k++)
+        F->replay_nrmse_start[k] = F->replay_nrmse_fitted[k] = NAN;
+    mrs_replay_options ro;
+    mrs_replay_options_default(&ro);
+    mrs_error e = {0};
+    mrs_status st = MRS_OK;
+    char sub[PATH_CAP];
+    for (int which = 0; which < 2 && !st; which++) {
+        mrs_recording *sim = NULL;
+        mrs_replay_result rr;
+        st = mrs_replay_run(crop, which ? fitted : start, &ro, &sim, &rr, &e);
+        for (size_t c = 0; !st && c < rr.n_channels; c++)
+            for (int k = 0; k < 5; k++)
+                if (!strcmp(rr.channels[c].name, REPRO_REPLAY_CHANNELS[k]))
+                    (which ? F->replay_nrmse_fitted : F->replay_nrmse_start)[k] =
+                        rr.channels[c].nrmse;
+        if (!st && which)
+            st = repro_sub_dir(sub, sizeof sub, fitdir, "replay", &e);
+        if (!st && which) {
+            mrs_output_options oo;
+            repro_step_output(o, &oo);
+            st = mrs_replay_write(crop, sim, &rr, sub, &oo, &e);
+        }
+        if (!st)
+            mrs_replay_result_free(&rr);
+        mrs_recording_destroy(sim);
+    }
+    if (st)
+        repro_note(res, "time-domain replay of config 2 failed: %s", e.msg);
+    else
+        F->replay_ran = 1;
+}
+
 void repro_step_fit(const mrs_params *p, const mrs_reproduce_options *o, const char *dir,
                      const mrs_recording *rec, mrs_reproduce_result *res, progress *pg)
 {
@@ -272,7 +317,9 @@ void repro_step_fit(const mrs_params *p, const mrs_reproduce_options *o, const c
     }
     double fs = mrs_recording_fs(rec);
     size_t n = mrs_recording_length(rec);
-    double lead = o->quick ? 4.0 : 5.0;
+    /* a second before the window: the fit's own lead-in (in phase with the
+     * measured road, replay.h) lets the start transient die */
+    double lead = 1.0;
     double w0 = c2->window_start, wl = c2->window_length;
     double a = fmax(0.0, w0 - lead), b = w0 + wl + 0.5;
     size_t i0 = (size_t)floor(a * fs), i1 = (size_t)fmin((double)n, ceil(b * fs));
@@ -308,6 +355,8 @@ void repro_step_fit(const mrs_params *p, const mrs_reproduce_options *o, const c
         fit_numbers(fr, p, res);
     else if (!pg->stopped)
         repro_note(res, "model fit failed: %s", e.msg);
+    if (!st)
+        fit_replay(o, crop, &start, &fr->fitted, sub, res);
     mrs_fit_result_free(fr);
     mrs_recording_destroy(crop);
     res->fit.time = mrs_clock_seconds() - t0;
