@@ -46,6 +46,9 @@ find_library(FFTW_THREADS_LIB fftw3_threads REQUIRED)
 find_library(M_LIB m REQUIRED)
 find_package(OpenMP COMPONENTS C)
 find_package(Threads REQUIRED)
+# MPI for `mrsusp sweep` under mpirun/srun (issue 13): optional; without it
+# everything but the sweep's MPI mode builds and works.
+find_package(MPI COMPONENTS C)
 
 set(MRS_EXTERNAL PkgConfig::GSL ${FFTW_THREADS_LIB} PkgConfig::FFTW PkgConfig::NLOPT PkgConfig::LIBCONFIG
     PkgConfig::MATIO PkgConfig::CJSON ${CSV_LIB} Threads::Threads ${M_LIB})
@@ -58,7 +61,7 @@ endif()
 # library built from src/<module>/*.c; the public libmrsusp is all of them.
 # MRS_DEPS_<m> lists the modules a module calls into (used to link tests of
 # one module without the others, so a module can be tested in isolation).
-set(MRS_MODULES core model sim dsp ident io plot frf spath fit damper loadstudy control report)
+set(MRS_MODULES core model sim dsp ident io plot frf spath fit damper loadstudy control sweep report)
 set(MRS_DEPS_core "")
 set(MRS_DEPS_model core)
 set(MRS_DEPS_sim model core)
@@ -72,6 +75,7 @@ set(MRS_DEPS_fit frf ident sim io plot dsp model core)
 set(MRS_DEPS_damper ident sim io plot dsp model core)
 set(MRS_DEPS_loadstudy frf ident sim io plot dsp model core)
 set(MRS_DEPS_control spath sim io plot model core)
+set(MRS_DEPS_sweep control loadstudy frf spath ident sim io plot dsp model core)
 set(MRS_DEPS_report fit damper loadstudy frf ident sim io plot dsp model core)
 
 set(MRS_ALL_OBJECTS "")
@@ -92,6 +96,13 @@ endforeach()
 add_library(mrsusp STATIC ${MRS_ALL_OBJECTS})
 target_include_directories(mrsusp PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_link_libraries(mrsusp PUBLIC ${MRS_EXTERNAL})
+# The MPI part: only the sweep module talks to MPI (MRS_HAVE_MPI); what links
+# its objects links MPI (tests/sweep.cmake does the same for its tests).
+if(MPI_C_FOUND AND TARGET mrs_sweep)
+  target_compile_definitions(mrs_sweep PRIVATE MRS_HAVE_MPI=1)
+  target_link_libraries(mrs_sweep PUBLIC MPI::MPI_C)
+  target_link_libraries(mrsusp PUBLIC MPI::MPI_C)
+endif()
 
 # The command-line tool.
 file(GLOB MRS_CLI_SRCS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.c)

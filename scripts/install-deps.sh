@@ -4,7 +4,8 @@
 set -eu
 pkgs="build-essential cmake pkg-config libgsl-dev libfftw3-dev libnlopt-dev \
 libconfig-dev libmatio-dev libcsv-dev libcjson-dev libcmocka-dev gnuplot-nox \
-python3-numpy python3-scipy clang libclang-rt-14-dev lcov valgrind"
+python3-numpy python3-scipy clang libclang-rt-14-dev lcov valgrind \
+libopenmpi-dev openmpi-bin"
 missing=""
 for p in $pkgs; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"

@@ -13,6 +13,8 @@ typedef struct command {
     const char *summary;
 } command;
 
+int mrs_cmd_sweep(int argc, char **argv); /* cmd_sweep.c (belongs in cli.h) */
+
 static const command COMMANDS[] = {
     {"simulate", mrs_cmd_simulate,
      "simulate the identification experiment (24-state vehicle on the diagnostic station)"},
@@ -27,6 +29,7 @@ static const command COMMANDS[] = {
     {"reproduce", mrs_cmd_reproduce,
      "the paper's whole chain with built-in defaults, and its reproduction report"},
     {"params", mrs_cmd_params, "print the effective parameter set as an editable file"},
+    {"sweep", mrs_cmd_sweep, "parameter studies and Monte Carlo runs on all cores or under MPI"},
 };
 #define NCOMMANDS (sizeof COMMANDS / sizeof COMMANDS[0])
 
