@@ -203,8 +203,11 @@ static int run(sweep_ctx *x, const cli_parsed *P, int argc, char **argv, int ran
     mrs_error err;
     mrs_error_clear(&err);
     mrs_sweep *s = mrs_sweep_load(P->operands[0], &err);
-    if (!s)
-        return rank == 0 ? cli_fail(cmd, &err) : CLI_EXIT_FAIL;
+    if (!s) { /* a fault of the study file: exit 1, as for any input file */
+        if (rank == 0)
+            (void)cli_fail(cmd, &err);
+        return err.code == MRS_EINTERRUPTED ? CLI_EXIT_INTERRUPTED : CLI_EXIT_FAIL;
+    }
     if (x->list) {
         int rc = rank == 0 ? print_cases(s) : CLI_EXIT_OK;
         mrs_sweep_destroy(s);

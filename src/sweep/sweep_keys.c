@@ -370,7 +370,8 @@ static mrs_status word_value(const field *f, const char *s, double *out, mrs_err
         if (k >= sizeof list)
             k = sizeof list - 1;
     }
-    return mrs_error_set(err, MRS_EINVAL, "%s = '%s' is not one of: %s", f->name, s, list);
+    return mrs_error_set(err, MRS_EINVAL, "%s = '%s': give %sone of: %s", f->name, s,
+                         f->type == F_DOUBLE ? "a number or " : "", list);
 }
 
 /* The names point into the value, which the study keeps. */
