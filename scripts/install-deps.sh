@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
-# Installs the Debian packages mrsusp needs to build, test and draw figures.
+# Installs the Debian packages mrsusp needs to build, test and draw figures
+# (OpenMPI: the MPI mode of `mrsusp sweep`, optional in the build, tested by
+# tests/cli_sweep.sh under mpirun).
 # Idempotent: skips apt entirely when everything is already present.
 set -eu
 pkgs="build-essential cmake pkg-config libgsl-dev libfftw3-dev libnlopt-dev \

@@ -191,8 +191,8 @@ typedef struct mrs_sweep_outcome {
 } mrs_sweep_outcome;
 
 typedef struct mrs_sweep_options {
-    /** Worker threads of this process, 1..1024; 0 (default): the number of
-     *  online CPUs (local), 1 (each MPI rank). */
+    /** Worker threads of this process, 1..1024; 0 (default): the CPUs this
+     *  process may run on (mrs_sweep_usable_cpus(); local), 1 (each MPI rank). */
     unsigned jobs;
     /** 1: run no case, gather what DIR holds (the others are pending). */
     int gather_only;
@@ -218,6 +218,10 @@ typedef struct mrs_sweep_options {
 
 void mrs_sweep_options_default(mrs_sweep_options *o);
 
+/** The CPUs this process may run on: its affinity mask (taskset, cgroups, an
+ *  MPI launcher's binding), else the online CPUs. */
+unsigned mrs_sweep_usable_cpus(void);
+
 /** What a run did. */
 typedef struct mrs_sweep_report {
     int is_root;          /**< 1: this process wrote the results (always, locally; rank 0
@@ -229,6 +233,9 @@ typedef struct mrs_sweep_report {
     unsigned workers;     /**< worker threads over all processes */
     unsigned processes;   /**< 1, or the MPI ranks */
     double elapsed_s;     /**< wall time of the call [s] */
+    double run_s;         /**< of which running the cases: from the first case handed out
+                               to the last outcome [s] */
+    double results_s;     /**< of which gathering and writing the results [s] */
     size_t band_groups;   /**< FRF bands written (frf_band*.csv) */
 } mrs_sweep_report;
 

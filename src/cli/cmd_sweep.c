@@ -226,6 +226,12 @@ static int run(sweep_ctx *x, const cli_parsed *P, int argc, char **argv, int ran
     o.output.command = cl;
     if (rank == 0)
         o.progress = (mrs_progress){cli_progress, (void *)"sweep"};
+    unsigned want = o.jobs ? o.jobs : mpi ? 1 : mrs_sweep_usable_cpus();
+    if (want > mrs_sweep_usable_cpus() && !x->gather)
+        cli_warn(cmd,
+                 "%u worker threads on %u CPU%s (the launcher binds this process: mpirun "
+                 "--bind-to none, or srun --cpus-per-task)",
+                 want, mrs_sweep_usable_cpus(), mrs_sweep_usable_cpus() == 1 ? "" : "s");
     mrs_sweep_report r;
     mrs_status st = mrs_sweep_execute(s, x->dir, &o, NULL, &r, &err);
     cli_progress_done();

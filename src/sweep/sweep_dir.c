@@ -72,8 +72,8 @@ int sw_case_matches(const char *dir, const char *id, const char *text, char *why
     if (!old)
         return -1;
     int same = strcmp(old, text) == 0;
-    if (!same && why) {
-        /* the first line that differs */
+    if (!same && why && cap) {
+        /* the first line that differs, both versions */
         const char *a = old, *b = text;
         int line = 1;
         while (*a && *a == *b) {
@@ -85,10 +85,9 @@ int sw_case_matches(const char *dir, const char *id, const char *text, char *why
             a--;
             b--;
         }
-        const char *ea = strchr(a, '\n'), *eb = strchr(b, '\n');
+        int na = (int)strcspn(a, "\n"), nb = (int)strcspn(b, "\n");
         snprintf(why, cap, "case.cfg line %d is '%.*s', this study's is '%.*s'", line,
-                 (int)(ea ? ea - a : (long)strlen(a)) > 80 ? 80 : (int)(ea ? ea - a : (long)strlen(a)), a,
-                 (int)(eb ? eb - b : (long)strlen(b)) > 80 ? 80 : (int)(eb ? eb - b : (long)strlen(b)), b);
+                 na > 80 ? 80 : na, a, nb > 80 ? 80 : nb, b);
     }
     mrs_free(old);
     return same ? 0 : 1;

@@ -3,11 +3,13 @@
  * worker threads that take them one at a time (cases differ in length), and
  * the results at the end. Locally the calling thread feeds the pool; under
  * MPI it talks to the other ranks (sweep_mpi.c) and feeds its own pool. */
+#define _GNU_SOURCE 1 /* sched_getaffinity, CPU_COUNT */
 #include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
 #include <pthread.h>
+#include <sched.h>
 #include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -472,11 +474,18 @@ static mrs_status run_local(const mrs_sweep *s, const mrs_sweep_options *o, sw_p
     return stopping ? MRS_EINTERRUPTED : MRS_OK;
 }
 
-static unsigned online_cpus(void)
+/* The CPUs this process may run on (taskset, cgroups, a launcher's binding),
+ * else the online ones. */
+static unsigned usable_cpus(void)
 {
+    cpu_set_t set;
+    if (sched_getaffinity(0, sizeof set, &set) == 0 && CPU_COUNT(&set) > 0)
+        return (unsigned)CPU_COUNT(&set);
     long n = sysconf(_SC_NPROCESSORS_ONLN);
     return n > 0 && n < 1024 ? (unsigned)n : 1;
 }
+
+unsigned mrs_sweep_usable_cpus(void) { return usable_cpus(); }
 
 static void count(const mrs_sweep *s, const mrs_sweep_outcome *out, mrs_sweep_report *rep)
 {
@@ -520,7 +529,7 @@ mrs_status mrs_sweep_execute(const mrs_sweep *s, const char *dir, const mrs_swee
         return mrs_error_set(err, MRS_EUNSUPPORTED, "sweep: this build has no MPI");
     const double t0 = mrs_clock_seconds();
     const int root = !o->mpi || sw_mpi_rank() == 0;
-    unsigned jobs = o->jobs ? o->jobs : o->mpi ? 1 : online_cpus();
+    unsigned jobs = o->jobs ? o->jobs : o->mpi ? 1 : usable_cpus();
     if (jobs > 1024)
         return mrs_error_set(err, MRS_EINVAL, "sweep: %u worker threads (at most 1024)", jobs);
     r.is_root = root;
@@ -538,9 +547,11 @@ mrs_status mrs_sweep_execute(const mrs_sweep *s, const char *dir, const mrs_swee
         st = pool ? MRS_OK : err->code;
     }
     mrs_status run = MRS_OK;
+    const double t_run = mrs_clock_seconds();
     if (!st && pool)
         run = o->mpi ? sw_mpi_dispatch(s, dir, o, pool, todo, n_todo, out, &r, err)
                      : run_local(s, o, pool, todo, n_todo, out, r.resumed);
+    r.run_s = mrs_clock_seconds() - t_run;
     sw_pool_destroy(pool);
     r.processes = o->mpi ? (unsigned)sw_mpi_size() : 1;
     if (!o->mpi)
@@ -550,7 +561,9 @@ mrs_status mrs_sweep_execute(const mrs_sweep *s, const char *dir, const mrs_swee
     if (!st && root) {
         count(s, out, &r);
         r.elapsed_s = mrs_clock_seconds() - t0;
+        const double t_res = mrs_clock_seconds();
         st = sw_write_results(s, dir, out, o, &r, run == MRS_OK, &r.band_groups, err);
+        r.results_s = mrs_clock_seconds() - t_res;
         if (!st)
             st = run;
         if (outcomes)

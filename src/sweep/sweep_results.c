@@ -289,6 +289,7 @@ static mrs_status write_summary(const mrs_sweep *s, const char *dir, const mrs_s
     mrs_json_num(&b, t, "processes", (double)rep->processes);
     mrs_json_num(&b, t, "workers", (double)rep->workers);
     mrs_json_num(&b, t, "elapsed_s", rep->elapsed_s);
+    mrs_json_num(&b, t, "run_s", rep->run_s);
     double busy = 0.0;
     for (size_t i = 0; i < s->n_cases; i++)
         if (!out[i].resumed && isfinite(out[i].time_s))

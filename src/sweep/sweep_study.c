@@ -1,6 +1,7 @@
 /* The study file: read (libconfig), checked key by key with its line, and
  * expanded into cases, each of which is built and checked before anything
  * runs. */
+#define _XOPEN_SOURCE 700 /* realpath */
 #include <errno.h>
 #include <gsl/gsl_randist.h>
 #include <gsl/gsl_rng.h>
@@ -116,18 +117,30 @@ static mrs_status read_value(parse *P, const config_setting_t *c, sw_value *v)
     return MRS_OK;
 }
 
-/* A file named in the study is relative to the study's folder. */
+/* A file named in the study is relative to the study's folder; kept as its
+ * absolute path, so case.cfg does not depend on where the sweep is run from. */
 static mrs_status resolve(parse *P, const config_setting_t *c, char **s)
 {
-    if (!*s || (*s)[0] == '/' || strcmp(P->s->base_dir, ".") == 0)
+    if (!*s)
         return MRS_OK;
     size_t n = strlen(P->s->base_dir) + strlen(*s) + 2;
     char *r = mrs_malloc(n);
     if (!r)
         return fail(P, c, MRS_ENOMEM, "out of memory");
-    snprintf(r, n, "%s/%s", P->s->base_dir, *s);
+    if ((*s)[0] == '/')
+        snprintf(r, n, "%s", *s);
+    else
+        snprintf(r, n, "%s/%s", P->s->base_dir, *s);
+    char *abs = realpath(r, NULL);
+    mrs_free(r);
+    if (!abs)
+        return fail(P, c, MRS_ENOTFOUND, "%s: %s", *s, strerror(errno));
+    char *keep = mrs_strdup(abs);
+    free(abs);
+    if (!keep)
+        return fail(P, c, MRS_ENOMEM, "out of memory");
     mrs_free(*s);
-    *s = r;
+    *s = keep;
     return MRS_OK;
 }
 
