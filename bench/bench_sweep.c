@@ -5,8 +5,9 @@
  * measured on the complete folder and shown apart), all in the same run; and
  * the dispatch overhead per case: the executor's time per case with one
  * worker minus the serial loop's, on cases short enough for it to show.
- * Each figure is the best of REPEATS runs, after a warm-up run (page cache,
- * FFTW's first plans), so a shared machine's load shows less.
+ * Each figure is the best of REPEATS rounds, the configurations taking
+ * turns within a round (so a shared machine's load falls on all of them),
+ * after a warm-up run (page cache, FFTW's first plans).
  *
  *   ./bench_sweep [CASES [TMPDIR]]     (default 24 cases in /tmp)
  */
@@ -136,9 +137,7 @@ static int mpi_run(const char *study, const char *dir, double *total, double *st
     return 0;
 }
 
-enum { REPEATS = 3 };
-
-typedef double (*timed_fn)(const mrs_sweep *s, const char *dir, unsigned jobs);
+enum { REPEATS = 5 };
 
 static double serial_fn(const mrs_sweep *s, const char *dir, unsigned jobs)
 {
@@ -151,19 +150,7 @@ static double serial_fn(const mrs_sweep *s, const char *dir, unsigned jobs)
     return j.t;
 }
 
-/* The executor's time for the cases alone (mrs_sweep_report.run_s). */
-static double executor_run(const mrs_sweep *s, const char *dir, unsigned jobs)
-{
-    return isnan(executor(s, dir, jobs)) ? NAN : run_s_of_last;
-}
 
-static double best_of(timed_fn fn, const mrs_sweep *s, const char *dir, unsigned jobs)
-{
-    double best = INFINITY;
-    for (int r = 0; r < REPEATS; r++)
-        best = fmin(best, fn(s, dir, jobs));
-    return best;
-}
 
 static void row(const char *what, double t, size_t n, double base)
 {
@@ -212,14 +199,15 @@ int main(int argc, char **argv)
     printf("bench_sweep: %d identify cases, %ld online CPUs, load average %.2f %.2f %.2f\n", n,
            sysconf(_SC_NPROCESSORS_ONLN), load[0], load[1], load[2]);
     (void)serial_fn(s, dir, 1); /* warm-up */
-    const double t_serial = best_of(serial_fn, s, dir, 1);
-    const double t1 = best_of(executor, s, dir, 1), t2 = best_of(executor, s, dir, 2);
-    double t_mpi = INFINITY, t_mpi0 = INFINITY;
+    double t_serial = INFINITY, t1 = INFINITY, t2 = INFINITY, t_mpi = INFINITY,
+           t_mpi0 = INFINITY;
     int mpi = 0;
-    for (int r = 0; r < REPEATS && mpi == 0; r++) {
+    for (int r = 0; r < REPEATS; r++) {
+        t_serial = fmin(t_serial, serial_fn(s, dir, 1));
+        t1 = fmin(t1, executor(s, dir, 1));
+        t2 = fmin(t2, executor(s, dir, 2));
         double a, b;
-        mpi = mpi_run(study, dir, &a, &b);
-        if (mpi == 0 && a < t_mpi) {
+        if (mpi == 0 && (mpi = mpi_run(study, dir, &a, &b)) == 0 && a < t_mpi) {
             t_mpi = a;
             t_mpi0 = b;
         }
@@ -239,8 +227,13 @@ int main(int argc, char **argv)
      * the serial loop; its gathering of the results is shown apart */
     (void)serial_fn(c, dir, 1); /* warm-up */
     const size_t M = mrs_sweep_case_count(c);
-    const double c_serial = best_of(serial_fn, c, dir, 1), c_run = best_of(executor_run, c, dir, 1);
-    const double c_all = best_of(executor, c, dir, 1);
+    double c_serial = INFINITY, c_run = INFINITY, c_all = INFINITY;
+    for (int r = 0; r < REPEATS; r++) {
+        c_serial = fmin(c_serial, serial_fn(c, dir, 1));
+        double all = executor(c, dir, 1);
+        c_run = fmin(c_run, run_s_of_last);
+        c_all = fmin(c_all, all);
+    }
     printf("dispatch overhead per case (%zu linear-model load-study cases of %.2f ms): %.3f ms "
            "(%.1f %%; the executor's run %.3f ms/case, the serial loop's %.3f ms/case); "
            "checking the folder, gathering and writing the results: %.3f ms/case more\n",

@@ -12,6 +12,7 @@
 #include <cmocka.h>
 
 #include <cjson/cJSON.h>
+#include <complex.h>
 #include <dirent.h>
 #include <fcntl.h>
 #include <math.h>
@@ -23,6 +24,8 @@
 #include <unistd.h>
 
 #include "mrsusp/io.h"
+#include "mrsusp/linearize.h"
+#include "mrsusp/spath.h"
 #include "mrsusp/sweep.h"
 #include "sweep/sweep_internal.h"
 
@@ -456,6 +459,88 @@ static void test_declared_outputs(void **state)
     check_outputs(dir, "control", NULL);
 }
 
+/* The control kind's path models from a spath.json: the linearised car's
+ * models written and read back give the run of paths = "linear" to the bit;
+ * a model at another rate than the controller's fails the case, named. */
+static double control_rms(const fixture *f, const char *paths, const char *extra, const char *name,
+                          mrs_sweep_outcome *o)
+{
+    char text[1024], dir[512], cases[600];
+    snprintf(text, sizeof text,
+             "kind = \"control\";\nscenario = { duration = 6.0; };\nsim = { settle_time = 1.0; "
+             "};\ncontrol = { controller = \"fxlms\"; paths = \"%s\"; %s };\n"
+             "collect = [\"metrics.rms_a_sf\"];\n",
+             paths, extra);
+    mrs_error e;
+    mrs_sweep *s = load_text(f, text, &e);
+    if (!s)
+        fail_msg("%s", e.msg);
+    path_in(f, name, dir, sizeof dir);
+    snprintf(cases, sizeof cases, "%s/cases", dir);
+    assert_int_equal(mrs_make_dir(cases, &e), MRS_OK);
+    memset(o, 0, sizeof *o);
+    double rms = NAN;
+    if (mrs_sweep_run_case(s, 0, dir, NULL, NULL, o) == MRS_OK) {
+        char p[700];
+        snprintf(p, sizeof p, "%s/cases/0000/summary.json", dir);
+        char *t = slurp(p);
+        cJSON *j = cJSON_Parse(t);
+        assert_int_equal(sw_path_lookup(j, "metrics.rms_a_sf", &rms), 0);
+        cJSON_Delete(j);
+        free(t);
+    }
+    mrs_sweep_destroy(s);
+    return rms;
+}
+
+static void test_control_paths_file(void **state)
+{
+    fixture *f = *state;
+    mrs_sweep_outcome o;
+    const double lin = control_rms(f, "linear", "", "out_ctl_linear", &o);
+    assert_int_equal(o.status, MRS_SWEEP_OK);
+    /* the same models as the kind fits: the base car linearised, IIR at 500 Hz */
+    mrs_params p;
+    mrs_params_default(&p);
+    mrs_linear_model lm;
+    mrs_error e;
+    assert_int_equal(mrs_linearize_force_paths(&p, NULL, &lm, &e), MRS_OK);
+    enum { NF = 797 };
+    static double fr[NF], re[2 * NF], im[2 * NF];
+    static double complex H[NF];
+    for (size_t k = 0; k < NF; k++)
+        fr[k] = 0.2 + 0.05 * (double)k;
+    assert_int_equal(mrs_linear_model_frf(&lm, fr, NF, re, im, &e), MRS_OK);
+    static mrs_spath_model m[2];
+    for (int b = 0; b < 2; b++) {
+        for (size_t k = 0; k < NF; k++)
+            H[k] = re[k * 2 + (size_t)b] + I * im[k * 2 + (size_t)b];
+        mrs_spath_options so;
+        mrs_spath_options_default(&so);
+        so.name = b ? "l" : "r";
+        so.fs = 500.0;
+        assert_int_equal(mrs_spath_fit(fr, H, NULL, NULL, NF, &so, &m[b], NULL, &e), MRS_OK);
+    }
+    const mrs_spath_model *mp[2] = {&m[0], &m[1]};
+    mrs_output_options oo;
+    mrs_output_options_default(&oo);
+    oo.figures = 0;
+    assert_int_equal(mrs_spath_write(f->root, mp, NULL, 2, &oo, &e), MRS_OK);
+    const double file = control_rms(f, "spath.json", "", "out_ctl_file", &o);
+    assert_int_equal(o.status, MRS_SWEEP_OK);
+    assert_true(file == lin);
+    (void)control_rms(f, "spath.json", "fs = 1000.0;", "out_ctl_rate", &o);
+    assert_int_equal(o.status, MRS_SWEEP_FAILED);
+    assert_non_null(strstr(o.message, "500 Hz"));
+    /* a file that is not there is refused when the study is read */
+    mrs_sweep *s = load_text(f,
+                             "kind = \"control\";\ncontrol = { paths = \"nowhere.json\"; };\n"
+                             "collect = [\"metrics.rms_a_sf\"];\n",
+                             &e);
+    assert_null(s);
+    assert_non_null(strstr(e.msg, "nowhere.json"));
+}
+
 /* ---- key paths --------------------------------------------------------------------- */
 
 static void test_key_paths(void **state)
@@ -718,6 +803,7 @@ int main(void)
         cmocka_unit_test(test_refusals),
         cmocka_unit_test(test_key_paths),
         cmocka_unit_test(test_declared_outputs),
+        cmocka_unit_test(test_control_paths_file),
         cmocka_unit_test(test_failure_recorded),
         cmocka_unit_test(test_interrupted_and_resumed),
         cmocka_unit_test(test_folders_refused),

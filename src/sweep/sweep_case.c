@@ -168,7 +168,11 @@ mrs_status sw_case_inputs(const mrs_sweep *s, size_t i, sw_inputs **out, mrs_err
     sw_inputs *in = mrs_malloc(sizeof *in);
     if (!in)
         return mrs_error_set(err, MRS_ENOMEM, "out of memory");
-    mrs_status st = apply_base(s, in, err);
+    mrs_status st = MRS_OK;
+    if (s->base_in) /* the base is built once (a parameter file is read once) */
+        *in = *s->base_in;
+    else
+        st = apply_base(s, in, err);
     for (size_t a = 0; !st && i != SW_BASE && a < s->n_axes; a++)
         st = apply_axis(s, i, a, in, err);
     if (st) {
@@ -260,7 +264,10 @@ mrs_status sw_study_check(mrs_sweep *s, mrs_error *err)
             st = blame(s, i, base, work, &e, err);
     }
     mrs_free(work);
-    mrs_free(base);
+    if (!st)
+        s->base_in = base;
+    else
+        mrs_free(base);
     return st;
 }
 

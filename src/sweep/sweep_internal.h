@@ -167,6 +167,7 @@ struct mrs_sweep {
     unsigned id_width;
     char **ids;        /* [n_cases] */
     int window_given;  /* the study sets the pipeline's window itself */
+    sw_inputs *base_in;/* the defaults and the base, once checked (NULL before) */
 };
 
 /* The grid point, draw and replicate of case @p i. */

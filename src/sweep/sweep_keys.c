@@ -256,7 +256,13 @@ static void key_list(sw_group g, char *buf, size_t cap)
 
 static const char *type_name(sw_vtype t)
 {
-    return t == SW_NUM ? "a number" : t == SW_STR ? "a text" : "a list of numbers";
+    switch (t) {
+    case SW_NUM: return "a number";
+    case SW_STR: return "a text";
+    case SW_LIST: return "a list of numbers";
+    case SW_NAMES: return "a list of texts";
+    }
+    return "?";
 }
 
 static mrs_status wrong_type(sw_group g, const char *key, const sw_value *v, const char *want,
@@ -288,8 +294,9 @@ static mrs_status check_field_type(sw_group g, const field *f, const sw_value *v
                    : wrong_type(g, f->name, v, "a text or a list of texts", err);
     case F_LIST:
     case F_ULIST:
-        return v->type != SW_STR ? MRS_OK
-                                 : wrong_type(g, f->name, v, "a number or a list of numbers", err);
+        return v->type == SW_NUM || v->type == SW_LIST
+                   ? MRS_OK
+                   : wrong_type(g, f->name, v, "a number or a list of numbers", err);
     case F_PAIR:
         return v->type == SW_LIST && v->n == 2
                    ? MRS_OK
@@ -316,8 +323,9 @@ mrs_status sw_key_check(const sw_kind *k, sw_group g, const char *key, const sw_
         if (mrs_params_members(key, members, &n, &e))
             return mrs_error_set(err, MRS_ENOTFOUND, "unknown parameter params.%s (%s)", key,
                                  "the keys of a parameter file: see 'mrsusp params'");
-        return v->type == SW_STR ? wrong_type(g, key, v, "a number or a list of numbers", err)
-                                 : MRS_OK;
+        return v->type == SW_NUM || v->type == SW_LIST
+                   ? MRS_OK
+                   : wrong_type(g, key, v, "a number or a list of numbers", err);
     }
     if (g == SW_SIM) {
         if (strcmp(key, "seed") == 0)
@@ -329,7 +337,7 @@ mrs_status sw_key_check(const sw_kind *k, sw_group g, const char *key, const sw_
             return mrs_error_set(err, MRS_ENOTFOUND, "unknown key sim.%s (the keys: %s)", key,
                                  keys);
         }
-        if (sim_key_is_text(key) != (v->type == SW_STR))
+        if (v->type != (sim_key_is_text(key) ? SW_STR : SW_NUM))
             return wrong_type(g, key, v, sim_key_is_text(key) ? "a text" : "a number", err);
         return MRS_OK;
     }

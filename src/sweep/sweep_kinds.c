@@ -197,7 +197,7 @@ static mrs_status linear_paths(mrs_controller_config *cc, mrs_error *err)
 {
     mrs_linear_model *lm = mrs_malloc(sizeof *lm);
     const double f_lo = 0.2, df = 0.05, f_hi = fmin(40.0, 0.45 * cc->fs);
-    const size_t nf = (size_t)floor((f_hi - f_lo) / df) + 1;
+    const size_t nf = (size_t)floor((f_hi - f_lo) / df + 1e-9) + 1;
     double *f = mrs_malloc(nf * sizeof *f), *re = mrs_malloc(2 * nf * sizeof *re),
            *im = mrs_malloc(2 * nf * sizeof *im);
     double complex *H = mrs_malloc(nf * sizeof *H);

@@ -881,6 +881,7 @@ void mrs_sweep_destroy(mrs_sweep *s)
     for (size_t i = 0; s->ids && i < s->n_cases; i++)
         mrs_free(s->ids[i]);
     mrs_free(s->ids);
+    mrs_free(s->base_in);
     mrs_free(s->text);
     mrs_free(s->base_dir);
     mrs_free(s->path);
