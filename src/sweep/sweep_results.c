@@ -355,6 +355,23 @@ static mrs_status merit_figure(const mrs_sweep *s, const char *fig_dir, size_t a
         st = mrs_plot_set_labels(pl, panel, xlabel, s->merits[k].name, err);
     if (!st)
         st = mrs_plot_add_series(pl, panel, x, y, n, s->merits[k].name, MRS_PLOT_POINTS, err);
+    /* a margin, so the points at the ends of the grid are not on the frame */
+    double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
+    for (size_t i = 0; i < n; i++) {
+        lo[0] = fmin(lo[0], x[i]);
+        hi[0] = fmax(hi[0], x[i]);
+        lo[1] = fmin(lo[1], y[i]);
+        hi[1] = fmax(hi[1], y[i]);
+    }
+    for (int q = 0; q < 2; q++) {
+        double pad = hi[q] > lo[q] ? 0.05 * (hi[q] - lo[q]) : fmax(fabs(lo[q]) * 0.05, 0.5);
+        if (!numeric && q == 0)
+            pad = 0.5;
+        if (!st && q == 0)
+            st = mrs_plot_set_xrange(pl, panel, lo[0] - pad, hi[0] + pad, err);
+        if (!st && q == 1)
+            st = mrs_plot_set_yrange(pl, panel, lo[1] - pad, hi[1] + pad, err);
+    }
     if (!st) {
         mrs_plot_set_render(pl, false);
         st = mrs_plot_write(pl, fig_dir, base, err);
