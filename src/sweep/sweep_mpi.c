@@ -96,15 +96,17 @@ mrs_status sw_mpi_share_status(mrs_status st, mrs_error *err)
     return (mrs_status)b.code;
 }
 
-/* Sleep between polls: short after activity, longer when idle (a rank that
- * only waits must not take a core from the workers). */
+/* Sleep between polls: 50 µs after activity, doubling to 0.5 ms when idle.
+ * A blocking receive would spin a core (OpenMPI polls), which the workers
+ * need; 0.5 ms bounds a case's hand-out round trip to about 1 ms (2000
+ * probes a second cost the rank's main thread well under 1 % of a core). */
 typedef struct backoff {
     double wait;
 } backoff;
 
 static double backoff_next(backoff *b, int active)
 {
-    b->wait = active ? 5e-5 : fmin(b->wait * 2.0, 2e-3);
+    b->wait = active ? 5e-5 : fmin(b->wait * 2.0, 5e-4);
     return b->wait;
 }
 
