@@ -187,10 +187,11 @@ static int report(const sweep_ctx *x, const mrs_sweep_report *r, mrs_status st,
         return cli_fail("sweep", err);
     if (x->out.oo.figures && x->out.render)
         draw(x->dir);
-    printf("sweep: %zu cases: %zu ok (%zu complete from an earlier run), %zu failed, %zu "
-           "pending; %u workers in %u process%s, %.1f s; results in %s/results.csv\n",
-           r->cases, r->ok, r->resumed, r->failed, r->pending, r->workers, r->processes,
-           r->processes == 1 ? "" : "es", r->elapsed_s, x->dir);
+    printf("sweep: %zu case%s: %zu ok (%zu complete from an earlier run), %zu failed, %zu "
+           "pending; %u worker%s in %u process%s, %.1f s; results in %s/results.csv\n",
+           r->cases, r->cases == 1 ? "" : "s", r->ok, r->resumed, r->failed, r->pending,
+           r->workers, r->workers == 1 ? "" : "s", r->processes, r->processes == 1 ? "" : "es",
+           r->elapsed_s, x->dir);
     if (r->failed)
         cli_warn("sweep", "%zu of %zu cases failed (their errors are in %s/results.csv)",
                  r->failed, r->cases, x->dir);

@@ -542,6 +542,8 @@ mrs_status mrs_sweep_execute(const mrs_sweep *s, const char *dir, const mrs_swee
     if (!st)
         st = begin(s, dir, o, root, &lock_fd, out, todo, &n_todo, &r, err);
     sw_pool *pool = NULL;
+    if (!o->mpi && jobs > n_todo) /* no thread without a case */
+        jobs = n_todo ? (unsigned)n_todo : 1;
     if (!st && (n_todo || o->mpi) && !(o->mpi && o->gather_only)) {
         pool = sw_pool_create(s, dir, &o->output, jobs, err);
         st = pool ? MRS_OK : err->code;
