@@ -12,7 +12,7 @@
 
 typedef struct sweep_ctx {
     const char *dir;
-    cli_output out; /* --no-figures, --no-render, --force */
+    cli_output out; /* --no-figures, --no-render; force: --force (another study's cases) */
     unsigned jobs;
     int mpi, gather, list;
     const char *outputs; /* --outputs KIND */
@@ -33,7 +33,8 @@ static const cli_opt RUN_ROWS[] = {
              "not complete run)"},
     {.kind = CLI_UINT, .name = "jobs", .offset = CTX(jobs), .arg = "N", .check = CLI_MIN | CLI_MAX,
      .lo = 1, .hi = 1024,
-     .help = "worker threads (default: every core; under MPI 1 per rank)"},
+     .help = "worker threads (default: every CPU this process may use; under MPI 1 per "
+             "rank)"},
     {.kind = CLI_FLAG, .name = "mpi", .offset = CTX(mpi), .ival = 1,
      .help = "MPI mode even when no launcher is seen (mpirun, mpiexec and srun are seen)"},
     {.kind = CLI_FLAG, .name = "gather", .offset = CTX(gather), .ival = 1,
@@ -45,15 +46,20 @@ static const cli_opt RUN_ROWS[] = {
              "give) and stop"},
     {0}};
 
+static const cli_opt FORCE_ROWS[] = {
+    {.kind = CLI_FLAG, .name = "force", .offset = CTX(out.force), .ival = 1,
+     .help = "run again the cases whose folder another study made (refused otherwise)"},
+    {0}};
+
 static const cli_section SECTIONS[] = {
     {"Running:", RUN_ROWS, 0, NULL,
      "Under MPI (mpirun -np N mrsusp sweep ...) rank 0 hands the cases out one at a time and "
      "writes the results; DIR must be on a file system every rank sees."},
-    {"Output:", CLI_OUTPUT, CTX(out), "no-figures no-render force",
-     "--force runs again the cases whose folder another study made (otherwise refused). The "
-     "study's figures are drawn last, by gnuplot, from DIR/figures/*.csv and *.gp; when gnuplot "
-     "is missing or fails the data and scripts stay, one warning names --no-render, and the "
-     "exit status stays 0."},
+    {"Output:", CLI_OUTPUT, CTX(out), "no-figures no-render", NULL},
+    {NULL, FORCE_ROWS, 0, NULL,
+     "The study's figures are drawn last, by gnuplot, from DIR/figures/*.csv and *.gp; when "
+     "gnuplot is missing or fails the data and scripts stay, one warning names --no-render, "
+     "and the exit status stays 0."},
     {0}};
 
 const cli_command CLI_SWEEP = {
