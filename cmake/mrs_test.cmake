@@ -12,6 +12,14 @@ function(mrs_module_closure out)
   set(${out} ${done} PARENT_SCOPE)
 endfunction()
 
+# mrs_link_modules(TARGET mod...) : link what the modules' own code needs beyond
+# MRS_EXTERNAL (the sweep module's MPI, when the build has it).
+function(mrs_link_modules target)
+  if(MPI_C_FOUND AND "sweep" IN_LIST ARGN)
+    target_link_libraries(${target} PRIVATE MPI::MPI_C)
+  endif()
+endfunction()
+
 # mrs_test(NAME SOURCES f.c... MODULES m... [LABELS l...] [TIMEOUT s])
 # Builds a cmocka executable linked with the object code of the named modules
 # (and their dependencies) only, and registers it with ctest. Tests run with the
@@ -40,6 +48,7 @@ function(mrs_test name)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/include
                              ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/tests)
   target_link_libraries(${name} PRIVATE PkgConfig::CMOCKA ${MRS_EXTERNAL})
+  mrs_link_modules(${name} ${mods})
   add_test(NAME ${name} COMMAND ${name} ${T_ARGS} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 300)

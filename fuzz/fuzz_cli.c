@@ -16,8 +16,9 @@
  * becomes an operand, which every command refuses (or has no -o at all).
  * stdout is /dev/null; run libFuzzer with -close_fd_mask=2 to silence stderr.
  *
- * Commands covered: simulate, identify, params, fit, load-study, reproduce,
- * damper (their sources: MRS_FUZZ_CLI_SRCS in fuzz/targets.cmake). */
+ * Commands covered: simulate (and its --replay), identify, params, fit,
+ * load-study, reproduce, damper, spath, control, sweep (their sources:
+ * MRS_FUZZ_CLI_SRCS in fuzz/targets.cmake). */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -39,6 +40,9 @@ static const fuzz_command COMMANDS[] = {
     {"load-study", mrs_cmd_load_study, "/dev/null/mrsusp-fuzz"},
     {"reproduce", mrs_cmd_reproduce, "/dev/null/mrsusp-fuzz"},
     {"damper", mrs_cmd_damper, "/dev/null/mrsusp-fuzz"},
+    {"spath", mrs_cmd_spath, "/dev/null/mrsusp-fuzz"},
+    {"control", mrs_cmd_control, "/dev/null/mrsusp-fuzz"},
+    {"sweep", mrs_cmd_sweep, "/dev/null/mrsusp-fuzz"},
 };
 #define NCOMMANDS (sizeof COMMANDS / sizeof COMMANDS[0])
 #define MAX_ARGS 64

@@ -13,7 +13,7 @@ set(MRS_FUZZ_CLI_SRCS src/cli/cli.c src/cli/options.c src/cli/groups.c src/cli/o
     src/cli/cmd_simulate.c src/cli/cmd_identify.c src/cli/cmd_params.c src/cli/cmd_fit.c
     src/cli/cmd_load_study.c src/cli/cmd_reproduce.c src/cli/cmd_damper.c
     src/cli/cmd_damper_fit.c src/cli/cmd_damper_studies.c src/cli/cmd_spath.c
-    src/cli/cmd_control.c)
+    src/cli/cmd_control.c src/cli/cmd_sweep.c)
 
 # mrs_fuzz_harness(FORMAT SOURCES f.c... MODULES m...)
 function(mrs_fuzz_harness fmt)
@@ -33,6 +33,7 @@ function(mrs_fuzz_harness fmt)
                              ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/src/cli
                              ${PROJECT_SOURCE_DIR}/fuzz)
   target_link_libraries(replay_fuzz_${fmt} PRIVATE ${MRS_EXTERNAL})
+  mrs_link_modules(replay_fuzz_${fmt} ${mods})
   add_test(NAME fuzz_replay_${fmt} COMMAND replay_fuzz_${fmt} fuzz/corpus/${fmt}
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(fuzz_replay_${fmt} PROPERTIES TIMEOUT 120 LABELS reliability)
@@ -44,6 +45,7 @@ function(mrs_fuzz_harness fmt)
     target_compile_options(fuzz_${fmt} PRIVATE -fsanitize=fuzzer)
     target_link_options(fuzz_${fmt} PRIVATE -fsanitize=fuzzer)
     target_link_libraries(fuzz_${fmt} PRIVATE ${MRS_EXTERNAL})
+    mrs_link_modules(fuzz_${fmt} ${mods})
   endif()
 endfunction()
 
@@ -57,4 +59,4 @@ endif()
 mrs_fuzz_harness(csv MODULES io)
 mrs_fuzz_harness(mat MODULES io)
 mrs_fuzz_harness(params MODULES model)
-mrs_fuzz_harness(cli SOURCES ${MRS_FUZZ_CLI_SRCS} MODULES report control)
+mrs_fuzz_harness(cli SOURCES ${MRS_FUZZ_CLI_SRCS} MODULES report control sweep)

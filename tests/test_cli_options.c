@@ -457,7 +457,8 @@ static const cli_command *const COMMANDS[] = {
     &CLI_SIMULATE,     &CLI_IDENTIFY,          &CLI_FIT,
     &CLI_LOAD_STUDY,   &CLI_PARAMS,            &CLI_DAMPER_LOOPS,
     &CLI_DAMPER_FIT,   &CLI_DAMPER_MODULATION, &CLI_DAMPER_BENCHMARK,
-    &CLI_REPRODUCE};
+    &CLI_REPRODUCE,    &CLI_SPATH,             &CLI_CONTROL,
+    &CLI_SWEEP};
 
 /* Columns of a UTF-8 line. */
 static size_t width(const char *s, size_t n)

@@ -80,5 +80,6 @@ int mrs_cmd_load_study(int argc, char **argv);
 int mrs_cmd_reproduce(int argc, char **argv);
 int mrs_cmd_spath(int argc, char **argv);
 int mrs_cmd_control(int argc, char **argv);
+int mrs_cmd_sweep(int argc, char **argv);
 
 #endif

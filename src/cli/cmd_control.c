@@ -161,7 +161,7 @@ static void init(void *ctx, const void *user)
 
 const cli_command CLI_CONTROL = {
     .name = "control",
-    .usage = "control -o DIR [--frf FILE] [--scenario hold|sweep|multitone|random] [options]",
+    .usage = "control -o DIR [--frf FILE] [--scenario S] [options]",
     .about = "The identified paths feeding semi-active controllers in closed loop (SPEC §10).\n"
              "With no other option: the paper's config-2 experiment simulated and identified\n"
              "(or --frf from a measured car), IIR models of H_r, H_l fitted at 500 Hz, and\n"

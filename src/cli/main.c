@@ -13,6 +13,7 @@ typedef struct command {
     const char *summary;
 } command;
 
+
 static const command COMMANDS[] = {
     {"simulate", mrs_cmd_simulate,
      "simulate the identification experiment (24-state vehicle on the diagnostic station)"},
@@ -31,6 +32,7 @@ static const command COMMANDS[] = {
     {"reproduce", mrs_cmd_reproduce,
      "the paper's whole chain with built-in defaults, and its reproduction report"},
     {"params", mrs_cmd_params, "print the effective parameter set as an editable file"},
+    {"sweep", mrs_cmd_sweep, "parameter studies and Monte Carlo runs on all cores or under MPI"},
 };
 #define NCOMMANDS (sizeof COMMANDS / sizeof COMMANDS[0])
 
