@@ -7,6 +7,13 @@
  * One code path for every caller: `mrsusp identify`, the model fit and the
  * reproduction run all call mrs_identify() with a settings struct.
  *
+ * m inputs and p outputs (the paper's case is m = 2, p = 1: both front damper
+ * forces to the body acceleration a_sf): every channel is filtered, windowed,
+ * cleaned of the road harmonics and Welch-transformed once, and the input
+ * spectral matrix S(f) is decomposed once per bin for all p outputs
+ * (mimo_h1.h), so p outputs in one run give what p one-output runs give, to
+ * the bit.
+ *
  * Steps (SPEC §5.1–5.7), in order:
  *  1. anti-alias low-pass (8th-order Butterworth, 100 Hz, zero-phase) and
  *     integer decimation to about fs_target (1 kHz); skipped when the
@@ -59,6 +66,10 @@ typedef enum mrs_f0_source {
 
 /** Largest number of inputs. */
 #define MRS_IDENT_MAX_INPUTS MRS_H1_MAX_INPUTS
+/** Largest number of outputs (that of an FRF table, frf.h). */
+#define MRS_IDENT_MAX_OUTPUTS 8
+/** Largest number of paths (input, output pairs). */
+#define MRS_IDENT_MAX_PATHS (MRS_IDENT_MAX_INPUTS * MRS_IDENT_MAX_OUTPUTS)
 
 /** Samples filtered on each side of the analysis window [s] (step 1): the
  *  result equals filtering the whole record to rounding. */
@@ -66,10 +77,15 @@ typedef enum mrs_f0_source {
 
 /** Settings; mrs_ident_settings_default() gives SPEC §5's values. */
 typedef struct mrs_ident_settings {
-    /* Inputs and output (SPEC §11 channel names). */
+    /* Inputs and outputs (SPEC §11 channel names). */
     const char *inputs[MRS_IDENT_MAX_INPUTS]; /**< default F_mr_fr, F_mr_fl */
     size_t n_inputs;                         /**< 1..MRS_IDENT_MAX_INPUTS (default 2) */
-    const char *output;                      /**< default a_sf */
+    const char *output;                      /**< the one output when n_outputs = 0
+                                                  (default a_sf) */
+    const char *outputs[MRS_IDENT_MAX_OUTPUTS]; /**< the outputs when n_outputs >= 1
+                                                     (then `output` is not used) */
+    size_t n_outputs;                        /**< 0 (default): one output, `output`;
+                                                  1..MRS_IDENT_MAX_OUTPUTS: outputs[] */
     /* 1. Anti-alias and decimation. */
     double fs_target;      /**< [Hz] decimate by q = round(fs/fs_target) when q >= 2 (1000) */
     double aa_cutoff;      /**< anti-alias cut-off [Hz], < fs/(2q) (100) */
@@ -101,12 +117,22 @@ typedef struct mrs_ident_settings {
 void mrs_ident_settings_default(mrs_ident_settings *s);
 
 /**
+ * The outputs @p s asks for: outputs[0..n_outputs-1], or `output` alone when
+ * n_outputs is 0. Returns their number p (0 when there is no name at all) and
+ * points @p names (MRS_IDENT_MAX_OUTPUTS entries) at them. No checks: see
+ * mrs_ident_settings_validate().
+ */
+size_t mrs_ident_settings_outputs(const mrs_ident_settings *s,
+                                  const char *names[MRS_IDENT_MAX_OUTPUTS]);
+
+/**
  * Check every field of @p s that can be judged without a recording (the
  * record length, the sample rate and the channels are checked by
  * mrs_identify()): MRS_EINVAL with a message that starts with the field's
  * name ("aa_order: ...", "welch.noverlap = ...", "inputs[1]: ...").
  * Ranges: n_inputs 1..MRS_IDENT_MAX_INPUTS with distinct non-empty names, an
- * output name, fs_target > 0, aa_cutoff > 0, aa_order 1..MRS_BUTTER_MAX_ORDER,
+ * output name (n_outputs = 0) or n_outputs <= MRS_IDENT_MAX_OUTPUTS distinct
+ * non-empty names ("outputs[2]: ..."), fs_target > 0, aa_cutoff > 0, aa_order 1..MRS_BUTTER_MAX_ORDER,
  * window_start finite, window_length finite >= 0, a known f0_source, f0 > 0
  * (MRS_F0_FIXED), band_halfwidth >= 0, maxlag not NaN, known Welch enums,
  * welch.nperseg 0 or >= 2 with noverlap and nfft consistent with it,
@@ -115,7 +141,7 @@ void mrs_ident_settings_default(mrs_ident_settings *s);
  */
 mrs_status mrs_ident_settings_validate(const mrs_ident_settings *s, mrs_error *err);
 
-/** A resonance peak or a minimum of |H_b| in [band_lo, band_hi]. */
+/** A resonance peak or a minimum of |H| of one path in [band_lo, band_hi]. */
 typedef struct mrs_ident_extremum {
     double f;             /**< [Hz] */
     double abs_h;         /**< |H| at f */
@@ -124,15 +150,22 @@ typedef struct mrs_ident_extremum {
 
 #define MRS_IDENT_MAX_EXTREMA 16
 
-/** Everything the pipeline found. Free with mrs_ident_result_free(). */
+/**
+ * Everything the pipeline found. Free with mrs_ident_result_free().
+ * Paths are numbered as H is (mimo_h1.h): path j = b·p + o of input b and
+ * output o; with one output, path b is input b's.
+ */
 typedef struct mrs_ident_result {
     size_t m;                                 /**< inputs */
+    size_t p;                                 /**< outputs */
     char *input_names[MRS_IDENT_MAX_INPUTS];  /**< as given */
-    char *output_name;
+    char *output_names[MRS_IDENT_MAX_OUTPUTS];
+    const char *output_name;                  /**< output_names[0] (one-output callers) */
     /* Units of the channels as the recording states them ("" when it does
      * not; a compensated input has the unit of its F_sa channel). */
     char *input_units[MRS_IDENT_MAX_INPUTS];
-    char *output_unit;
+    char *output_units[MRS_IDENT_MAX_OUTPUTS];
+    const char *output_unit;                  /**< output_units[0] */
     /* Processing actually applied. */
     double fs_in;          /**< recording's sample rate [Hz] */
     unsigned q;            /**< decimation factor (1: none) */
@@ -153,23 +186,25 @@ typedef struct mrs_ident_result {
     long xcorr_lag_after[MRS_IDENT_MAX_INPUTS * MRS_IDENT_MAX_INPUTS];
     /* Welch settings used. */
     size_t nperseg, noverlap, nfft, nsegments;
-    /* H1 result (frequencies, H, coherence, condition numbers, validity,
-     * PSDs of the processed inputs and output). */
+    /* H1 result (frequencies, H of every path, the multiple coherence of
+     * every output, condition numbers, validity, PSDs of the processed inputs
+     * and outputs). */
     mrs_h1_result *h1;
-    /* PSDs before harmonic removal (same bins as h1->f): inputs then output,
-     * psd_before[c * nf + k], c = 0..m (the output last). */
+    /* PSDs before harmonic removal (same bins as h1->f): inputs then outputs,
+     * psd_before[c * nf + k], c = 0..m+p-1 (output o at c = m + o). */
     double *psd_before;
     /* Spring compensation check (simulated recordings carry the true F_mr):
      * RMS of (compensated − true) over the window at the recording's rate,
      * means removed, relative to the RMS of the true force; NaN when no truth
      * channel. */
     double compensation_error[MRS_IDENT_MAX_INPUTS];
-    /* Peaks (resonances) and minima of |H_b| in the band, by frequency. */
-    mrs_ident_extremum peaks[MRS_IDENT_MAX_INPUTS][MRS_IDENT_MAX_EXTREMA];
-    size_t n_peaks[MRS_IDENT_MAX_INPUTS];
-    mrs_ident_extremum minima[MRS_IDENT_MAX_INPUTS][MRS_IDENT_MAX_EXTREMA];
-    size_t n_minima[MRS_IDENT_MAX_INPUTS];
-    /* The processed window (at fs): inputs then output, after harmonic
+    /* Peaks (resonances) and minima of |H| of path j = b·p + o in the band,
+     * by frequency. */
+    mrs_ident_extremum peaks[MRS_IDENT_MAX_PATHS][MRS_IDENT_MAX_EXTREMA];
+    size_t n_peaks[MRS_IDENT_MAX_PATHS];
+    mrs_ident_extremum minima[MRS_IDENT_MAX_PATHS][MRS_IDENT_MAX_EXTREMA];
+    size_t n_minima[MRS_IDENT_MAX_PATHS];
+    /* The processed window (at fs): inputs then outputs, after harmonic
      * removal, signal[c * n + i]. For figures and for users. */
     double *signal;
     /* Wall time of the stages [s] (CLOCK_MONOTONIC), for benchmarks. */

@@ -31,6 +31,42 @@ void mrs_ident_settings_default(mrs_ident_settings *s)
     s->peak_prominence_db = 3.0;
 }
 
+size_t mrs_ident_settings_outputs(const mrs_ident_settings *s,
+                                  const char *names[MRS_IDENT_MAX_OUTPUTS])
+{
+    if (s->n_outputs == 0) {
+        names[0] = s->output;
+        return s->output ? 1 : 0;
+    }
+    size_t p = s->n_outputs < MRS_IDENT_MAX_OUTPUTS ? s->n_outputs : MRS_IDENT_MAX_OUTPUTS;
+    for (size_t o = 0; o < p; o++)
+        names[o] = s->outputs[o];
+    return p;
+}
+
+/* The outputs: `output` alone, or outputs[] (distinct non-empty names). */
+static mrs_status check_outputs(const mrs_ident_settings *s, mrs_error *err)
+{
+    if (s->n_outputs == 0) {
+        if (!s->output || !s->output[0])
+            return mrs_error_set(err, MRS_EINVAL, "output: no output channel name");
+        return MRS_OK;
+    }
+    if (s->n_outputs > MRS_IDENT_MAX_OUTPUTS)
+        return mrs_error_set(err, MRS_EINVAL, "n_outputs = %zu: identify takes 1 to %d outputs",
+                             s->n_outputs, MRS_IDENT_MAX_OUTPUTS);
+    for (size_t o = 0; o < s->n_outputs; o++) {
+        if (!s->outputs[o] || !s->outputs[o][0])
+            return mrs_error_set(err, MRS_EINVAL, "outputs[%zu]: output %zu has no channel name",
+                                 o, o + 1);
+        for (size_t a = 0; a < o; a++)
+            if (strcmp(s->outputs[a], s->outputs[o]) == 0)
+                return mrs_error_set(err, MRS_EINVAL, "outputs[%zu]: output '%s' is given twice",
+                                     o, s->outputs[o]);
+    }
+    return MRS_OK;
+}
+
 static mrs_status check_channels(const mrs_ident_settings *s, mrs_error *err)
 {
     if (s->n_inputs < 1 || s->n_inputs > MRS_IDENT_MAX_INPUTS)
@@ -47,9 +83,7 @@ static mrs_status check_channels(const mrs_ident_settings *s, mrs_error *err)
                                      "matrix would be singular",
                                      b, s->inputs[b]);
     }
-    if (!s->output || !s->output[0])
-        return mrs_error_set(err, MRS_EINVAL, "output: no output channel name");
-    return MRS_OK;
+    return check_outputs(s, err);
 }
 
 static mrs_status check_processing(const mrs_ident_settings *s, mrs_error *err)

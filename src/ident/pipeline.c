@@ -20,8 +20,10 @@ void mrs_ident_result_free(mrs_ident_result *r)
         mrs_free(r->input_names[b]);
         mrs_free(r->input_units[b]);
     }
-    mrs_free(r->output_name);
-    mrs_free(r->output_unit);
+    for (size_t o = 0; o < MRS_IDENT_MAX_OUTPUTS; o++) {
+        mrs_free(r->output_names[o]);
+        mrs_free(r->output_units[o]);
+    }
     mrs_free(r->bands);
     mrs_h1_result_free(r->h1);
     mrs_free(r->psd_before);
@@ -64,7 +66,8 @@ typedef struct ident_work {
     mrs_ident_settings s;
     mrs_error *err;
     const char *src; /* the recording's source, for messages */
-    size_t m, nch;   /* inputs; channels = inputs + the output */
+    size_t m, n_out, nch; /* inputs, outputs; channels = inputs then outputs */
+    const char *outputs[MRS_IDENT_MAX_OUTPUTS]; /* the outputs' names */
     double fs_in;    /* recording rate [Hz] */
     size_t n_in;     /* recording length [samples] */
     /* Channels (stage 3 decides which inputs are compensated). */
@@ -74,8 +77,8 @@ typedef struct ident_work {
     const char *in_unit[MRS_IDENT_MAX_INPUTS];
     double k_sa[MRS_IDENT_MAX_INPUTS], z_static[MRS_IDENT_MAX_INPUTS];
     int comp[MRS_IDENT_MAX_INPUTS];
-    const double *y_in;
-    const char *y_unit;
+    const double *y_in[MRS_IDENT_MAX_OUTPUTS];
+    const char *y_unit[MRS_IDENT_MAX_OUTPUTS];
     const double *fex_r, *fex_l; /* exciter frequencies, or NULL */
     /* Stage 1 and 2: rates and the window. */
     unsigned q;    /* decimation factor */
@@ -196,8 +199,8 @@ static mrs_status find_channels(ident_work *w)
         if (!st && !done)
             st = require_finite(w, w->s.inputs[b], &w->in_main[b], &w->in_unit[b]);
     }
-    if (!st)
-        st = require_finite(w, w->s.output, &w->y_in, &w->y_unit);
+    for (size_t o = 0; o < w->n_out && !st; o++)
+        st = require_finite(w, w->outputs[o], &w->y_in[o], &w->y_unit[o]);
     w->fex_r = mrs_recording_get(w->rec, "f_exc_r");
     w->fex_l = mrs_recording_get(w->rec, "f_exc_l");
     return st;
@@ -307,6 +310,7 @@ static mrs_status start_result(ident_work *w)
     if (!r)
         return mrs_error_set(w->err, MRS_ENOMEM, "out of memory");
     r->m = w->m;
+    r->p = w->n_out;
     r->fs_in = w->fs_in;
     r->q = w->q;
     r->fs = w->fs;
@@ -321,9 +325,12 @@ static mrs_status start_result(ident_work *w)
             !(r->input_units[b] = mrs_strdup(w->in_unit[b] ? w->in_unit[b] : "")))
             return mrs_error_set(w->err, MRS_ENOMEM, "out of memory");
     }
-    if (!(r->output_name = mrs_strdup(w->s.output)) ||
-        !(r->output_unit = mrs_strdup(w->y_unit ? w->y_unit : "")))
-        return mrs_error_set(w->err, MRS_ENOMEM, "out of memory");
+    for (size_t o = 0; o < w->n_out; o++)
+        if (!(r->output_names[o] = mrs_strdup(w->outputs[o])) ||
+            !(r->output_units[o] = mrs_strdup(w->y_unit[o] ? w->y_unit[o] : "")))
+            return mrs_error_set(w->err, MRS_ENOMEM, "out of memory");
+    r->output_name = r->output_names[0];
+    r->output_unit = r->output_units[0];
     r->signal = mrs_malloc(w->nch * w->n * sizeof *r->signal);
     if (!r->signal)
         return mrs_error_set(w->err, MRS_ENOMEM, "out of memory for %zu channels of %zu samples",
@@ -443,10 +450,10 @@ static mrs_status filter_channels(ident_work *w)
         if (st)
             mrs_error_prefix(w->err, "%s: input '%s': ", w->src, w->s.inputs[b]);
     }
-    if (!st) {
-        st = decimate_window(w, w->y_in, w->a, w->b_end, w->r->signal + w->m * w->n);
+    for (size_t o = 0; o < w->n_out && !st; o++) {
+        st = decimate_window(w, w->y_in[o], w->a, w->b_end, w->r->signal + (w->m + o) * w->n);
         if (st)
-            mrs_error_prefix(w->err, "%s: output '%s': ", w->src, w->s.output);
+            mrs_error_prefix(w->err, "%s: output '%s': ", w->src, w->outputs[o]);
     }
     for (size_t b = 0; b < w->m && !st; b++)
         st = check_input_varies(w, b);
@@ -626,14 +633,18 @@ static mrs_status spectra_h1(ident_work *w)
         st = mrs_welch_execute(w->w, c, r->signal + c * w->n, w->err);
         if (st)
             mrs_error_prefix(w->err, "%s: channel '%s': ", w->src,
-                             c < w->m ? w->s.inputs[c] : w->s.output);
+                             c < w->m ? w->s.inputs[c] : w->outputs[c - w->m]);
     }
     if (st)
         return st;
-    size_t ins[MRS_IDENT_MAX_INPUTS], outc = w->m;
+    /* One decomposition of the input spectral matrix per bin for all p
+     * outputs (mimo_h1.h): the spectra are shared. */
+    size_t ins[MRS_IDENT_MAX_INPUTS], outs[MRS_IDENT_MAX_OUTPUTS];
     for (size_t b = 0; b < w->m; b++)
         ins[b] = b;
-    st = mrs_h1_estimate(w->w, ins, w->m, &outc, 1, &w->s.h1, &r->h1, w->err);
+    for (size_t o = 0; o < w->n_out; o++)
+        outs[o] = w->m + o;
+    st = mrs_h1_estimate(w->w, ins, w->m, outs, w->n_out, &w->s.h1, &r->h1, w->err);
     if (st)
         return st;
     r->nperseg = mrs_welch_nperseg(w->w);
@@ -674,10 +685,30 @@ static mrs_status check_band_valid(ident_work *w)
                          w->src, names, w->s.h1.cond_max, w->s.band_lo, w->s.band_hi, why);
 }
 
-/* ---- stage 8: peaks and minima of |H_b| --------------------------------------------------- */
+/* ---- stage 8: peaks and minima of |H| of each path ----------------------------------------- */
+
+/* Path j's peaks (sign +1) or minima (-1) from |H_j| over the usable bins. */
+static void path_extrema(ident_work *w, size_t j, const double *absh, const unsigned char *use,
+                         int sign)
+{
+    mrs_ident_result *r = w->r;
+    const mrs_h1_result *h = r->h1;
+    mrs_extremum e[MRS_IDENT_MAX_EXTREMA];
+    size_t found = mrs_find_extrema(h->f, absh, use, h->nf, w->s.band_lo, w->s.band_hi, sign,
+                                    w->s.peak_prominence_db, 0, MRS_EXTREMA_PROMINENT, e,
+                                    MRS_IDENT_MAX_EXTREMA);
+    size_t kept = found < MRS_IDENT_MAX_EXTREMA ? found : MRS_IDENT_MAX_EXTREMA;
+    mrs_ident_extremum *out = sign > 0 ? r->peaks[j] : r->minima[j];
+    for (size_t i = 0; i < kept; i++)
+        out[i] = (mrs_ident_extremum){e[i].f, e[i].y, e[i].prominence_db};
+    if (sign > 0)
+        r->n_peaks[j] = kept;
+    else
+        r->n_minima[j] = kept;
+}
 
 /* In [band_lo, band_hi], at valid bins off the removed bands; the most
- * prominent ones, at their bins (no refinement). */
+ * prominent ones, at their bins (no refinement). Path j = b·p + o, as H. */
 static mrs_status find_peaks(ident_work *w)
 {
     mrs_ident_result *r = w->r;
@@ -685,26 +716,14 @@ static mrs_status find_peaks(ident_work *w)
     const size_t nf = h->nf;
     unsigned char *use = mrs_malloc(nf ? nf : 1);
     double *absh = mrs_malloc((nf ? nf : 1) * sizeof *absh);
-    mrs_extremum e[MRS_IDENT_MAX_EXTREMA];
     mrs_status st = (!use || !absh) ? mrs_error_set(w->err, MRS_ENOMEM, "out of memory") : MRS_OK;
     for (size_t k = 0; k < nf && !st; k++)
         use[k] = (unsigned char)(h->valid[k] && !mrs_ident_bin_removed(r, k));
-    for (size_t b = 0; b < w->m && !st; b++) {
+    for (size_t j = 0; j < w->m * w->n_out && !st; j++) {
         for (size_t k = 0; k < nf; k++)
-            absh[k] = cabs(h->H[b * nf + k]);
-        for (int sign = +1; sign >= -1; sign -= 2) {
-            size_t found = mrs_find_extrema(h->f, absh, use, nf, w->s.band_lo, w->s.band_hi, sign,
-                                            w->s.peak_prominence_db, 0, MRS_EXTREMA_PROMINENT, e,
-                                            MRS_IDENT_MAX_EXTREMA);
-            size_t kept = found < MRS_IDENT_MAX_EXTREMA ? found : MRS_IDENT_MAX_EXTREMA;
-            mrs_ident_extremum *out = sign > 0 ? r->peaks[b] : r->minima[b];
-            for (size_t j = 0; j < kept; j++)
-                out[j] = (mrs_ident_extremum){e[j].f, e[j].y, e[j].prominence_db};
-            if (sign > 0)
-                r->n_peaks[b] = kept;
-            else
-                r->n_minima[b] = kept;
-        }
+            absh[k] = cabs(h->H[j * nf + k]);
+        path_extrema(w, j, absh, use, +1);
+        path_extrema(w, j, absh, use, -1);
     }
     mrs_free(use);
     mrs_free(absh);
@@ -773,7 +792,8 @@ mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
     w.p = p_in;
     w.err = err;
     w.m = w.s.n_inputs;
-    w.nch = w.m + 1;
+    w.n_out = mrs_ident_settings_outputs(&w.s, w.outputs);
+    w.nch = w.m + w.n_out;
     w.fs_in = mrs_recording_fs(rec);
     w.n_in = mrs_recording_length(rec);
     w.src = mrs_recording_source(rec) ? mrs_recording_source(rec) : "recording";
