@@ -27,9 +27,28 @@ static void init(void *ctx, const void *user)
 }
 
 #define CTX(f) offsetof(identify_ctx, f)
+#define IDENT(f) offsetof(mrs_ident_settings, f)
+
+/* Only identify takes several outputs (fit and load-study match one). */
+static const cli_opt OUTPUTS_ROWS[] = {
+    {.kind = CLI_NAMES, .name = "outputs", .offset = IDENT(outputs), .offset2 = IDENT(n_outputs),
+     .max = MRS_IDENT_MAX_OUTPUTS, .arg = "A,B,...",
+     .help = "several output channels in one run (the spectra shared; instead of --output)"},
+    {0}};
+
+/* --output names the one output, --outputs several: not both. */
+static mrs_status finish(void *ctx, const cli_parsed *p, size_t skip, mrs_error *err)
+{
+    (void)ctx;
+    if (cli_was_given(p, skip, "output") && cli_was_given(p, skip, "outputs"))
+        return mrs_error_set(err, MRS_EINVAL,
+                             "--output and --outputs: give one (--outputs A takes one too)");
+    return MRS_OK;
+}
 
 static const cli_section SECTIONS[] = {
     {"Channels:", CLI_PIPELINE, CTX(s), "inputs output", NULL},
+    {NULL, OUTPUTS_ROWS, CTX(s), NULL, NULL},
     {NULL, CLI_RECORDING, CTX(rec), NULL, NULL},
     {NULL, CLI_PIPELINE, CTX(s), "no-spring-compensation", NULL},
     {NULL, CLI_MODEL_ROWS, CTX(mo), NULL,
@@ -52,14 +71,18 @@ const cli_command CLI_IDENTIFY = {
         "'mrsusp simulate' or measured on a car (SPEC §5): anti-alias low-pass and\n"
         "decimation, analysis window, spring compensation F_mr = F_sa + k_sa z_sa,\n"
         "FFT removal of the road harmonics, input correlations before/after, Welch\n"
-        "spectra, m-input H1 and multiple coherence.\n\n"
+        "spectra, m-input H1 and multiple coherence. Any recording with m inputs and\n"
+        "p outputs works the same way (--inputs, --outputs).\n\n"
         "Writes DIR/frf.csv (f_Hz, then absH_X, argH_X_deg, reH_X, imH_X per input X,\n"
-        "coherence, valid, cond_S), DIR/summary.json, the figures DIR/bode, coherence\n"
-        "and psd (.png, .svg, with .csv data and .gp gnuplot script), DIR/params.cfg\n"
+        "coherence, valid, cond_S; with several outputs absH_X_to_Y... per output Y\n"
+        "and input X, and coherence_Y per output), DIR/summary.json, the figures\n"
+        "DIR/bode, coherence and psd (.png, .svg, with .csv data and .gp gnuplot\n"
+        "script) labelled with the recording's channel names and units, DIR/params.cfg\n"
         "and DIR/command.txt.\n",
     .sections = SECTIONS,
     .ctx_size = sizeof(identify_ctx),
     .init = init,
+    .finish = finish,
     .min_operands = 1,
     .max_operands = 1,
     .missing_operand = "missing the recording file",
