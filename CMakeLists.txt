@@ -1,5 +1,15 @@
 cmake_minimum_required(VERSION 3.20)
-project(mrsusp VERSION 0.1.0 LANGUAGES C)
+# The version lives in include/mrsusp/version.h (compile time and run time
+# see the same numbers); the project, the soname and the packages take it
+# from there.
+file(STRINGS ${CMAKE_CURRENT_SOURCE_DIR}/include/mrsusp/version.h _mrs_version_lines
+     REGEX "^#define MRS_VERSION_(MAJOR|MINOR|PATCH) [0-9]+$")
+foreach(_l ${_mrs_version_lines})
+  string(REGEX MATCH "MRS_VERSION_([A-Z]+) ([0-9]+)" _m "${_l}")
+  set(_mrs_v_${CMAKE_MATCH_1} ${CMAKE_MATCH_2})
+endforeach()
+project(mrsusp VERSION ${_mrs_v_MAJOR}.${_mrs_v_MINOR}.${_mrs_v_PATCH} LANGUAGES C)
+include(GNUInstallDirs)
 
 set(CMAKE_C_STANDARD 11)
 set(CMAKE_C_STANDARD_REQUIRED ON)
@@ -89,18 +99,55 @@ foreach(m ${MRS_MODULES})
   endif()
 endforeach()
 
+# The library, static (libmrsusp.a, target mrsusp) and shared
+# (libmrsusp.so.MAJOR -> libmrsusp.so.MAJOR.MINOR.PATCH, target
+# mrsusp_shared), from the same objects; exported as mrsusp::mrsusp_static
+# and mrsusp::mrsusp (cmake/mrs_install.cmake).
 add_library(mrsusp STATIC ${MRS_ALL_OBJECTS})
-target_include_directories(mrsusp PUBLIC ${PROJECT_SOURCE_DIR}/include)
-target_link_libraries(mrsusp PUBLIC ${MRS_EXTERNAL})
+target_include_directories(mrsusp PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                                         $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(mrsusp PUBLIC "$<BUILD_INTERFACE:${MRS_EXTERNAL}>")
+set_target_properties(mrsusp PROPERTIES EXPORT_NAME mrsusp_static)
 
-# The command-line tool.
+# The shared library exports what the public headers declare and nothing
+# else: a linker version script made from include/mrsusp/*.h at build time
+# (cmake/mrs_symbols.cmake says why a version script and how). The private
+# functions the modules share through their own headers stay local.
+file(GLOB MRS_PUBLIC_HEADERS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/include/mrsusp/*.h)
+set(MRS_SYMBOL_MAP ${PROJECT_BINARY_DIR}/mrsusp.map)
+add_custom_command(OUTPUT ${MRS_SYMBOL_MAP}
+  COMMAND ${CMAKE_COMMAND} -DHEADER_DIR=${PROJECT_SOURCE_DIR}/include/mrsusp
+          -DOUTPUT=${MRS_SYMBOL_MAP} -P ${PROJECT_SOURCE_DIR}/cmake/mrs_symbols.cmake
+  DEPENDS ${MRS_PUBLIC_HEADERS} ${PROJECT_SOURCE_DIR}/cmake/mrs_symbols.cmake
+  COMMENT "Public symbols of libmrsusp.so from include/mrsusp/*.h" VERBATIM)
+add_custom_target(mrsusp_symbol_map DEPENDS ${MRS_SYMBOL_MAP})
+add_library(mrsusp_shared SHARED ${MRS_ALL_OBJECTS})
+add_dependencies(mrsusp_shared mrsusp_symbol_map)
+target_include_directories(mrsusp_shared PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                                                $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+# libm in the interface: the headers' inline functions (bouc_wen.h) call it.
+target_link_libraries(mrsusp_shared PRIVATE ${MRS_EXTERNAL} INTERFACE m)
+target_link_options(mrsusp_shared PRIVATE "LINKER:--version-script=${MRS_SYMBOL_MAP}"
+                    "LINKER:--no-undefined")
+set_target_properties(mrsusp_shared PROPERTIES OUTPUT_NAME mrsusp EXPORT_NAME mrsusp
+                      VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
+                      LINK_DEPENDS ${MRS_SYMBOL_MAP})
+add_library(mrsusp::mrsusp ALIAS mrsusp_shared)
+add_library(mrsusp::mrsusp_static ALIAS mrsusp)
+
+# The command-line tool (on the static library: it runs without the shared
+# one in its path).
 file(GLOB MRS_CLI_SRCS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.c)
 add_executable(mrsusp_cli ${MRS_CLI_SRCS})
 set_target_properties(mrsusp_cli PROPERTIES OUTPUT_NAME mrsusp)
 target_include_directories(mrsusp_cli PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/src/cli)
 target_link_libraries(mrsusp_cli PRIVATE mrsusp)
-install(TARGETS mrsusp_cli mrsusp)
-install(DIRECTORY include/mrsusp DESTINATION include)
+
+# Installation (headers, both libraries, pkg-config, CMake package, the CLI,
+# man pages, bash completion) and the Python and Octave/MATLAB interfaces.
+include(cmake/mrs_install.cmake)
+include(cmake/mrs_docs.cmake)
+include(cmake/mrs_bindings.cmake)
 
 # ---------------------------------------------------------------------------
 # Tests: one cmocka executable per module (tests/<module>.cmake declares them).

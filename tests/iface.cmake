@@ -4,3 +4,13 @@
 # Octave interfaces, each against the CLI's numbers.
 mrs_test(test_ident_outputs SOURCES tests/test_ident_outputs.c MODULES frf ident io)
 mrs_cli_test(cli_outputs SCRIPT tests/cli_outputs.sh TIMEOUT 120)
+
+# The installed tree and its consumers (pkg-config, find_package shared and
+# static), the interfaces loaded from it. Not in the sanitizer build: a
+# consumer without the sanitizer runtime cannot load an instrumented library.
+if(NOT MRS_SANITIZE)
+  add_test(NAME test_install COMMAND bash ${PROJECT_SOURCE_DIR}/tests/test_install.sh
+           ${PROJECT_BINARY_DIR} ${CMAKE_COMMAND} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(test_install PROPERTIES TIMEOUT 180
+                       ENVIRONMENT "MRS_PYTHON_DIR=${MRS_PYTHON_INSTALL_DIR};MRS_OCTAVE_DIR=${MRS_OCTAVE_INSTALL_DIR}")
+endif()

@@ -1,4 +1,5 @@
 #include "mrsusp/status.h"
+#include "mrsusp/version.h"
 
 #include <fftw3.h>
 #include <gsl/gsl_errno.h>
@@ -103,7 +104,14 @@ void mrs_library_init(void)
     pthread_once(&once, library_init_once);
 }
 
+/* The numbers of version.h, compiled into the library: what a program
+ * linked against another version sees at run time. */
 const char *mrs_version(void)
 {
-    return MRS_VERSION;
+    return MRS_VERSION_STRING;
+}
+
+long mrs_version_number(void)
+{
+    return MRS_VERSION_NUMBER;
 }

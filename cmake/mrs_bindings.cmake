@@ -1,0 +1,1 @@
+# Python and Octave/MATLAB interfaces (filled in below).
