@@ -18,7 +18,10 @@ var() { printf '%s' "$1" | sed 's/ /__/g; s/-/_/g'; }
 
 # The completion data of one help text, under the suffix $1.
 emit() { # SUFFIX HELP-FILE
-  awk -f "$HERE/help2opts.awk" "$2" | sort -u -k1,1 >"$TMP.opts"
+  # One line per option; it takes a value when any of its rows shows one.
+  awk -f "$HERE/help2opts.awk" "$2" |
+    awk -F'\t' '!($1 in a) || a[$1] == "" { a[$1] = $2 } END { for (o in a) print o "\t" a[o] }' |
+    sort >"$TMP.opts"
   printf '_mrsusp_opts_%s="%s"\n' "$1" "$(cut -f1 "$TMP.opts" | tr '\n' ' ' | sed 's/ $//')"
   printf '_mrsusp_vals_%s=" %s "\n' "$1" "$(awk -F'\t' '$2 != "" { print $1 }' "$TMP.opts" | tr '\n' ' ' | sed 's/ $//')"
   # Choices: the lower-case words of an argument written as a list.

@@ -14,3 +14,14 @@ if(NOT MRS_SANITIZE)
   set_tests_properties(test_install PROPERTIES TIMEOUT 180
                        ENVIRONMENT "MRS_PYTHON_DIR=${MRS_PYTHON_INSTALL_DIR};MRS_OCTAVE_DIR=${MRS_OCTAVE_INSTALL_DIR}")
 endif()
+
+# The shared library's exports are the headers' declarations, nothing more.
+add_test(NAME test_symbols COMMAND bash ${PROJECT_SOURCE_DIR}/tests/test_symbols.sh ${PROJECT_BINARY_DIR}
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(test_symbols PROPERTIES TIMEOUT 60)
+# Man pages and completion against --help.
+if(MRS_DOCS AND NOT CMAKE_CROSSCOMPILING)
+  add_test(NAME test_docs COMMAND bash ${PROJECT_SOURCE_DIR}/tests/test_docs.sh ${PROJECT_BINARY_DIR}
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(test_docs PROPERTIES TIMEOUT 60)
+endif()
