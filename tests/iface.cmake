@@ -25,3 +25,12 @@ if(MRS_DOCS AND NOT CMAKE_CROSSCOMPILING)
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(test_docs PROPERTIES TIMEOUT 60)
 endif()
+
+# Python: the Debian pytest against the CLI's numbers on the same files.
+if(MRS_PYTHON_BUILT)
+  add_test(NAME python_mrsusp
+           COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/python/tests
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(python_mrsusp PROPERTIES TIMEOUT 300
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;MRSUSP_CLI=$<TARGET_FILE:mrsusp_cli>;PYTHONDONTWRITEBYTECODE=1")
+endif()

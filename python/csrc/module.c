@@ -125,6 +125,16 @@ static PyObject *arg_text(PyObject *v)
         Py_INCREF(v);
         return v;
     }
+    if (PyObject_HasAttrString(v, "__fspath__")) { /* pathlib paths */
+        PyObject *s = PyOS_FSPath(v);
+        if (s && PyBytes_Check(s)) {
+            PyObject *u = PyUnicode_DecodeFSDefaultAndSize(PyBytes_AS_STRING(s),
+                                                           PyBytes_GET_SIZE(s));
+            Py_DECREF(s);
+            return u;
+        }
+        return s;
+    }
     if (PyBool_Check(v))
         return PyErr_Format(PyExc_TypeError, "a value, not %R", v), NULL;
     if (PyFloat_Check(v) || PyLong_Check(v) || PyNumber_Check(v)) {
@@ -240,6 +250,8 @@ int mrs_py_give(mb_call *c, PyObject *kwargs, const char *const *skip)
         int rc = 0;
         switch (mb_form_of(o)) {
         case MB_FLAG: {
+            if (PyUnicode_Check(v) || PyBytes_Check(v))
+                return PyErr_Format(PyExc_TypeError, "%s: a flag takes True or False", name), -1;
             int t = PyObject_IsTrue(v);
             if (t < 0)
                 return -1;
