@@ -31,6 +31,7 @@ if(MRS_WERROR)
   list(APPEND MRS_WARN -Werror)
 endif()
 add_compile_options(${MRS_WARN})
+string(REPLACE ";" " " MRS_WARN_FLAGS "${MRS_WARN}") # for tools given flags as text (mkoctfile)
 add_compile_definitions(_POSIX_C_SOURCE=200809L MRS_VERSION="${PROJECT_VERSION}")
 
 if(MRS_SANITIZE)

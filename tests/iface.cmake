@@ -34,3 +34,13 @@ if(MRS_PYTHON_BUILT)
   set_tests_properties(python_mrsusp PROPERTIES TIMEOUT 300
     ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;MRSUSP_CLI=$<TARGET_FILE:mrsusp_cli>;PYTHONDONTWRITEBYTECODE=1")
 endif()
+
+# Octave: the MEX functions with octave-cli against the CLI's files.
+if(MRS_OCTAVE_BUILT AND MRS_OCTAVE_CLI)
+  add_test(NAME octave_mrsusp
+           COMMAND ${MRS_OCTAVE_CLI} --norc --no-gui ${PROJECT_SOURCE_DIR}/octave/tests/test_mrsusp.m
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(octave_mrsusp PROPERTIES TIMEOUT 300
+    ENVIRONMENT "MRSUSP_CLI=$<TARGET_FILE:mrsusp_cli>;MRSUSP_MEX=${MRS_MEX_DIR}"
+    DEPENDS mrsusp_octave)
+endif()
