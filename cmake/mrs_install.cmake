@@ -69,3 +69,8 @@ foreach(_n ${_mrs_pc_private})
 endforeach()
 configure_file(${PROJECT_SOURCE_DIR}/cmake/mrsusp.pc.in ${PROJECT_BINARY_DIR}/mrsusp.pc @ONLY)
 install(FILES ${PROJECT_BINARY_DIR}/mrsusp.pc DESTINATION ${MRS_PC_DIR})
+
+# The README's examples: from a simulation to a plot in Python and in Octave.
+install(FILES ${PROJECT_SOURCE_DIR}/python/examples/plot_paths.py
+              ${PROJECT_SOURCE_DIR}/octave/examples/plot_paths.m
+        DESTINATION ${CMAKE_INSTALL_DOCDIR}/examples)

@@ -7,8 +7,12 @@ cd "$(dirname "$0")/.."
 scripts/install-deps.sh
 jobs=$(nproc 2>/dev/null || echo 2)
 
+# The release build also makes the Python package and the Octave MEX
+# functions (ON: a missing tool is an error, not a silent skip) and runs
+# their tests and the installed-tree test (tests/iface.cmake).
 echo "== release build ==" >&2
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DMRS_STRICT_TESTS=ON >/dev/null
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DMRS_STRICT_TESTS=ON -DMRS_PYTHON=ON \
+  -DMRS_OCTAVE=ON >/dev/null
 cmake --build build -j"$jobs"
 ctest --test-dir build -j"$jobs" --output-on-failure -LE slow "$@"
 

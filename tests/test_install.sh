@@ -127,6 +127,12 @@ assert r.fs == 2000.0 and len(r["a_sf"]) == 24000, (r.fs, len(r["a_sf"]))
 ' "$P" "$VERSION" "$T/rec.mat")
   }
   check "python: import mrsusp from the prefix" py_import
+  py_example() { # the README's: a simulation to a plot
+    (cd "$T" && PYTHONPATH="$P/$MRS_PYTHON_DIR" /usr/bin/python3 "$P/share/doc/mrsusp/examples/plot_paths.py" >"$T/py_ex.log" 2>&1) &&
+      test -s "$T/paths_python/bode.png" -o -s "$T/paths_python/bode.csv" && grep -q "peak of |H|" "$T/py_ex.log" ||
+      { cat "$T/py_ex.log" >&2; return 1; }
+  }
+  check "python: the README's example, from the prefix, to a plot" py_example
 fi
 if [ -n "${MRS_OCTAVE_DIR:-}" ] && command -v octave-cli >/dev/null; then
   oct_read() {
@@ -134,5 +140,10 @@ if [ -n "${MRS_OCTAVE_DIR:-}" ] && command -v octave-cli >/dev/null; then
       { cat "$T/oct.log" >&2; return 1; }
   }
   check "octave: mrsusp_read from the prefix" oct_read
+  oct_example() {
+    (cd "$T" && octave-cli --norc --no-gui --eval "addpath('$P/$MRS_OCTAVE_DIR'); addpath('$P/share/doc/mrsusp/examples'); plot_paths" >"$T/oct_ex.log" 2>&1)
+    test -s "$T/paths_octave.png" && grep -q "peak of |H|" "$T/oct_ex.log" || { cat "$T/oct_ex.log" >&2; return 1; }
+  }
+  check "octave: the README's example, from the prefix, to a plot" oct_example
 fi
 summary test_install
