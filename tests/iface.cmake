@@ -4,6 +4,16 @@
 # Octave interfaces, each against the CLI's numbers.
 mrs_test(test_ident_outputs SOURCES tests/test_ident_outputs.c MODULES frf ident io)
 mrs_cli_test(cli_outputs SCRIPT tests/cli_outputs.sh TIMEOUT 120)
+# The bindings' common core with the CLI's option engine, here so that the
+# sanitizer build checks it too (interpreters cannot load instrumented code).
+file(GLOB _mrs_test_cli_srcs RELATIVE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src/cli/*.c)
+list(REMOVE_ITEM _mrs_test_cli_srcs src/cli/main.c)
+mrs_test(test_bind SOURCES tests/test_bind.c python/csrc/bind.c ${_mrs_test_cli_srcs}
+         MODULES report control)
+if(TARGET test_bind)
+  target_include_directories(test_bind PRIVATE ${PROJECT_SOURCE_DIR}/src/cli
+                             ${PROJECT_SOURCE_DIR}/python/csrc)
+endif()
 
 # The installed tree and its consumers (pkg-config, find_package shared and
 # static), the interfaces loaded from it. Not in the sanitizer build: a
@@ -44,3 +54,14 @@ if(MRS_OCTAVE_BUILT AND MRS_OCTAVE_CLI)
     ENVIRONMENT "MRSUSP_CLI=$<TARGET_FILE:mrsusp_cli>;MRSUSP_MEX=${MRS_MEX_DIR}"
     DEPENDS mrsusp_octave)
 endif()
+
+# Scheduling hints for ctest -j (rough seconds): start the long ones first.
+foreach(pair test_install:14 python_mrsusp:12 octave_mrsusp:10 test_docs:8 test_symbols:4
+             cli_outputs:4)
+  string(REPLACE ":" ";" kv ${pair})
+  list(GET kv 0 name)
+  list(GET kv 1 cost)
+  if(TEST ${name})
+    set_tests_properties(${name} PROPERTIES COST ${cost})
+  endif()
+endforeach()

@@ -5,6 +5,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "mrsusp/alloc.h"
 #include "mrsusp/frf.h"
@@ -40,8 +41,6 @@ void mb_end(mb_call *c)
     mrs_free(c->ctx);
     memset(c, 0, sizeof *c);
 }
-
-int mb_keep(mb_call *c, char *s);
 
 /* A copy of @p s that the call owns. */
 static char *own(mb_call *c, const char *s, mrs_error *err)
@@ -286,14 +285,22 @@ static mrs_status results(mb_call *c, const char *operand, const mrs_params *p, 
     err = mrs_error_or(err, &err_local);
     const cli_output *o = mb_group(c, CLI_OUTPUT);
     const int keep = o && o->dir;
-    char tmpl[4096];
+    /* Without -o: a folder of our own in $TMPDIR, holding the (never
+     * committed) result folder, so no other file can be in the way. */
+    char tmpd[4096] = "", tmpl[4200];
     if (!keep) {
         const char *t = getenv("TMPDIR");
-        snprintf(tmpl, sizeof tmpl, "%s/mrsusp-results", t && *t ? t : "/tmp");
+        snprintf(tmpd, sizeof tmpd, "%s/mrsusp-XXXXXX", t && *t ? t : "/tmp");
+        if (!mkdtemp(tmpd))
+            return mrs_error_set(err, MRS_EIO, "%s: cannot make a temporary folder", tmpd);
+        snprintf(tmpl, sizeof tmpl, "%s/results", tmpd);
     }
     mrs_output_dir *od = mrs_output_dir_create(keep ? o->dir : tmpl, keep ? o->force : 0, err);
-    if (!od)
+    if (!od) {
+        if (tmpd[0])
+            rmdir(tmpd);
         return err->code;
+    }
     int argc = 0;
     char **argv = call_argv(c, operand, &argc, err);
     char *cl = argv ? cli_command_line(argc, argv) : NULL;
@@ -329,6 +336,8 @@ static mrs_status results(mb_call *c, const char *operand, const mrs_params *p, 
     if (!st && keep)
         st = mrs_output_dir_commit(od, err);
     mrs_output_dir_destroy(od); /* removes the temporary folder when not committed */
+    if (tmpd[0])
+        rmdir(tmpd);
     mrs_free(cl);
     mrs_free(argv);
     return st;
@@ -339,6 +348,7 @@ static mrs_status results(mb_call *c, const char *operand, const mrs_params *p, 
 mrs_status mb_simulate(mb_call *c, const mb_hooks *h, mrs_recording **out, mrs_sim_report *rep,
                        mrs_error *err)
 {
+    *out = NULL;
     mrs_params p;
     const mrs_sim_config *cfg = mb_group(c, CLI_SIM_PROTOCOL);
     if (!cfg)

@@ -94,7 +94,8 @@ typedef struct mb_folder {
 } mb_folder;
 void mb_folder_free(mb_folder *f);
 
-/* simulate: the parameters and the configuration checked, then the run. */
+/* simulate: the parameters and the configuration checked, then the run
+ * (*out NULL on error). */
 mrs_status mb_simulate(mb_call *c, const mb_hooks *h, mrs_recording **out, mrs_sim_report *rep,
                        mrs_error *err);
 
@@ -115,7 +116,7 @@ mrs_status mb_fit(mb_call *c, const char *path, const mrs_recording *rec, const 
                   mrs_recording **read, mrs_fit_result **out, mrs_params *start,
                   mb_folder *folder, mrs_error *err);
 
-/* load-study, as `mrsusp load-study`. */
+/* load-study, as `mrsusp load-study`. On error every result is NULL. */
 mrs_status mb_load_study(mb_call *c, const mb_hooks *h, mrs_load_study_result **out,
                          mb_folder *folder, mrs_error *err);
 

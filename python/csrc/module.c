@@ -69,11 +69,11 @@ PyObject *mrs_py_raise(const mrs_error *err, const mb_call *c, mrs_py_hooks *hoo
     char msg[2 * MRS_ERROR_MSG_SIZE];
     python_names(c, err->msg[0] ? err->msg : mrs_strerror(err->code), msg, sizeof msg);
     PyObject *e = PyObject_CallFunction(mrs_py_error, "s", msg);
-    if (e) {
-        PyObject_SetAttrString(e, "status", PyUnicode_FromString(status_name(err->code)));
+    PyObject *st = e ? PyUnicode_FromString(status_name(err->code)) : NULL;
+    if (st && PyObject_SetAttrString(e, "status", st) == 0)
         PyErr_SetObject(mrs_py_error, e);
-        Py_DECREF(e);
-    }
+    Py_XDECREF(st);
+    Py_XDECREF(e);
     return NULL;
 }
 
@@ -392,7 +392,7 @@ PyObject *mrs_py_from_recording(mrs_recording *rec)
     return out;
 }
 
-/* The string attribute @p name of @p obj's mapping @p attr at @p key, or "". */
+/* The string @p map holds at @p key (a channel's unit), or "". */
 static const char *mapped_str(PyObject *map, PyObject *key)
 {
     PyObject *v = map && PyMapping_Check(map) ? PyObject_GetItem(map, key) : NULL;

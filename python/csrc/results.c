@@ -158,13 +158,12 @@ PyObject *mrs_py_fit_result(const mrs_fit_result *r, const char *summary)
         else
             PyList_SET_ITEM(vars, (Py_ssize_t)i, v);
     }
-    unsigned char *used = PyMem_Malloc(r->m * r->nf + 1);
-    if (!d || !vars || !used) {
+    if (!d || !vars) {
         Py_XDECREF(d);
         Py_XDECREF(vars);
-        PyMem_Free(used);
         return PyErr_Occurred() ? NULL : PyErr_NoMemory();
     }
+    /* used as 0/1 numbers here; mrsusp.fit() makes it boolean */
     double *u = PyMem_Malloc((r->m * r->nf + 1) * sizeof *u);
     for (size_t i = 0; u && i < r->m * r->nf; i++)
         u[i] = r->used[i];
@@ -192,7 +191,6 @@ PyObject *mrs_py_fit_result(const mrs_fit_result *r, const char *summary)
               mrs_py_put(d, "target_source", mrs_py_str(r->target_source)) ||
               mrs_py_put(d, "summary", mrs_py_str(summary));
     PyMem_Free(u);
-    PyMem_Free(used);
     if (bad) {
         Py_DECREF(d);
         return PyErr_Occurred() ? NULL : PyErr_NoMemory();
