@@ -401,7 +401,7 @@ static mrs_status numeric_variable(mat_rd *m, const matvar_t *v, const char *nam
         return mrs_error_set(m->err, MRS_EFORMAT, "%s: variable '%s' is complex", m->path, name);
     if (total == 0 || !v->data)
         return mrs_error_set(m->err, MRS_EFORMAT, "%s: variable '%s' is empty", m->path, name);
-    if (v->nbytes / Mat_SizeOfClass(v->class_type) < total)
+    if (v->nbytes / Mat_SizeOfClass((int)v->class_type) < total)
         return mrs_error_set(m->err, MRS_EFORMAT,
                              "%s: variable '%s' holds fewer numbers than its dimensions claim "
                              "(corrupt file)",

@@ -418,7 +418,7 @@ static mrs_status get_roots(const reader *r, const cJSON *o, const char *key, si
         mrs_status st = get_array(r, v, key, 2, p);
         if (st)
             return st;
-        z[i++] = CMPLX(p[0], p[1]);
+        z[i++] = p[0] + I * p[1]; /* finite (checked above); clang lacks CMPLX */
     }
     *n = i;
     return MRS_OK;

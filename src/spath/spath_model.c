@@ -270,7 +270,7 @@ static mrs_status poly_roots(const double *c, size_t deg, double complex *r, mrs
     gsl_poly_complex_workspace_free(w);
     if (st == GSL_SUCCESS)
         for (size_t i = 0; i < n; i++)
-            r[nzero + i] = CMPLX(zz[2 * i], zz[2 * i + 1]);
+            r[nzero + i] = zz[2 * i] + I * zz[2 * i + 1]; /* finite roots; no CMPLX in clang */
     mrs_free(zz);
     if (st != GSL_SUCCESS)
         return mrs_error_set(err, MRS_ENUMERIC,
