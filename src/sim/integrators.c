@@ -1,6 +1,7 @@
 /* The integrators of SPEC §3.10: GSL's adaptive RKF45 (the paper's method,
- * the reference) and a fixed-step classical RK4 ("fast"). Both advance the
- * state over one output interval, see mrs_sim_interval. */
+ * the reference) and a fixed-step classical RK4 ("rk4"; the fast
+ * integrator's fallback, fast.c). Each advances the state over one output
+ * interval, see mrs_sim_interval. */
 #include <math.h>
 #include <string.h>
 
@@ -18,7 +19,7 @@ int mrs_sim_first_nonfinite(const double *X, size_t n)
     return -1;
 }
 
-static mrs_status nonfinite_error(mrs_error *err, double t, int k)
+mrs_status mrs_sim_nonfinite_error(mrs_error *err, double t, int k)
 {
     return mrs_error_set(err, MRS_ENUMERIC,
                          "integration failed at t = %.6f s: state component %s (X[%d]) is "
@@ -141,7 +142,7 @@ static mrs_status rkf45_apply(void *state, mrs_sim_interval *iv, double X[MRS_NX
         iv->steps++;
         if (st != GSL_SUCCESS) {
             if (iv->bad_rhs >= 0)
-                return nonfinite_error(err, iv->bad_t, iv->bad_rhs);
+                return mrs_sim_nonfinite_error(err, iv->bad_t, iv->bad_rhs);
             int w = rkf45_worst(s, X, s->rtol, s->atol);
             return mrs_error_set(err, MRS_ENUMERIC,
                                  "integration failed at t = %.6f s: step size collapsed (%s; "
@@ -151,7 +152,7 @@ static mrs_status rkf45_apply(void *state, mrs_sim_interval *iv, double X[MRS_NX
         }
         int k = mrs_sim_first_nonfinite(X, MRS_NX);
         if (k >= 0)
-            return nonfinite_error(err, iv->t0 + t, k);
+            return mrs_sim_nonfinite_error(err, iv->t0 + t, k);
         if (t < t1 && h < s->h_min) {
             int w = rkf45_worst(s, X, s->rtol, s->atol);
             return mrs_error_set(err, MRS_ENUMERIC,
@@ -165,7 +166,7 @@ static mrs_status rkf45_apply(void *state, mrs_sim_interval *iv, double X[MRS_NX
 }
 
 static const mrs_integrator_type rkf45_type = {"rkf45", rkf45_alloc, rkf45_free, rkf45_reset,
-                                               rkf45_apply};
+                                               rkf45_apply, NULL};
 
 /* ------------------------------------------------------------------------ */
 /* Classical RK4, `substeps` equal steps per output interval. Inputs at the
@@ -175,16 +176,21 @@ typedef struct rk4_state {
     unsigned m;
 } rk4_state;
 
-static mrs_status rk4_alloc(const mrs_sim_config *cfg, void **state, mrs_error *err)
+unsigned mrs_sim_fixed_substeps(const mrs_sim_config *cfg)
 {
-    rk4_state *s = mrs_malloc(sizeof *s);
-    if (!s)
-        return mrs_error_set(err, MRS_ENOMEM, "out of memory allocating the fast integrator");
     double need = ceil(1.0 / (cfg->fs * cfg->fast_max_step) - 1e-9);
     unsigned m = cfg->substeps ? cfg->substeps : 1;
     if (need > (double)m)
         m = need > 1e6 ? 1000000u : (unsigned)need;
-    s->m = m;
+    return m;
+}
+
+static mrs_status rk4_alloc(const mrs_sim_config *cfg, void **state, mrs_error *err)
+{
+    rk4_state *s = mrs_malloc(sizeof *s);
+    if (!s)
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory allocating the rk4 integrator");
+    s->m = mrs_sim_fixed_substeps(cfg);
     *state = s;
     return MRS_OK;
 }
@@ -228,44 +234,9 @@ static mrs_status rk4_diagnose(unsigned m, mrs_sim_interval *iv, const double X0
             X[q] += hs / 6.0 * (k[0][q] + 2.0 * (k[1][q] + k[2][q]) + k[3][q]);
         int bad = mrs_sim_first_nonfinite(X, MRS_NX);
         if (bad >= 0)
-            return nonfinite_error(err, iv->t0 + tau + hs, bad);
+            return mrs_sim_nonfinite_error(err, iv->t0 + tau + hs, bad);
     }
-    return nonfinite_error(err, iv->t0 + iv->h, 0);
-}
-
-/* Road (z_r r, l, ż_r r, l) at local time tau of the interval (SPEC §3.2):
- * cos/sin of the phase at tau = 0 (cs0, once per sample) rotated by the phase
- * increment, whose cos/sin are Taylor polynomials: the values of
- * mrs_sim_interval_input up to rounding, without two sincos per stage time. */
-static inline void rk4_road(const mrs_sim_interval *iv, double tau, double road[4])
-{
-    if (iv->road_given) {
-        mrs_sim_road_hermite(iv, tau, road);
-        return;
-    }
-    const double s = tau * iv->inv_h;
-    for (int b = 0; b < 2; b++) {
-        const double w = iv->w0[b] + iv->dw[b] * s;
-        const double d = tau * (iv->w0[b] + 0.5 * iv->dw[b] * s);
-        double cd, sd;
-        mrs_sim_cossin_small(d, &cd, &sd);
-        const double c = iv->cs0[2 * b] * cd - iv->cs0[2 * b + 1] * sd;
-        const double sn = iv->cs0[2 * b + 1] * cd + iv->cs0[2 * b] * sd;
-        road[b] = iv->A * c;
-        road[2 + b] = -iv->A * w * sn;
-    }
-}
-
-/* Dampers at local time tau; at the end of the interval the given i1 exactly,
- * so that they equal the next interval's d0 bit for bit. */
-static inline void rk4_dampers(const mrs_sim_interval *iv, double tau, int at_end,
-                               mrs_vehicle_dampers *d)
-{
-    double i[4];
-    const double s = tau * iv->inv_h;
-    for (int k = 0; k < 4; k++)
-        i[k] = at_end ? iv->i1[k] : iv->i0[k] + iv->di[k] * s;
-    mrs_vehicle_dampers_at(iv->veh, i, d);
+    return mrs_sim_nonfinite_error(err, iv->t0 + iv->h, 0);
 }
 
 /*
@@ -285,7 +256,7 @@ static mrs_status rk4_apply(void *state, mrs_sim_interval *iv, double X[MRS_NX],
     const int const_i = iv->di[0] == 0.0 && iv->di[1] == 0.0 && iv->di[2] == 0.0 &&
                         iv->di[3] == 0.0;
     /* dampers by pointer (no struct copies): start dA, middle dM, end dB;
-     * the last end is written straight into iv->d1 */
+     * the last end is written straight into *iv->d1 */
     mrs_vehicle_dampers dbuf[3];
     const mrs_vehicle_dampers *dA;
     double rA[4], rM[4], rB[4];
@@ -294,7 +265,7 @@ static mrs_status rk4_apply(void *state, mrs_sim_interval *iv, double X[MRS_NX],
     if (iv->d0) {
         dA = iv->d0;
     } else {
-        rk4_dampers(iv, 0.0, 0, &dbuf[0]);
+        mrs_sim_interval_dampers(iv, 0.0, 0, &dbuf[0]);
         dA = &dbuf[0];
     }
     if (iv->road_given) /* exactly the given sample, as mrs_sim_input reports it */
@@ -309,14 +280,14 @@ static mrs_status rk4_apply(void *state, mrs_sim_interval *iv, double X[MRS_NX],
             dM = dA; /* settling and constant currents: the polynomials once */
             dB = dA;
         } else {
-            mrs_vehicle_dampers *nb = last ? &iv->d1 : (dA == &dbuf[0] ? &dbuf[2] : &dbuf[0]);
-            rk4_dampers(iv, tau + 0.5 * hs, 0, &dbuf[1]);
-            rk4_dampers(iv, last ? iv->h : tau + hs, last, nb);
+            mrs_vehicle_dampers *nb = last ? iv->d1 : (dA == &dbuf[0] ? &dbuf[2] : &dbuf[0]);
+            mrs_sim_interval_dampers(iv, tau + 0.5 * hs, 0, &dbuf[1]);
+            mrs_sim_interval_dampers(iv, last ? iv->h : tau + hs, last, nb);
             dM = &dbuf[1];
             dB = nb;
         }
-        rk4_road(iv, tau + 0.5 * hs, rM);
-        rk4_road(iv, last ? iv->h : tau + hs, rB);
+        mrs_sim_interval_road(iv, tau + 0.5 * hs, rM);
+        mrs_sim_interval_road(iv, last ? iv->h : tau + hs, rB);
         const double *K1 = k1;
         if (j == 0 && iv->k1)
             K1 = iv->k1;
@@ -337,8 +308,8 @@ static mrs_status rk4_apply(void *state, mrs_sim_interval *iv, double X[MRS_NX],
         dA = dB;
         memcpy(rA, rB, sizeof rA);
     }
-    if (dA != &iv->d1)
-        iv->d1 = *dA; /* constant currents: the start's dampers */
+    if (dA != iv->d1)
+        *iv->d1 = *dA; /* constant currents: the start's dampers */
     iv->have_d1 = 1;
     iv->steps += m;
     iv->rhs_evals += 4ul * m; /* the first stage counted even when the caller evaluated it */
@@ -347,10 +318,12 @@ static mrs_status rk4_apply(void *state, mrs_sim_interval *iv, double X[MRS_NX],
     return MRS_OK;
 }
 
-static const mrs_integrator_type rk4_type = {"fast", rk4_alloc, rk4_free, rk4_reset, rk4_apply};
+static const mrs_integrator_type rk4_type = {"rk4", rk4_alloc, rk4_free, rk4_reset, rk4_apply,
+                                             NULL};
 
 const mrs_integrator_type *mrs_integrator_rkf45 = &rkf45_type;
-const mrs_integrator_type *mrs_integrator_fast = &rk4_type;
+const mrs_integrator_type *mrs_integrator_fast = &mrs_sim_fast_type;
+const mrs_integrator_type *mrs_integrator_rk4 = &rk4_type;
 
 const mrs_integrator_type *mrs_integrator_lookup(const char *name)
 {
@@ -358,8 +331,10 @@ const mrs_integrator_type *mrs_integrator_lookup(const char *name)
         return NULL;
     if (strcmp(name, "rkf45") == 0)
         return mrs_integrator_rkf45;
-    if (strcmp(name, "fast") == 0 || strcmp(name, "rk4") == 0)
+    if (strcmp(name, "fast") == 0)
         return mrs_integrator_fast;
+    if (strcmp(name, "rk4") == 0)
+        return mrs_integrator_rk4;
     return NULL;
 }
 

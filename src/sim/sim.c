@@ -105,7 +105,7 @@ mrs_status mrs_sim_config_validate(const mrs_sim_config *c, const mrs_params *p,
     CHECK(isfinite(c->fs) && c->fs >= 100.0 && c->fs <= 1e6, "fs",
           "sample rate %g Hz outside [100, 1e6]", c->fs);
     if (c->integrator && c->integrator != mrs_integrator_fast &&
-        c->integrator != mrs_integrator_rkf45)
+        c->integrator != mrs_integrator_rkf45 && c->integrator != mrs_integrator_rk4)
         return mrs_error_set(err, MRS_EINVAL, "integrator: unknown integrator type");
     CHECK(isfinite(c->rtol) && c->rtol >= 1e-14 && c->rtol <= 1e-2, "rtol",
           "%g outside [1e-14, 1e-2]", c->rtol);
@@ -203,7 +203,10 @@ struct mrs_sim {
     double i[4], f[2], th[2];
     double cs[4];       /* cos/sin of th[0], th[1] (rotated sample to sample, see
                            mrs_sim_step) */
-    mrs_vehicle_dampers d; /* the dampers at the currents i (eq. 9) */
+    /* the dampers at the currents i (eq. 9) in dbuf[dcur]; the integrator
+     * leaves those at the next sample's currents in the other one */
+    mrs_vehicle_dampers dbuf[2];
+    unsigned dcur;
     unsigned long steps, rhs_evals;
     int road_given;     /* 1: the road is given sample by sample (mrs_sim_reset_road) */
     double road[4];     /* then: z_r r, l [m], ż_r r, l [m/s] at the present sample */
@@ -288,7 +291,7 @@ mrs_status mrs_sim_reset(mrs_sim *s, const double X0[MRS_NX], const double i0[4]
     s->th[0] = -0.5 * MRS_PI;
     s->th[1] = -0.5 * MRS_PI + s->phase_offset;
     update_cs(s);
-    mrs_vehicle_dampers_at(s->veh, s->i, &s->d);
+    mrs_vehicle_dampers_at(s->veh, s->i, &s->dbuf[s->dcur]);
     s->n = 0;
     s->steps = s->rhs_evals = 0;
     s->road_given = 0;
@@ -322,7 +325,7 @@ mrs_status mrs_sim_reset_road(mrs_sim *s, const double X0[MRS_NX], const double 
     return MRS_OK;
 }
 
-static void interval_setup(const mrs_sim *s, mrs_sim_interval *iv, const double i_next[4],
+static void interval_setup(mrs_sim *s, mrs_sim_interval *iv, const double i_next[4],
                            const double f_next[2])
 {
     iv->veh = s->veh;
@@ -341,12 +344,13 @@ static void interval_setup(const mrs_sim *s, mrs_sim_interval *iv, const double 
     }
     memcpy(iv->cs0, s->cs, sizeof iv->cs0);
     iv->road_given = s->road_given;
-    for (int b = 0; b < 2; b++) {
+    for (int b = 0; b < 2 && s->road_given; b++) {
         iv->rz0[b] = iv->rz1[b] = s->road[b];
         iv->rv0[b] = iv->rv1[b] = s->road[2 + b];
     }
     memcpy(iv->i1, i_next ? i_next : s->i, sizeof iv->i1);
-    iv->d0 = &s->d;
+    iv->d0 = &s->dbuf[s->dcur];
+    iv->d1 = &s->dbuf[s->dcur ^ 1u];
     iv->k1 = NULL;
     iv->have_d1 = 0;
     iv->steps = iv->rhs_evals = 0;
@@ -413,9 +417,9 @@ static mrs_status step_interval(mrs_sim *s, mrs_sim_interval *iv, const double i
     if (i_next) {
         memcpy(s->i, i_next, sizeof s->i);
         if (iv->have_d1)
-            s->d = iv->d1; /* = mrs_vehicle_dampers_at(i_next), already computed */
+            s->dcur ^= 1u; /* = mrs_vehicle_dampers_at(i_next), already computed */
         else
-            mrs_vehicle_dampers_at(s->veh, s->i, &s->d);
+            mrs_vehicle_dampers_at(s->veh, s->i, &s->dbuf[s->dcur]);
     }
     return MRS_OK;
 }
@@ -470,15 +474,16 @@ mrs_status mrs_sim_output_step(mrs_sim *s, mrs_vehicle_outputs *out, double U[MR
     if (s->road_given)
         return mrs_error_set(err, MRS_EINVAL, "mrs_sim_output_step: given road: use "
                              "mrs_sim_output_step_road");
-    if (s->type != mrs_integrator_fast || !i_next) {
+    if (s->type == mrs_integrator_rkf45 || !i_next) { /* rkf45 evaluates its own stages */
         mrs_vehicle_outputs_at(s->veh, s->X, u, out);
         return i_next ? mrs_sim_step(s, i_next, f_next, err) : MRS_OK;
     }
     /* F_X at (X, U) is both the outputs' evaluation and RK4's first stage:
      * the same bits as mrs_vehicle_outputs_at (mrs_sim_input's road is
-     * mrs_sim_road0, s->d the dampers at its currents). */
-    double k1[MRS_NX];
-    mrs_vehicle_rhs_dampers(s->veh, s->X, &s->d, u + MRS_U_ZR_R, k1, out);
+     * mrs_sim_road0, dbuf[dcur] the dampers at its currents). */
+    double k1_local[MRS_NX];
+    double *k1 = s->type->k1_buffer ? s->type->k1_buffer(s->istate) : k1_local;
+    mrs_vehicle_rhs_dampers(s->veh, s->X, &s->dbuf[s->dcur], u + MRS_U_ZR_R, k1, out);
     mrs_sim_interval iv;
     interval_setup(s, &iv, i_next, f_next);
     iv.k1 = k1;
@@ -492,15 +497,16 @@ mrs_status mrs_sim_output_step_road(mrs_sim *s, mrs_vehicle_outputs *out, double
     double Ul[MRS_NU];
     double *u = U ? U : Ul;
     mrs_sim_input(s, u);
-    if (s->type != mrs_integrator_fast || !i_next) {
+    if (s->type == mrs_integrator_rkf45 || !i_next) { /* rkf45 evaluates its own stages */
         mrs_vehicle_outputs_at(s->veh, s->X, u, out);
         return i_next ? mrs_sim_step_road(s, i_next, road_next, err) : MRS_OK;
     }
     mrs_status st = check_road(road_next, "mrs_sim_step_road", err);
     if (st)
         return st;
-    double k1[MRS_NX];
-    mrs_vehicle_rhs_dampers(s->veh, s->X, &s->d, u + MRS_U_ZR_R, k1, out);
+    double k1_local[MRS_NX];
+    double *k1 = s->type->k1_buffer ? s->type->k1_buffer(s->istate) : k1_local;
+    mrs_vehicle_rhs_dampers(s->veh, s->X, &s->dbuf[s->dcur], u + MRS_U_ZR_R, k1, out);
     mrs_sim_interval iv;
     interval_setup(s, &iv, i_next, NULL);
     interval_road(s, &iv, road_next);

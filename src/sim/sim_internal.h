@@ -31,8 +31,9 @@ typedef struct mrs_sim_interval {
      * and F_X at (X, U(0)) already evaluated by the caller (the outputs). */
     const mrs_vehicle_dampers *d0;
     const double *k1;
-    /* fast integrator: receives the dampers at i1 (the next interval's d0) */
-    mrs_vehicle_dampers d1;
+    /* fast and rk4: receive the dampers at i1 (the next interval's d0) in
+     * *d1 (storage of the caller's, not d0) and set have_d1 */
+    mrs_vehicle_dampers *d1;
     int have_d1;
     /* counters, diagnostics */
     unsigned long steps, rhs_evals;
@@ -89,6 +90,41 @@ static inline void mrs_sim_interval_input(const mrs_sim_interval *iv, double tau
     }
 }
 
+/* Road (z_r r, l, ż_r r, l) at local time tau of the interval (SPEC §3.2):
+ * cos/sin of the phase at tau = 0 (cs0, once per sample) rotated by the phase
+ * increment, whose cos/sin are Taylor polynomials: the values of
+ * mrs_sim_interval_input up to rounding, without two sincos per stage time. */
+static inline void mrs_sim_interval_road(const mrs_sim_interval *iv, double tau, double road[4])
+{
+    if (iv->road_given) {
+        mrs_sim_road_hermite(iv, tau, road);
+        return;
+    }
+    const double s = tau * iv->inv_h;
+    for (int b = 0; b < 2; b++) {
+        const double w = iv->w0[b] + iv->dw[b] * s;
+        const double d = tau * (iv->w0[b] + 0.5 * iv->dw[b] * s);
+        double cd, sd;
+        mrs_sim_cossin_small(d, &cd, &sd);
+        const double c = iv->cs0[2 * b] * cd - iv->cs0[2 * b + 1] * sd;
+        const double sn = iv->cs0[2 * b + 1] * cd + iv->cs0[2 * b] * sd;
+        road[b] = iv->A * c;
+        road[2 + b] = -iv->A * w * sn;
+    }
+}
+
+/* Dampers at local time tau; at the end of the interval the given i1 exactly,
+ * so that they equal the next interval's d0 bit for bit. */
+static inline void mrs_sim_interval_dampers(const mrs_sim_interval *iv, double tau, int at_end,
+                                            mrs_vehicle_dampers *d)
+{
+    double i[4];
+    const double s = tau * iv->inv_h;
+    for (int k = 0; k < 4; k++)
+        i[k] = at_end ? iv->i1[k] : iv->i0[k] + iv->di[k] * s;
+    mrs_vehicle_dampers_at(iv->veh, i, d);
+}
+
 struct mrs_integrator_type {
     const char *name;
     /* allocate per-run state; cfg gives tolerances etc. */
@@ -98,7 +134,26 @@ struct mrs_integrator_type {
     void (*reset)(void *state);
     /* advance X over the interval; MRS_ENUMERIC with time + component on failure */
     mrs_status (*apply)(void *state, mrs_sim_interval *iv, double X[MRS_NX], mrs_error *err);
+    /* may be NULL: where the caller may evaluate F_X(X, U(0)) for the next
+     * apply (then passed as iv->k1), so that the integrator keeps it without
+     * a copy */
+    double *(*k1_buffer)(void *state);
 };
+
+/* The integrators besides the public rkf45 and fast: classical RK4 ("rk4",
+ * the fast integrator until issue 11; its fallback for Bouc–Wen exponents
+ * other than 2). */
+extern const mrs_integrator_type *mrs_integrator_rk4;
+/* The fast integrator's vtable (fast.c). */
+extern const mrs_integrator_type mrs_sim_fast_type;
+
+/* Fixed steps per output interval of rk4 and fast: max(substeps,
+ * ceil(1/(fs·fast_max_step))), at most 10^6. */
+unsigned mrs_sim_fixed_substeps(const mrs_sim_config *cfg);
+
+/* MRS_ENUMERIC "integration failed at t = ...: state component NAME (X[k]) is
+ * not finite". */
+mrs_status mrs_sim_nonfinite_error(mrs_error *err, double t, int k);
 
 /* Transparent huge pages for a large fresh buffer (Linux; advice only). */
 void mrs_sim_advise_hugepages(void *p, size_t bytes);
