@@ -13,9 +13,11 @@
 #include <string.h>
 
 #include "mrsusp/alloc.h"
+#include "mrsusp/bouc_wen.h"
 #include "mrsusp/sim.h"
 
 #include "fail_alloc.h"
+#include "sim/bw_flow.h"
 
 /* Relative RMS error of a against the reference b, relative to the RMS of
  * b's fluctuation (mean removed: the static load must not hide errors). */
@@ -76,6 +78,165 @@ static void test_fast_vs_rkf45(void **state)
     }
     mrs_recording_destroy(ref);
     mrs_recording_destroy(fast);
+}
+
+/* The fast integrator at the paper's highest current configuration (4:
+ * 0.78 / 0.32 A, the stiffest hysteresis), and the classical RK4 ("rk4", the
+ * fast integrator before issue 11) against the same reference: both within
+ * the target, the fast one closer. */
+static void test_fast_config4_and_rk4(void **state)
+{
+    (void)state;
+    mrs_params p;
+    mrs_params_default(&p);
+    mrs_sim_config c;
+    short_hold(&c, 3.0, 2.0);
+    mrs_error e;
+    assert_int_equal(mrs_sim_config_paper_currents(&c, 4, &e), MRS_OK);
+    c.integrator = mrs_integrator_rkf45;
+    c.rtol = 1e-10;
+    c.atol = 1e-10;
+    mrs_recording *ref = run_ok(&p, &c, NULL);
+    c.integrator = mrs_integrator_fast;
+    mrs_sim_report rf, rk;
+    mrs_recording *fast = run_ok(&p, &c, &rf);
+    c.integrator = mrs_integrator_lookup("rk4");
+    assert_non_null(c.integrator);
+    assert_ptr_not_equal(c.integrator, mrs_integrator_fast);
+    assert_string_equal(mrs_integrator_name(c.integrator), "rk4");
+    mrs_recording *rk4 = run_ok(&p, &c, &rk);
+    assert_string_equal(mrs_recording_meta(rk4, "integrator"), "rk4");
+    size_t n = mrs_recording_length(ref);
+    /* one evaluation per step against four (the fast one's first three steps
+     * after settling are RK4 start-up steps) */
+    assert_int_equal(rf.steps, n - 1);
+    assert_int_equal(rf.rhs_evals, n - 1 + 3 * 3);
+    assert_int_equal(rk.rhs_evals, 4 * (n - 1));
+    const char *chs[] = {"a_sf", "F_sa_fr", "F_sa_fl"};
+    for (int k = 0; k < 3; k++) {
+        const double *r = mrs_recording_get(ref, chs[k]);
+        double ef = rel_rms(mrs_recording_get(fast, chs[k]), r, n);
+        double er = rel_rms(mrs_recording_get(rk4, chs[k]), r, n);
+        print_message("config 4 vs rkf45(1e-10) %s: fast %.3e, rk4 %.3e\n", chs[k], ef, er);
+        assert_true(ef < 1e-4);
+        assert_true(er < 1e-4);
+        assert_true(ef > 0.0);
+    }
+    mrs_recording_destroy(ref);
+    mrs_recording_destroy(fast);
+    mrs_recording_destroy(rk4);
+}
+
+/* Dampers three times as strong (γ × 3): the hysteretic stiffness is beyond
+ * what an AB4 step takes accurately at the larger currents (ω h > 0.2), so
+ * those steps are RK4 with exact hysteresis; still within the target
+ * against rkf45, and closer than the classical RK4. Far stronger (γ × 3e8)
+ * is refused with the component, not integrated into bounded nonsense. */
+static void test_fast_stiff_dampers(void **state)
+{
+    (void)state;
+    mrs_params p;
+    mrs_params_default(&p);
+    for (int k = 0; k < 4; k++)
+        p.bw_gamma[k] *= 3.0;
+    mrs_sim_config c;
+    short_hold(&c, 2.0, 1.0);
+    mrs_error e;
+    assert_int_equal(mrs_sim_config_paper_currents(&c, 4, &e), MRS_OK);
+    c.integrator = mrs_integrator_rkf45;
+    c.rtol = 1e-10;
+    c.atol = 1e-10;
+    mrs_recording *ref = run_ok(&p, &c, NULL);
+    c.integrator = mrs_integrator_fast;
+    mrs_sim_report rep;
+    mrs_recording *fast = run_ok(&p, &c, &rep);
+    c.integrator = mrs_integrator_lookup("rk4");
+    mrs_recording *rk4 = run_ok(&p, &c, NULL);
+    c.integrator = mrs_integrator_fast;
+    size_t n = mrs_recording_length(ref);
+    print_message("gamma x 3: %lu evaluations for %lu steps\n", rep.rhs_evals, rep.steps);
+    assert_true(rep.rhs_evals > rep.steps + 9 + 100); /* RK4 steps beyond the start-up */
+    assert_true(rep.rhs_evals < 4 * rep.steps);       /* and AB4 steps */
+    const char *chs[] = {"a_sf", "F_sa_fr", "F_sa_fl"};
+    for (int k = 0; k < 3; k++) {
+        const double *r = mrs_recording_get(ref, chs[k]);
+        double ef = rel_rms(mrs_recording_get(fast, chs[k]), r, n);
+        double er = rel_rms(mrs_recording_get(rk4, chs[k]), r, n);
+        print_message("gamma x 3 vs rkf45(1e-10) %s: fast %.3e, rk4 %.3e\n", chs[k], ef, er);
+        assert_true(ef < 1e-4);
+        assert_true(ef < er);
+    }
+    mrs_recording_destroy(ref);
+    mrs_recording_destroy(fast);
+    mrs_recording_destroy(rk4);
+    for (int k = 0; k < 4; k++)
+        p.bw_gamma[k] *= 1e8;
+    mrs_recording *r = NULL;
+    assert_int_equal(mrs_sim_run(&p, &c, NULL, &r, NULL, &e), MRS_ENUMERIC);
+    assert_null(r);
+    print_message("gamma x 3e8: %s\n", e.msg);
+    assert_non_null(strstr(e.msg, "state component p_sa"));
+    assert_non_null(strstr(e.msg, "fast_max_step"));
+}
+
+/* A Bouc–Wen exponent other than 2 has no closed-form flow: the fast
+ * integrator is then the classical RK4, bit for bit. */
+static void test_fast_other_exponent(void **state)
+{
+    (void)state;
+    mrs_params p;
+    mrs_params_default(&p);
+    p.bw_n = 1.0;
+    mrs_sim_config c;
+    short_hold(&c, 0.5, 0.5);
+    c.integrator = mrs_integrator_fast;
+    mrs_recording *fast = run_ok(&p, &c, NULL);
+    c.integrator = mrs_integrator_lookup("rk4");
+    mrs_recording *rk4 = run_ok(&p, &c, NULL);
+    size_t n = mrs_recording_length(fast);
+    for (size_t k = 0; k < mrs_recording_channel_count(fast); k++)
+        assert_memory_equal(mrs_recording_channel_data_const(fast, k),
+                            mrs_recording_channel_data_const(rk4, k), n * sizeof(double));
+    mrs_recording_destroy(fast);
+    mrs_recording_destroy(rk4);
+}
+
+/* The fast integrator's flow of the hysteretic state (bw_flow.h) against its
+ * definition, mrs_bouc_wen_advance_n2, on a grid that covers saturation from
+ * inside and outside |p| = 1, reversals with and without crossing zero,
+ * |θ| beyond the fast path's range and both signs of a = 2ε − 1. */
+static void test_bw_flow(void **state)
+{
+    (void)state;
+    const double as[] = {8.6, 0.5, 0.0, -0.3};
+    double worst = 0.0;
+    size_t n = 0;
+    for (size_t ia = 0; ia < sizeof as / sizeof as[0]; ia++) {
+        const double a = as[ia], r = a > 0.0 ? sqrt(a) : 0.0;
+        for (int ip = -60; ip <= 60; ip++) {
+            const double p = ip / 40.0; /* -1.5 .. 1.5 */
+            for (int it = -200; it <= 200; it++) {
+                const double th = 1.5 * it / 200.0 * fabs(it / 200.0); /* denser near 0 */
+                const double want = mrs_bouc_wen_advance_n2(p, th, a);
+                const double got = mrs_sim_bw_flow(p, th, a, r);
+                if (isnan(want)) { /* finite-time blow-up (a < 0 only) */
+                    assert_true(isnan(got));
+                    continue;
+                }
+                /* near a zero crossing both forms cancel (atan(r p) + r θ,
+                 * r p + tan(r θ)): the scale of the rounding is p's */
+                const double d = fabs(got - want) / fmax(fmax(fabs(want), fabs(p)), 1e-3);
+                if (d > worst)
+                    worst = d;
+                n++;
+            }
+        }
+    }
+    print_message("bw flow vs mrs_bouc_wen_advance_n2: %zu points, max difference %.2e of "
+                  "max(|p|, |p'|)\n",
+                  n, worst);
+    assert_true(worst < 4e-15);
+    assert_true(mrs_sim_bw_flow(0.3, 0.0, 8.6, sqrt(8.6)) == 0.3);
 }
 
 /* At a low output rate the fast integrator subdivides (fast_max_step). */
@@ -857,7 +1018,9 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_fast_vs_rkf45),   cmocka_unit_test(test_fast_low_rate),
-        cmocka_unit_test(test_fast_2khz),
+        cmocka_unit_test(test_fast_2khz),       cmocka_unit_test(test_fast_config4_and_rk4),
+        cmocka_unit_test(test_fast_other_exponent), cmocka_unit_test(test_bw_flow),
+        cmocka_unit_test(test_fast_stiff_dampers),
         cmocka_unit_test(test_determinism),
         cmocka_unit_test(test_current_signals), cmocka_unit_test(test_paper_configs),
         cmocka_unit_test(test_constant_current), cmocka_unit_test(test_tire_liftoff),

@@ -16,6 +16,7 @@ typedef struct simulate_ctx {
     mrs_io_options io;
     cli_model_opts mo;
     const char *out;
+    int compress; /* --compress */
 } simulate_ctx;
 
 static void init(void *ctx, const void *user)
@@ -35,6 +36,9 @@ static const cli_opt RECORDING_ROWS[] = {
     {.kind = CLI_INT, .name = "digits", .offset = CTX(io.significant_digits), .arg = "N",
      .check = CLI_MIN | CLI_MAX, .lo = 1, .hi = 17,
      .help = "CSV: significant digits (default: 17, exact)"},
+    {.kind = CLI_FLAG, .name = "compress", .offset = CTX(compress), .ival = 1,
+     .help = "MAT: compress the v5 file with zlib (a third of the size, several times the "
+             "time; default: uncompressed, which MATLAB and scipy read as well)"},
     {.kind = CLI_FLAG, .name = "mat73", .offset = CTX(io.mat_version), .ival = MRS_MAT_V73,
      .help = "MAT: write a v7.3 (HDF5) file instead of v5"},
     {0}};
@@ -127,6 +131,10 @@ static int run(simulate_ctx *x, const cli_parsed *P, int argc, char **argv)
     const char *ext = strrchr(x->out, '.');
     if (!ext || (strcasecmp(ext, ".csv") != 0 && strcasecmp(ext, ".mat") != 0))
         return cli_usage_error(cmd, "-o %s: the output must end in .csv or .mat", x->out);
+    if (x->compress && x->io.mat_version == MRS_MAT_V73)
+        return cli_usage_error(cmd, "--compress is for v5 files; v7.3 (--mat73) is HDF5");
+    if (x->compress)
+        x->io.mat_version = MRS_MAT_V5;
     mrs_error err = {0};
     mrs_params p;
     if (cli_model_params(&x->mo, &p, &err))

@@ -30,7 +30,9 @@ void mrs_io_options_default(mrs_io_options *opt)
     if (!opt)
         return;
     memset(opt, 0, sizeof *opt);
-    opt->mat_version = MRS_MAT_V5;
+    /* uncompressed: written and read at disk speed, and MATLAB and scipy read
+     * it as well (issue 11); zlib on request */
+    opt->mat_version = MRS_MAT_V5_UNCOMPRESSED;
 }
 
 void mrs_io_options_resolve(const mrs_io_options *opt, mrs_io_options *dst)

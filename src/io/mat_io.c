@@ -14,9 +14,12 @@
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
+#include <fcntl.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include "io_internal.h"
+#include "mat5.h"
 #include "mrsusp/alloc.h"
 
 static const char *class_name(enum matio_classes c)
@@ -422,6 +425,19 @@ static mrs_status numeric_variable(mat_rd *m, const matvar_t *v, const char *nam
     return matrix_variable(m, v, name, rows, cols);
 }
 
+/* One variable, read: the metadata or units text, or a numeric one. */
+static mrs_status one_variable(mat_rd *m, matvar_t *v, const char *name)
+{
+    if (strcmp(name, "metadata") == 0 || strcmp(name, "units") == 0) {
+        int is_meta = name[0] == 'm';
+        if ((is_meta && m->meta) || (!is_meta && m->units))
+            return mrs_error_set(m->err, MRS_EFORMAT, "%s: variable '%s' twice", m->path, name);
+        return read_pairs(m->path, v, is_meta ? &m->meta : &m->units,
+                          is_meta ? &m->nmeta : &m->nunits, m->err);
+    }
+    return numeric_variable(m, v, name);
+}
+
 /* Every variable of the file, in the file's order. */
 static mrs_status read_variables(mat_rd *m, mat_t *mat)
 {
@@ -440,17 +456,59 @@ static mrs_status read_variables(mat_rd *m, mat_t *mat)
             return mrs_error_set(m->err, MRS_EFORMAT,
                                  "%s: variable '%s' cannot be read (truncated or corrupt file)",
                                  m->path, name);
-        if (strcmp(name, "metadata") == 0 || strcmp(name, "units") == 0) {
-            int is_meta = name[0] == 'm';
-            if ((is_meta && m->meta) || (!is_meta && m->units))
-                st = mrs_error_set(m->err, MRS_EFORMAT, "%s: variable '%s' twice", m->path, name);
-            else
-                st = read_pairs(m->path, v, is_meta ? &m->meta : &m->units,
-                                is_meta ? &m->nmeta : &m->nunits, m->err);
-        } else {
-            st = numeric_variable(m, v, name);
-        }
+        st = one_variable(m, v, name);
         Mat_VarFree(v);
+    }
+    return st;
+}
+
+/* A plain v5 file without matio (mat5.c; the same checks and messages):
+ * a double vector is read from the file straight into its channel's array,
+ * everything else (fs, units, metadata, and what is refused) into memory
+ * and judged by the code matio's path uses, through a matvar_t describing
+ * it. */
+static mrs_status read_direct(mat_rd *m, int fd, const mrs_mat5_item *it, size_t n)
+{
+    mrs_status st = MRS_OK;
+    for (size_t k = 0; k < n && !st; k++) {
+        size_t dims[2] = {it[k].rows, it[k].cols};
+        const size_t total = it[k].rows * it[k].cols;
+        const int dbl = it[k].cls == MRS_MX_DOUBLE;
+        matvar_t v;
+        memset(&v, 0, sizeof v);
+        v.rank = 2;
+        v.dims = dims;
+        v.class_type = dbl ? MAT_C_DOUBLE : MAT_C_CHAR;
+        v.data_type = dbl ? MAT_T_DOUBLE : MAT_T_UTF8;
+        v.data_size = dbl ? 8 : 1;
+        v.nbytes = it[k].nbytes;
+        v.name = (char *)(uintptr_t)it[k].name;
+        m->nvars++;
+        st = check_claim(m, &v, it[k].name);
+        if (st)
+            break;
+        const char *nm = it[k].name;
+        const int fast = dbl && (it[k].rows == 1 || it[k].cols == 1) && total >= 1 &&
+                         total <= m->o.max_samples && strcmp(nm, "fs") != 0 &&
+                         strcmp(nm, "Fs") != 0 && strcmp(nm, "metadata") != 0 &&
+                         strcmp(nm, "units") != 0;
+        void *d = mrs_malloc(it[k].nbytes ? it[k].nbytes : 1);
+        if (!d)
+            return mrs_error_set(m->err, MRS_ENOMEM, "%s: out of memory for '%s'", m->path,
+                                 it[k].name);
+        mrs_io_advise_hugepages(d, it[k].nbytes);
+        if (mrs_mat5_pread_all(fd, d, it[k].nbytes, it[k].data_at)) {
+            mrs_free(d);
+            return mrs_error_set(m->err, MRS_EIO, "%s: reading variable '%s' failed: %s",
+                                 m->path, it[k].name, strerror(errno));
+        }
+        if (fast) { /* the array becomes the channel */
+            st = push(&m->r, m->path, it[k].name, d, total, m->err);
+            continue;
+        }
+        v.data = d;
+        st = one_variable(m, &v, it[k].name);
+        mrs_free(d);
     }
     return st;
 }
@@ -533,12 +591,30 @@ mrs_status mrs_mat_read(const char *path, const mrs_io_options *opt, mrs_recordi
     mrs_status st = probe(path, err);
     if (st)
         return st;
-    mat_t *mat = Mat_Open(path, MAT_ACC_RDONLY);
-    if (!mat)
-        return mrs_error_set(err, MRS_EFORMAT,
-                             "%s: not a readable MAT file (bad or truncated header)", path);
-    st = read_variables(&m, mat);
-    Mat_Close(mat);
+    int plain = 0;
+    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    struct stat sb;
+    if (fd >= 0 && fstat(fd, &sb) == 0) {
+        mrs_mat5_item *items = NULL;
+        size_t ni = 0;
+        plain = mrs_mat5_scan(fd, sb.st_size, &items, &ni);
+        if (plain == 1)
+            st = read_direct(&m, fd, items, ni);
+        else if (plain < 0)
+            st = mrs_error_set(err, errno == ENOMEM ? MRS_ENOMEM : MRS_EIO,
+                               "%s: cannot read: %s", path, strerror(errno));
+        mrs_free(items);
+    }
+    if (fd >= 0)
+        close(fd);
+    if (plain == 0) {
+        mat_t *mat = Mat_Open(path, MAT_ACC_RDONLY);
+        if (!mat)
+            return mrs_error_set(err, MRS_EFORMAT,
+                                 "%s: not a readable MAT file (bad or truncated header)", path);
+        st = read_variables(&m, mat);
+        Mat_Close(mat);
+    }
     size_t n = 0;
     mrs_recording *rec = NULL;
     if (!st)
@@ -572,6 +648,29 @@ static int valid_identifier(const char *s)
     return 1;
 }
 
+/* `a[i] = b[i]` lines joined by line breaks into *text (mrs_malloc; NULL and
+ * *len = 0 when n = 0). MRS_ENOMEM naming the path. */
+static mrs_status pairs_text(const char *path, size_t n, const char *const *a,
+                             const char *const *b, char **text, size_t *len, mrs_error *err)
+{
+    size_t cap = 0;
+    for (size_t i = 0; i < n; i++)
+        cap += strlen(a[i]) + strlen(b[i]) + 4;
+    *text = NULL;
+    *len = 0;
+    if (cap == 0)
+        return MRS_OK;
+    char *t = mrs_malloc(cap + 1);
+    if (!t)
+        return mrs_error_set(err, MRS_ENOMEM, "%s: out of memory", path);
+    size_t w = 0;
+    for (size_t i = 0; i < n; i++)
+        w += (size_t)snprintf(t + w, cap + 1 - w, "%s%s = %s", i ? "\n" : "", a[i], b[i]);
+    *text = t;
+    *len = w;
+    return MRS_OK;
+}
+
 /* `a[i] = b[i]` lines as one char row vector (skipped when n = 0). Why not a
  * cell of strings: matio 1.5.23 mis-reads cells holding an empty string after
  * a multi-byte UTF-8 one (returns NULL or crashes); plain text is robust. */
@@ -579,17 +678,11 @@ static mrs_status write_pairs(mat_t *mat, const char *path, const char *name, si
                               const char *const *a, const char *const *b,
                               enum matio_compression comp, mrs_error *err)
 {
-    size_t len = 0;
-    for (size_t i = 0; i < n; i++)
-        len += strlen(a[i]) + strlen(b[i]) + 4;
-    if (len == 0)
-        return MRS_OK;
-    char *text = mrs_malloc(len + 1);
-    if (!text)
-        return mrs_error_set(err, MRS_ENOMEM, "%s: out of memory", path);
-    size_t w = 0;
-    for (size_t i = 0; i < n; i++)
-        w += (size_t)snprintf(text + w, len + 1 - w, "%s%s = %s", i ? "\n" : "", a[i], b[i]);
+    char *text;
+    size_t w;
+    mrs_status st = pairs_text(path, n, a, b, &text, &w, err);
+    if (st || !text)
+        return st;
     size_t dims[2] = {1, w};
     matvar_t *v = Mat_VarCreate(name, MAT_C_CHAR, MAT_T_UTF8, 2, dims, text, MAT_F_DONT_COPY_DATA);
     int rc = v ? Mat_VarWrite(mat, v, comp) : -1;
@@ -633,59 +726,19 @@ static mrs_status verify_written(const char *tmp, const char *path, size_t nvars
     return st;
 }
 
-mrs_status mrs_mat_write(const mrs_recording *rec, const char *path, const mrs_io_options *opt,
-                         mrs_error *err)
+/* The recording through matio (v7.3, and v5 where the direct writer is not
+ * available): every channel, fs, units, metadata. *nvars: variables written. */
+static mrs_status write_matio(const mrs_recording *rec, const char *tmp, const char *path,
+                              mrs_mat_version version, const char **a, const char **b,
+                              size_t *nvars, mrs_error *err)
 {
-    mrs_error err_local;
-    err = mrs_error_or(err, &err_local);
-    if (!rec || !path)
-        return mrs_error_set(err, MRS_EINVAL, "mrs_mat_write: NULL argument");
-    mrs_library_init();
-    mrs_io_options o;
-    mrs_io_options_resolve(opt, &o);
-    size_t nch = mrs_recording_channel_count(rec), n = mrs_recording_length(rec);
-    if (nch == 0)
-        return mrs_error_set(err, MRS_EINVAL, "%s: the recording has no channels", path);
-    if (o.mat_version != MRS_MAT_V5 && o.mat_version != MRS_MAT_V5_UNCOMPRESSED &&
-        o.mat_version != MRS_MAT_V73)
-        return mrs_error_set(err, MRS_EINVAL, "%s: unknown MAT version %d", path,
-                             (int)o.mat_version);
-    for (size_t k = 0; k < nch; k++) {
-        const char *nm = mrs_recording_channel_name(rec, k);
-        if (!valid_identifier(nm))
-            return mrs_error_set(err, MRS_EINVAL,
-                                 "%s: channel '%s' is not a valid MATLAB variable name (letter, "
-                                 "then letters, digits, '_'; at most 63)",
-                                 path, nm);
-        if (!strcmp(nm, "fs") || !strcmp(nm, "Fs") || !strcmp(nm, "metadata") ||
-            !strcmp(nm, "units"))
-            return mrs_error_set(err, MRS_EINVAL,
-                                 "%s: channel name '%s' is reserved in MAT files", path, nm);
-    }
-    size_t nmd = mrs_recording_meta_count(rec);
-    for (size_t k = 0; k < nmd; k++) {
-        const char *key = mrs_recording_meta_key(rec, k), *v = mrs_recording_meta_value(rec, k);
-        if (!key[0] || strchr(key, '\n') || strstr(key, " = ") || strchr(v, '\n'))
-            return mrs_error_set(err, MRS_EINVAL,
-                                 "%s: metadata key '%s' cannot be written as a 'key = value' "
-                                 "line (empty key, ' = ' in the key or a line break)",
-                                 path, key);
-    }
-
-    const char **a = mrs_calloc(nch + nmd + 1, sizeof *a);
-    const char **b = mrs_calloc(nch + nmd + 1, sizeof *b);
-    mrs_atomic_file *af = (a && b) ? mrs_atomic_file_create(path, err) : NULL;
-    if (!af) {
-        mrs_free(a);
-        mrs_free(b);
-        return (a && b) ? (err->code)
-                        : mrs_error_set(err, MRS_ENOMEM, "%s: out of memory", path);
-    }
-    enum mat_ft ft = o.mat_version == MRS_MAT_V73 ? MAT_FT_MAT73 : MAT_FT_MAT5;
+    const size_t nch = mrs_recording_channel_count(rec), n = mrs_recording_length(rec);
+    const size_t nmd = mrs_recording_meta_count(rec);
+    enum mat_ft ft = version == MRS_MAT_V73 ? MAT_FT_MAT73 : MAT_FT_MAT5;
     enum matio_compression comp =
-        o.mat_version == MRS_MAT_V5_UNCOMPRESSED ? MAT_COMPRESSION_NONE : MAT_COMPRESSION_ZLIB;
+        version == MRS_MAT_V5_UNCOMPRESSED ? MAT_COMPRESSION_NONE : MAT_COMPRESSION_ZLIB;
     mrs_status st = MRS_OK;
-    mat_t *mat = Mat_CreateVer(mrs_atomic_file_temp_path(af), NULL, ft);
+    mat_t *mat = Mat_CreateVer(tmp, NULL, ft);
     if (!mat)
         st = mrs_error_set(err, ft == MAT_FT_MAT73 ? MRS_EUNSUPPORTED : MRS_EIO,
                            "%s: matio cannot create the file%s", path,
@@ -731,8 +784,112 @@ mrs_status mrs_mat_write(const mrs_recording *rec, const char *path, const mrs_i
     }
     if (mat && Mat_Close(mat) != 0 && !st)
         st = mrs_error_set(err, MRS_EIO, "%s: closing the MAT file failed", path);
+    *nvars = nch + 2 + (nmd ? 1 : 0);
+    return st;
+}
+
+/* The same variables in the same layout without matio (mat5.c): each channel
+ * written from the recording's array in one call; compressed, two channels
+ * at a time. */
+static mrs_status write_direct(const mrs_recording *rec, const char *tmp, const char *path,
+                               int compress, const char **a, const char **b, size_t *nvars,
+                               mrs_error *err)
+{
+    const size_t nch = mrs_recording_channel_count(rec), n = mrs_recording_length(rec);
+    const size_t nmd = mrs_recording_meta_count(rec);
+    const double fs = mrs_recording_fs(rec);
+    char *units = NULL, *meta = NULL;
+    size_t lu = 0, lm = 0, nv = 0;
+    mrs_mat5_var *v = mrs_calloc(nch + 3, sizeof *v);
+    if (!v)
+        return mrs_error_set(err, MRS_ENOMEM, "%s: out of memory", path);
+    for (size_t k = 0; k < nch; k++) {
+        a[k] = mrs_recording_channel_name(rec, k);
+        b[k] = mrs_recording_channel_unit(rec, k);
+        v[nv++] = (mrs_mat5_var){a[k], MRS_MX_DOUBLE, n, 1,
+                                 mrs_recording_channel_data_const(rec, k), n * sizeof(double)};
+    }
+    v[nv++] = (mrs_mat5_var){"fs", MRS_MX_DOUBLE, 1, 1, &fs, sizeof fs};
+    mrs_status st = pairs_text(path, nch, a, b, &units, &lu, err);
+    if (!st && units)
+        v[nv++] = (mrs_mat5_var){"units", MRS_MX_CHAR, 1, lu, units, lu};
+    const char **ka = a + nch, **kb = b + nch; /* the keys after the channel names */
+    for (size_t k = 0; k < nmd; k++) {
+        ka[k] = mrs_recording_meta_key(rec, k);
+        kb[k] = mrs_recording_meta_value(rec, k);
+    }
     if (!st)
-        st = verify_written(mrs_atomic_file_temp_path(af), path, nch + 2 + (nmd ? 1 : 0), err);
+        st = pairs_text(path, nmd, ka, kb, &meta, &lm, err);
+    if (!st && meta)
+        v[nv++] = (mrs_mat5_var){"metadata", MRS_MX_CHAR, 1, lm, meta, lm};
+    if (!st)
+        st = mrs_mat5_write(tmp, path, v, nv, compress, err);
+    mrs_free(units);
+    mrs_free(meta);
+    mrs_free(v);
+    *nvars = nv;
+    return st;
+}
+
+mrs_status mrs_mat_write(const mrs_recording *rec, const char *path, const mrs_io_options *opt,
+                         mrs_error *err)
+{
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
+    if (!rec || !path)
+        return mrs_error_set(err, MRS_EINVAL, "mrs_mat_write: NULL argument");
+    mrs_library_init();
+    mrs_io_options o;
+    mrs_io_options_resolve(opt, &o);
+    size_t nch = mrs_recording_channel_count(rec);
+    if (nch == 0)
+        return mrs_error_set(err, MRS_EINVAL, "%s: the recording has no channels", path);
+    if (o.mat_version != MRS_MAT_V5 && o.mat_version != MRS_MAT_V5_UNCOMPRESSED &&
+        o.mat_version != MRS_MAT_V73)
+        return mrs_error_set(err, MRS_EINVAL, "%s: unknown MAT version %d", path,
+                             (int)o.mat_version);
+    for (size_t k = 0; k < nch; k++) {
+        const char *nm = mrs_recording_channel_name(rec, k);
+        if (!valid_identifier(nm))
+            return mrs_error_set(err, MRS_EINVAL,
+                                 "%s: channel '%s' is not a valid MATLAB variable name (letter, "
+                                 "then letters, digits, '_'; at most 63)",
+                                 path, nm);
+        if (!strcmp(nm, "fs") || !strcmp(nm, "Fs") || !strcmp(nm, "metadata") ||
+            !strcmp(nm, "units"))
+            return mrs_error_set(err, MRS_EINVAL,
+                                 "%s: channel name '%s' is reserved in MAT files", path, nm);
+    }
+    size_t nmd = mrs_recording_meta_count(rec);
+    for (size_t k = 0; k < nmd; k++) {
+        const char *key = mrs_recording_meta_key(rec, k), *v = mrs_recording_meta_value(rec, k);
+        if (!key[0] || strchr(key, '\n') || strstr(key, " = ") || strchr(v, '\n'))
+            return mrs_error_set(err, MRS_EINVAL,
+                                 "%s: metadata key '%s' cannot be written as a 'key = value' "
+                                 "line (empty key, ' = ' in the key or a line break)",
+                                 path, key);
+    }
+
+    const char **a = mrs_calloc(2 * (nch + nmd) + 1, sizeof *a);
+    const char **b = mrs_calloc(2 * (nch + nmd) + 1, sizeof *b);
+    mrs_atomic_file *af = (a && b) ? mrs_atomic_file_create(path, err) : NULL;
+    if (!af) {
+        mrs_free(a);
+        mrs_free(b);
+        return (a && b) ? (err->code)
+                        : mrs_error_set(err, MRS_ENOMEM, "%s: out of memory", path);
+    }
+    size_t nvars = 0;
+    mrs_status st;
+    if (o.mat_version != MRS_MAT_V73 && mrs_mat5_native() &&
+        (o.mat_version == MRS_MAT_V5_UNCOMPRESSED || mrs_mat5_can_compress()))
+        st = write_direct(rec, mrs_atomic_file_temp_path(af), path,
+                          o.mat_version == MRS_MAT_V5, a, b, &nvars, err);
+    else
+        st = write_matio(rec, mrs_atomic_file_temp_path(af), path, o.mat_version, a, b, &nvars,
+                         err);
+    if (!st)
+        st = verify_written(mrs_atomic_file_temp_path(af), path, nvars, err);
     if (!st)
         st = mrs_atomic_file_commit(af, err);
     mrs_atomic_file_destroy(af);

@@ -48,6 +48,7 @@ typedef struct fast_state {
     int exact;               /* 1: bw_n = 2, AB4 + exact hysteresis */
     double arm_p[4], arm_r[4], gz[4]; /* eq. 5 geometry of the corners */
     double s_bw, a, r;       /* s_bw; a = 2ε − 1; sqrt(a) if a > 0 */
+    double kh[4];            /* s_bw (1 + max(a, 0)) g_z² / m_u: ω_h² per γ λ */
     unsigned nhist;          /* derivatives held in f (0 after a reset) */
     unsigned head;           /* f[head] is the newest */
     double f[4][MRS_NX];     /* F_X at the last four step points */
@@ -102,7 +103,33 @@ static void fast_bind(fast_state *s, const mrs_vehicle *veh)
     s->s_bw = p->bw_s;
     s->a = 2.0 * p->bw_eps - 1.0;
     s->r = s->a > 0.0 ? sqrt(s->a) : 0.0;
+    for (int k = 0; k < 4; k++)
+        s->kh[k] = s->s_bw * (1.0 + fmax(s->a, 0.0)) * s->gz[k] * s->gz[k] / p->m_u[k];
 }
+
+/*
+ * The step's stability against the damper's hysteretic stiffness. p follows
+ * the deflection exactly, so the force −γ p acts on the mechanics like a
+ * spring of up to γ λ s (1 + max(a, 0)) (the reversal, p² = 1) in damper
+ * coordinates; on a wheel of mass m_u that is ω_h² = γ λ kh. AB4's error
+ * grows as (ω h)^4 (against rkf45 1e-10: 1.3e-5 relative RMS at the default
+ * parameters, whose largest current gives ω h = 0.16; 1.6e-4 at 0.27) and it
+ * is stable up to 0.43; RK4 with exact hysteresis is more accurate per step
+ * and stable up to 2.8. As p is bounded, an unstable step would not blow up
+ * but give bounded nonsense. So AB4 while ω_h h <= 0.2, RK4 with exact
+ * hysteresis (four evaluations) up to 2.5, beyond that an error.
+ * Returns (ω_h h)² for the dampers at both ends of the step.
+ */
+static inline double hyst_stiffness(const fast_state *s, const mrs_vehicle_dampers *dA,
+                                    const mrs_vehicle_dampers *dB, double h)
+{
+    double w2 = 0.0;
+    for (int k = 0; k < 4; k++)
+        w2 = fmax(w2, fmax(fabs(dA->gamma[k] * dA->A[k]), fabs(dB->gamma[k] * dB->A[k])) *
+                          s->kh[k]);
+    return w2 * h * h;
+}
+enum { AB4_WH2_MAX_X100 = 4, RK4_WH2_MAX_X100 = 625 }; /* (ω h)² bounds × 100 */
 
 /* Damper deflections z_sa and velocities v_sa of the four corners at X. */
 static inline void sa_kinematics(const fast_state *s, const double *X, double z[4], double v[4])
@@ -207,12 +234,40 @@ static void rk4x_step(const fast_state *s, const mrs_vehicle *veh, double h, dou
         for (int c = 0; c < 4; c++)
             th[st][c] = d[st]->A[c] * s->s_bw * v[c];
     }
+    double z0[4], v0[4];
+    sa_kinematics(s, X, z0, v0);
     for (int q = 0; q < MRS_NX; q++)
         X[q] += h / 6.0 * (k[0][q] + 2.0 * (k[1][q] + k[2][q]) + k[3][q]);
+    /* the step's end as AB4's: the flow over the deflection, split at a
+     * reversal inside the step */
+    sa_kinematics(s, X, z, v);
     for (int c = 0; c < 4; c++) {
-        const double tc = h / 6.0 * (th[0][c] + 2.0 * (th[1][c] + th[2][c]) + th[3][c]);
-        X[MRS_X_P_FR + c] = mrs_sim_bw_flow(p0[c], tc, s->a, s->r);
+        const double ls = 0.5 * (dA->A[c] + dB->A[c]) * s->s_bw;
+        X[MRS_X_P_FR + c] = flow_step(s, p0[c], z[c] - z0[c], v0[c], v[c], ls, h);
     }
+}
+
+/* The hysteretic stiffness too large for the step (hyst_stiffness): the
+ * corner, the time and what to change. */
+static mrs_status hyst_error(const mrs_sim_interval *iv, double tau, double wh2,
+                             const mrs_vehicle_dampers *dA, const mrs_vehicle_dampers *dB,
+                             double h, mrs_error *err)
+{
+    int worst = 0;
+    for (int k = 1; k < 4; k++)
+        if (fmax(fabs(dA->gamma[k] * dA->A[k]), fabs(dB->gamma[k] * dB->A[k])) >
+            fmax(fabs(dA->gamma[worst] * dA->A[worst]), fabs(dB->gamma[worst] * dB->A[worst])))
+            worst = k;
+    return mrs_error_set(err, MRS_ENUMERIC,
+                         "integration failed at t = %.6f s: state component %s (X[%d]): the "
+                         "damper's hysteretic stiffness (gamma lambda = %.3g) needs steps "
+                         "shorter than the %.3g s step (omega h = %.3g > 2.5; lower "
+                         "fast_max_step or use rkf45)",
+                         iv->t0 + tau, mrs_vehicle_state_name((size_t)(MRS_X_P_FR + worst)),
+                         MRS_X_P_FR + worst,
+                         fmax(fabs(dA->gamma[worst] * dA->A[worst]),
+                              fabs(dB->gamma[worst] * dB->A[worst])),
+                         h, sqrt(wh2));
 }
 
 /* Only on failure: the first non-finite component of the last derivative
@@ -278,7 +333,11 @@ static mrs_status fast_apply(void *state, mrs_sim_interval *iv, double X[MRS_NX]
             memcpy(f, iv->k1, sizeof s->f[0]);
         fl = f;
         t_fl = iv->t0 + tau;
-        if (s->nhist <= FAST_START) { /* start-up after a reset */
+        const double wh2 = hyst_stiffness(s, dA, dB, hs);
+        if (wh2 > RK4_WH2_MAX_X100 / 100.0)
+            return hyst_error(iv, tau, wh2, dA, dB, hs, err);
+        if (s->nhist <= FAST_START || wh2 > AB4_WH2_MAX_X100 / 100.0) {
+            /* start-up after a reset, or a stiffness AB4 would not take */
             mrs_vehicle_dampers dmid;
             const mrs_vehicle_dampers *dM = dA;
             double rM[4], rB[4];

@@ -1,0 +1,86 @@
+/* Private to the io module: MAT v5 without matio for the plain case (issue
+ * 11): uncompressed (or zlib, channels compressed in parallel) files of
+ * double column vectors and char rows, written and read straight from and
+ * into the recording's arrays. mat_io.c decides when it applies and falls
+ * back to matio otherwise. */
+#ifndef MRS_IO_MAT5_H
+#define MRS_IO_MAT5_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include <sys/types.h>
+
+#include "mrsusp/recording.h"
+#include "mrsusp/status.h"
+
+/* MAT v5 data types and array classes used here (MAT-file format, Level 5). */
+enum {
+    MRS_MI_INT8 = 1,
+    MRS_MI_INT32 = 5,
+    MRS_MI_UINT32 = 6,
+    MRS_MI_DOUBLE = 9,
+    MRS_MI_MATRIX = 14,
+    MRS_MI_COMPRESSED = 15,
+    MRS_MI_UTF8 = 16
+};
+enum { MRS_MX_CHAR = 4, MRS_MX_DOUBLE = 6 };
+
+/* One variable to write: a double matrix rows × cols (column-major) or a
+ * char row vector of nbytes UTF-8 bytes (cols = nbytes, as matio writes). */
+typedef struct mrs_mat5_var {
+    const char *name; /* 1..63 characters */
+    int cls;          /* MRS_MX_DOUBLE or MRS_MX_CHAR */
+    size_t rows, cols;
+    const void *data;
+    size_t nbytes;    /* bytes of data */
+} mrs_mat5_var;
+
+/* Non-zero when this host writes and reads v5 natively (little-endian). */
+int mrs_mat5_native(void);
+
+/* Write a whole MAT v5 file at @p file (created or truncated): header, then
+ * the variables in order, each as matio writes it (so the elements are the
+ * same bytes), uncompressed or (compress, when built with zlib) each
+ * variable zlib-compressed, two at a time in parallel. @p path names the
+ * destination in messages. MRS_EIO on a failed write, MRS_ERANGE when a
+ * variable exceeds v5's 32-bit sizes, MRS_EUNSUPPORTED for compress without
+ * zlib. */
+mrs_status mrs_mat5_write(const char *file, const char *path, const mrs_mat5_var *vars, size_t n,
+                          int compress, mrs_error *err);
+
+/* Non-zero when mrs_mat5_write can compress (built with zlib). */
+int mrs_mat5_can_compress(void);
+
+/* One top-level variable of a plain file, as mrs_mat5_scan found it. */
+typedef struct mrs_mat5_item {
+    char name[64];
+    int cls;          /* MRS_MX_DOUBLE or MRS_MX_CHAR */
+    size_t rows, cols;
+    int data_type;    /* MRS_MI_DOUBLE (double) or MRS_MI_UTF8 (char) */
+    off_t data_at;    /* file offset of the data */
+    size_t nbytes;    /* bytes of data */
+} mrs_mat5_item;
+
+/*
+ * Walk the file open on @p fd (@p size bytes). Returns 1 when it is plain:
+ * a little-endian v5 header, then only uncompressed 2-D, real, unflagged
+ * miMATRIX elements of class double stored as miDOUBLE or char stored as
+ * miUTF8, every size consistent, names of 1..63 bytes without NUL and
+ * without repeats, nothing after the last element; *items (mrs_malloc,
+ * caller frees) then lists them in file order. Returns 0 for anything else
+ * (the caller uses matio, whose messages name what is wrong), -1 with
+ * errno on a read error or when out of memory.
+ */
+int mrs_mat5_scan(int fd, off_t size, mrs_mat5_item **items, size_t *n);
+
+/* Transparent huge pages for the 2 MiB-aligned interior of a large fresh
+ * buffer about to be filled (Linux; advice only): a channel read into 4 KiB
+ * pages costs a page fault per 4 KiB, which on a virtual machine costs more
+ * than the copy. */
+void mrs_io_advise_hugepages(void *p, size_t bytes);
+
+/* Read @p nbytes at @p at into @p dst (all of them, or -1 with errno;
+ * a short file gives EIO). */
+int mrs_mat5_pread_all(int fd, void *dst, size_t nbytes, off_t at);
+
+#endif
