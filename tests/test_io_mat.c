@@ -191,6 +191,113 @@ static matvar_t *vec(const char *name, size_t r, size_t c, const double *d)
     return Mat_VarCreate(name, MAT_C_DOUBLE, MAT_T_DOUBLE, 2, dims, (void *)(uintptr_t)d, 0);
 }
 
+static unsigned char *slurp(const char *path, size_t *n)
+{
+    FILE *f = fopen(path, "rb");
+    assert_non_null(f);
+    assert_int_equal(fseek(f, 0, SEEK_END), 0);
+    long len = ftell(f);
+    assert_true(len > 0);
+    rewind(f);
+    unsigned char *b = malloc((size_t)len);
+    assert_non_null(b);
+    assert_int_equal(fread(b, 1, (size_t)len, f), (size_t)len);
+    fclose(f);
+    *n = (size_t)len;
+    return b;
+}
+
+/* The direct v5 writer (the default, uncompressed) lays every variable out
+ * byte for byte as matio does: the same recording written through matio
+ * itself gives the same file after the 128-byte header (whose text differs:
+ * matio's names itself and the date, mrsusp's is the same every time).
+ * ASCII text here: for text with multi-byte UTF-8 characters matio 1.5.23
+ * writes one byte more data than its dimensions (and the text) hold; the
+ * direct writer writes the text. */
+static void test_direct_v5_layout(void **state)
+{
+    (void)state;
+    mrs_recording *a = make_rec();
+    char p1[128], p2[128];
+    path_in(p1, sizeof p1, "direct.mat");
+    path_in(p2, sizeof p2, "matio.mat");
+    mrs_error e;
+    assert_int_equal(mrs_recording_set_unit(a, 2, "m/s^2", &e), MRS_OK);
+    assert_int_equal(mrs_recording_write(a, p1, NULL, &e), MRS_OK);
+    mat_t *m = Mat_CreateVer(p2, NULL, MAT_FT_MAT5);
+    assert_non_null(m);
+    const size_t nch = mrs_recording_channel_count(a), n = mrs_recording_length(a);
+    for (size_t k = 0; k < nch; k++) {
+        size_t dims[2] = {n, 1};
+        matvar_t *v = Mat_VarCreate(mrs_recording_channel_name(a, k), MAT_C_DOUBLE, MAT_T_DOUBLE,
+                                    2, dims,
+                                    (void *)(uintptr_t)mrs_recording_channel_data_const(a, k),
+                                    MAT_F_DONT_COPY_DATA);
+        assert_int_equal(Mat_VarWrite(m, v, MAT_COMPRESSION_NONE), 0);
+        Mat_VarFree(v);
+    }
+    double fs = mrs_recording_fs(a);
+    size_t d1[2] = {1, 1};
+    matvar_t *v = Mat_VarCreate("fs", MAT_C_DOUBLE, MAT_T_DOUBLE, 2, d1, &fs, MAT_F_DONT_COPY_DATA);
+    assert_int_equal(Mat_VarWrite(m, v, MAT_COMPRESSION_NONE), 0);
+    Mat_VarFree(v);
+    char text[1024];
+    for (int t = 0; t < 2; t++) {
+        size_t w = 0, cnt = t ? mrs_recording_meta_count(a) : nch;
+        for (size_t k = 0; k < cnt; k++)
+            w += (size_t)snprintf(text + w, sizeof text - w, "%s%s = %s", k ? "\n" : "",
+                                  t ? mrs_recording_meta_key(a, k) : mrs_recording_channel_name(a, k),
+                                  t ? mrs_recording_meta_value(a, k) : mrs_recording_channel_unit(a, k));
+        size_t dt[2] = {1, w};
+        v = Mat_VarCreate(t ? "metadata" : "units", MAT_C_CHAR, MAT_T_UTF8, 2, dt, text,
+                          MAT_F_DONT_COPY_DATA);
+        assert_int_equal(Mat_VarWrite(m, v, MAT_COMPRESSION_NONE), 0);
+        Mat_VarFree(v);
+    }
+    Mat_Close(m);
+    size_t n1, n2;
+    unsigned char *b1 = slurp(p1, &n1), *b2 = slurp(p2, &n2);
+    assert_int_equal(n1, n2);
+    assert_memory_equal(b1 + 124, b2 + 124, n1 - 124); /* version, endianness, variables */
+    assert_memory_equal(b1, "MATLAB 5.0 MAT-file", 19);
+    /* the same recording gives the same bytes */
+    assert_int_equal(mrs_recording_write(a, p2, NULL, &e), MRS_OK);
+    free(b2);
+    b2 = slurp(p2, &n2);
+    assert_int_equal(n1, n2);
+    assert_memory_equal(b1, b2, n1);
+    free(b1);
+    free(b2);
+    /* and it reads back (the direct reader) as the compressed file does
+     * (matio), UTF-8 units included */
+    mrs_recording_destroy(a);
+    a = make_rec();
+    assert_int_equal(mrs_recording_write(a, p1, NULL, &e), MRS_OK);
+    mrs_io_options o;
+    mrs_io_options_default(&o);
+    o.mat_version = MRS_MAT_V5;
+    assert_int_equal(mrs_recording_write(a, p2, &o, &e), MRS_OK);
+    mrs_recording *r1 = read_ok(p1, NULL), *r2 = read_ok(p2, NULL);
+    assert_int_equal(mrs_recording_channel_count(r1), mrs_recording_channel_count(r2));
+    for (size_t k = 0; k < mrs_recording_channel_count(r1); k++) {
+        assert_string_equal(mrs_recording_channel_name(r1, k), mrs_recording_channel_name(r2, k));
+        assert_string_equal(mrs_recording_channel_unit(r1, k), mrs_recording_channel_unit(r2, k));
+        assert_memory_equal(mrs_recording_channel_data_const(r1, k),
+                            mrs_recording_channel_data_const(r2, k), n * sizeof(double));
+    }
+    assert_int_equal(mrs_recording_meta_count(r1), mrs_recording_meta_count(r2));
+    for (size_t k = 0; k < mrs_recording_meta_count(r1); k++) {
+        assert_string_equal(mrs_recording_meta_key(r1, k), mrs_recording_meta_key(r2, k));
+        assert_string_equal(mrs_recording_meta_value(r1, k), mrs_recording_meta_value(r2, k));
+    }
+    assert_true(mrs_recording_fs(r1) == mrs_recording_fs(r2));
+    mrs_recording_destroy(r1);
+    mrs_recording_destroy(r2);
+    mrs_recording_destroy(a);
+    unlink(p1);
+    unlink(p2);
+}
+
 static void write_vars(const char *path, matvar_t **v, size_t n)
 {
     mat_t *m = Mat_CreateVer(path, NULL, MAT_FT_MAT5);
@@ -460,6 +567,7 @@ int main(void)
         cmocka_unit_test(test_f16_mat_vs_csv), cmocka_unit_test(test_boucwen_needs_fs),
         cmocka_unit_test(test_round_trip),     cmocka_unit_test(test_malformed),
         cmocka_unit_test(test_truncated),      cmocka_unit_test(test_alloc_failures),
+        cmocka_unit_test(test_direct_v5_layout),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -228,6 +228,33 @@ static int provisional_fs_from_t(const mrs_recording *rec, const char *tname, do
     return isfinite(*fs) && *fs > 0.0;
 }
 
+/* Non-zero when every sample of every channel is finite: x·0 is 0 for
+ * finite x and NaN otherwise, summed without branches in blocks (memory
+ * speed; mrs_recording_check_finite's test per sample took a reader's
+ * recording three times as long), so the exact check with its message runs
+ * only when there is something to report. */
+static int all_finite(const mrs_recording *rec)
+{
+    const size_t n = mrs_recording_length(rec);
+    for (size_t k = 0; k < mrs_recording_channel_count(rec); k++) {
+        const double *x = mrs_recording_channel_data_const(rec, k);
+        double z0 = 0.0, z1 = 0.0, z2 = 0.0, z3 = 0.0;
+        size_t i = 0;
+        for (; i + 4 <= n; i += 4) {
+            z0 += x[i] * 0.0;
+            z1 += x[i + 1] * 0.0;
+            z2 += x[i + 2] * 0.0;
+            z3 += x[i + 3] * 0.0;
+        }
+        for (; i < n; i++)
+            z0 += x[i] * 0.0;
+        const double z = (z0 + z1) + (z2 + z3);
+        if (z != z)
+            return 0;
+    }
+    return 1;
+}
+
 mrs_status mrs_io_finish(mrs_recording *rec, const mrs_io_options *o, const double *given,
                          const char *const *names, size_t ng, mrs_io_where_fn where, void *wctx,
                          mrs_error *err)
@@ -250,7 +277,7 @@ mrs_status mrs_io_finish(mrs_recording *rec, const mrs_io_options *o, const doub
             st = mrs_io_choose_fs(src, given, names, ng, fs_t, n, &fs, err);
         if (!st)
             st = mrs_recording_set_fs(rec, fs, err);
-        if (!st)
+        if (!st && !all_finite(rec))
             st = mrs_recording_check_finite(rec, err);
         return st;
     }

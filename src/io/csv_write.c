@@ -4,6 +4,7 @@
  * (exact round trip, and 0.1 stays "0.1"); see mrs_io_format_exact. */
 #include <errno.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -38,6 +39,80 @@ static void put_field(FILE *f, const char *s)
     fputc('"', f);
 }
 
+/* Rows per block: formatted into one buffer and written with one fwrite. */
+enum { BLOCK_ROWS = 4096, CELL_MAX = 26 }; /* a number (<= 24), its comma or line end */
+
+/* Rows [r0, r1) of the channels d[0..nch) into buf (room for CELL_MAX per
+ * cell); returns the bytes, or sets *bad (row * nch + channel) at the first
+ * non-finite value and returns what precedes it. */
+static size_t format_rows(const double *const *d, size_t nch, size_t r0, size_t r1, int digits,
+                          char *buf, size_t *bad)
+{
+    char *p = buf;
+    for (size_t i = r0; i < r1; i++) {
+        for (size_t k = 0; k < nch; k++) {
+            const double v = d[k][i];
+            if (!isfinite(v)) {
+                *bad = i * nch + k;
+                return (size_t)(p - buf);
+            }
+            if (k)
+                *p++ = ',';
+            p += fmt_num(p, CELL_MAX, v, digits);
+        }
+        *p++ = '\n';
+    }
+    return (size_t)(p - buf);
+}
+
+/*
+ * The data rows. Formatting is what costs (the exact shortest digits): two
+ * blocks at a time are formatted in parallel, then written in order, so the
+ * bytes are those of one row after the other. On a non-finite value the
+ * rows before it are written and the error names the first one.
+ */
+static mrs_status write_rows(const mrs_recording *rec, FILE *f, const char *src, int digits,
+                             mrs_error *err)
+{
+    const size_t nch = mrs_recording_channel_count(rec), n = mrs_recording_length(rec);
+    /* + 64: mrs_io_format_exact may use a few bytes beyond its number */
+    const size_t cap = (size_t)BLOCK_ROWS * nch * CELL_MAX + 64;
+    const double **d = mrs_malloc(nch * sizeof *d);
+    char *buf = mrs_malloc(2 * cap);
+    if (!d || !buf) {
+        mrs_free(d);
+        mrs_free(buf);
+        return mrs_error_set(err, MRS_ENOMEM, "%s: out of memory", src);
+    }
+    for (size_t k = 0; k < nch; k++)
+        d[k] = mrs_recording_channel_data_const(rec, k);
+    const size_t nblocks = (n + BLOCK_ROWS - 1) / BLOCK_ROWS;
+    size_t bad = SIZE_MAX;
+    for (size_t b0 = 0; b0 < nblocks && bad == SIZE_MAX && !ferror(f); b0 += 2) {
+        size_t len[2] = {0, 0}, bd[2] = {SIZE_MAX, SIZE_MAX};
+        const int nb = b0 + 1 < nblocks ? 2 : 1;
+#pragma omp parallel for num_threads(2) if (nb == 2)
+        for (int t = 0; t < nb; t++) {
+            const size_t r0 = (b0 + (size_t)t) * BLOCK_ROWS;
+            const size_t r1 = r0 + BLOCK_ROWS < n ? r0 + BLOCK_ROWS : n;
+            len[t] = format_rows(d, nch, r0, r1, digits, buf + (size_t)t * cap, &bd[t]);
+        }
+        for (int t = 0; t < nb && bad == SIZE_MAX; t++) {
+            fwrite(buf + (size_t)t * cap, 1, len[t], f);
+            bad = bd[t];
+        }
+    }
+    mrs_free(d);
+    mrs_free(buf);
+    if (bad != SIZE_MAX)
+        return mrs_error_set(err, MRS_ENUMERIC,
+                             "%s: channel '%s' has a non-finite value at sample %zu", src,
+                             mrs_recording_channel_name(rec, bad % nch), bad / nch);
+    if (ferror(f))
+        return mrs_error_set(err, MRS_EIO, "%s: write error: %s", src, strerror(errno));
+    return MRS_OK;
+}
+
 mrs_status mrs_csv_write_stream(const mrs_recording *rec, FILE *f, const char *name,
                                 const mrs_io_options *opt, mrs_error *err)
 {
@@ -50,7 +125,7 @@ mrs_status mrs_csv_write_stream(const mrs_recording *rec, FILE *f, const char *n
         return mrs_error_set(err, MRS_EINVAL,
                              "%s: significant digits must be 0 (exact) or 1..17 (got %d)", src,
                              o.significant_digits);
-    size_t nch = mrs_recording_channel_count(rec), n = mrs_recording_length(rec);
+    size_t nch = mrs_recording_channel_count(rec);
     if (nch == 0)
         return mrs_error_set(err, MRS_EINVAL, "%s: the recording has no channels", src);
     for (size_t k = 0; k < nch; k++) {
@@ -99,32 +174,9 @@ mrs_status mrs_csv_write_stream(const mrs_recording *rec, FILE *f, const char *n
     }
     mrs_free(hbuf);
     fputc('\n', f);
-    const double **d = mrs_malloc(nch * sizeof *d);
-    if (!d)
-        return mrs_error_set(err, MRS_ENOMEM, "%s: out of memory", src);
-    for (size_t k = 0; k < nch; k++)
-        d[k] = mrs_recording_channel_data_const(rec, k);
-    for (size_t i = 0; i < n; i++) {
-        for (size_t k = 0; k < nch; k++) {
-            double v = d[k][i];
-            if (!isfinite(v)) {
-                mrs_free(d);
-                return mrs_error_set(err, MRS_ENUMERIC,
-                                     "%s: channel '%s' has a non-finite value at sample %zu",
-                                     src, mrs_recording_channel_name(rec, k), i);
-            }
-            int w = fmt_num(num, sizeof num, v, o.significant_digits);
-            if (k)
-                fputc(',', f);
-            fwrite(num, 1, (size_t)w, f);
-        }
-        if (fputc('\n', f) == EOF)
-            break;
-    }
-    mrs_free(d);
     if (ferror(f))
         return mrs_error_set(err, MRS_EIO, "%s: write error: %s", src, strerror(errno));
-    return MRS_OK;
+    return write_rows(rec, f, src, o.significant_digits, err);
 }
 
 mrs_status mrs_csv_write(const mrs_recording *rec, const char *path, const mrs_io_options *opt,

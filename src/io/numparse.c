@@ -275,7 +275,13 @@ int mrs_io_format_exact(char *buf, double v)
      * the exact converter above); why: glibc's printf costs ~650 ns per double
      * here, which made the writer 10x slower than the reader. */
     double a = fabs(v);
-    int E = (int)floor(log10(a));
+    /* E = floor(log10 a) or one less, from the binary exponent (a in
+     * [2^(e2-1), 2^e2)): the loop below corrects an E one too small, and
+     * this costs no log10 call (a fifth of the formatter's time) */
+    uint64_t bits;
+    memcpy(&bits, &a, sizeof bits);
+    const int e2 = (int)((bits >> 52) & 0x7ffu) - 1022;
+    int E = (int)floor((double)(e2 - 1) * 0.30102999566398119521);
     if (E >= -10 && E <= 10) {
         for (int p = 15; p <= 17; p++) {
             int k = p - 1 - E; /* in 4..27 */
