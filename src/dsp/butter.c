@@ -25,6 +25,21 @@ struct mrs_butter {
 
 mrs_status mrs_dsp_check_finite(const double *x, size_t n, const char *what, mrs_error *err)
 {
+    /* x·0 is 0 for finite x, NaN otherwise: a branch-free pass at memory
+     * speed first, the search for the culprit only when there is one */
+    double z0 = 0.0, z1 = 0.0, z2 = 0.0, z3 = 0.0;
+    size_t j = 0;
+    for (; j + 4 <= n; j += 4) {
+        z0 += x[j] * 0.0;
+        z1 += x[j + 1] * 0.0;
+        z2 += x[j + 2] * 0.0;
+        z3 += x[j + 3] * 0.0;
+    }
+    for (; j < n; j++)
+        z0 += x[j] * 0.0;
+    const double z = (z0 + z1) + (z2 + z3);
+    if (z == z)
+        return MRS_OK;
     for (size_t i = 0; i < n; i++)
         if (!isfinite(x[i]))
             return mrs_error_set(err, MRS_ENUMERIC, "%s: sample %zu is not finite (%g)", what, i,
@@ -430,8 +445,39 @@ static void reverse(double *v, size_t m)
     }
 }
 
-void mrs_butter_filtfilt_ws(const mrs_butter *bw, const double *x, double *y, size_t n,
-                            double *work)
+/* The 8th-order case (four sections, SPEC §5.1's anti-alias filter) with
+ * the eight state values in registers, in place over v[0..m) forwards
+ * (dir = 1) or backwards (dir = -1): the arithmetic of sosfilt operation for
+ * operation (the same bits), without its state round trip through memory
+ * in every section of every sample, which is most of its latency. */
+static void sosfilt4_inplace(const double *c, const double *zi0, double *v, size_t m, int dir)
+{
+    double a0 = zi0[0], a1 = zi0[1], b0 = zi0[2], b1 = zi0[3];
+    double c0 = zi0[4], c1 = zi0[5], d0 = zi0[6], d1 = zi0[7];
+    const double *s0 = c, *s1 = c + 6, *s2 = c + 12, *s3 = c + 18;
+    for (size_t k = 0; k < m; k++) {
+        const size_t i = dir > 0 ? k : m - 1 - k;
+        double xc = v[i], xn;
+        xn = s0[0] * xc + a0;
+        a0 = s0[1] * xc - s0[4] * xn + a1;
+        a1 = s0[2] * xc - s0[5] * xn;
+        xc = xn;
+        xn = s1[0] * xc + b0;
+        b0 = s1[1] * xc - s1[4] * xn + b1;
+        b1 = s1[2] * xc - s1[5] * xn;
+        xc = xn;
+        xn = s2[0] * xc + c0;
+        c0 = s2[1] * xc - s2[4] * xn + c1;
+        c1 = s2[2] * xc - s2[5] * xn;
+        xc = xn;
+        xn = s3[0] * xc + d0;
+        d0 = s3[1] * xc - s3[4] * xn + d1;
+        d1 = s3[2] * xc - s3[5] * xn;
+        v[i] = xn;
+    }
+}
+
+void mrs_butter_filtfilt_inplace(const mrs_butter *bw, const double *x, size_t n, double *work)
 {
     const size_t e = bw->padlen, m = n + 2 * e;
     double *ext = work;
@@ -445,6 +491,14 @@ void mrs_butter_filtfilt_ws(const mrs_butter *bw, const double *x, double *y, si
     double z[MAXSEC * 2];
     for (size_t i = 0; i < 2 * bw->nsec; i++)
         z[i] = bw->zi[i] * ext[0];
+    if (bw->nsec == 4) {
+        sosfilt4_inplace(bw->sos, z, ext, m, 1);
+        /* backward pass: the reversed sequence's first sample is the last */
+        for (size_t i = 0; i < 8; i++)
+            z[i] = bw->zi[i] * ext[m - 1];
+        sosfilt4_inplace(bw->sos, z, ext, m, -1);
+        return;
+    }
     sosfilt(bw->sos, bw->nsec, z, ext, ext, m);
     /* backward pass on the reversed sequence: reverse in place, filter, reverse */
     reverse(ext, m);
@@ -452,7 +506,13 @@ void mrs_butter_filtfilt_ws(const mrs_butter *bw, const double *x, double *y, si
         z[i] = bw->zi[i] * ext[0];
     sosfilt(bw->sos, bw->nsec, z, ext, ext, m);
     reverse(ext, m);
-    memmove(y, ext + e, n * sizeof *y); /* y may be the work buffer itself */
+}
+
+void mrs_butter_filtfilt_ws(const mrs_butter *bw, const double *x, double *y, size_t n,
+                            double *work)
+{
+    mrs_butter_filtfilt_inplace(bw, x, n, work);
+    memmove(y, work + bw->padlen, n * sizeof *y); /* y may be the work buffer itself */
 }
 
 mrs_status mrs_butter_filtfilt(const mrs_butter *bw, const double *x, double *y, size_t n,

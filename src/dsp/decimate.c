@@ -119,15 +119,17 @@ mrs_status mrs_decimator_execute(mrs_decimator *d, const double *x, size_t n, do
         d->work = w;
         d->work_cap = need;
     }
-    /* filtered record lands in work[0..n-1] (filtfilt reads x, writes y=work
-     * after it finishes with its own copy in the padded buffer) */
+    /* the filtered record: work[pad .. pad + n) zero-phase (inside its odd
+     * extensions), work[0 .. n) causal; every q-th sample of it is y */
+    const double *f = d->work;
     if (d->zero_phase) {
-        mrs_butter_filtfilt_ws(d->lp, x, d->work, n, d->work);
+        mrs_butter_filtfilt_inplace(d->lp, x, n, d->work);
+        f += pad;
     } else {
         mrs_butter_filter_fresh(d->lp, x, d->work, n);
     }
     for (size_t i = 0, j = 0; i < n; i += d->q, j++)
-        y[j] = d->work[i];
+        y[j] = f[i];
     if (ny)
         *ny = nout;
     return MRS_OK;
