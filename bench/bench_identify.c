@@ -30,6 +30,9 @@
 #ifndef MRS_BENCH_DIR
 #define MRS_BENCH_DIR "bench"
 #endif
+#ifndef MRS_BENCH_CLI
+#define MRS_BENCH_CLI "mrsusp"
+#endif
 
 static double now(void)
 {
@@ -57,9 +60,12 @@ static void usage(FILE *f)
             "  --python EXE     (/usr/bin/python3)\n"
             "  --script FILE    (%s/identify_chain.py)\n"
             "  --no-python      mrsusp only\n"
+            "  --whole-reps N   whole-process runs of 'mrsusp identify --no-figures' and of\n"
+            "                   the scipy script, median kept (5; 0: skip)\n"
+            "  --mrsusp EXE     the CLI for the whole-process runs (%s)\n"
             "  --keep           keep the generated CSV (its path is printed)\n"
             "  --tmpdir DIR     where to write the generated CSV ($TMPDIR or /tmp)\n",
-            MRS_BENCH_DIR);
+            MRS_BENCH_CLI, MRS_BENCH_DIR);
 }
 
 /* 'text' for /bin/sh. */
@@ -248,10 +254,63 @@ static void row(const char *label, double mrs, double py)
         printf("%-36s %12.4f %12.4f %9.1f\n", label, mrs, py, py / mrs);
 }
 
+static int cmp_d(const void *a, const void *b)
+{
+    const double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/*
+ * Issue 11 target 4: `mrsusp identify FILE --no-figures -o DIR` and the
+ * scipy script (interpreter start, imports, loadmat/loadtxt, the chain once)
+ * each as a new process, alternately, median wall times (system(): the
+ * shell's start is in both).
+ */
+static int whole_process(const char *cli, const char *file, const char *tmpdir,
+                         const char *cmd_py, int n, double *t_mrs, double *t_py)
+{
+    double a[64], b[64];
+    if (n > 64)
+        n = 64;
+    char out[4096], qcli[4200], qfile[4200], qout[4200], cmd[16384];
+    snprintf(out, sizeof out, "%s/bench_identify_out_%ld", tmpdir, (long)getpid());
+    if (shell_quote(qcli, sizeof qcli, cli) || shell_quote(qfile, sizeof qfile, file) ||
+        shell_quote(qout, sizeof qout, out))
+        return 1;
+    for (int r = 0; r < n; r++) {
+        snprintf(cmd, sizeof cmd, "rm -rf %s", qout);
+        if (system(cmd) != 0)
+            return 1;
+        snprintf(cmd, sizeof cmd, "%s identify %s --no-figures -o %s >/dev/null", qcli, qfile,
+                 qout);
+        double t0 = now();
+        int rc = system(cmd);
+        a[r] = now() - t0;
+        t0 = now();
+        int rp = system(cmd_py);
+        b[r] = now() - t0;
+        if (rc != 0 || rp != 0) {
+            fprintf(stderr, "bench_identify: whole-process run failed (%s: %d, script: %d)\n",
+                    cli, rc, rp);
+            return 1;
+        }
+    }
+    snprintf(cmd, sizeof cmd, "rm -rf %s", qout);
+    if (system(cmd) != 0)
+        return 1;
+    qsort(a, (size_t)n, sizeof *a, cmp_d);
+    qsort(b, (size_t)n, sizeof *b, cmp_d);
+    *t_mrs = n % 2 ? a[n / 2] : 0.5 * (a[n / 2 - 1] + a[n / 2]);
+    *t_py = n % 2 ? b[n / 2] : 0.5 * (b[n / 2 - 1] + b[n / 2]);
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     int reps = 10, parse_reps = 3, py_reps = 5, py_parse_reps = 1, use_python = 1, keep = 0;
+    int whole_reps = 5;
     const char *python = "/usr/bin/python3", *script = MRS_BENCH_DIR "/identify_chain.py";
+    const char *cli = MRS_BENCH_CLI;
     const char *tmpdir = getenv("TMPDIR");
     const char *file = NULL;
     if (!tmpdir || !*tmpdir)
@@ -267,6 +326,10 @@ int main(int argc, char **argv)
             py_reps = atoi(argv[++i]);
         else if (!strcmp(a, "--py-parse-reps") && more)
             py_parse_reps = atoi(argv[++i]);
+        else if (!strcmp(a, "--whole-reps") && more)
+            whole_reps = atoi(argv[++i]);
+        else if (!strcmp(a, "--mrsusp") && more)
+            cli = argv[++i];
         else if (!strcmp(a, "--python") && more)
             python = argv[++i];
         else if (!strcmp(a, "--script") && more)
@@ -286,7 +349,7 @@ int main(int argc, char **argv)
         } else
             file = a;
     }
-    if (reps < 1 || parse_reps < 1 || py_reps < 1 || py_parse_reps < 1) {
+    if (reps < 1 || parse_reps < 1 || py_reps < 1 || py_parse_reps < 1 || whole_reps < 0) {
         fprintf(stderr, "bench_identify: repetition counts must be >= 1\n");
         return 2;
     }
@@ -357,6 +420,8 @@ int main(int argc, char **argv)
 
     /* ---- the scipy chain ---- */
     stages py = {NAN, NAN, NAN, NAN, NAN, NAN};
+    static char cmd_py[16384];
+    double whole_mrs = NAN, whole_py = NAN;
     double py_parse = NAN, py_parse_cpu = NAN;
     if (use_python) {
         if (!is_csv && !has_ext(file, ".mat")) {
@@ -388,6 +453,14 @@ int main(int argc, char **argv)
                  qpy, qscript, qfile, i0, res->n, res->q, s.aa_cutoff, s.aa_order, inputs,
                  res->output_name, ksa, res->f0, s.band_halfwidth, res->nperseg, res->noverlap,
                  res->nfft, py_reps, py_parse_reps);
+        /* the same for a whole-process run: one processing, one parse */
+        snprintf(cmd_py, sizeof cmd_py,
+                 "%s %s %s --i0 %ld --n %zu --q %u --fc %.17g --order %u --inputs %s "
+                 "--output %s --k-sa %s --f0 %.17g --halfwidth %.17g --nperseg %zu "
+                 "--noverlap %zu --nfft %zu --reps 1 --parse-reps 1 >/dev/null",
+                 qpy, qscript, qfile, i0, res->n, res->q, s.aa_cutoff, s.aa_order, inputs,
+                 res->output_name, ksa, res->f0, s.band_halfwidth, res->nperseg, res->noverlap,
+                 res->nfft);
         printf("running the scipy chain: %s\n", cmd);
         fflush(stdout);
         int status = 0;
@@ -437,6 +510,20 @@ int main(int argc, char **argv)
     printf("targets: processing after parsing >= 10x scipy: %s; CSV parsing >= 100 MB/s: %s\n",
            ok_speed < 0 ? "n/a" : ok_speed ? "MET" : "MISSED",
            ok_parse < 0 ? "n/a (not CSV)" : ok_parse ? "MET" : "MISSED");
+
+    /* ---- whole processes: the command against the script, each started afresh ---- */
+    if (use_python && whole_reps > 0 &&
+        whole_process(cli, file, tmpdir, cmd_py, whole_reps, &whole_mrs, &whole_py))
+        goto done;
+    if (use_python && whole_reps > 0) {
+        printf("whole process (interpreter or program start, reading, processing, results; "
+               "median of %d):\n",
+               whole_reps);
+        printf("  mrsusp identify --no-figures %.3f s, the scipy script %.3f s: %.2f x "
+               "(target >= 10x: %s)\n",
+               whole_mrs, whole_py, whole_py / whole_mrs,
+               whole_py / whole_mrs >= 10.0 ? "MET" : "MISSED");
+    }
 
     /* ---- agreement ---- */
     if (use_python) {

@@ -1,42 +1,79 @@
-/* Speed of the simulator (SPEC §3.10, issue 2 "Performance"): the 90 s paper
- * protocol at 10 kHz, simulated seconds per CPU second for the fast
- * integrator and for rkf45 (rtol = atol = 1e-6), measured in the same run,
- * best of the repeats; file writing (CSV, MAT via mrs_recording_write)
- * reported separately. Not a ctest test:
- *     ./bench_sim [repeats [output-dir]]     (default 3, /tmp; best of the repeats)
+/* Speed of the simulator and of the `simulate` command (SPEC §3.10; issue 11
+ * targets 1 and 2), every figure beside its baseline measured in the same
+ * run, medians of the repeats (the machine is shared: say its load). Not a
+ * ctest test:
+ *     ./bench_sim [repeats [output-dir [mrsusp-executable]]]   (5, /tmp, the built CLI)
  *
- * mrs_sim_run is timed twice per integrator:
- *  - "cold": the C library's allocator, as `mrsusp simulate` runs it. The
- *    recording (20 channels × 900 000 doubles = 144 MB) is fresh memory every
- *    time, so the kernel's first-touch page faults are part of the figure.
- *  - "warm": an allocator that keeps freed blocks for reuse (mrs_set_allocator),
- *    so the recording's memory is already mapped: the library's own work
- *    (inputs, settling, integration, sensors, recording fill).
- * The difference between the two is the operating system's price of fresh
- * memory on this machine, not simulator work. */
+ * 1. Stepping with the recording in memory (target 1): settling (10 s) and
+ *    the 90 s paper protocol at 10 kHz, sample by sample exactly as
+ *    mrs_sim_run's recording loop (mrs_sim_output_step: outputs of the
+ *    sample, then the step), writing the 20 channels' values into arrays
+ *    already in memory. Inputs are made once beforehand. For the fast
+ *    integrator (AB4 + exact hysteresis), the classical RK4 it replaces and
+ *    GSL's rkf45 at rtol = atol = 1e-6.
+ * 2. mrs_sim_run as a whole (inputs, settling, stepping, sensors, the
+ *    recording's fresh memory), "cold" with the C library's allocator (as
+ *    the CLI runs it) and "warm" with one that keeps freed blocks.
+ * 3. The `simulate` command against the paper's approach (target 2): the
+ *    baseline is GSL rkf45 at rtol 1e-6 stopping at every sample of the 56 s
+ *    hold experiment and writing nothing (no settling); against it the
+ *    whole process `mrsusp simulate --protocol hold --hold 56 -o REC` (the
+ *    default settling, the file written, synced and renamed), for MAT
+ *    (uncompressed, the default), MAT --compress and CSV.
+ * Times are wall clock (CLOCK_MONOTONIC); CPU time beside them where it
+ * tells the machine's load apart. */
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "mrsusp/alloc.h"
 #include "mrsusp/io.h"
 #include "mrsusp/sim.h"
+#include "sim/sim_internal.h"
 
-/* CPU time of this process: the machine may be shared, so wall time would
- * measure the neighbours too (the wall figure is printed as well). */
+#ifndef MRS_BENCH_CLI
+#define MRS_BENCH_CLI "mrsusp"
+#endif
+
 static double now(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+static double cpu_now(void)
 {
     struct timespec t;
     clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
     return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
-static double wall_now(void)
+static int cmp_d(const void *a, const void *b)
 {
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+    const double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+static double median(double *v, int n)
+{
+    qsort(v, (size_t)n, sizeof *v, cmp_d);
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+static void print_load(void)
+{
+    double l[3];
+    FILE *f = fopen("/proc/loadavg", "r");
+    if (f && fscanf(f, "%lf %lf %lf", &l[0], &l[1], &l[2]) == 3)
+        printf("load average %.2f %.2f %.2f (%ld CPUs)\n", l[0], l[1], l[2],
+               sysconf(_SC_NPROCESSORS_ONLN));
+    if (f)
+        fclose(f);
 }
 
 /* ---- the "warm" allocator: freed blocks are kept (by size) for reuse ---- */
@@ -106,169 +143,313 @@ static void pool_drain(void)
     g_pool.n = 0;
 }
 
-/* Best CPU and wall time of @p repeats runs of mrs_sim_run; the last
- * recording is kept in *keep if keep != NULL. */
-static int measure(const mrs_params *p, const mrs_sim_config *c, int repeats, int warm,
-                   double *best, double *best_wall, mrs_sim_report *rep, mrs_recording **keep)
+/* ---- 1. stepping with the recording in memory ---- */
+
+typedef struct inputs {
+    size_t n;
+    double *f, *cur; /* f_r, f_l; i_fr, i_fl (n each) */
+    double *out[20]; /* the recorded channels, faulted in beforehand */
+} inputs;
+
+static int make_inputs(const mrs_params *p, const mrs_sim_config *c, inputs *in)
 {
-    static const mrs_allocator pool = {pool_malloc, pool_realloc, pool_free};
-    *best = 1e300;
-    *best_wall = 1e300;
-    if (warm)
-        mrs_set_allocator(&pool);
-    /* warm: one untimed run first fills the pool */
-    for (int r = warm ? -1 : 0; r < repeats; r++) {
-        mrs_error e;
-        mrs_recording *rec = NULL;
-        double t0 = now(), w0 = wall_now();
-        if (mrs_sim_run(p, c, NULL, &rec, rep, &e) != MRS_OK) {
-            fprintf(stderr, "bench_sim: %s\n", e.msg);
-            mrs_set_allocator(NULL);
-            return 1;
-        }
-        double dt = now() - t0, dw = wall_now() - w0;
-        if (keep && r + 1 == repeats && !warm)
-            *keep = rec;
-        else
-            mrs_recording_destroy(rec);
-        if (r < 0)
-            continue;
-        if (dt < *best)
-            *best = dt;
-        if (dw < *best_wall)
-            *best_wall = dw;
+    mrs_error e;
+    memset(in, 0, sizeof *in);
+    in->n = mrs_sim_config_samples(c);
+    in->f = malloc(2 * in->n * sizeof *in->f);
+    in->cur = malloc(2 * in->n * sizeof *in->cur);
+    for (int k = 0; k < 20; k++) {
+        in->out[k] = malloc(in->n * sizeof(double));
+        if (in->out[k])
+            memset(in->out[k], 0, in->n * sizeof(double));
     }
-    if (warm) {
-        mrs_set_allocator(NULL);
-        pool_drain();
+    double *o2[2] = {in->cur, in->cur + in->n};
+    if (!in->f || !in->cur || !in->out[19] ||
+        mrs_sim_protocol_frequencies(c, in->f, in->f + in->n, NULL, NULL, &e) != MRS_OK ||
+        mrs_sim_random_currents(o2, 2, in->n, c->fs, c->current_mean, c->current_std,
+                                c->current_bandwidth, p->i_max, c->seed, 0, NULL, &e) != MRS_OK) {
+        fprintf(stderr, "bench_sim: inputs failed\n");
+        return 1;
     }
     return 0;
 }
 
-/* Integration alone: the object API stepped sample by sample through the
- * same protocol with the outputs read at every sample (as a controller
- * would), no recording. Returns CPU seconds or -1. */
-static double stepping_only(const mrs_params *p, const mrs_sim_config *c)
+static void free_inputs(inputs *in)
 {
-    size_t n = mrs_sim_config_samples(c);
-    double *f = malloc(2 * n * sizeof *f), *cur = malloc(2 * n * sizeof *cur);
-    mrs_error e;
-    double wall = -1.0;
-    mrs_sim *s = NULL;
-    if (!f || !cur || mrs_sim_protocol_frequencies(c, f, f + n, NULL, NULL, &e) != MRS_OK ||
-        mrs_sim_random_current(cur, n, c->fs, c->current_mean, c->current_std,
-                               c->current_bandwidth, p->i_max, c->seed, 0, NULL, &e) != MRS_OK ||
-        mrs_sim_random_current(cur + n, n, c->fs, c->current_mean, c->current_std,
-                               c->current_bandwidth, p->i_max, c->seed, 1, NULL, &e) != MRS_OK ||
-        !(s = mrs_sim_create(p, c, &e)))
-        goto done;
-    double sum = 0.0;
-    double t0 = now();
-    for (size_t k = 1; k < n; k++) {
-        const double i[4] = {cur[k], cur[n + k], 0.0, 0.0}, fx[2] = {f[k], f[n + k]};
-        if (mrs_sim_step(s, i, fx, &e) != MRS_OK)
-            goto done;
-        mrs_vehicle_outputs o;
-        mrs_sim_outputs(s, &o);
-        sum += o.a_sf_hat;
-    }
-    wall = now() - t0;
-    if (!(sum == sum))
-        wall = -1.0;
-done:
-    if (wall < 0.0)
-        fprintf(stderr, "bench_sim: stepping: %s\n", e.msg);
-    mrs_sim_destroy(s);
-    free(f);
-    free(cur);
-    return wall;
+    free(in->f);
+    free(in->cur);
+    for (int k = 0; k < 20; k++)
+        free(in->out[k]);
 }
 
-/* One timed mrs_recording_write (CPU and wall), the file removed afterwards. */
-static int write_once(const mrs_recording *rec, const char *path, double *cpu, double *wall)
+/* Settling, then the recording loop of mrs_sim_run (run.c: record()) into
+ * in->out. Returns wall seconds, or -1. */
+static double stepping(mrs_sim *s, const mrs_sim_config *c, inputs *in, double *cpu)
 {
     mrs_error e;
-    double t0 = now(), w0 = wall_now();
-    if (mrs_recording_write(rec, path, NULL, &e) != MRS_OK) {
+    const size_t N = in->n;
+    const double *fr = in->f, *fl = in->f + N, *ifr = in->cur, *ifl = in->cur + N;
+    const double i_settle[4] = {c->current_mean, c->current_mean, 0.0, 0.0};
+    const double rest[2] = {0.0, 0.0};
+    double t0 = now(), c0 = cpu_now();
+    if (mrs_sim_reset(s, NULL, i_settle, rest, &e) || mrs_sim_settle(s, c->settle_time, &e))
+        return -1.0;
+    double X[MRS_NX];
+    memcpy(X, mrs_sim_state(s), sizeof X);
+    const double i0[4] = {ifr[0], ifl[0], 0.0, 0.0}, f0[2] = {fr[0], fl[0]};
+    if (mrs_sim_reset(s, X, i0, f0, &e))
+        return -1.0;
+    double **o = in->out;
+    for (size_t n = 0; n < N; n++) {
+        mrs_vehicle_outputs v;
+        double U[MRS_NU];
+        const int more = n + 1 < N;
+        const size_t m = more ? n + 1 : n;
+        const double i1[4] = {ifr[m], ifl[m], 0.0, 0.0}, f1[2] = {fr[m], fl[m]};
+        if (mrs_sim_output_step(s, &v, U, more ? i1 : NULL, f1, &e) != MRS_OK) {
+            fprintf(stderr, "bench_sim: %s\n", e.msg);
+            return -1.0;
+        }
+        o[0][n] = (double)n / c->fs;
+        o[1][n] = U[MRS_U_ZR_R];
+        o[2][n] = U[MRS_U_ZR_L];
+        for (int k = 0; k < 4; k++) {
+            o[3 + k][n] = v.F_sa[k];
+            o[7 + k][n] = v.F_mr[k];
+        }
+        o[11][n] = v.z_sa[MRS_FR];
+        o[12][n] = v.z_sa[MRS_FL];
+        o[13][n] = v.a_sf_hat;
+    }
+    *cpu = cpu_now() - c0;
+    return now() - t0;
+}
+
+static int bench_stepping(const mrs_params *p, int repeats)
+{
+    mrs_sim_config c;
+    mrs_sim_config_default(&c); /* paper protocol, 90 s, 10 kHz, settling 10 s */
+    const double T = (double)mrs_sim_config_samples(&c) / c.fs;
+    inputs in;
+    if (make_inputs(p, &c, &in))
+        return 1;
+    static const char *const names[3] = {"fast", "rk4", "rkf45"};
+    double med[3];
+    printf("\n1. stepping with the recording in memory: settling %.0f s + the paper protocol, "
+           "%.0f s at %.0f Hz (target 1: >= 1000x real time, fast)\n",
+           c.settle_time, T, c.fs);
+    for (int q = 0; q < 3; q++) {
+        mrs_sim_config cq = c;
+        cq.integrator = mrs_integrator_lookup(names[q]);
+        mrs_error e;
+        mrs_sim *s = mrs_sim_create(p, &cq, &e);
+        double w[64], cp[64];
+        int nr = q == 2 ? (repeats + 1) / 2 : repeats;
+        for (int r = 0; r < nr && s; r++)
+            if ((w[r] = stepping(s, &cq, &in, &cp[r])) < 0.0)
+                return 1;
+        unsigned long steps = 0, evals = 0;
+        mrs_sim_counters(s, &steps, &evals);
+        mrs_sim_destroy(s);
+        med[q] = median(w, nr);
+        double mc = median(cp, nr);
+        printf("  %-6s %7.4f s (CPU %.4f s)  %7.0f x real time   %lu steps, %lu F_X "
+               "evaluations after settling\n",
+               names[q], med[q], mc, T / med[q], steps, evals);
+    }
+    printf("  fast / rk4 speed %.2f, fast / rkf45 %.2f\n", med[1] / med[0], med[2] / med[0]);
+    free_inputs(&in);
+    return 0;
+}
+
+/* ---- 2. mrs_sim_run as a whole ---- */
+
+static int bench_run(const mrs_params *p, int repeats, mrs_recording **keep)
+{
+    static const mrs_allocator pool = {pool_malloc, pool_realloc, pool_free};
+    mrs_sim_config c;
+    mrs_sim_config_default(&c);
+    const double T = (double)mrs_sim_config_samples(&c) / c.fs;
+    printf("\n2. mrs_sim_run, paper protocol (inputs, settling, stepping, sensors, the "
+           "recording's memory)\n");
+    for (int warm = 0; warm < 2; warm++) {
+        double w[64];
+        if (warm)
+            mrs_set_allocator(&pool);
+        for (int r = warm ? -1 : 0; r < repeats; r++) { /* warm: one untimed run fills the pool */
+            mrs_error e;
+            mrs_recording *rec = NULL;
+            double t0 = now();
+            if (mrs_sim_run(p, &c, NULL, &rec, NULL, &e) != MRS_OK) {
+                fprintf(stderr, "bench_sim: %s\n", e.msg);
+                mrs_set_allocator(NULL);
+                return 1;
+            }
+            double dt = now() - t0;
+            if (r >= 0)
+                w[r] = dt;
+            if (!warm && keep && r + 1 == repeats)
+                *keep = rec;
+            else
+                mrs_recording_destroy(rec);
+        }
+        if (warm) {
+            mrs_set_allocator(NULL);
+            pool_drain();
+        }
+        double m = median(w, repeats);
+        printf("  %s: %7.4f s  %6.0f x real time\n",
+               warm ? "warm memory (freed blocks reused)" : "cold memory (as the CLI)       ", m,
+               T / m);
+    }
+    return 0;
+}
+
+/* ---- 3. the simulate command against the paper's approach ---- */
+
+/* GSL rkf45 at rtol = atol = 1e-6 stopping at every sample of the
+ * protocol in c, writing nothing, no settling. Wall seconds or -1. */
+static double paper_approach(const mrs_params *p, const mrs_sim_config *c0, const inputs *in)
+{
+    mrs_sim_config c = *c0;
+    c.integrator = mrs_integrator_rkf45;
+    c.rtol = c.atol = 1e-6;
+    mrs_error e;
+    mrs_sim *s = mrs_sim_create(p, &c, &e);
+    if (!s)
+        return -1.0;
+    const size_t N = in->n;
+    double t0 = now();
+    const double i0[4] = {in->cur[0], in->cur[N], 0.0, 0.0}, f0[2] = {in->f[0], in->f[N]};
+    mrs_status st = mrs_sim_reset(s, NULL, i0, f0, &e);
+    for (size_t k = 1; k < N && !st; k++) {
+        const double i[4] = {in->cur[k], in->cur[N + k], 0.0, 0.0}, f[2] = {in->f[k], in->f[N + k]};
+        st = mrs_sim_step(s, i, f, &e);
+    }
+    double dt = now() - t0;
+    mrs_sim_destroy(s);
+    return st ? -1.0 : dt;
+}
+
+static double run_cmd(const char *cmd)
+{
+    double t0 = now();
+    int rc = system(cmd);
+    double dt = now() - t0;
+    return rc == 0 ? dt : -1.0;
+}
+
+static int bench_command(const mrs_params *p, int repeats, const char *dir, const char *cli)
+{
+    mrs_sim_config c;
+    mrs_sim_config_default(&c);
+    c.protocol = MRS_PROTOCOL_HOLD;
+    c.t_hold = 56.0;
+    inputs in;
+    if (make_inputs(p, &c, &in))
+        return 1;
+    printf("\n3. the simulate command, 56 s hold experiment at 10 kHz, against the paper's "
+           "approach (target 2: >= 10x, MAT)\n");
+    static const char *const kinds[3] = {"MAT (default: v5 uncompressed)", "MAT --compress",
+                                         "CSV (exact digits)"};
+    static const char *const opts[3] = {"", " --compress", ""};
+    static const char *const ext[3] = {"mat", "mat", "csv"};
+    double wb[64], wc[3][64];
+    for (int r = 0; r < repeats; r++) { /* interleaved: a change of load hits all alike */
+        if ((wb[r] = paper_approach(p, &c, &in)) < 0.0) {
+            fprintf(stderr, "bench_sim: the rkf45 baseline failed\n");
+            return 1;
+        }
+        for (int k = 0; k < 3; k++) {
+            char cmd[2048];
+            snprintf(cmd, sizeof cmd,
+                     "'%s' simulate --protocol hold --hold 56%s -o '%s/bench_sim_rec.%s' "
+                     "2>/dev/null",
+                     cli, opts[k], dir, ext[k]);
+            if ((wc[k][r] = run_cmd(cmd)) < 0.0) {
+                fprintf(stderr, "bench_sim: '%s' failed\n", cmd);
+                return 1;
+            }
+            char path[1100];
+            snprintf(path, sizeof path, "%s/bench_sim_rec.%s", dir, ext[k]);
+            if (r + 1 == repeats) {
+                FILE *f = fopen(path, "rb");
+                long sz = -1;
+                if (f && fseek(f, 0, SEEK_END) == 0)
+                    sz = ftell(f);
+                if (f)
+                    fclose(f);
+                printf("  %-32s %.1f MB\n", path, (double)sz / 1e6);
+            }
+            remove(path);
+        }
+    }
+    const double b = median(wb, repeats);
+    printf("  baseline: rkf45 1e-6 stopping at every sample, no output  %7.3f s\n", b);
+    for (int k = 0; k < 3; k++) {
+        const double m = median(wc[k], repeats);
+        printf("  mrsusp simulate -> %-31s %7.3f s   %5.2f x faster than the baseline\n",
+               kinds[k], m, b / m);
+    }
+    free_inputs(&in);
+    return 0;
+}
+
+/* ---- file writing of the paper recording ---- */
+
+static int write_once(const mrs_recording *rec, const char *path, const mrs_io_options *o)
+{
+    mrs_error e;
+    double t0 = now(), c0 = cpu_now();
+    if (mrs_recording_write(rec, path, o, &e) != MRS_OK) {
         fprintf(stderr, "bench_sim: writing %s: %s\n", path, e.msg);
         return 1;
     }
-    *cpu = now() - t0;
-    *wall = wall_now() - w0;
+    double w = now() - t0, cpu = cpu_now() - c0;
     FILE *f = fopen(path, "rb");
     long size = -1;
     if (f && fseek(f, 0, SEEK_END) == 0)
         size = ftell(f);
     if (f)
         fclose(f);
-    printf("  %-28s %7.3f s CPU (wall %.3f s), %.1f MB\n", path, *cpu, *wall,
-           (double)size / 1e6);
+    printf("  %-34s %7.3f s (CPU %.3f s), %6.1f MB, %6.0f MB/s\n", path, w, cpu,
+           (double)size / 1e6, (double)size / 1e6 / w);
     remove(path);
     return 0;
 }
 
 int main(int argc, char **argv)
 {
-    int repeats = argc > 1 ? atoi(argv[1]) : 3;
+    int repeats = argc > 1 ? atoi(argv[1]) : 5;
     const char *dir = argc > 2 ? argv[2] : "/tmp";
+    const char *cli = argc > 3 ? argv[3] : MRS_BENCH_CLI;
     if (repeats < 1)
         repeats = 1;
+    if (repeats > 64)
+        repeats = 64;
     mrs_params p;
     mrs_params_default(&p);
-    mrs_sim_config c;
-    mrs_sim_config_default(&c); /* paper protocol, 90 s, 10 kHz, settling 10 s */
-    const double T = (double)mrs_sim_config_samples(&c) / c.fs;
-    mrs_sim_report rf, rr;
-    double tf[2], tr[2], wf[2], wr[2];
+    print_load();
+    printf("medians of %d repeats, wall time\n", repeats);
     mrs_recording *keep = NULL;
-    mrs_sim_config cr = c;
-    cr.integrator = mrs_integrator_rkf45;
-    cr.rtol = 1e-6;
-    cr.atol = 1e-6;
-    c.integrator = mrs_integrator_fast;
-    /* interleaved, so that a change in the machine's load hits both alike */
-    for (int warm = 0; warm < 2; warm++) {
-        if (measure(&p, &c, repeats, warm, &tf[warm], &wf[warm], &rf, warm ? NULL : &keep) ||
-            measure(&p, &cr, repeats, warm, &tr[warm], &wr[warm], &rr, NULL))
-            return 1;
-    }
-    printf("paper protocol: %.1f s simulated at %.0f Hz (+ %.0f s settling), best of %d, CPU "
-           "time\n",
-           T, c.fs, c.settle_time, repeats);
-    printf("fast: RK4, %lu steps, %lu rhs; rkf45 (rtol = atol = 1e-6): %lu steps, %lu rhs\n",
-           rf.steps, rf.rhs_evals, rr.steps, rr.rhs_evals);
-    static const char *const label[2] = {"cold memory (as the CLI)", "warm memory (reused)"};
-    for (int warm = 0; warm < 2; warm++) {
-        printf("mrs_sim_run, %s: settling, inputs, integration, sensors, recording in memory\n",
-               label[warm]);
-        printf("  fast : %7.3f s %8.1f x real time (wall %.3f s)\n", tf[warm], T / tf[warm],
-               wf[warm]);
-        printf("  rkf45: %7.3f s %8.1f x real time (wall %.3f s)\n", tr[warm], T / tr[warm],
-               wr[warm]);
-        printf("  ratio fast / rkf45 speed: %.2f\n", tr[warm] / tf[warm]);
-    }
-    /* The integration alone (no settling, input generation or recording). */
-    double sf = 1e300, sr = 1e300;
-    for (int r = 0; r < repeats; r++) {
-        double a = stepping_only(&p, &c), b = stepping_only(&p, &cr);
-        if (a < 0.0 || b < 0.0)
-            return 1;
-        sf = a < sf ? a : sf;
-        sr = b < sr ? b : sr;
-    }
-    printf("stepping only (mrs_sim_step + mrs_sim_outputs per sample, no recording):\n");
-    printf("  fast : %7.3f s %8.1f x real time\n", sf, T / sf);
-    printf("  rkf45: %7.3f s %8.1f x real time   ratio %.2f\n", sr, T / sr, sr / sf);
-    /* File writing, separately (the fast run's recording). */
-    printf("file writing (mrs_recording_write, %zu samples x %zu channels):\n",
+    if (bench_stepping(&p, repeats) || bench_run(&p, repeats, &keep) ||
+        bench_command(&p, repeats, dir, cli))
+        return 1;
+    printf("\nfile writing of the paper recording (mrs_recording_write, %zu samples x %zu "
+           "channels)\n",
            mrs_recording_length(keep), mrs_recording_channel_count(keep));
     char path[1024];
-    double cpu, wall;
+    mrs_io_options o;
+    mrs_io_options_default(&o);
     int bad = 0;
-    snprintf(path, sizeof path, "%s/bench_sim_%ld.csv", dir, (long)time(NULL));
-    bad |= write_once(keep, path, &cpu, &wall);
-    snprintf(path, sizeof path, "%s/bench_sim_%ld.mat", dir, (long)time(NULL));
-    bad |= write_once(keep, path, &cpu, &wall);
+    snprintf(path, sizeof path, "%s/bench_sim.mat", dir);
+    bad |= write_once(keep, path, &o);
+    o.mat_version = MRS_MAT_V5;
+    snprintf(path, sizeof path, "%s/bench_sim_z.mat", dir);
+    bad |= write_once(keep, path, &o);
+    snprintf(path, sizeof path, "%s/bench_sim.csv", dir);
+    bad |= write_once(keep, path, NULL);
     mrs_recording_destroy(keep);
+    print_load();
     return bad;
 }
