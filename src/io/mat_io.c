@@ -462,54 +462,93 @@ static mrs_status read_variables(mat_rd *m, mat_t *mat)
     return st;
 }
 
-/* A plain v5 file without matio (mat5.c; the same checks and messages):
- * a double vector is read from the file straight into its channel's array,
- * everything else (fs, units, metadata, and what is refused) into memory
- * and judged by the code matio's path uses, through a matvar_t describing
- * it. */
+/* The matvar_t matio's path would judge, for an item of a plain file. */
+static void describe(const mrs_mat5_item *it, size_t dims[2], matvar_t *v)
+{
+    const int dbl = it->cls == MRS_MX_DOUBLE;
+    memset(v, 0, sizeof *v);
+    dims[0] = it->rows;
+    dims[1] = it->cols;
+    v->rank = 2;
+    v->dims = dims;
+    v->class_type = dbl ? MAT_C_DOUBLE : MAT_C_CHAR;
+    v->data_type = dbl ? MAT_T_DOUBLE : MAT_T_UTF8;
+    v->data_size = dbl ? 8 : 1;
+    v->nbytes = it->nbytes;
+    v->name = (char *)(uintptr_t)it->name;
+}
+
+/* A double vector that becomes a channel as it is (no other check applies). */
+static int plain_channel(const mat_rd *m, const mrs_mat5_item *it)
+{
+    const size_t total = it->rows * it->cols;
+    return it->cls == MRS_MX_DOUBLE && (it->rows == 1 || it->cols == 1) && total >= 1 &&
+           total <= m->o.max_samples && strcmp(it->name, "fs") != 0 &&
+           strcmp(it->name, "Fs") != 0 && strcmp(it->name, "metadata") != 0 &&
+           strcmp(it->name, "units") != 0;
+}
+
+/*
+ * A plain v5 file without matio (mat5.c; the same checks and messages, in
+ * the same order): every variable read from the file straight into its own
+ * array, two at a time (on this kind of machine the new memory's page faults
+ * cost more than the copy, and they overlap); then, in file order, a double
+ * vector becomes its channel as it is, everything else (fs, units, metadata,
+ * and what is refused) is judged by the code of matio's path through a
+ * matvar_t describing it.
+ */
 static mrs_status read_direct(mat_rd *m, int fd, const mrs_mat5_item *it, size_t n)
 {
-    mrs_status st = MRS_OK;
+    void **d = mrs_calloc(n ? n : 1, sizeof *d);
+    int *rc = mrs_calloc(n ? n : 1, sizeof *rc);
+    mrs_status st = d && rc ? MRS_OK : mrs_error_set(m->err, MRS_ENOMEM, "%s: out of memory",
+                                                    m->path);
+    size_t stop = n; /* the first variable refused before reading (its status: late) */
+    mrs_status late = MRS_OK;
     for (size_t k = 0; k < n && !st; k++) {
-        size_t dims[2] = {it[k].rows, it[k].cols};
-        const size_t total = it[k].rows * it[k].cols;
-        const int dbl = it[k].cls == MRS_MX_DOUBLE;
+        size_t dims[2];
         matvar_t v;
-        memset(&v, 0, sizeof v);
-        v.rank = 2;
-        v.dims = dims;
-        v.class_type = dbl ? MAT_C_DOUBLE : MAT_C_CHAR;
-        v.data_type = dbl ? MAT_T_DOUBLE : MAT_T_UTF8;
-        v.data_size = dbl ? 8 : 1;
-        v.nbytes = it[k].nbytes;
-        v.name = (char *)(uintptr_t)it[k].name;
-        m->nvars++;
-        st = check_claim(m, &v, it[k].name);
-        if (st)
-            break;
-        const char *nm = it[k].name;
-        const int fast = dbl && (it[k].rows == 1 || it[k].cols == 1) && total >= 1 &&
-                         total <= m->o.max_samples && strcmp(nm, "fs") != 0 &&
-                         strcmp(nm, "Fs") != 0 && strcmp(nm, "metadata") != 0 &&
-                         strcmp(nm, "units") != 0;
-        void *d = mrs_malloc(it[k].nbytes ? it[k].nbytes : 1);
-        if (!d)
-            return mrs_error_set(m->err, MRS_ENOMEM, "%s: out of memory for '%s'", m->path,
+        describe(&it[k], dims, &v);
+        late = check_claim(m, &v, it[k].name);
+        if (!late && !(d[k] = mrs_malloc(it[k].nbytes ? it[k].nbytes : 1)))
+            late = mrs_error_set(m->err, MRS_ENOMEM, "%s: out of memory for '%s'", m->path,
                                  it[k].name);
-        mrs_io_advise_hugepages(d, it[k].nbytes);
-        if (mrs_mat5_pread_all(fd, d, it[k].nbytes, it[k].data_at)) {
-            mrs_free(d);
-            return mrs_error_set(m->err, MRS_EIO, "%s: reading variable '%s' failed: %s",
-                                 m->path, it[k].name, strerror(errno));
+        if (late) {
+            stop = k;
+            break;
         }
-        if (fast) { /* the array becomes the channel */
-            st = push(&m->r, m->path, it[k].name, d, total, m->err);
+        mrs_io_advise_hugepages(d[k], it[k].nbytes);
+    }
+    const long ns = st ? 0 : (long)stop;
+#pragma omp parallel for schedule(dynamic, 1) num_threads(2)
+    for (long k = 0; k < ns; k++)
+        rc[k] = mrs_mat5_pread_all(fd, d[k], it[k].nbytes, it[k].data_at) ? errno : 0;
+    for (size_t k = 0; k < (size_t)ns && !st; k++) {
+        m->nvars++;
+        if (rc[k]) {
+            st = mrs_error_set(m->err, MRS_EIO, "%s: reading variable '%s' failed: %s", m->path,
+                               it[k].name, strerror(rc[k]));
+            break;
+        }
+        if (plain_channel(m, &it[k])) { /* the array becomes the channel */
+            st = push(&m->r, m->path, it[k].name, d[k], it[k].rows * it[k].cols, m->err);
+            d[k] = NULL;
             continue;
         }
-        v.data = d;
+        size_t dims[2];
+        matvar_t v;
+        describe(&it[k], dims, &v);
+        v.data = d[k];
         st = one_variable(m, &v, it[k].name);
-        mrs_free(d);
     }
+    if (!st && stop < n) {
+        m->nvars++;
+        st = late; /* its message is still the one set: nothing before it failed */
+    }
+    for (size_t k = 0; d && k < n; k++)
+        mrs_free(d[k]);
+    mrs_free(d);
+    mrs_free(rc);
     return st;
 }
 

@@ -12,14 +12,21 @@
 
 /*
  * tanh(x) and tan(x) for |x| <= 1 as x·N(y)/D(y), y = ±x²: the 8th convergent
- * of Lambert's continued fraction x/(1 + y/(3 + y/(5 + ...))) (tan: y = −x²).
- * Relative truncation error below 7e-16 over |x| <= 1 (checked with 50-digit
- * arithmetic when the coefficients were derived), i.e. rounding level.
+ * of Lambert's continued fraction x/(1 + y/(3 + y/(5 + ...))) (tan: y = −x²),
+ * the 5th for |x| <= 1/4 (most steps: θ ≈ λ s v h ≈ v [m/s]). Relative
+ * truncation error below 7e-16 over |x| <= 1 and 3e-16 over |x| <= 1/4
+ * (checked with 50-digit arithmetic when the coefficients were derived), i.e.
+ * rounding level.
  * Returned as numerator x·N and denominator D so that the caller folds the
  * division into its own.
  */
 static inline void mrs_sim_lambert8(double x, double y, double *num, double *den)
 {
+    if (fabs(y) <= 1.0 / 16.0) { /* |x| <= 1/4: the 5th convergent, error < 3e-16 */
+        *num = x * ((21.0 * y + 1260.0) * y + 10395.0);
+        *den = ((y + 210.0) * y + 4725.0) * y + 10395.0;
+        return;
+    }
     *num = x * ((((y + 990.0) * y + 135135.0) * y + 4729725.0) * y + 34459425.0);
     *den = (((45.0 * y + 13860.0) * y + 945945.0) * y + 16216200.0) * y + 34459425.0;
 }

@@ -123,10 +123,13 @@ static void fast_bind(fast_state *s, const mrs_vehicle *veh)
 static inline double hyst_stiffness(const fast_state *s, const mrs_vehicle_dampers *dA,
                                     const mrs_vehicle_dampers *dB, double h)
 {
-    double w2 = 0.0;
-    for (int k = 0; k < 4; k++)
-        w2 = fmax(w2, fmax(fabs(dA->gamma[k] * dA->A[k]), fabs(dB->gamma[k] * dB->A[k])) *
-                          s->kh[k]);
+    double w2 = 0.0; /* max without fmax's call (a NaN shows in the state anyway) */
+    for (int k = 0; k < 4; k++) {
+        const double a = fabs(dA->gamma[k] * dA->A[k]) * s->kh[k];
+        const double b = fabs(dB->gamma[k] * dB->A[k]) * s->kh[k];
+        const double m = a > b ? a : b;
+        w2 = m > w2 ? m : w2;
+    }
     return w2 * h * h;
 }
 enum { AB4_WH2_MAX_X100 = 4, RK4_WH2_MAX_X100 = 625 }; /* (ω h)² bounds × 100 */
