@@ -9,6 +9,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmocka.h>
@@ -545,6 +546,41 @@ static void test_alloc_failures(void **state)
     unlink(p);
 }
 
+/* The readers and writers run two threads inside a call and leave none
+ * behind: a process that forks after using them can use them in the child
+ * (an OpenMP pool, as a first version had, deadlocked that child). */
+static void test_fork_after_io(void **state)
+{
+    (void)state;
+    mrs_recording *a = make_rec();
+    char p1[128], p2[128];
+    path_in(p1, sizeof p1, "fork.mat");
+    path_in(p2, sizeof p2, "fork.csv");
+    mrs_error e;
+    assert_int_equal(mrs_recording_write(a, p1, NULL, &e), MRS_OK);
+    assert_int_equal(mrs_recording_write(a, p2, NULL, &e), MRS_OK);
+    mrs_recording *b = read_ok(p1, NULL);
+    mrs_recording_destroy(b);
+    fflush(NULL);
+    pid_t pid = fork();
+    assert_true(pid >= 0);
+    if (pid == 0) {
+        alarm(30); /* a deadlock ends the child, and the test fails */
+        mrs_recording *r = NULL;
+        int ok = mrs_recording_read(p1, NULL, &r, &e) == MRS_OK &&
+                 mrs_recording_write(r, p2, NULL, &e) == MRS_OK;
+        mrs_recording_destroy(r);
+        _exit(ok ? 0 : 1);
+    }
+    int status = 0;
+    assert_int_equal(waitpid(pid, &status, 0), pid);
+    assert_true(WIFEXITED(status));
+    assert_int_equal(WEXITSTATUS(status), 0);
+    mrs_recording_destroy(a);
+    unlink(p1);
+    unlink(p2);
+}
+
 static int setup(void **state)
 {
     (void)state;
@@ -567,7 +603,7 @@ int main(void)
         cmocka_unit_test(test_f16_mat_vs_csv), cmocka_unit_test(test_boucwen_needs_fs),
         cmocka_unit_test(test_round_trip),     cmocka_unit_test(test_malformed),
         cmocka_unit_test(test_truncated),      cmocka_unit_test(test_alloc_failures),
-        cmocka_unit_test(test_direct_v5_layout),
+        cmocka_unit_test(test_direct_v5_layout), cmocka_unit_test(test_fork_after_io),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

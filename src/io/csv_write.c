@@ -12,6 +12,7 @@
 
 #include "io_internal.h"
 #include "mrsusp/alloc.h"
+#include "par2.h"
 
 static int fmt_num(char *buf, size_t size, double v, int digits)
 {
@@ -65,6 +66,25 @@ static size_t format_rows(const double *const *d, size_t nch, size_t r0, size_t 
     return (size_t)(p - buf);
 }
 
+/* Two consecutive blocks from block b0 on, one per part (par2.h). */
+typedef struct blocks {
+    const double *const *d;
+    size_t nch, n;
+    int digits;
+    char *buf;
+    size_t cap, b0;
+    size_t len[2], bad[2];
+} blocks;
+
+static void format_part(void *ctx, int part)
+{
+    blocks *b = ctx;
+    const size_t r0 = (b->b0 + (size_t)part) * BLOCK_ROWS;
+    const size_t r1 = r0 + BLOCK_ROWS < b->n ? r0 + BLOCK_ROWS : b->n;
+    b->len[part] = format_rows(b->d, b->nch, r0, r1, b->digits, b->buf + (size_t)part * b->cap,
+                               &b->bad[part]);
+}
+
 /*
  * The data rows. Formatting is what costs (the exact shortest digits): two
  * blocks at a time are formatted in parallel, then written in order, so the
@@ -89,17 +109,15 @@ static mrs_status write_rows(const mrs_recording *rec, FILE *f, const char *src,
     const size_t nblocks = (n + BLOCK_ROWS - 1) / BLOCK_ROWS;
     size_t bad = SIZE_MAX;
     for (size_t b0 = 0; b0 < nblocks && bad == SIZE_MAX && !ferror(f); b0 += 2) {
-        size_t len[2] = {0, 0}, bd[2] = {SIZE_MAX, SIZE_MAX};
         const int nb = b0 + 1 < nblocks ? 2 : 1;
-#pragma omp parallel for num_threads(2) if (nb == 2)
-        for (int t = 0; t < nb; t++) {
-            const size_t r0 = (b0 + (size_t)t) * BLOCK_ROWS;
-            const size_t r1 = r0 + BLOCK_ROWS < n ? r0 + BLOCK_ROWS : n;
-            len[t] = format_rows(d, nch, r0, r1, digits, buf + (size_t)t * cap, &bd[t]);
-        }
+        blocks job = {d, nch, n, digits, buf, cap, b0, {0, 0}, {SIZE_MAX, SIZE_MAX}};
+        if (nb == 2)
+            mrs_io_run2(format_part, &job);
+        else
+            format_part(&job, 0);
         for (int t = 0; t < nb && bad == SIZE_MAX; t++) {
-            fwrite(buf + (size_t)t * cap, 1, len[t], f);
-            bad = bd[t];
+            fwrite(buf + (size_t)t * cap, 1, job.len[t], f);
+            bad = job.bad[t];
         }
     }
     mrs_free(d);

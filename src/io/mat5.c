@@ -30,6 +30,7 @@
 
 #include "mat5.h"
 #include "mrsusp/alloc.h"
+#include "par2.h"
 #include "mrsusp/status.h"
 
 enum { HEAD_MAX = 8 + 16 + 16 + 8 + 64 + 8 }; /* tag, flags, dims, name, data tag */
@@ -217,6 +218,19 @@ static void compress_one(const mrs_mat5_var *v, zvar *o)
     o->rc = 0;
 }
 
+typedef struct zjob {
+    const mrs_mat5_var *vars;
+    zvar *z;
+    size_t n;
+} zjob;
+
+static void compress_part(void *ctx, int part)
+{
+    zjob *j = ctx;
+    for (size_t k = (size_t)part; k < j->n; k += 2)
+        compress_one(&j->vars[k], &j->z[k]);
+}
+
 /* Each variable compressed, two at a time (the compression is what costs),
  * then written in order. */
 static mrs_status write_compressed(int fd, const char *path, const mrs_mat5_var *vars, size_t n,
@@ -228,11 +242,10 @@ static mrs_status write_compressed(int fd, const char *path, const mrs_mat5_var 
     mrs_status st = MRS_OK;
     for (size_t k = 0; k < n && !st; k++)
         st = element_head(&vars[k], z[k].h, &z[k].len, &z[k].pad, path, err);
-    const long nn = st ? 0 : (long)n;
-#pragma omp parallel for schedule(dynamic, 1) num_threads(2)
-    for (long k = 0; k < nn; k++)
-        compress_one(&vars[k], &z[k]);
-    for (size_t k = 0; k < (size_t)nn && !st; k++) {
+    const size_t nn = st ? 0 : n;
+    zjob job = {vars, z, nn};
+    mrs_io_run2(compress_part, &job);
+    for (size_t k = 0; k < nn && !st; k++) {
         if (z[k].rc == 1)
             st = mrs_error_set(err, MRS_ENOMEM, "%s: out of memory compressing variable '%s'",
                                path, vars[k].name);

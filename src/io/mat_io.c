@@ -20,6 +20,7 @@
 
 #include "io_internal.h"
 #include "mat5.h"
+#include "par2.h"
 #include "mrsusp/alloc.h"
 
 static const char *class_name(enum matio_classes c)
@@ -488,6 +489,23 @@ static int plain_channel(const mat_rd *m, const mrs_mat5_item *it)
            strcmp(it->name, "units") != 0;
 }
 
+/* The variables' reads, every other one per part (par2.h). */
+typedef struct preads {
+    int fd;
+    const mrs_mat5_item *it;
+    void **d;
+    int *rc;
+    size_t n;
+} preads;
+
+static void pread_part(void *ctx, int part)
+{
+    preads *p = ctx;
+    for (size_t k = (size_t)part; k < p->n; k += 2)
+        p->rc[k] = mrs_mat5_pread_all(p->fd, p->d[k], p->it[k].nbytes, p->it[k].data_at) ? errno
+                                                                                         : 0;
+}
+
 /*
  * A plain v5 file without matio (mat5.c; the same checks and messages, in
  * the same order): every variable read from the file straight into its own
@@ -519,11 +537,10 @@ static mrs_status read_direct(mat_rd *m, int fd, const mrs_mat5_item *it, size_t
         }
         mrs_io_advise_hugepages(d[k], it[k].nbytes);
     }
-    const long ns = st ? 0 : (long)stop;
-#pragma omp parallel for schedule(dynamic, 1) num_threads(2)
-    for (long k = 0; k < ns; k++)
-        rc[k] = mrs_mat5_pread_all(fd, d[k], it[k].nbytes, it[k].data_at) ? errno : 0;
-    for (size_t k = 0; k < (size_t)ns && !st; k++) {
+    const size_t ns = st ? 0 : stop;
+    preads pr = {fd, it, d, rc, ns};
+    mrs_io_run2(pread_part, &pr);
+    for (size_t k = 0; k < ns && !st; k++) {
         m->nvars++;
         if (rc[k]) {
             st = mrs_error_set(m->err, MRS_EIO, "%s: reading variable '%s' failed: %s", m->path,
