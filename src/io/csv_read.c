@@ -21,6 +21,7 @@
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "io_internal.h"
 #include "mrsusp/alloc.h"
@@ -233,13 +234,16 @@ static mrs_status fail_ctrl(ctx *c, const char *at)
                                  c->lineno, (size_t)(at - c->line) + 1, ctrl_kind(ch), ch);
 }
 
-static mrs_status grow_rows(ctx *c)
+/* Room for more rows: twice as many, or at first @p guess (the rows the
+ * file's size suggests: no copy of the columns while they grow, and the
+ * pages beyond the real end are never touched). */
+static mrs_status grow_rows(ctx *c, size_t guess)
 {
     if (c->cap >= c->o.max_samples)
         return c->st = mrs_error_set(c->err, MRS_ERANGE,
                                      "%s:%zu: more than %zu data rows (the reader's limit)",
                                      c->src, c->lineno, c->o.max_samples);
-    size_t ncap = c->cap ? c->cap * 2 : 4096;
+    size_t ncap = c->cap ? c->cap * 2 : (guess > 4096 ? guess : 4096);
     if (ncap > c->o.max_samples || ncap < c->cap)
         ncap = c->o.max_samples;
     for (size_t k = 0; k < c->nch; k++) {
@@ -914,6 +918,12 @@ mrs_status mrs_csv_read_stream(FILE *f, const char *name, const mrs_io_options *
     csv_set_free_func(&p, mrs_free);
     size_t blank_at = 0;
     int header_done = 0;
+    /* the file's size, when it is one (a stream may be a pipe): the columns'
+     * first size; consumed counts the bytes of the lines so far */
+    struct stat sb;
+    const size_t size =
+        fstat(fileno(f), &sb) == 0 && S_ISREG(sb.st_mode) ? (size_t)sb.st_size : 0;
+    size_t consumed = 0;
     for (;;) {
         const char *line;
         size_t len;
@@ -925,6 +935,7 @@ mrs_status mrs_csv_read_stream(FILE *f, const char *name, const mrs_io_options *
         if (rc == 0)
             break;
         c.lineno++;
+        consumed += len + 1;
         if (c.lineno == 1 && len >= 3 && (unsigned char)line[0] == 0xEF &&
             (unsigned char)line[1] == 0xBB && (unsigned char)line[2] == 0xBF) {
             line += 3; /* UTF-8 byte order mark */
@@ -966,7 +977,10 @@ mrs_status mrs_csv_read_stream(FILE *f, const char *name, const mrs_io_options *
             c.first_data_line = c.lineno;
             choose_decimal(&c);
         }
-        if (c.n == c.cap && grow_rows(&c))
+        size_t guess = 0;
+        if (c.n == 0 && size > consumed) /* the rest of the file in lines like this one, +25 % */
+            guess = (size - consumed) / (len + 1) / 4 * 5 + 16;
+        if (c.n == c.cap && grow_rows(&c, guess))
             break;
         if (!c.o.csv_force_libcsv && !memchr(line, '"', len)) {
             fast_line(&c);
