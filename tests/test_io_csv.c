@@ -249,6 +249,9 @@ static void test_malformed(void **state)
         {"# fs = 10\na,b\n1.2.3,4\n", 0, MRS_EFORMAT, ":3:1: not a number: '1.2.3' in channel 'a'", 0, 0},
         {"# fs = 10\na,b\n1,\n", 0, MRS_EFORMAT, ":3:3: empty cell in channel 'b'", 0, 0},
         {"# fs = 10\na,b\n1,2\n,4\n", 0, MRS_EFORMAT, ":4:1: empty cell in channel 'a'", 0, 0},
+        /* finite in the file, infinite in SI: refused after the conversion */
+        {"# fs = 10\nt [s],F [kN]\n0,1e306\n0.1,1\n", 0, MRS_EFORMAT,
+         ": channel 'F' has a non-finite value (inf) at sample 0", 0, 0},
         {"# fs = 10\n\"a\",\"b\n1,2\n", 0, MRS_EFORMAT, ":2:5: unterminated quoted field", 0, 0},
         {"# fs = 10\na,b\n1,\"2\n", 0, MRS_EFORMAT, ":3:3: unterminated quoted field", 0, 0},
         {"a,b\"c\n1,2\n", 0, MRS_EFORMAT, ":1:4: malformed quoting", 0, 0},

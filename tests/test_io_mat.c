@@ -208,6 +208,9 @@ static unsigned char *slurp(const char *path, size_t *n)
     return b;
 }
 
+static void expect_fail(const char *path, const mrs_io_options *o, mrs_status code,
+                        const char *frag);
+
 /* The direct v5 writer (the default, uncompressed) lays every variable out
  * byte for byte as matio does: the same recording written through matio
  * itself gives the same file after the 128-byte header (whose text differs:
@@ -295,6 +298,14 @@ static void test_direct_v5_layout(void **state)
     mrs_recording_destroy(r1);
     mrs_recording_destroy(r2);
     mrs_recording_destroy(a);
+    /* the direct reader sees the samples finite as they arrive; one that the
+     * conversion to SI makes infinite is still refused */
+    a = mrs_recording_create(10.0, 2, &e);
+    const double big[2] = {1e306, 1.0};
+    assert_int_equal(mrs_recording_add_channel(a, "F", "kN", big, NULL, &e), MRS_OK);
+    assert_int_equal(mrs_recording_write(a, p1, NULL, &e), MRS_OK);
+    mrs_recording_destroy(a);
+    expect_fail(p1, NULL, MRS_EFORMAT, "channel 'F' has a non-finite value (inf) at sample 0");
     unlink(p1);
     unlink(p2);
 }

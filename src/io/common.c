@@ -257,15 +257,18 @@ static int all_finite(const mrs_recording *rec)
 
 mrs_status mrs_io_finish(mrs_recording *rec, const mrs_io_options *o, const double *given,
                          const char *const *names, size_t ng, mrs_io_where_fn where, void *wctx,
-                         mrs_error *err)
+                         int finite_known, mrs_error *err)
 {
     const char *src = mrs_recording_source(rec);
     const char *tname = o->time_channel && o->time_channel[0] ? o->time_channel : "t";
     mrs_status st = MRS_OK;
     if (o->units && o->units[0])
         st = mrs_recording_set_units(rec, o->units, err);
+    const size_t nmeta = mrs_recording_meta_count(rec);
     if (!st && !o->keep_units) /* SPEC §2: SI in the library, converted at the file edge */
         st = mrs_recording_units_to_si(rec, err);
+    if (mrs_recording_meta_count(rec) != nmeta)
+        finite_known = 0; /* a conversion (recorded as metadata) may have overflowed */
     mrs_missing_report mr;
     memset(&mr, 0, sizeof mr);
     double fs_t = 0.0, fs = 0.0;
@@ -277,7 +280,7 @@ mrs_status mrs_io_finish(mrs_recording *rec, const mrs_io_options *o, const doub
             st = mrs_io_choose_fs(src, given, names, ng, fs_t, n, &fs, err);
         if (!st)
             st = mrs_recording_set_fs(rec, fs, err);
-        if (!st && !all_finite(rec))
+        if (!st && !finite_known && !all_finite(rec))
             st = mrs_recording_check_finite(rec, err);
         return st;
     }

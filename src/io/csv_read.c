@@ -861,7 +861,9 @@ static mrs_status finish(ctx *c, mrs_recording **out)
     const char *names[3] = {n0, n1, "the --fs option"};
     double given[3] = {c->fs_meta, c->fs_field >= 0 ? c->fs_col : 0.0, c->o.fs};
     if (!st && !c->o.csv_table) /* a table has no time axis and no units in brackets */
-        st = mrs_io_finish(rec, &c->o, given, names, 3, where_line, (void *)c, err);
+        /* refusing missing samples, every stored cell parsed as a finite number */
+        st = mrs_io_finish(rec, &c->o, given, names, 3, where_line, (void *)c,
+                           c->o.missing == MRS_MISSING_REFUSE, err);
     if (st) {
         mrs_recording_destroy(rec);
         return st;

@@ -60,10 +60,11 @@ mrs_status mrs_io_choose_fs(const char *src, const double *given, const char *co
  * missing samples (the policy), the time column (o->time_channel or "t":
  * uniform, its rate, t0 = its first sample) and the sample rate from the
  * @p ng explicit sources (mrs_io_choose_fs). @p where names sample i for
- * messages (in the reader's own numbering).
+ * messages (in the reader's own numbering). @p finite_known: the reader has
+ * seen every sample finite already (a pass over the whole recording less).
  */
 mrs_status mrs_io_finish(mrs_recording *rec, const mrs_io_options *o, const double *given,
                          const char *const *names, size_t ng, mrs_io_where_fn where, void *wctx,
-                         mrs_error *err);
+                         int finite_known, mrs_error *err);
 
 #endif

@@ -279,6 +279,7 @@ typedef struct mat_rd {
     const char *fs_name;  /* "variable 'fs'", for the sample-rate choice */
     const char *fs_var;   /* "fs" or "Fs" */
     size_t nvars;
+    int all_finite; /* every channel seen finite while read (the direct reader) */
     mrs_error *err;
 } mat_rd;
 
@@ -495,15 +496,48 @@ typedef struct preads {
     const mrs_mat5_item *it;
     void **d;
     int *rc;
+    char *nonfinite; /* per variable: a sample is not finite */
     size_t n;
 } preads;
+
+/* Non-zero when x[0..n) are all finite (x·0 is 0 only for finite x). */
+static int chunk_finite(const double *x, size_t n)
+{
+    double z0 = 0.0, z1 = 0.0, z2 = 0.0, z3 = 0.0;
+    size_t i = 0;
+    for (; i + 4 <= n; i += 4) {
+        z0 += x[i] * 0.0;
+        z1 += x[i + 1] * 0.0;
+        z2 += x[i + 2] * 0.0;
+        z3 += x[i + 3] * 0.0;
+    }
+    for (; i < n; i++)
+        z0 += x[i] * 0.0;
+    const double z = (z0 + z1) + (z2 + z3);
+    return z == z;
+}
+
+/* A double variable is read in pieces that stay in the cache, each checked
+ * for finite samples right after it arrives (the readers' check would read
+ * the whole recording from memory once more). */
+enum { PIECE_BYTES = 256 << 10 };
 
 static void pread_part(void *ctx, int part)
 {
     preads *p = ctx;
-    for (size_t k = (size_t)part; k < p->n; k += 2)
-        p->rc[k] = mrs_mat5_pread_all(p->fd, p->d[k], p->it[k].nbytes, p->it[k].data_at) ? errno
-                                                                                         : 0;
+    for (size_t k = (size_t)part; k < p->n; k += 2) {
+        const mrs_mat5_item *it = &p->it[k];
+        char *d = p->d[k];
+        p->rc[k] = 0;
+        for (size_t at = 0; at < it->nbytes && !p->rc[k]; at += PIECE_BYTES) {
+            const size_t len = it->nbytes - at < PIECE_BYTES ? it->nbytes - at : PIECE_BYTES;
+            if (mrs_mat5_pread_all(p->fd, d + at, len, it->data_at + (off_t)at))
+                p->rc[k] = errno ? errno : EIO;
+            else if (it->cls == MRS_MX_DOUBLE && !chunk_finite((const double *)(void *)(d + at),
+                                                               len / sizeof(double)))
+                p->nonfinite[k] = 1;
+        }
+    }
 }
 
 /*
@@ -519,8 +553,10 @@ static mrs_status read_direct(mat_rd *m, int fd, const mrs_mat5_item *it, size_t
 {
     void **d = mrs_calloc(n ? n : 1, sizeof *d);
     int *rc = mrs_calloc(n ? n : 1, sizeof *rc);
-    mrs_status st = d && rc ? MRS_OK : mrs_error_set(m->err, MRS_ENOMEM, "%s: out of memory",
-                                                    m->path);
+    char *bad = mrs_calloc(n ? n : 1, 1);
+    mrs_status st = d && rc && bad ? MRS_OK
+                                   : mrs_error_set(m->err, MRS_ENOMEM, "%s: out of memory",
+                                                   m->path);
     size_t stop = n; /* the first variable refused before reading (its status: late) */
     mrs_status late = MRS_OK;
     for (size_t k = 0; k < n && !st; k++) {
@@ -538,8 +574,11 @@ static mrs_status read_direct(mat_rd *m, int fd, const mrs_mat5_item *it, size_t
         mrs_io_advise_hugepages(d[k], it[k].nbytes);
     }
     const size_t ns = st ? 0 : stop;
-    preads pr = {fd, it, d, rc, ns};
+    preads pr = {fd, it, d, rc, bad, ns};
     mrs_io_run2(pread_part, &pr);
+    m->all_finite = !st && stop == n;
+    for (size_t k = 0; k < ns; k++)
+        m->all_finite &= !bad[k];
     for (size_t k = 0; k < ns && !st; k++) {
         m->nvars++;
         if (rc[k]) {
@@ -566,6 +605,7 @@ static mrs_status read_direct(mat_rd *m, int fd, const mrs_mat5_item *it, size_t
         mrs_free(d[k]);
     mrs_free(d);
     mrs_free(rc);
+    mrs_free(bad);
     return st;
 }
 
@@ -625,7 +665,8 @@ static mrs_status build_recording(mat_rd *m, size_t n, mrs_recording **out)
     const char *names[2] = {m->fs_name ? m->fs_name : "", "the --fs option"};
     double given[2] = {m->fs_file, m->o.fs};
     if (!st)
-        st = mrs_io_finish(rec, &m->o, given, names, 2, where_sample, NULL, m->err);
+        st = mrs_io_finish(rec, &m->o, given, names, 2, where_sample, NULL, m->all_finite,
+                           m->err);
     return st;
 }
 
