@@ -48,14 +48,21 @@ typedef struct mrs_integrator_type mrs_integrator_type;
 /** GSL gsl_odeiv2 Runge–Kutta–Fehlberg 4(5) with adaptive step control: the
  *  paper's method and the reference (tolerances rtol/atol of the config). */
 extern const mrs_integrator_type *mrs_integrator_rkf45;
-/** Classical fixed-step RK4 with m equal steps per output interval (the step
- *  divides 1/fs exactly, so every input kink is on a step boundary); see
- *  mrs_sim_config.substeps and fast_max_step. */
+/** The default: fixed-step 4th-order Adams–Bashforth on the 20 mechanical
+ *  states with the exact n = 2 Bouc–Wen flow for the four hysteretic states
+ *  (one evaluation of the dynamics per step; RK4 for the first steps after a
+ *  reset, and RK4 throughout for other Bouc–Wen exponents or where the
+ *  hysteretic stiffness is beyond an accurate AB4 step). m equal steps per
+ *  output interval (the step divides 1/fs exactly, so every input kink is on
+ *  a step boundary); see mrs_sim_config.substeps and fast_max_step. */
 extern const mrs_integrator_type *mrs_integrator_fast;
+/** Classical fixed-step RK4 on all 24 states, the same step rule as fast
+ *  (four evaluations per step; v0.1's fast integrator). */
+extern const mrs_integrator_type *mrs_integrator_rk4;
 
-/** "rkf45" or "fast" → the type; NULL if unknown. */
+/** "rkf45", "fast" or "rk4" → the type; NULL if unknown. */
 const mrs_integrator_type *mrs_integrator_lookup(const char *name);
-/** The type's name ("rkf45", "fast"). */
+/** The type's name ("rkf45", "fast", "rk4"). */
 const char *mrs_integrator_name(const mrs_integrator_type *t);
 
 /* ------------------------------------------------------------------------ */

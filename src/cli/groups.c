@@ -59,7 +59,7 @@ static mrs_status call_integrator(const cli_opt *o, const char *arg, void *base,
     const mrs_integrator_type *t = mrs_integrator_lookup(arg);
     if (!t) {
         char l[64];
-        return mrs_error_set(err, MRS_EINVAL, "%s: unknown integrator '%s' (fast, rkf45)",
+        return mrs_error_set(err, MRS_EINVAL, "%s: unknown integrator '%s' (fast, rk4, rkf45)",
                              cli_opt_label(o, l, sizeof l), arg);
     }
     cfg->integrator = t;
@@ -120,11 +120,12 @@ const cli_opt CLI_SIM_CURRENTS[] = {
     {0}};
 
 const cli_opt CLI_SIM_INTEGRATION[] = {
-    {.kind = CLI_CALL, .name = "integrator", .arg = "fast|rkf45", .call = call_integrator,
-     .help = "fast (default): fixed-step RK4, at least --substeps steps per sample and steps of "
-             "at most 0.1 ms; rkf45: GSL adaptive Runge-Kutta-Fehlberg (the paper's)"},
+    {.kind = CLI_CALL, .name = "integrator", .arg = "fast|rk4|rkf45", .call = call_integrator,
+     .help = "fast (default): fixed-step 4th-order Adams-Bashforth with the exact Bouc-Wen "
+             "flow, at least --substeps steps per sample and steps of at most 0.1 ms; rk4: "
+             "fixed-step classical RK4; rkf45: GSL adaptive Runge-Kutta-Fehlberg (the paper's)"},
     {.kind = CLI_UINT, .name = "substeps", .offset = SIM(substeps), .arg = "N",
-     .help = "fast: at least this many RK4 steps per sample (default 1)"},
+     .help = "fast, rk4: at least this many steps per sample (default 1)"},
     {.kind = CLI_DOUBLE, .name = "rtol", .offset = SIM(rtol), .arg = "X",
      .help = "rkf45: relative tolerance (default 1e-6)"},
     {.kind = CLI_DOUBLE, .name = "atol", .offset = SIM(atol), .arg = "X",

@@ -30,7 +30,9 @@ void mrs_io_options_default(mrs_io_options *opt)
     if (!opt)
         return;
     memset(opt, 0, sizeof *opt);
-    opt->mat_version = MRS_MAT_V5;
+    /* uncompressed: written and read at disk speed, and MATLAB and scipy read
+     * it as well (issue 11); zlib on request */
+    opt->mat_version = MRS_MAT_V5_UNCOMPRESSED;
 }
 
 void mrs_io_options_resolve(const mrs_io_options *opt, mrs_io_options *dst)
@@ -226,17 +228,47 @@ static int provisional_fs_from_t(const mrs_recording *rec, const char *tname, do
     return isfinite(*fs) && *fs > 0.0;
 }
 
+/* Non-zero when every sample of every channel is finite: x·0 is 0 for
+ * finite x and NaN otherwise, summed without branches in blocks (memory
+ * speed; mrs_recording_check_finite's test per sample took a reader's
+ * recording three times as long), so the exact check with its message runs
+ * only when there is something to report. */
+static int all_finite(const mrs_recording *rec)
+{
+    const size_t n = mrs_recording_length(rec);
+    for (size_t k = 0; k < mrs_recording_channel_count(rec); k++) {
+        const double *x = mrs_recording_channel_data_const(rec, k);
+        double z0 = 0.0, z1 = 0.0, z2 = 0.0, z3 = 0.0;
+        size_t i = 0;
+        for (; i + 4 <= n; i += 4) {
+            z0 += x[i] * 0.0;
+            z1 += x[i + 1] * 0.0;
+            z2 += x[i + 2] * 0.0;
+            z3 += x[i + 3] * 0.0;
+        }
+        for (; i < n; i++)
+            z0 += x[i] * 0.0;
+        const double z = (z0 + z1) + (z2 + z3);
+        if (z != z)
+            return 0;
+    }
+    return 1;
+}
+
 mrs_status mrs_io_finish(mrs_recording *rec, const mrs_io_options *o, const double *given,
                          const char *const *names, size_t ng, mrs_io_where_fn where, void *wctx,
-                         mrs_error *err)
+                         int finite_known, mrs_error *err)
 {
     const char *src = mrs_recording_source(rec);
     const char *tname = o->time_channel && o->time_channel[0] ? o->time_channel : "t";
     mrs_status st = MRS_OK;
     if (o->units && o->units[0])
         st = mrs_recording_set_units(rec, o->units, err);
+    const size_t nmeta = mrs_recording_meta_count(rec);
     if (!st && !o->keep_units) /* SPEC §2: SI in the library, converted at the file edge */
         st = mrs_recording_units_to_si(rec, err);
+    if (mrs_recording_meta_count(rec) != nmeta)
+        finite_known = 0; /* a conversion (recorded as metadata) may have overflowed */
     mrs_missing_report mr;
     memset(&mr, 0, sizeof mr);
     double fs_t = 0.0, fs = 0.0;
@@ -248,7 +280,7 @@ mrs_status mrs_io_finish(mrs_recording *rec, const mrs_io_options *o, const doub
             st = mrs_io_choose_fs(src, given, names, ng, fs_t, n, &fs, err);
         if (!st)
             st = mrs_recording_set_fs(rec, fs, err);
-        if (!st)
+        if (!st && !finite_known && !all_finite(rec))
             st = mrs_recording_check_finite(rec, err);
         return st;
     }

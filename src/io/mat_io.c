@@ -14,9 +14,13 @@
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
+#include <fcntl.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include "io_internal.h"
+#include "mat5.h"
+#include "par2.h"
 #include "mrsusp/alloc.h"
 
 static const char *class_name(enum matio_classes c)
@@ -275,6 +279,7 @@ typedef struct mat_rd {
     const char *fs_name;  /* "variable 'fs'", for the sample-rate choice */
     const char *fs_var;   /* "fs" or "Fs" */
     size_t nvars;
+    int all_finite; /* every channel seen finite while read (the direct reader) */
     mrs_error *err;
 } mat_rd;
 
@@ -422,6 +427,19 @@ static mrs_status numeric_variable(mat_rd *m, const matvar_t *v, const char *nam
     return matrix_variable(m, v, name, rows, cols);
 }
 
+/* One variable, read: the metadata or units text, or a numeric one. */
+static mrs_status one_variable(mat_rd *m, matvar_t *v, const char *name)
+{
+    if (strcmp(name, "metadata") == 0 || strcmp(name, "units") == 0) {
+        int is_meta = name[0] == 'm';
+        if ((is_meta && m->meta) || (!is_meta && m->units))
+            return mrs_error_set(m->err, MRS_EFORMAT, "%s: variable '%s' twice", m->path, name);
+        return read_pairs(m->path, v, is_meta ? &m->meta : &m->units,
+                          is_meta ? &m->nmeta : &m->nunits, m->err);
+    }
+    return numeric_variable(m, v, name);
+}
+
 /* Every variable of the file, in the file's order. */
 static mrs_status read_variables(mat_rd *m, mat_t *mat)
 {
@@ -440,18 +458,154 @@ static mrs_status read_variables(mat_rd *m, mat_t *mat)
             return mrs_error_set(m->err, MRS_EFORMAT,
                                  "%s: variable '%s' cannot be read (truncated or corrupt file)",
                                  m->path, name);
-        if (strcmp(name, "metadata") == 0 || strcmp(name, "units") == 0) {
-            int is_meta = name[0] == 'm';
-            if ((is_meta && m->meta) || (!is_meta && m->units))
-                st = mrs_error_set(m->err, MRS_EFORMAT, "%s: variable '%s' twice", m->path, name);
-            else
-                st = read_pairs(m->path, v, is_meta ? &m->meta : &m->units,
-                                is_meta ? &m->nmeta : &m->nunits, m->err);
-        } else {
-            st = numeric_variable(m, v, name);
-        }
+        st = one_variable(m, v, name);
         Mat_VarFree(v);
     }
+    return st;
+}
+
+/* The matvar_t matio's path would judge, for an item of a plain file. */
+static void describe(const mrs_mat5_item *it, size_t dims[2], matvar_t *v)
+{
+    const int dbl = it->cls == MRS_MX_DOUBLE;
+    memset(v, 0, sizeof *v);
+    dims[0] = it->rows;
+    dims[1] = it->cols;
+    v->rank = 2;
+    v->dims = dims;
+    v->class_type = dbl ? MAT_C_DOUBLE : MAT_C_CHAR;
+    v->data_type = dbl ? MAT_T_DOUBLE : MAT_T_UTF8;
+    v->data_size = dbl ? 8 : 1;
+    v->nbytes = it->nbytes;
+    v->name = (char *)(uintptr_t)it->name;
+}
+
+/* A double vector that becomes a channel as it is (no other check applies). */
+static int plain_channel(const mat_rd *m, const mrs_mat5_item *it)
+{
+    const size_t total = it->rows * it->cols;
+    return it->cls == MRS_MX_DOUBLE && (it->rows == 1 || it->cols == 1) && total >= 1 &&
+           total <= m->o.max_samples && strcmp(it->name, "fs") != 0 &&
+           strcmp(it->name, "Fs") != 0 && strcmp(it->name, "metadata") != 0 &&
+           strcmp(it->name, "units") != 0;
+}
+
+/* The variables' reads, every other one per part (par2.h). */
+typedef struct preads {
+    int fd;
+    const mrs_mat5_item *it;
+    void **d;
+    int *rc;
+    char *nonfinite; /* per variable: a sample is not finite */
+    size_t n;
+} preads;
+
+/* Non-zero when x[0..n) are all finite (x·0 is 0 only for finite x). */
+static int chunk_finite(const double *x, size_t n)
+{
+    double z0 = 0.0, z1 = 0.0, z2 = 0.0, z3 = 0.0;
+    size_t i = 0;
+    for (; i + 4 <= n; i += 4) {
+        z0 += x[i] * 0.0;
+        z1 += x[i + 1] * 0.0;
+        z2 += x[i + 2] * 0.0;
+        z3 += x[i + 3] * 0.0;
+    }
+    for (; i < n; i++)
+        z0 += x[i] * 0.0;
+    const double z = (z0 + z1) + (z2 + z3);
+    return z == z;
+}
+
+/* A double variable is read in pieces that stay in the cache, each checked
+ * for finite samples right after it arrives (the readers' check would read
+ * the whole recording from memory once more). */
+enum { PIECE_BYTES = 256 << 10 };
+
+static void pread_part(void *ctx, int part)
+{
+    preads *p = ctx;
+    for (size_t k = (size_t)part; k < p->n; k += 2) {
+        const mrs_mat5_item *it = &p->it[k];
+        char *d = p->d[k];
+        p->rc[k] = 0;
+        for (size_t at = 0; at < it->nbytes && !p->rc[k]; at += PIECE_BYTES) {
+            const size_t len = it->nbytes - at < PIECE_BYTES ? it->nbytes - at : PIECE_BYTES;
+            if (mrs_mat5_pread_all(p->fd, d + at, len, it->data_at + (off_t)at))
+                p->rc[k] = errno ? errno : EIO;
+            else if (it->cls == MRS_MX_DOUBLE && !chunk_finite((const double *)(void *)(d + at),
+                                                               len / sizeof(double)))
+                p->nonfinite[k] = 1;
+        }
+    }
+}
+
+/*
+ * A plain v5 file without matio (mat5.c; the same checks and messages, in
+ * the same order): every variable read from the file straight into its own
+ * array, two at a time (on this kind of machine the new memory's page faults
+ * cost more than the copy, and they overlap); then, in file order, a double
+ * vector becomes its channel as it is, everything else (fs, units, metadata,
+ * and what is refused) is judged by the code of matio's path through a
+ * matvar_t describing it.
+ */
+static mrs_status read_direct(mat_rd *m, int fd, const mrs_mat5_item *it, size_t n)
+{
+    void **d = mrs_calloc(n ? n : 1, sizeof *d);
+    int *rc = mrs_calloc(n ? n : 1, sizeof *rc);
+    char *bad = mrs_calloc(n ? n : 1, 1);
+    mrs_status st = d && rc && bad ? MRS_OK
+                                   : mrs_error_set(m->err, MRS_ENOMEM, "%s: out of memory",
+                                                   m->path);
+    size_t stop = n; /* the first variable refused before reading (its status: late) */
+    mrs_status late = MRS_OK;
+    for (size_t k = 0; k < n && !st; k++) {
+        size_t dims[2];
+        matvar_t v;
+        describe(&it[k], dims, &v);
+        late = check_claim(m, &v, it[k].name);
+        if (!late && !(d[k] = mrs_malloc(it[k].nbytes ? it[k].nbytes : 1)))
+            late = mrs_error_set(m->err, MRS_ENOMEM, "%s: out of memory for '%s'", m->path,
+                                 it[k].name);
+        if (late) {
+            stop = k;
+            break;
+        }
+        mrs_io_advise_hugepages(d[k], it[k].nbytes);
+    }
+    const size_t ns = st ? 0 : stop;
+    preads pr = {fd, it, d, rc, bad, ns};
+    mrs_io_run2(pread_part, &pr);
+    m->all_finite = !st && stop == n;
+    for (size_t k = 0; k < ns; k++)
+        m->all_finite &= !bad[k];
+    for (size_t k = 0; k < ns && !st; k++) {
+        m->nvars++;
+        if (rc[k]) {
+            st = mrs_error_set(m->err, MRS_EIO, "%s: reading variable '%s' failed: %s", m->path,
+                               it[k].name, strerror(rc[k]));
+            break;
+        }
+        if (plain_channel(m, &it[k])) { /* the array becomes the channel */
+            st = push(&m->r, m->path, it[k].name, d[k], it[k].rows * it[k].cols, m->err);
+            d[k] = NULL;
+            continue;
+        }
+        size_t dims[2];
+        matvar_t v;
+        describe(&it[k], dims, &v);
+        v.data = d[k];
+        st = one_variable(m, &v, it[k].name);
+    }
+    if (!st && stop < n) {
+        m->nvars++;
+        st = late; /* its message is still the one set: nothing before it failed */
+    }
+    for (size_t k = 0; d && k < n; k++)
+        mrs_free(d[k]);
+    mrs_free(d);
+    mrs_free(rc);
+    mrs_free(bad);
     return st;
 }
 
@@ -511,7 +665,8 @@ static mrs_status build_recording(mat_rd *m, size_t n, mrs_recording **out)
     const char *names[2] = {m->fs_name ? m->fs_name : "", "the --fs option"};
     double given[2] = {m->fs_file, m->o.fs};
     if (!st)
-        st = mrs_io_finish(rec, &m->o, given, names, 2, where_sample, NULL, m->err);
+        st = mrs_io_finish(rec, &m->o, given, names, 2, where_sample, NULL, m->all_finite,
+                           m->err);
     return st;
 }
 
@@ -533,12 +688,30 @@ mrs_status mrs_mat_read(const char *path, const mrs_io_options *opt, mrs_recordi
     mrs_status st = probe(path, err);
     if (st)
         return st;
-    mat_t *mat = Mat_Open(path, MAT_ACC_RDONLY);
-    if (!mat)
-        return mrs_error_set(err, MRS_EFORMAT,
-                             "%s: not a readable MAT file (bad or truncated header)", path);
-    st = read_variables(&m, mat);
-    Mat_Close(mat);
+    int plain = 0;
+    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    struct stat sb;
+    if (fd >= 0 && fstat(fd, &sb) == 0) {
+        mrs_mat5_item *items = NULL;
+        size_t ni = 0;
+        plain = mrs_mat5_scan(fd, sb.st_size, &items, &ni);
+        if (plain == 1)
+            st = read_direct(&m, fd, items, ni);
+        else if (plain < 0)
+            st = mrs_error_set(err, errno == ENOMEM ? MRS_ENOMEM : MRS_EIO,
+                               "%s: cannot read: %s", path, strerror(errno));
+        mrs_free(items);
+    }
+    if (fd >= 0)
+        close(fd);
+    if (plain == 0) {
+        mat_t *mat = Mat_Open(path, MAT_ACC_RDONLY);
+        if (!mat)
+            return mrs_error_set(err, MRS_EFORMAT,
+                                 "%s: not a readable MAT file (bad or truncated header)", path);
+        st = read_variables(&m, mat);
+        Mat_Close(mat);
+    }
     size_t n = 0;
     mrs_recording *rec = NULL;
     if (!st)
@@ -572,6 +745,29 @@ static int valid_identifier(const char *s)
     return 1;
 }
 
+/* `a[i] = b[i]` lines joined by line breaks into *text (mrs_malloc; NULL and
+ * *len = 0 when n = 0). MRS_ENOMEM naming the path. */
+static mrs_status pairs_text(const char *path, size_t n, const char *const *a,
+                             const char *const *b, char **text, size_t *len, mrs_error *err)
+{
+    size_t cap = 0;
+    for (size_t i = 0; i < n; i++)
+        cap += strlen(a[i]) + strlen(b[i]) + 4;
+    *text = NULL;
+    *len = 0;
+    if (cap == 0)
+        return MRS_OK;
+    char *t = mrs_malloc(cap + 1);
+    if (!t)
+        return mrs_error_set(err, MRS_ENOMEM, "%s: out of memory", path);
+    size_t w = 0;
+    for (size_t i = 0; i < n; i++)
+        w += (size_t)snprintf(t + w, cap + 1 - w, "%s%s = %s", i ? "\n" : "", a[i], b[i]);
+    *text = t;
+    *len = w;
+    return MRS_OK;
+}
+
 /* `a[i] = b[i]` lines as one char row vector (skipped when n = 0). Why not a
  * cell of strings: matio 1.5.23 mis-reads cells holding an empty string after
  * a multi-byte UTF-8 one (returns NULL or crashes); plain text is robust. */
@@ -579,17 +775,11 @@ static mrs_status write_pairs(mat_t *mat, const char *path, const char *name, si
                               const char *const *a, const char *const *b,
                               enum matio_compression comp, mrs_error *err)
 {
-    size_t len = 0;
-    for (size_t i = 0; i < n; i++)
-        len += strlen(a[i]) + strlen(b[i]) + 4;
-    if (len == 0)
-        return MRS_OK;
-    char *text = mrs_malloc(len + 1);
-    if (!text)
-        return mrs_error_set(err, MRS_ENOMEM, "%s: out of memory", path);
-    size_t w = 0;
-    for (size_t i = 0; i < n; i++)
-        w += (size_t)snprintf(text + w, len + 1 - w, "%s%s = %s", i ? "\n" : "", a[i], b[i]);
+    char *text;
+    size_t w;
+    mrs_status st = pairs_text(path, n, a, b, &text, &w, err);
+    if (st || !text)
+        return st;
     size_t dims[2] = {1, w};
     matvar_t *v = Mat_VarCreate(name, MAT_C_CHAR, MAT_T_UTF8, 2, dims, text, MAT_F_DONT_COPY_DATA);
     int rc = v ? Mat_VarWrite(mat, v, comp) : -1;
@@ -633,59 +823,19 @@ static mrs_status verify_written(const char *tmp, const char *path, size_t nvars
     return st;
 }
 
-mrs_status mrs_mat_write(const mrs_recording *rec, const char *path, const mrs_io_options *opt,
-                         mrs_error *err)
+/* The recording through matio (v7.3, and v5 where the direct writer is not
+ * available): every channel, fs, units, metadata. *nvars: variables written. */
+static mrs_status write_matio(const mrs_recording *rec, const char *tmp, const char *path,
+                              mrs_mat_version version, const char **a, const char **b,
+                              size_t *nvars, mrs_error *err)
 {
-    mrs_error err_local;
-    err = mrs_error_or(err, &err_local);
-    if (!rec || !path)
-        return mrs_error_set(err, MRS_EINVAL, "mrs_mat_write: NULL argument");
-    mrs_library_init();
-    mrs_io_options o;
-    mrs_io_options_resolve(opt, &o);
-    size_t nch = mrs_recording_channel_count(rec), n = mrs_recording_length(rec);
-    if (nch == 0)
-        return mrs_error_set(err, MRS_EINVAL, "%s: the recording has no channels", path);
-    if (o.mat_version != MRS_MAT_V5 && o.mat_version != MRS_MAT_V5_UNCOMPRESSED &&
-        o.mat_version != MRS_MAT_V73)
-        return mrs_error_set(err, MRS_EINVAL, "%s: unknown MAT version %d", path,
-                             (int)o.mat_version);
-    for (size_t k = 0; k < nch; k++) {
-        const char *nm = mrs_recording_channel_name(rec, k);
-        if (!valid_identifier(nm))
-            return mrs_error_set(err, MRS_EINVAL,
-                                 "%s: channel '%s' is not a valid MATLAB variable name (letter, "
-                                 "then letters, digits, '_'; at most 63)",
-                                 path, nm);
-        if (!strcmp(nm, "fs") || !strcmp(nm, "Fs") || !strcmp(nm, "metadata") ||
-            !strcmp(nm, "units"))
-            return mrs_error_set(err, MRS_EINVAL,
-                                 "%s: channel name '%s' is reserved in MAT files", path, nm);
-    }
-    size_t nmd = mrs_recording_meta_count(rec);
-    for (size_t k = 0; k < nmd; k++) {
-        const char *key = mrs_recording_meta_key(rec, k), *v = mrs_recording_meta_value(rec, k);
-        if (!key[0] || strchr(key, '\n') || strstr(key, " = ") || strchr(v, '\n'))
-            return mrs_error_set(err, MRS_EINVAL,
-                                 "%s: metadata key '%s' cannot be written as a 'key = value' "
-                                 "line (empty key, ' = ' in the key or a line break)",
-                                 path, key);
-    }
-
-    const char **a = mrs_calloc(nch + nmd + 1, sizeof *a);
-    const char **b = mrs_calloc(nch + nmd + 1, sizeof *b);
-    mrs_atomic_file *af = (a && b) ? mrs_atomic_file_create(path, err) : NULL;
-    if (!af) {
-        mrs_free(a);
-        mrs_free(b);
-        return (a && b) ? (err->code)
-                        : mrs_error_set(err, MRS_ENOMEM, "%s: out of memory", path);
-    }
-    enum mat_ft ft = o.mat_version == MRS_MAT_V73 ? MAT_FT_MAT73 : MAT_FT_MAT5;
+    const size_t nch = mrs_recording_channel_count(rec), n = mrs_recording_length(rec);
+    const size_t nmd = mrs_recording_meta_count(rec);
+    enum mat_ft ft = version == MRS_MAT_V73 ? MAT_FT_MAT73 : MAT_FT_MAT5;
     enum matio_compression comp =
-        o.mat_version == MRS_MAT_V5_UNCOMPRESSED ? MAT_COMPRESSION_NONE : MAT_COMPRESSION_ZLIB;
+        version == MRS_MAT_V5_UNCOMPRESSED ? MAT_COMPRESSION_NONE : MAT_COMPRESSION_ZLIB;
     mrs_status st = MRS_OK;
-    mat_t *mat = Mat_CreateVer(mrs_atomic_file_temp_path(af), NULL, ft);
+    mat_t *mat = Mat_CreateVer(tmp, NULL, ft);
     if (!mat)
         st = mrs_error_set(err, ft == MAT_FT_MAT73 ? MRS_EUNSUPPORTED : MRS_EIO,
                            "%s: matio cannot create the file%s", path,
@@ -731,8 +881,112 @@ mrs_status mrs_mat_write(const mrs_recording *rec, const char *path, const mrs_i
     }
     if (mat && Mat_Close(mat) != 0 && !st)
         st = mrs_error_set(err, MRS_EIO, "%s: closing the MAT file failed", path);
+    *nvars = nch + 2 + (nmd ? 1 : 0);
+    return st;
+}
+
+/* The same variables in the same layout without matio (mat5.c): each channel
+ * written from the recording's array in one call; compressed, two channels
+ * at a time. */
+static mrs_status write_direct(const mrs_recording *rec, const char *tmp, const char *path,
+                               int compress, const char **a, const char **b, size_t *nvars,
+                               mrs_error *err)
+{
+    const size_t nch = mrs_recording_channel_count(rec), n = mrs_recording_length(rec);
+    const size_t nmd = mrs_recording_meta_count(rec);
+    const double fs = mrs_recording_fs(rec);
+    char *units = NULL, *meta = NULL;
+    size_t lu = 0, lm = 0, nv = 0;
+    mrs_mat5_var *v = mrs_calloc(nch + 3, sizeof *v);
+    if (!v)
+        return mrs_error_set(err, MRS_ENOMEM, "%s: out of memory", path);
+    for (size_t k = 0; k < nch; k++) {
+        a[k] = mrs_recording_channel_name(rec, k);
+        b[k] = mrs_recording_channel_unit(rec, k);
+        v[nv++] = (mrs_mat5_var){a[k], MRS_MX_DOUBLE, n, 1,
+                                 mrs_recording_channel_data_const(rec, k), n * sizeof(double)};
+    }
+    v[nv++] = (mrs_mat5_var){"fs", MRS_MX_DOUBLE, 1, 1, &fs, sizeof fs};
+    mrs_status st = pairs_text(path, nch, a, b, &units, &lu, err);
+    if (!st && units)
+        v[nv++] = (mrs_mat5_var){"units", MRS_MX_CHAR, 1, lu, units, lu};
+    const char **ka = a + nch, **kb = b + nch; /* the keys after the channel names */
+    for (size_t k = 0; k < nmd; k++) {
+        ka[k] = mrs_recording_meta_key(rec, k);
+        kb[k] = mrs_recording_meta_value(rec, k);
+    }
     if (!st)
-        st = verify_written(mrs_atomic_file_temp_path(af), path, nch + 2 + (nmd ? 1 : 0), err);
+        st = pairs_text(path, nmd, ka, kb, &meta, &lm, err);
+    if (!st && meta)
+        v[nv++] = (mrs_mat5_var){"metadata", MRS_MX_CHAR, 1, lm, meta, lm};
+    if (!st)
+        st = mrs_mat5_write(tmp, path, v, nv, compress, err);
+    mrs_free(units);
+    mrs_free(meta);
+    mrs_free(v);
+    *nvars = nv;
+    return st;
+}
+
+mrs_status mrs_mat_write(const mrs_recording *rec, const char *path, const mrs_io_options *opt,
+                         mrs_error *err)
+{
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
+    if (!rec || !path)
+        return mrs_error_set(err, MRS_EINVAL, "mrs_mat_write: NULL argument");
+    mrs_library_init();
+    mrs_io_options o;
+    mrs_io_options_resolve(opt, &o);
+    size_t nch = mrs_recording_channel_count(rec);
+    if (nch == 0)
+        return mrs_error_set(err, MRS_EINVAL, "%s: the recording has no channels", path);
+    if (o.mat_version != MRS_MAT_V5 && o.mat_version != MRS_MAT_V5_UNCOMPRESSED &&
+        o.mat_version != MRS_MAT_V73)
+        return mrs_error_set(err, MRS_EINVAL, "%s: unknown MAT version %d", path,
+                             (int)o.mat_version);
+    for (size_t k = 0; k < nch; k++) {
+        const char *nm = mrs_recording_channel_name(rec, k);
+        if (!valid_identifier(nm))
+            return mrs_error_set(err, MRS_EINVAL,
+                                 "%s: channel '%s' is not a valid MATLAB variable name (letter, "
+                                 "then letters, digits, '_'; at most 63)",
+                                 path, nm);
+        if (!strcmp(nm, "fs") || !strcmp(nm, "Fs") || !strcmp(nm, "metadata") ||
+            !strcmp(nm, "units"))
+            return mrs_error_set(err, MRS_EINVAL,
+                                 "%s: channel name '%s' is reserved in MAT files", path, nm);
+    }
+    size_t nmd = mrs_recording_meta_count(rec);
+    for (size_t k = 0; k < nmd; k++) {
+        const char *key = mrs_recording_meta_key(rec, k), *v = mrs_recording_meta_value(rec, k);
+        if (!key[0] || strchr(key, '\n') || strstr(key, " = ") || strchr(v, '\n'))
+            return mrs_error_set(err, MRS_EINVAL,
+                                 "%s: metadata key '%s' cannot be written as a 'key = value' "
+                                 "line (empty key, ' = ' in the key or a line break)",
+                                 path, key);
+    }
+
+    const char **a = mrs_calloc(2 * (nch + nmd) + 1, sizeof *a);
+    const char **b = mrs_calloc(2 * (nch + nmd) + 1, sizeof *b);
+    mrs_atomic_file *af = (a && b) ? mrs_atomic_file_create(path, err) : NULL;
+    if (!af) {
+        mrs_free(a);
+        mrs_free(b);
+        return (a && b) ? (err->code)
+                        : mrs_error_set(err, MRS_ENOMEM, "%s: out of memory", path);
+    }
+    size_t nvars = 0;
+    mrs_status st;
+    if (o.mat_version != MRS_MAT_V73 && mrs_mat5_native() &&
+        (o.mat_version == MRS_MAT_V5_UNCOMPRESSED || mrs_mat5_can_compress()))
+        st = write_direct(rec, mrs_atomic_file_temp_path(af), path,
+                          o.mat_version == MRS_MAT_V5, a, b, &nvars, err);
+    else
+        st = write_matio(rec, mrs_atomic_file_temp_path(af), path, o.mat_version, a, b, &nvars,
+                         err);
+    if (!st)
+        st = verify_written(mrs_atomic_file_temp_path(af), path, nvars, err);
     if (!st)
         st = mrs_atomic_file_commit(af, err);
     mrs_atomic_file_destroy(af);
