@@ -149,6 +149,8 @@ typedef struct mrs_ident_extremum {
 } mrs_ident_extremum;
 
 #define MRS_IDENT_MAX_EXTREMA 16
+/** Most warnings one identification gives (mrs_ident_result.warnings). */
+#define MRS_IDENT_MAX_WARNINGS 8
 
 /**
  * Everything the pipeline found. Free with mrs_ident_result_free().
@@ -207,6 +209,13 @@ typedef struct mrs_ident_result {
     /* The processed window (at fs): inputs then outputs, after harmonic
      * removal, signal[c * n + i]. For figures and for users. */
     double *signal;
+    /* Settings that ran but look implausible for this recording, one
+     * sentence each (summary.json "warnings"; the CLI prints them): f0
+     * against the exciter channels or the spectrum, a harmonic removal that
+     * took little of the inputs' power, Welch segments too short for the
+     * band. */
+    char warnings[MRS_IDENT_MAX_WARNINGS][320];
+    size_t n_warnings;
     /* Wall time of the stages [s] (CLOCK_MONOTONIC), for benchmarks. */
     double time_filter;      /**< anti-alias filtering, decimation, compensation */
     double time_correlation; /**< both correlation passes */

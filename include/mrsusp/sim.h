@@ -90,6 +90,10 @@ enum {
 };
 /** Channel name of sensor @p k ("i_fr", ..., "a_sf"); "?" out of range. */
 const char *mrs_sim_sensor_name(size_t k);
+/** Name of recording channel @p k in the order mrs_sim_run records them
+ *  (SPEC §11: "t", "i_fr", ..., "F_t_rl"; every channel the simulator can
+ *  record, truth and tire forces included); NULL for k past the last. */
+const char *mrs_sim_channel_name(size_t k);
 
 typedef struct mrs_sim_config {
     /* --- acquisition --- */

@@ -297,9 +297,12 @@ static int run(fit_ctx *x, const cli_parsed *P, int argc, char **argv)
     mrs_recording *rec = NULL;
     mrs_fit_target *target = NULL;
     int rc = 0;
+    cli_recording_know_ident(&x->rec, &x->s.ident);
     if (cli_model_params(&x->mo, &p, &err) ||
         cli_recording_read(&x->rec, P->operands[0], &rec, &err))
         rc = cli_fail(cmd, &err);
+    if (!rc)
+        cli_recording_notes(cmd, rec);
     /* The recording's numerics are the defaults the options override. */
     mrs_sim_config meta = x->s.sim;
     if (!rc && (mrs_sim_config_from_meta(&meta, rec, MRS_SIM_META_NUMERICS, &err) ||

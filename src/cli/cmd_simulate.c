@@ -95,7 +95,7 @@ static const cli_section SECTIONS[] = {
     {NULL, RECORDING_ROWS, 0, NULL, NULL},
     {"Replay (time-domain validation of a model against a recording):", REPLAY_ROWS, 0, NULL,
      NULL},
-    {NULL, CLI_RECORDING, CTX(rec), "map map-file",
+    {NULL, CLI_RECORDING, CTX(rec), "map map-file units keep-units delimiter decimal nan split-matrix",
      "--map and --map-file name REC's channels (its sample rate from the file: fs metadata or "
      "its time column). The integration options apply to the replay; a "
      "recording mrsusp simulated replays with its own integrator and settle time. Writes "
@@ -189,8 +189,10 @@ static int run_replay(simulate_ctx *x, int argc, char **argv)
     if (cli_model_params(&x->mo, &p, &err))
         return cli_fail(cmd, &err);
     mrs_recording *rec = NULL;
+    x->rec.strict_map = 1;
     if (cli_recording_read(&x->rec, x->replay, &rec, &err))
         return cli_fail(cmd, &err);
+    cli_recording_notes(cmd, rec);
     x->ro.sim = x->cfg; /* the integration options */
     x->ro.sim.record_truth = 1;
     x->ro.sim.noise_current = x->ro.sim.noise_force = x->ro.sim.noise_lvdt = 0.0;

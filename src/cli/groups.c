@@ -7,6 +7,7 @@
  * ("0 = default", "< 0 = automatic"). */
 #include <limits.h>
 #include <stddef.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "mrsusp/ident.h"
@@ -252,15 +253,65 @@ const cli_opt CLI_WINDOW[] = {
 
 #define REC(f) offsetof(cli_recording, f)
 
+static mrs_status call_delimiter(const cli_opt *o, const char *arg, void *base, mrs_error *err)
+{
+    cli_recording *r = base;
+    if (strcmp(arg, ",") == 0 || strcmp(arg, ";") == 0)
+        r->io.delimiter = arg[0];
+    else if (strcmp(arg, "tab") == 0 || strcmp(arg, "\t") == 0)
+        r->io.delimiter = '\t';
+    else {
+        char l[64];
+        return mrs_error_set(err, MRS_EINVAL, "%s: unknown delimiter '%s' (',', ';' or tab)",
+                             cli_opt_label(o, l, sizeof l), arg);
+    }
+    return MRS_OK;
+}
+
+static mrs_status call_decimal(const cli_opt *o, const char *arg, void *base, mrs_error *err)
+{
+    cli_recording *r = base;
+    if (strcmp(arg, ".") != 0 && strcmp(arg, ",") != 0) {
+        char l[64];
+        return mrs_error_set(err, MRS_EINVAL, "%s: unknown decimal mark '%s' ('.' or ',')",
+                             cli_opt_label(o, l, sizeof l), arg);
+    }
+    r->io.decimal = arg[0];
+    return MRS_OK;
+}
+
+_Static_assert(sizeof(mrs_missing_policy) == sizeof(int), "enum size");
+static const cli_word MISSING_WORDS[] = {{"refuse", MRS_MISSING_REFUSE},
+                                         {"drop", MRS_MISSING_DROP},
+                                         {"interpolate", MRS_MISSING_INTERPOLATE},
+                                         {NULL, 0}};
+
 /* The caller's sample rate: 0 stands for "not given". */
 const cli_opt CLI_RECORDING[] = {
     {.kind = CLI_REPEAT, .name = "map", .offset = REC(maps), .offset2 = REC(n_maps), .max = 64,
      .arg = "TO=FROM[,...]",
-     .help = "rename file channels onto the names above (repeatable)"},
+     .help = "rename file channels onto the names above (repeatable); t=NAME names the time "
+             "column"},
     {.kind = CLI_STRING, .name = "map-file", .offset = REC(map_file), .arg = "FILE",
      .help = "the same from a file of 'TO = FROM' lines"},
     {.kind = CLI_DOUBLE, .name = "fs", .offset = REC(io.fs), .arg = "HZ", .check = CLI_MIN,
      .lo = 1e-6, .help = "sample rate, when the file does not state it"},
+    {.kind = CLI_STRING, .name = "units", .offset = REC(io.units), .arg = "CH=UNIT[,...]",
+     .help = "units of channels whose header states none or a wrong one (file names, before "
+             "--map); known units are converted to SI (N, kN, daN; m, cm, mm, um; m/s^2, g, "
+             "mg; A, mA; s, ms; Hz)"},
+    {.kind = CLI_FLAG, .name = "keep-units", .offset = REC(io.keep_units), .ival = 1,
+     .help = "do not convert units to SI (default: convert, and record each conversion)"},
+    {.kind = CLI_CALL, .name = "delimiter", .arg = ",|;|tab", .call = call_delimiter,
+     .help = "CSV: field delimiter (default: detected on the header line)"},
+    {.kind = CLI_CALL, .name = "decimal", .arg = ".|,", .call = call_decimal,
+     .help = "CSV: decimal mark (default '.'; ',' detected with ';' or tab delimiters)"},
+    {.kind = CLI_CHOICE, .name = "nan", .offset = REC(io.missing), .arg = "refuse|drop|interpolate",
+     .words = MISSING_WORDS,
+     .help = "missing samples (empty cells, NaN): refuse (default, naming the first), drop "
+             "the rows at the ends, or also interpolate inside linearly (counts reported)"},
+    {.kind = CLI_FLAG, .name = "split-matrix", .offset = REC(io.split_matrix), .ival = 1,
+     .help = "MAT: split a matrix variable into channels NAME_1, NAME_2, ... (default: refuse)"},
     {0}};
 
 void cli_recording_default(cli_recording *r)
@@ -269,14 +320,152 @@ void cli_recording_default(cli_recording *r)
     mrs_io_options_default(&r->io);
 }
 
+/* "t = Time" among the --map items (or the map file's lines): the reader
+ * must know the time column before the rename, to take the rate from it. */
+static const char *time_source(const char *spec, char *buf, size_t cap)
+{
+    for (const char *p = spec; p && *p;) {
+        const char *c = strchr(p, ',');
+        size_t n = c ? (size_t)(c - p) : strlen(p);
+        const char *eq = memchr(p, '=', n);
+        if (eq) {
+            const char *a = p, *b = eq;
+            while (a < b && (*a == ' ' || *a == '\t'))
+                a++;
+            while (b > a && (b[-1] == ' ' || b[-1] == '\t'))
+                b--;
+            if (b - a == 1 && *a == 't') {
+                const char *f = eq + 1, *e = p + n;
+                while (f < e && (*f == ' ' || *f == '\t'))
+                    f++;
+                while (e > f && (e[-1] == ' ' || e[-1] == '\t' || e[-1] == '\r' || e[-1] == '\n'))
+                    e--;
+                if (e > f && (size_t)(e - f) < cap) {
+                    memcpy(buf, f, (size_t)(e - f));
+                    buf[e - f] = '\0';
+                    return buf;
+                }
+            }
+        }
+        p = c ? c + 1 : NULL;
+    }
+    return NULL;
+}
+
+static const char *time_source_file(const char *path, char *buf, size_t cap)
+{
+    FILE *f = path ? fopen(path, "r") : NULL;
+    if (!f)
+        return NULL; /* the map's own reader names the problem */
+    char line[1024];
+    const char *found = NULL;
+    while (!found && fgets(line, sizeof line, f)) {
+        char *hash = strchr(line, '#');
+        if (hash)
+            *hash = '\0';
+        found = time_source(line, buf, cap);
+    }
+    fclose(f);
+    return found;
+}
+
+void cli_recording_know_ident(cli_recording *r, const mrs_ident_settings *s)
+{
+    r->strict_map = 1;
+    for (size_t b = 0; b < s->n_inputs && r->n_known < 32; b++)
+        r->known[r->n_known++] = s->inputs[b];
+    if (s->output && r->n_known < 32)
+        r->known[r->n_known++] = s->output;
+    for (size_t o = 0; o < s->n_outputs && r->n_known < 32; o++)
+        r->known[r->n_known++] = s->outputs[o];
+}
+
+int cli_channel_known(const char *name, const char *const *extra, size_t n_extra)
+{
+    if (strcmp(name, "t") == 0)
+        return 1;
+    for (size_t k = 0; mrs_sim_channel_name(k); k++)
+        if (strcmp(name, mrs_sim_channel_name(k)) == 0)
+            return 1;
+    for (size_t k = 0; k < n_extra; k++)
+        if (extra[k] && strcmp(name, extra[k]) == 0)
+            return 1;
+    return 0;
+}
+
+/* Every --map target is a channel name mrsusp knows (SPEC §11) or one the
+ * command was told to use (--inputs, --outputs): a typo such as F_sa_rf
+ * would otherwise rename a channel onto a name nothing reads. */
+static mrs_status check_targets(const cli_recording *r, const char *spec, const char *where,
+                                mrs_error *err)
+{
+    for (const char *p = spec; p && *p;) {
+        const char *c = strchr(p, ',');
+        size_t n = c ? (size_t)(c - p) : strlen(p);
+        const char *eq = memchr(p, '=', n);
+        if (eq) {
+            const char *a = p, *b = eq;
+            while (a < b && (*a == ' ' || *a == '\t'))
+                a++;
+            while (b > a && (b[-1] == ' ' || b[-1] == '\t'))
+                b--;
+            char to[128];
+            size_t len = (size_t)(b - a) < sizeof to - 1 ? (size_t)(b - a) : sizeof to - 1;
+            memcpy(to, a, len);
+            to[len] = '\0';
+            if (len && !cli_channel_known(to, r->known, r->n_known))
+                return mrs_error_set(err, MRS_EINVAL,
+                                     "%s: '%s' is not a channel mrsusp reads (the names of SPEC "
+                                     "§11: t, i_fr, F_sa_fr, F_sa_fl, z_sa_fr, z_sa_fl, a_sf, "
+                                     "f_exc_r, ...; or one named by --inputs/--outputs)",
+                                     where, to);
+        }
+        p = c ? c + 1 : NULL;
+    }
+    return MRS_OK;
+}
+
+static mrs_status check_map_file_targets(const cli_recording *r, mrs_error *err)
+{
+    FILE *f = fopen(r->map_file, "r");
+    if (!f)
+        return MRS_OK; /* mrs_channel_map_load names the problem */
+    char line[1024], where[600];
+    size_t lineno = 0;
+    mrs_status st = MRS_OK;
+    while (!st && fgets(line, sizeof line, f)) {
+        lineno++;
+        char *hash = strchr(line, '#');
+        if (hash)
+            *hash = '\0';
+        snprintf(where, sizeof where, "--map-file %s:%zu", r->map_file, lineno);
+        st = check_targets(r, line, where, err);
+    }
+    fclose(f);
+    return st;
+}
+
 mrs_status cli_recording_read(const cli_recording *r, const char *path, mrs_recording **out,
                               mrs_error *err)
 {
     mrs_error err_local;
     err = mrs_error_or(err, &err_local);
     *out = NULL;
+    mrs_status st = MRS_OK;
+    for (size_t k = 0; k < r->n_maps && !st && r->strict_map; k++)
+        st = check_targets(r, r->maps[k], "--map", err);
+    if (!st && r->map_file && r->strict_map)
+        st = check_map_file_targets(r, err);
+    if (st)
+        return st;
+    mrs_io_options io = r->io;
+    char tbuf[128];
+    for (size_t k = 0; k < r->n_maps && !io.time_channel; k++)
+        io.time_channel = time_source(r->maps[k], tbuf, sizeof tbuf);
+    if (!io.time_channel && r->map_file)
+        io.time_channel = time_source_file(r->map_file, tbuf, sizeof tbuf);
     mrs_recording *rec = NULL;
-    mrs_status st = mrs_recording_read(path, &r->io, &rec, err);
+    st = mrs_recording_read(path, &io, &rec, err);
     if (!st && (r->n_maps || r->map_file)) {
         mrs_channel_map *map = mrs_channel_map_create(err);
         if (!map)
@@ -294,6 +483,39 @@ mrs_status cli_recording_read(const cli_recording *r, const char *path, mrs_reco
     else
         *out = rec;
     return st;
+}
+
+void cli_recording_notes(const char *cmd, const mrs_recording *rec)
+{
+    /* What the reader did to the file's numbers, once per command. */
+    char conv[512];
+    size_t used = 0;
+    conv[0] = '\0';
+    size_t n_conv = 0;
+    for (size_t k = 0; k < mrs_recording_meta_count(rec); k++) {
+        const char *key = mrs_recording_meta_key(rec, k);
+        if (strncmp(key, "unit_conversion_", 16) != 0)
+            continue;
+        n_conv++;
+        int w = snprintf(conv + used, sizeof conv - used, "%s%s: %s", used ? "; " : "", key + 16,
+                         mrs_recording_meta_value(rec, k));
+        if (w > 0 && (size_t)w < sizeof conv - used)
+            used += (size_t)w;
+    }
+    if (n_conv)
+        cli_warn(cmd, "converted %zu channel(s) to SI units (%s; --keep-units keeps them)",
+                 n_conv, conv);
+    const char *ds = mrs_recording_meta(rec, "missing_dropped_start");
+    const char *de = mrs_recording_meta(rec, "missing_dropped_end");
+    const char *ip = mrs_recording_meta(rec, "missing_interpolated");
+    if ((ds && strcmp(ds, "0")) || (de && strcmp(de, "0")) || (ip && strcmp(ip, "0")))
+        cli_warn(cmd,
+                 "missing samples: dropped %s row(s) at the start and %s at the end, "
+                 "interpolated %s sample(s) (longest run %s)",
+                 ds ? ds : "0", de ? de : "0", ip ? ip : "0",
+                 mrs_recording_meta(rec, "missing_longest_run")
+                     ? mrs_recording_meta(rec, "missing_longest_run")
+                     : "0");
 }
 
 /* ---- the model (cli_model_opts) --------------------------------------------- */

@@ -212,18 +212,37 @@ extern const cli_opt CLI_SIM_SENSORS[];
 extern const cli_opt CLI_PIPELINE[];
 extern const cli_opt CLI_WINDOW[];
 
-/* Reading a recording (cli_recording): --fs, --map, --map-file. */
+/* Reading a recording (cli_recording): --fs, --map, --map-file, --units,
+ * --keep-units, --delimiter, --decimal, --nan, --split-matrix. */
 typedef struct cli_recording {
     mrs_io_options io;
     const char *maps[64];
     size_t n_maps;
     const char *map_file;
+    /* Channel names the command uses beyond SPEC §11's (--inputs,
+     * --outputs), which --map may target; set before cli_recording_read. */
+    const char *known[32];
+    size_t n_known;
+    /* 1: --map targets must be known channels (commands that read channels
+     * by name; a plain reader such as the bindings' read_recording may map
+     * onto any name). */
+    int strict_map;
 } cli_recording;
 extern const cli_opt CLI_RECORDING[];
 void cli_recording_default(cli_recording *r);
-/* Read @p path and apply the --map options. */
+/* Read @p path and apply the --map options (a map target t=NAME also names
+ * the time column for the reader). With r->strict_map, a target that is
+ * neither a channel of SPEC §11 nor in r->known is MRS_EINVAL naming it. */
 mrs_status cli_recording_read(const cli_recording *r, const char *path, mrs_recording **out,
                               mrs_error *err);
+/* One warning line each for unit conversions and missing samples the
+ * reader handled (recorded in the recording's metadata). */
+void cli_recording_notes(const char *cmd, const mrs_recording *rec);
+/* The channels @p s names (inputs, outputs) join r->known; strict_map on. */
+struct mrs_ident_settings;
+void cli_recording_know_ident(cli_recording *r, const struct mrs_ident_settings *s);
+/* @p name is "t", a channel of SPEC §11 or one of @p extra. */
+int cli_channel_known(const char *name, const char *const *extra, size_t n_extra);
 
 /* The model (cli_model_opts): --params FILE, --set KEY=VALUE, in order. */
 extern const cli_opt CLI_MODEL_ROWS[];

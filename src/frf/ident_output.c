@@ -366,6 +366,9 @@ static mrs_status write_summary(const mrs_ident_result *r, const mrs_ident_setti
         return mrs_error_set(err, MRS_ENOMEM, "out of memory");
     summary_provenance(root, rec, command);
     summary_channels(root, r);
+    cJSON *warn = cJSON_AddArrayToObject(root, "warnings");
+    for (size_t k = 0; warn && k < r->n_warnings; k++)
+        cJSON_AddItemToArray(warn, cJSON_CreateString(r->warnings[k]));
     summary_processing(root, r, s);
     summary_welch(root, r, s);
     if (r->m >= 2) {

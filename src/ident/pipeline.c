@@ -6,6 +6,7 @@
 
 #include <float.h>
 #include <math.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -94,6 +95,9 @@ typedef struct ident_work {
     mrs_welch *w;
     mrs_harmrem *hr;
     mrs_ident_result *r;
+    /* A given f0's check: the file's own estimate and where it came from. */
+    double f0_check;
+    const char *f0_check_what;
 } ident_work;
 
 static void work_free(ident_work *w)
@@ -271,7 +275,7 @@ static mrs_status choose_window(ident_work *w)
         return mrs_error_set(w->err, MRS_ESHORT,
                              "%s: the analysis window of %g s (%zu samples at %g Hz) does not fit "
                              "in the record of %.6g s (%zu samples); give a shorter "
-                             "--window-length",
+                             "--window-length (all: the whole record)",
                              w->src, s->window_length > 0 ? s->window_length : (double)w->n / fs,
                              w->n, fs, (double)w->n_in / w->fs_in, w->n_all);
     if (s->window_start < 0.0)
@@ -605,6 +609,22 @@ static mrs_status remove_harmonics(ident_work *w)
     if (st)
         return st;
     r->f0 = f0;
+    /* A given f0 is checked against the file's own evidence (before the
+     * removal changes the signal); an estimate that fails leaves it out. */
+    w->f0_check = NAN;
+    w->f0_check_what = NULL;
+    if (s->f0_source == MRS_F0_FIXED) {
+        mrs_error ignore;
+        mrs_error *keep = w->err;
+        w->err = &ignore;
+        if (w->fex_r || w->fex_l) {
+            if (f0_from_exciters(w, &w->f0_check) == MRS_OK)
+                w->f0_check_what = "the exciter channels";
+        } else if (f0_from_spectrum(w, &w->f0_check) == MRS_OK) {
+            w->f0_check_what = "the spectrum";
+        }
+        w->err = keep;
+    }
     w->hr = mrs_harmrem_create(w->n, w->fs, w->err);
     if (!w->hr)
         return w->err->code;
@@ -685,6 +705,75 @@ static mrs_status check_band_valid(ident_work *w)
                          w->src, names, w->s.h1.cond_max, w->s.band_lo, w->s.band_hi, why);
 }
 
+/* ---- plausibility of the settings (warnings, the result stands) ---------------------- */
+
+static void warn(ident_work *w, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+static void warn(ident_work *w, const char *fmt, ...)
+{
+    mrs_ident_result *r = w->r;
+    if (r->n_warnings >= MRS_IDENT_MAX_WARNINGS)
+        return;
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(r->warnings[r->n_warnings++], sizeof r->warnings[0], fmt, ap);
+    va_end(ap);
+}
+
+/* Relative disagreement that makes a given f0 suspect: the paper's hold
+ * dips by 0.4 Hz at most (3 %), a wrong guess is off by far more. */
+#define F0_TOLERANCE 0.05
+/* A removal that takes less than this share of the inputs' power missed the
+ * road tone, which dominates the damper forces (SPEC §5.4). */
+#define REMOVAL_MIN_SHARE 0.10
+/* Fewest Welch bins in the band for a usable |H| curve. */
+#define BAND_MIN_BINS 16
+
+static void check_f0(ident_work *w)
+{
+    const double f0 = w->r->f0, other = w->f0_check;
+    if (w->f0_check_what && isfinite(f0) && isfinite(other) && other > 0.0 &&
+        fabs(f0 - other) > F0_TOLERANCE * other)
+        warn(w,
+             "f0 = %.4g Hz disagrees with %s, which say %.4g Hz over the window: the road "
+             "harmonics may not have been removed (--f0 exciter or --f0 spectrum estimate it)",
+             f0, w->f0_check_what, other);
+}
+
+static void check_removal(ident_work *w)
+{
+    const mrs_ident_result *r = w->r;
+    if (w->s.f0_source == MRS_F0_NONE || !r->psd_before || !r->h1 || !r->h1->psd_in)
+        return;
+    const size_t nf = r->h1->nf;
+    double before = 0.0, after = 0.0;
+    /* Above half the fundamental: the mean (DC, removed too) is no road tone. */
+    for (size_t b = 0; b < w->m; b++)
+        for (size_t k = 0; k < nf; k++) {
+            if (r->h1->f[k] < 0.5 * r->f0)
+                continue;
+            before += r->psd_before[b * nf + k];
+            after += r->h1->psd_in[b * nf + k];
+        }
+    if (before > 0.0 && after > (1.0 - REMOVAL_MIN_SHARE) * before)
+        warn(w,
+             "harmonic removal at f0 = %.4g Hz took only %.1f %% of the inputs' power away: "
+             "is f0 the road's fundamental?",
+             r->f0, 100.0 * (1.0 - after / before));
+}
+
+static void check_segments(ident_work *w)
+{
+    const mrs_ident_result *r = w->r;
+    const double df = r->nperseg ? w->fs / (double)r->nperseg : INFINITY;
+    const double bins = (w->s.band_hi - w->s.band_lo) / df;
+    if (df > w->s.band_lo || bins < BAND_MIN_BINS)
+        warn(w,
+             "Welch segments of %zu samples resolve only %.3g Hz, %.0f bins in the band "
+             "%g-%g Hz: lengthen the window (--window-length) or the segments "
+             "(--nperseg)",
+             r->nperseg, df, floor(bins), w->s.band_lo, w->s.band_hi);
+}
+
 /* ---- stage 8: peaks and minima of |H| of each path ----------------------------------------- */
 
 /* Path j's peaks (sign +1) or minima (-1) from |H_j| over the usable bins. */
@@ -762,6 +851,11 @@ static mrs_status analyse(ident_work *w, double *t0)
         st = check_band_valid(w);
     if (!st)
         st = find_peaks(w);
+    if (!st) {
+        check_f0(w);
+        check_removal(w);
+        check_segments(w);
+    }
     r->time_spectra += lap(t0);
     return st;
 }

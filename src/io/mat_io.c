@@ -254,8 +254,14 @@ static mrs_status check_v5_complete(FILE *f, const char *path, size_t *count, mr
                                (uint32_t)t[7] << 24
                          : (uint32_t)t[7] | (uint32_t)t[6] << 8 | (uint32_t)t[5] << 16 |
                                (uint32_t)t[4] << 24;
-        if (type >> 16)
-            nb = 0; /* small data element: 4 bytes in the tag itself */
+        /* At the top level a v5 file holds only variables: miMATRIX (14) or
+         * miCOMPRESSED (15). Anything else is damage, which matio may take
+         * for a huge variable and clear memory for before failing. */
+        if (type != 14 && type != 15)
+            return mrs_error_set(err, MRS_EFORMAT,
+                                 "%s: corrupt MAT file: element %d (at byte %ld) is not a "
+                                 "variable (data type %lu)",
+                                 path, k, at, (unsigned long)type);
         if ((long long)at + 8 + nb > (long long)size)
             return mrs_error_set(err, MRS_EFORMAT,
                                  "%s: truncated MAT file: variable %d (at byte %ld) needs %lu "
@@ -279,6 +285,7 @@ typedef struct mat_rd {
     const char *fs_name;  /* "variable 'fs'", for the sample-rate choice */
     const char *fs_var;   /* "fs" or "Fs" */
     size_t nvars;
+    size_t file_size; /* bytes (0: unknown) */
     int all_finite; /* every channel seen finite while read (the direct reader) */
     mrs_error *err;
 } mat_rd;
@@ -328,6 +335,16 @@ static mrs_status check_claim(const mat_rd *m, matvar_t *info, const char *name)
                              "%s: variable '%s' claims %zu elements, over the reader's limit %zu "
                              "(corrupt header?)",
                              m->path, name, claim, limit);
+    /* Nor more than the file can hold: an element takes at least a byte
+     * stored plainly, and zlib (v5 compressed; HDF5's deflate) packs at most
+     * 1032 bytes into one. A 700-byte file claiming 10^8 doubles otherwise
+     * makes matio clear a gigabyte before it finds the data missing. */
+    const size_t ratio = info->compression == MAT_COMPRESSION_NONE ? 1 : 1032;
+    if (m->file_size && claim / ratio > m->file_size)
+        return mrs_error_set(m->err, MRS_EFORMAT,
+                             "%s: variable '%s' claims %zu elements, more than the file's %zu "
+                             "bytes can hold (truncated or corrupt file)",
+                             m->path, name, claim, m->file_size);
     return MRS_OK;
 }
 
@@ -692,6 +709,7 @@ mrs_status mrs_mat_read(const char *path, const mrs_io_options *opt, mrs_recordi
     int fd = open(path, O_RDONLY | O_CLOEXEC);
     struct stat sb;
     if (fd >= 0 && fstat(fd, &sb) == 0) {
+        m.file_size = sb.st_size > 0 ? (size_t)sb.st_size : 0;
         mrs_mat5_item *items = NULL;
         size_t ni = 0;
         plain = mrs_mat5_scan(fd, sb.st_size, &items, &ni);

@@ -167,6 +167,11 @@ static const struct {
     {"F_t_fr", "N"},   {"F_t_fl", "N"},   {"F_t_rr", "N"},   {"F_t_rl", "N"},
 };
 
+const char *mrs_sim_channel_name(size_t k)
+{
+    return k < CH_COUNT ? CHANNELS[k].name : NULL;
+}
+
 static int channel_wanted(const mrs_sim_config *c, int ch)
 {
     if (ch >= CH_FT_FR)
