@@ -8,3 +8,7 @@ mrs_test(test_cli_options SOURCES tests/test_cli_options.c src/cli/cli.c src/cli
          src/cli/cmd_spath.c src/cli/cmd_control.c src/cli/cmd_sweep.c
          MODULES report control sweep)
 mrs_cli_test(cli_output SCRIPT tests/cli_output.sh TIMEOUT 300)
+# Lab-style variants of one recording (issue 15): units, delimiters, decimal
+# commas, time columns, missing samples, --map mistakes and the plausibility
+# warnings of identify.
+mrs_cli_test(cli_lab SCRIPT tests/cli_lab.sh TIMEOUT 300)

@@ -301,8 +301,6 @@ static int run(fit_ctx *x, const cli_parsed *P, int argc, char **argv)
     if (cli_model_params(&x->mo, &p, &err) ||
         cli_recording_read(&x->rec, P->operands[0], &rec, &err))
         rc = cli_fail(cmd, &err);
-    if (!rc)
-        cli_recording_notes(cmd, rec);
     /* The recording's numerics are the defaults the options override. */
     mrs_sim_config meta = x->s.sim;
     if (!rc && (mrs_sim_config_from_meta(&meta, rec, MRS_SIM_META_NUMERICS, &err) ||
@@ -319,6 +317,8 @@ static int run(fit_ctx *x, const cli_parsed *P, int argc, char **argv)
         rc = cli_output_open(cmd, &x->out, &od);
     if (!rc)
         rc = fit_and_write(x, &in, od, argc, argv);
+    if (!rc)
+        cli_recording_notes(cmd, rec);
     mrs_fit_target_free(target);
     mrs_recording_destroy(rec);
     return rc;

@@ -102,7 +102,6 @@ static int run(identify_ctx *x, const cli_parsed *P, int argc, char **argv)
     cli_recording_know_ident(&x->rec, &x->s);
     if (cli_recording_read(&x->rec, P->operands[0], &rec, &err))
         return cli_fail(cmd, &err);
-    cli_recording_notes(cmd, rec);
     mrs_output_dir *od = NULL;
     int rc = cli_output_open(cmd, &x->out, &od);
     if (rc) {
@@ -119,6 +118,8 @@ static int run(identify_ctx *x, const cli_parsed *P, int argc, char **argv)
         rc = cli_output_fail(cmd, od, &err);
     else
         rc = cli_output_close(cmd, &x->out, od, argc, argv, &p, 0);
+    if (!rc)
+        cli_recording_notes(cmd, rec);
     for (size_t k = 0; !rc && k < res->n_warnings; k++)
         cli_warn(cmd, "%s", res->warnings[k]);
     if (!rc && res->h1->n_invalid)

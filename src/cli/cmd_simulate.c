@@ -192,7 +192,6 @@ static int run_replay(simulate_ctx *x, int argc, char **argv)
     x->rec.strict_map = 1;
     if (cli_recording_read(&x->rec, x->replay, &rec, &err))
         return cli_fail(cmd, &err);
-    cli_recording_notes(cmd, rec);
     x->ro.sim = x->cfg; /* the integration options */
     x->ro.sim.record_truth = 1;
     x->ro.sim.noise_current = x->ro.sim.noise_force = x->ro.sim.noise_lvdt = 0.0;
@@ -225,6 +224,8 @@ static int run_replay(simulate_ctx *x, int argc, char **argv)
     if (!st)
         st = mrs_replay_write(rec, sim, &res, mrs_output_dir_path(od), &oo, &err);
     rc = st ? cli_output_fail(cmd, od, &err) : cli_output_close(cmd, &out, od, argc, argv, &p, 0);
+    if (!rc)
+        cli_recording_notes(cmd, rec);
     if (!rc && res.drive.source == MRS_DRIVE_ESTIMATE)
         cli_warn(cmd, "%s", res.drive.note);
     mrs_free(cl);

@@ -185,8 +185,8 @@ mrs_status mrs_recording_check_unit(const mrs_recording *rec, const char *name, 
     if (mrs_unit_to_si(u, &scale, &si) != MRS_OK)
         return mrs_error_set(err, MRS_EFORMAT,
                              "%s%schannel '%s' is in '%s', a unit mrsusp cannot convert to %s "
-                             "(give its unit with --units %s=UNIT if the header is wrong)",
-                             src ? src : "", src ? ": " : "", name, u, want, name);
+                             "(if the header is wrong: --units NAME=UNIT, the file's name)",
+                             src ? src : "", src ? ": " : "", name, u, want);
     if (strcmp(si, want) != 0)
         return mrs_error_set(err, MRS_EFORMAT,
                              "%s%schannel '%s' is in '%s' (%s), but it must be a %s quantity "

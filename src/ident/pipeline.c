@@ -141,6 +141,11 @@ static mrs_status require_finite(const ident_work *w, const char *name, const do
                                  const char **unit)
 {
     mrs_status st = mrs_recording_require(w->rec, name, d, w->err);
+    /* A SPEC §11 channel in a unit that is not its SI one (unknown, or kept
+     * with keep_units) would make the spring compensation and |H| silently
+     * wrong: refused, naming the channel and the unit. */
+    if (!st)
+        st = mrs_recording_check_unit(w->rec, name, w->err);
     if (st)
         return st;
     *unit = mrs_recording_channel_unit(w->rec, (size_t)mrs_recording_find(w->rec, name));

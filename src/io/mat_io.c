@@ -438,9 +438,9 @@ static mrs_status numeric_variable(mat_rd *m, const matvar_t *v, const char *nam
         return vector_variable(m, v, name, total);
     if (!m->o.split_matrix)
         return mrs_error_set(m->err, MRS_EFORMAT,
-                             "%s: variable '%s' is a %zux%zu matrix, not a vector (the option "
-                             "to split a matrix into channels %s_1.. is off)",
-                             m->path, name, rows, cols, name);
+                             "%s: variable '%s' is a %zux%zu matrix, not a vector "
+                             "(--split-matrix makes it channels %s_1, %s_2, ...)",
+                             m->path, name, rows, cols, name, name);
     return matrix_variable(m, v, name, rows, cols);
 }
 
