@@ -38,6 +38,13 @@ if(MRS_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
                       -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+  # The simulator's inner loop (the dynamics F_X and the fixed-step
+  # integrators: arithmetic on the state's fixed-size arrays, no memory of
+  # its callers) keeps UBSan but not ASan: it is two thirds of the
+  # sanitizer suite's time (perf of test_fit), and its memory is checked by
+  # valgrind (scripts/reliability.sh) and by ASan in every caller.
+  set_source_files_properties(src/sim/fast.c src/sim/integrators.c src/model/vehicle.c
+                              PROPERTIES COMPILE_OPTIONS "-fno-sanitize=address")
 endif()
 if(MRS_COVERAGE)
   add_compile_options(--coverage -O0)
@@ -174,7 +181,16 @@ foreach(f ${MRS_TEST_DEFS})
   include(${f})
 endforeach()
 
+# Benchmarks: in the release build's `all`; a sanitizer build (whose timings
+# mean nothing) builds them only on request (cmake --build --target bench_x).
 file(GLOB MRS_BENCH_DEFS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bench/*.cmake)
 foreach(f ${MRS_BENCH_DEFS})
   include(${f})
 endforeach()
+if(MRS_SANITIZE)
+  foreach(b bench_control bench_fit bench_identify bench_csv bench_io bench_sim bench_sweep)
+    if(TARGET ${b})
+      set_target_properties(${b} PROPERTIES EXCLUDE_FROM_ALL ON)
+    endif()
+  endforeach()
+endif()

@@ -14,6 +14,10 @@
 #  4. valgrind  memcheck (definite leaks and errors fail) on test_params, the
 #               malformed-file suite, the corpus replays, and a short simulate
 #               + identify through the CLI.
+#  4b. valgrind-sim  memcheck of the simulator's inner loop alone (the code
+#               the sanitizer build compiles without ASan: src/sim/fast.c,
+#               integrators.c, src/model/vehicle.c), with the fast and the
+#               rk4 integrators through the CLI; part of the test command.
 #  5. o0-vs-o2  the same simulate + identify built -O0 (the coverage build)
 #               and -O2 (the release build): every number within 1e-9 of its
 #               column's largest magnitude (relative), and NaN/Inf nowhere.
@@ -128,6 +132,20 @@ step_valgrind() {
   run_vg replay-params "$REL/replay_fuzz_params" fuzz/corpus/params
   run_vg simulate "$REL/mrsusp" simulate --protocol hold --hold 3 --settle 0.5 --fs 1000 --seed 4 -o "$T/vg.csv"
   run_vg identify "$REL/mrsusp" identify "$T/vg.csv" --window-length 2 --nperseg 256 --no-figures -o "$T/vg_id"
+  return $rc
+}
+
+step_valgrind_sim() {
+  command -v valgrind >/dev/null || { log "valgrind-sim: not installed (apt-get install valgrind)"; return 1; }
+  build_release || return 1
+  local VG="valgrind -q --error-exitcode=99 --leak-check=full --errors-for-leak-kinds=definite --show-leak-kinds=definite"
+  local rc=0 integ
+  for integ in fast rk4; do
+    if $VG "$REL/mrsusp" simulate --protocol hold --hold 1 --settle 0.2 --fs 1000 --seed 4 \
+         --integrator "$integ" -o "$T/vgs_$integ.csv" >"$T/vg.out" 2>"$T/vg.err"; then
+      log "valgrind-sim: $integ: clean"
+    else log "valgrind-sim: $integ: FAILED"; grep -m10 '==' "$T/vg.err" >&2; rc=1; fi
+  done
   return $rc
 }
 

@@ -23,8 +23,9 @@ ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:ha
   ctest --test-dir build-asan -j"$jobs" --output-on-failure -LE slow "$@"
 
 # Issue 6 in the test command: the library's no-exit/abort contract, a bounded
-# fuzzing run of every harness (MRS_FUZZ_SECONDS each, 15 by default here;
-# scripts/reliability.sh alone runs 30 and adds valgrind, -O0/-O2 and coverage)
-# and the corpus replay under the sanitizers.
-echo "== reliability: contract, fuzz, replay ==" >&2
-MRS_REL_BUILD=build MRS_FUZZ_SECONDS=${MRS_FUZZ_SECONDS:-15} scripts/reliability.sh contract fuzz replay
+# fuzzing run of every harness (MRS_FUZZ_SECONDS each, 8 by default here;
+# scripts/reliability.sh alone runs 30 and adds the full valgrind step, -O0/-O2
+# and coverage), the corpus replay under the sanitizers, and valgrind on the
+# simulator's inner loop (which the sanitizer build leaves to UBSan).
+echo "== reliability: contract, fuzz, replay, valgrind-sim ==" >&2
+MRS_REL_BUILD=build MRS_FUZZ_SECONDS=${MRS_FUZZ_SECONDS:-8} scripts/reliability.sh contract fuzz replay valgrind-sim

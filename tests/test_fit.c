@@ -777,9 +777,21 @@ static void test_sim_decimate(void **state)
     static const double fac[] = {0.8};
     check_recovery(r, keys, fac, 1, 1);
     mrs_fit_result_free(r);
-    s.sim_decimate = 0;
+    s.sim_decimate = 1001;
     assert_int_equal(mrs_fit_validate(rec, &start, NULL, &s, &err), MRS_EINVAL);
     assert_non_null(strstr(err.msg, "decimation"));
+    /* Automatic (0, the default): twice the analysis rate. */
+    s.sim_decimate = 0;
+    assert_int_equal(mrs_fit_validate(rec, &start, NULL, &s, &err), MRS_OK);
+    s.ident.fs_target = 1000.0;
+    assert_int_equal(mrs_fit_sim_decimate(&s, 10000.0), 5);
+    assert_int_equal(mrs_fit_sim_decimate(&s, 9999.0), 4);
+    assert_int_equal(mrs_fit_sim_decimate(&s, 2000.0), 1);
+    assert_int_equal(mrs_fit_sim_decimate(&s, 400.0), 1);
+    s.ident.fs_target = 500.0;
+    assert_int_equal(mrs_fit_sim_decimate(&s, 10000.0), 10);
+    s.sim_decimate = 3;
+    assert_int_equal(mrs_fit_sim_decimate(&s, 10000.0), 3);
     mrs_recording_destroy(rec);
 }
 

@@ -148,9 +148,10 @@ typedef struct mrs_fit_settings {
      *  mrs_sim_config_default() with record_truth = 0. */
     mrs_sim_config sim;
     /** Simulate at fs/q, taking every q-th sample of the measured inputs
-     *  (they are band-limited to ~25 Hz, far below fs/q); 1..1000; 1. The
-     *  pipeline then decimates the simulated record to the same analysis rate
-     *  as the target. */
+     *  (they are band-limited to ~25 Hz, far below fs/q); 1..1000, or 0
+     *  (default): automatic, mrs_fit_sim_decimate(). The pipeline then
+     *  decimates the simulated record to the same analysis rate as the
+     *  target. */
     unsigned sim_decimate;
     mrs_drive_source drive;    /**< the model's road (replay.h): MRS_DRIVE_AUTO (the
                                     measured z_r, else the estimate from z_sa) */
@@ -188,6 +189,11 @@ typedef struct mrs_fit_settings {
 
 /** Fill @p s with the defaults documented above. */
 void mrs_fit_settings_default(mrs_fit_settings *s);
+/** The simulation decimation the fit uses on a recording at @p fs [Hz]:
+ *  s->sim_decimate when given, else the largest q with fs/q at least twice
+ *  the pipeline's analysis rate (ident.fs_target), at least 1 (10 kHz with
+ *  the default 1 kHz analysis: 5). */
+unsigned mrs_fit_sim_decimate(const mrs_fit_settings *s, double fs);
 
 /**
  * Replace the fitted subset by the comma-separated keys of @p list

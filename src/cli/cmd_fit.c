@@ -139,8 +139,8 @@ static const cli_opt DRIVE_ROWS[] = {
      .help = "protocol: exciter phase shift (default auto: from z_r, else the metadata "
              "'phase_offset', else 0)"},
     {.kind = CLI_UINT, .name = "sim-decimate", .offset = CTX(s.sim_decimate), .arg = "Q",
-     .help = "simulate at fs/Q, taking every Q-th measured input sample (default 1; e.g. 5 for "
-             "a 10 kHz recording)"},
+     .help = "simulate at fs/Q, taking every Q-th measured input sample (default auto: twice "
+             "the analysis rate, 5 for a 10 kHz recording; 1: the recording's rate)"},
     {0}};
 
 /* Seeds are recorded and read back as 31-bit numbers; 0 threads stands for

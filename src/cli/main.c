@@ -2,7 +2,11 @@
  * subcommand parses its options, calls library functions, and turns a failed
  * status into one line on stderr and a non-zero exit. */
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+#if defined(__GLIBC__) || defined(__linux__)
+#include <malloc.h>
+#endif
 
 #include "cli.h"
 #include "mrsusp/status.h"
@@ -59,8 +63,28 @@ static void usage(FILE *f)
             "Figures are drawn last; a missing or failing gnuplot is one warning (exit 0).\n");
 }
 
+/* The commands free and allocate recordings of tens of MB over and over
+ * (fit: one simulated window per evaluation; reproduce, sweep: one per
+ * case). glibc hands such blocks back to the kernel and then faults the
+ * pages in again, a third of fit's time on a virtual machine: keep what
+ * was freed for reuse instead (the peak memory is unchanged). Process-wide
+ * allocator settings belong to the program, not the library.
+ * MRSUSP_MALLOC=system keeps glibc's defaults (bench_fit compares). */
+static void tune_allocator(void)
+{
+#if defined(M_TRIM_THRESHOLD) && defined(M_MMAP_THRESHOLD)
+    const char *m = getenv("MRSUSP_MALLOC");
+    if (m && strcmp(m, "system") == 0)
+        return;
+    (void)mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024); /* glibc's largest */
+    (void)mallopt(M_TRIM_THRESHOLD, 1024 * 1024 * 1024);
+    (void)mallopt(M_TOP_PAD, 64 * 1024 * 1024);
+#endif
+}
+
 int main(int argc, char **argv)
 {
+    tune_allocator();
     mrs_library_init();
     cli_install_signals();
     if (argc < 2) {

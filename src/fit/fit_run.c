@@ -67,6 +67,20 @@ static void ctx_free(fit_ctx *c)
     c->own_target = NULL;
 }
 
+unsigned mrs_fit_sim_decimate(const mrs_fit_settings *s, double fs)
+{
+    if (s->sim_decimate)
+        return s->sim_decimate;
+    /* Twice the analysis rate: the pipeline's anti-alias filter (100 Hz)
+     * still has a decade of room, the integrator keeps its 0.1 ms step
+     * (substeps follow fast_max_step), and the fitted values move by about
+     * 1e-4 relative (bench/README.md, bench_fit). */
+    const double want = 2.0 * s->ident.fs_target;
+    const double q = want > 0.0 && fs > want ? floor(fs / want) : 1.0;
+    return q > 1000.0 ? 1000u : (unsigned)q;
+}
+
+
 /* ---- preparation and validation ------------------------------------------- */
 
 static mrs_status check_settings(const mrs_fit_settings *s, mrs_error *err)
@@ -85,8 +99,10 @@ static mrs_status check_settings(const mrs_fit_settings *s, mrs_error *err)
         if (!(s->bands[i].lo >= 0.0) || !(s->bands[i].hi > s->bands[i].lo))
             return mrs_error_set(err, MRS_EINVAL, "bands: excluded band %zu (%g-%g Hz) is empty",
                                  i + 1, s->bands[i].lo, s->bands[i].hi);
-    if (s->sim_decimate < 1 || s->sim_decimate > 1000)
-        return mrs_error_set(err, MRS_EINVAL, "sim_decimate: simulation decimation must be 1..1000 (got %u)",
+    if (s->sim_decimate > 1000)
+        return mrs_error_set(err, MRS_EINVAL,
+                             "sim_decimate: simulation decimation must be 0 (automatic) or "
+                             "1..1000 (got %u)",
                              s->sim_decimate);
     if (s->starts < 1 || s->starts > 256)
         return mrs_error_set(err, MRS_EINVAL, "starts: must be 1..256 (got %zu)", s->starts);
@@ -312,11 +328,11 @@ static mrs_status prepare(fit_ctx *c, const mrs_recording *rec, const mrs_params
     mrs_drive_options_default(&dro);
     dro.source = s->drive;
     dro.lead_in = s->lead_in;
-    dro.decimate = s->sim_decimate;
+    dro.decimate = mrs_fit_sim_decimate(s, mrs_recording_fs(rec));
     dro.phase_fixed = s->phase_source == MRS_FIT_PHASE_FIXED;
     dro.phase_offset = s->phase_offset;
     mrs_sim_config base = s->sim;
-    base.fs = mrs_recording_fs(rec) / s->sim_decimate;
+    base.fs = mrs_recording_fs(rec) / dro.decimate;
     st = mrs_drive_from_recording(rec, start, &base, &dro, &c->drive, err);
     if (st)
         return st;

@@ -37,7 +37,7 @@ void mrs_fit_settings_default(mrs_fit_settings *s)
     mrs_sim_config_default(&s->sim);
     s->sim.record_truth = 0;
     s->sim.record_tires = 0;
-    s->sim_decimate = 1;
+    s->sim_decimate = 0; /* automatic: mrs_fit_sim_decimate() */
     s->drive = MRS_DRIVE_AUTO;
     s->lead_in = -1.0;
     s->phase_source = MRS_FIT_PHASE_AUTO;

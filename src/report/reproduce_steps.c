@@ -220,15 +220,15 @@ static mrs_status fit_start(const mrs_params *p, mrs_params *start, char *list, 
 /* The fit's settings: config 2's numerics (from its metadata) and pipeline
  * over the cropped window, two starts in parallel, a fixed budget. */
 static mrs_status fit_settings(const mrs_reproduce_options *o, const mrs_recording *crop,
-                               double window_start, double window_length, double fs,
-                               progress *pg, mrs_fit_settings *fs_, mrs_error *err)
+                               double window_start, double window_length, progress *pg,
+                               mrs_fit_settings *fs_, mrs_error *err)
 {
     repro_ident_settings(o, &fs_->ident);
     fs_->ident.window_start = window_start;
     fs_->ident.window_length = window_length;
     mrs_status st = mrs_sim_config_from_meta(&fs_->sim, crop, MRS_SIM_META_NUMERICS, err);
     fs_->sim.settle_time = o->quick ? 3.0 : 5.0;
-    fs_->sim_decimate = fs > 4000.0 ? 5 : 1;
+    fs_->sim_decimate = 0; /* automatic: 5 at 10 kHz, 1 at the quick run's 2 kHz */
     fs_->starts = 2; /* the start point and one random start, in parallel */
     fs_->maxeval = o->quick ? 40 : 80;
     fs_->maxtime = 0.0; /* a time limit would make the result machine-dependent */
@@ -339,7 +339,7 @@ void repro_step_fit(const mrs_params *p, const mrs_reproduce_options *o, const c
     if (!st)
         st = mrs_fit_set_params(&fset, list, &e);
     if (!st)
-        st = fit_settings(o, crop, w0 - a, wl, fs, pg, &fset, &e);
+        st = fit_settings(o, crop, w0 - a, wl, pg, &fset, &e);
     mrs_fit_result *fr = NULL;
     char sub[PATH_CAP];
     if (!st)
