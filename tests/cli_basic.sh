@@ -25,7 +25,7 @@ params_load_back() {
 }
 check "params --params loads back what -o wrote" params_load_back
 expect_fail "unknown key" 2 "unknown parameter 'bogus'" -- "$BIN" params --set bogus=1
-expect_fail "negative mass" 1 "m_s" -- "$BIN" params --set m_s=-3
+expect_fail "negative mass: a bad --set value, usage (2)" 2 "--set m_s=-3" -- "$BIN" params --set m_s=-3
 expect_fail "bad value" 2 "k_t" -- "$BIN" params --set k_t=abc
 printf 'm_s = 300.0;\nk_t_fr = ;\n' >"$T/bad.cfg"
 expect_fail "cfg syntax" 1 "bad.cfg:2" -- "$BIN" params --params "$T/bad.cfg"
@@ -40,7 +40,7 @@ expect_fail "bad integrator" 2 "integrator" -- "$BIN" simulate --integrator eule
 expect_fail "bad extension" 2 ".csv or .mat" -- "$BIN" simulate -o "$T/r.txt"
 expect_fail "unwritable" 1 "/nonexistent-dir" -- "$BIN" simulate --protocol hold --hold 1 -o /nonexistent-dir/r.csv
 expect_fail "unknown key in simulate" 2 "unknown parameter" -- "$BIN" simulate --set nope=1 -o "$T/r.csv"
-expect_fail "negative mass in simulate" 1 "m_u_rl" -- "$BIN" simulate --set m_u_rl=-1 -o "$T/r.csv"
+expect_fail "negative mass in simulate: usage (2)" 2 "--set m_u_rl=-1" -- "$BIN" simulate --set m_u_rl=-1 -o "$T/r.csv"
 # a setting that clashes with another one (here its default) is named
 expect_fail "a dip longer than its period" 2 "--sync-duration 5: " -- "$BIN" simulate --sync-duration 5 -o "$T/r.csv"
 no_tmp "no temporary files after refused simulations" "$T"

@@ -133,6 +133,12 @@ same "--map with spaces around '='" "$T/t0.csv" --map "${MAP//=/ = }"
 printf 'F_sa_rf = ForceRight\n' >"$T/typo.map"
 expect_fail "--map-file onto an unknown name: file and line" 2 "typo.map:1" \
   -- "$BIN" identify "$T/t0.csv" --map-file "$T/typo.map" -o "$T/x"
+expect_fail "--set out of range: a usage error (2), as a value that is no number" 2 \
+  "--set c_us=-5: parameter 'c_us_fr' = -5 must be >= 0" -- "$BIN" params --set c_us=-5 -o "$T/p.cfg"
+expect_fail "--set no number: a usage error (2)" 2 "--set c_us=abc" -- "$BIN" params --set c_us=abc -o "$T/p.cfg"
+printf 'c_us = -5.0;\n' >"$T/bad.cfg"
+expect_fail "a parameter file out of range: a failure (1), naming the value" 1 "must be >= 0" \
+  -- "$BIN" params --params "$T/bad.cfg" -o "$T/p.cfg"
 expect_fail "--delimiter: an unknown one" 2 "--delimiter" \
   -- "$BIN" identify "$T/t0.csv" --delimiter "|" -o "$T/x"
 
@@ -160,5 +166,20 @@ if [ -f "$F16" ]; then
     --window-length all --no-figures -o "$T/f16" 2>"$T/err"
   check "--split-matrix: Acceleration_2 identified" test -s "$T/f16/frf.csv"
 fi
+# Ctrl-C while simulate writes a large CSV (or still simulates): exit 130
+# within a second, one line, no file and no temporary file.
+"$BIN" simulate --protocol hold --hold 56 --settle 0.5 -o "$T/int.csv" 2>"$T/int.err" &
+pid=$!
+sleep 0.8
+kill -INT "$pid"
+t0=$(date +%s%N)
+wait "$pid"
+rc=$?
+ms=$(( ($(date +%s%N) - t0) / 1000000 ))
+check "SIGINT during simulate: exit 130" test "$rc" -eq 130
+check "SIGINT during simulate: stopped promptly (${ms} ms; under 3 s even under load)" test "$ms" -lt 3000
+check "SIGINT during simulate: one line naming the interrupt" \
+  eval 'test "$(wc -l <"$T/int.err")" -eq 1 && grep -qi interrupt "$T/int.err"'
+expect_absent "SIGINT during simulate: no file" "$T/int.csv"
 no_tmp "no temporary file left" "$T"
 summary cli_lab

@@ -14,6 +14,7 @@
 #include <stddef.h>
 #include <stdio.h>
 
+#include "mrsusp/core.h"
 #include "mrsusp/recording.h"
 #include "mrsusp/status.h"
 
@@ -74,6 +75,11 @@ typedef struct mrs_io_options {
     /** Readers: 1 keeps the file's units; 0 (default) converts every known unit
      *  to SI (mrs_recording_units_to_si()) and records each conversion. */
     int keep_units;
+    /** Writers: progress of the file being written (stage "write"); a
+     *  non-zero answer stops the write with MRS_EINTERRUPTED and leaves no
+     *  file (CSV: every 2 x 4096 rows; MAT through matio: every variable;
+     *  the direct MAT writer: before and after its single pass). */
+    mrs_progress progress;
 } mrs_io_options;
 
 void mrs_io_options_default(mrs_io_options *opt);

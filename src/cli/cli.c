@@ -105,6 +105,28 @@ mrs_status cli_model_params(const cli_model_opts *o, mrs_params *p, mrs_error *e
         }
     }
     mrs_status st = mrs_params_validate(p, err);
+    if (st == MRS_OK)
+        return MRS_OK;
+    /* An out-of-range value from --set is a bad option value like one that
+     * is no number (exit 2, naming the --set): find the first --set after
+     * which the set no longer validates; a file's value stays a failure. */
+    mrs_params q;
+    mrs_params_default(&q);
+    int valid = mrs_params_validate(&q, NULL) == MRS_OK;
+    for (size_t k = 0; k < o->n; k++) {
+        mrs_status sk = o->is_file[k] ? mrs_params_load(&q, o->items[k], NULL)
+                                      : mrs_params_assign(&q, o->items[k], NULL);
+        if (sk)
+            break;
+        const int now_valid = mrs_params_validate(&q, NULL) == MRS_OK;
+        if (valid && !now_valid && !o->is_file[k]) {
+            mrs_error_prefix(err, "--set %s: ", o->items[k]);
+            if (err)
+                err->code = MRS_EINVAL;
+            return MRS_EINVAL;
+        }
+        valid = now_valid;
+    }
     return st;
 }
 

@@ -219,8 +219,10 @@ static int run_replay(simulate_ctx *x, int argc, char **argv)
         st = mrs_path_join(path, sizeof path, mrs_output_dir_path(od), "recording.mat", &err);
     if (!st)
         st = mrs_recording_set_meta(sim, "command", cl ? cl : "?", &err);
+    x->io.progress = (mrs_progress){cli_progress, (void *)"write"};
     if (!st)
         st = mrs_recording_write(sim, path, &x->io, &err);
+    cli_progress_done();
     if (!st)
         st = mrs_replay_write(rec, sim, &res, mrs_output_dir_path(od), &oo, &err);
     rc = st ? cli_output_fail(cmd, od, &err) : cli_output_close(cmd, &out, od, argc, argv, &p, 0);
@@ -271,8 +273,11 @@ static int run(simulate_ctx *x, const cli_parsed *P, int argc, char **argv)
         cl = cli_command_line(argc, argv);
         st = mrs_recording_set_meta(rec, "command", cl ? cl : "?", &err);
     }
+    /* The write stops on Ctrl-C too (exit 130, no file). */
+    x->io.progress = (mrs_progress){cli_progress, (void *)"write"};
     if (!st)
         st = mrs_recording_write(rec, x->out, &x->io, &err);
+    cli_progress_done();
     mrs_free(cl);
     mrs_recording_destroy(rec);
     if (st)

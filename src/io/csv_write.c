@@ -92,7 +92,7 @@ static void format_part(void *ctx, int part)
  * rows before it are written and the error names the first one.
  */
 static mrs_status write_rows(const mrs_recording *rec, FILE *f, const char *src, int digits,
-                             mrs_error *err)
+                             const mrs_progress *pg, mrs_error *err)
 {
     const size_t nch = mrs_recording_channel_count(rec), n = mrs_recording_length(rec);
     /* + 64: mrs_io_format_exact may use a few bytes beyond its number */
@@ -108,7 +108,11 @@ static mrs_status write_rows(const mrs_recording *rec, FILE *f, const char *src,
         d[k] = mrs_recording_channel_data_const(rec, k);
     const size_t nblocks = (n + BLOCK_ROWS - 1) / BLOCK_ROWS;
     size_t bad = SIZE_MAX;
-    for (size_t b0 = 0; b0 < nblocks && bad == SIZE_MAX && !ferror(f); b0 += 2) {
+    int stop = 0;
+    for (size_t b0 = 0; b0 < nblocks && bad == SIZE_MAX && !ferror(f) && !stop; b0 += 2) {
+        stop = mrs_progress_report(pg, (double)b0 / (double)nblocks, "write");
+        if (stop)
+            break;
         const int nb = b0 + 1 < nblocks ? 2 : 1;
         blocks job = {d, nch, n, digits, buf, cap, b0, {0, 0}, {SIZE_MAX, SIZE_MAX}};
         if (nb == 2)
@@ -122,6 +126,8 @@ static mrs_status write_rows(const mrs_recording *rec, FILE *f, const char *src,
     }
     mrs_free(d);
     mrs_free(buf);
+    if (stop)
+        return mrs_error_set(err, MRS_EINTERRUPTED, "%s: interrupted while writing", src);
     if (bad != SIZE_MAX)
         return mrs_error_set(err, MRS_ENUMERIC,
                              "%s: channel '%s' has a non-finite value at sample %zu", src,
@@ -194,7 +200,7 @@ mrs_status mrs_csv_write_stream(const mrs_recording *rec, FILE *f, const char *n
     fputc('\n', f);
     if (ferror(f))
         return mrs_error_set(err, MRS_EIO, "%s: write error: %s", src, strerror(errno));
-    return write_rows(rec, f, src, o.significant_digits, err);
+    return write_rows(rec, f, src, o.significant_digits, &o.progress, err);
 }
 
 mrs_status mrs_csv_write(const mrs_recording *rec, const char *path, const mrs_io_options *opt,

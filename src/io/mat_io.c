@@ -845,7 +845,7 @@ static mrs_status verify_written(const char *tmp, const char *path, size_t nvars
  * available): every channel, fs, units, metadata. *nvars: variables written. */
 static mrs_status write_matio(const mrs_recording *rec, const char *tmp, const char *path,
                               mrs_mat_version version, const char **a, const char **b,
-                              size_t *nvars, mrs_error *err)
+                              const mrs_progress *pg, size_t *nvars, mrs_error *err)
 {
     const size_t nch = mrs_recording_channel_count(rec), n = mrs_recording_length(rec);
     const size_t nmd = mrs_recording_meta_count(rec);
@@ -859,6 +859,10 @@ static mrs_status write_matio(const mrs_recording *rec, const char *tmp, const c
                            "%s: matio cannot create the file%s", path,
                            ft == MAT_FT_MAT73 ? " (this matio may lack v7.3/HDF5 support)" : "");
     for (size_t k = 0; k < nch && !st; k++) {
+        if (mrs_progress_report(pg, (double)k / (double)nch, "write")) {
+            st = mrs_error_set(err, MRS_EINTERRUPTED, "%s: interrupted while writing", path);
+            break;
+        }
         size_t dims[2] = {n, 1};
         matvar_t *v = Mat_VarCreate(mrs_recording_channel_name(rec, k), MAT_C_DOUBLE,
                                     MAT_T_DOUBLE, 2, dims,
@@ -995,14 +999,19 @@ mrs_status mrs_mat_write(const mrs_recording *rec, const char *path, const mrs_i
                         : mrs_error_set(err, MRS_ENOMEM, "%s: out of memory", path);
     }
     size_t nvars = 0;
-    mrs_status st;
-    if (o.mat_version != MRS_MAT_V73 && mrs_mat5_native() &&
-        (o.mat_version == MRS_MAT_V5_UNCOMPRESSED || mrs_mat5_can_compress()))
+    mrs_status st = MRS_OK;
+    const int direct = o.mat_version != MRS_MAT_V73 && mrs_mat5_native() &&
+                       (o.mat_version == MRS_MAT_V5_UNCOMPRESSED || mrs_mat5_can_compress());
+    if (direct && mrs_progress_report(&o.progress, 0.0, "write"))
+        st = mrs_error_set(err, MRS_EINTERRUPTED, "%s: interrupted while writing", path);
+    else if (direct)
         st = write_direct(rec, mrs_atomic_file_temp_path(af), path,
                           o.mat_version == MRS_MAT_V5, a, b, &nvars, err);
     else
-        st = write_matio(rec, mrs_atomic_file_temp_path(af), path, o.mat_version, a, b, &nvars,
-                         err);
+        st = write_matio(rec, mrs_atomic_file_temp_path(af), path, o.mat_version, a, b,
+                         &o.progress, &nvars, err);
+    if (!st && mrs_progress_report(&o.progress, 1.0, "write"))
+        st = mrs_error_set(err, MRS_EINTERRUPTED, "%s: interrupted while writing", path);
     if (!st)
         st = verify_written(mrs_atomic_file_temp_path(af), path, nvars, err);
     if (!st)
