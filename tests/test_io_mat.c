@@ -125,6 +125,46 @@ static mrs_recording *make_rec(void)
     return r;
 }
 
+/* io.channels: a plain file gives the wanted vectors (and t, fs, units,
+ * metadata) without the others, bit for bit; a list that matches nothing
+ * reads everything; a compressed file is read whole. */
+static void test_wanted_channels(void **state)
+{
+    (void)state;
+    mrs_recording *a = make_rec();
+    const mrs_mat_version vers[] = {MRS_MAT_V5_UNCOMPRESSED, MRS_MAT_V5};
+    for (size_t v = 0; v < 2; v++) {
+        char path[128];
+        path_in(path, sizeof path, "wanted.mat");
+        mrs_io_options o;
+        mrs_io_options_default(&o);
+        o.mat_version = vers[v];
+        mrs_error e;
+        if (mrs_recording_write(a, path, &o, &e))
+            fail_msg("write: %s", e.msg);
+        o.channels = "a_sf,nothere";
+        mrs_recording *b = NULL;
+        if (mrs_recording_read(path, &o, &b, &e))
+            fail_msg("read: %s", e.msg);
+        const size_t want = v == 0 ? 2 : 4; /* t and a_sf, or all from the compressed one */
+        assert_int_equal(mrs_recording_channel_count(b), want);
+        assert_true(mrs_recording_find(b, "t") >= 0 && mrs_recording_find(b, "a_sf") >= 0);
+        assert_true(v == 1 || mrs_recording_find(b, "F_sa_fr") < 0);
+        assert_memory_equal(mrs_recording_get(a, "a_sf"), mrs_recording_get(b, "a_sf"),
+                            1000 * sizeof(double));
+        assert_string_equal(mrs_recording_meta(b, "seed"), "7");
+        assert_true(mrs_recording_fs(b) == 10000.0);
+        mrs_recording_destroy(b);
+        o.channels = "nothere";
+        if (mrs_recording_read(path, &o, &b, &e))
+            fail_msg("read: %s", e.msg);
+        assert_int_equal(mrs_recording_channel_count(b), 4);
+        mrs_recording_destroy(b);
+        remove(path);
+    }
+    mrs_recording_destroy(a);
+}
+
 static void test_round_trip(void **state)
 {
     (void)state;
@@ -613,6 +653,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_f16_mat_vs_csv), cmocka_unit_test(test_boucwen_needs_fs),
         cmocka_unit_test(test_round_trip),     cmocka_unit_test(test_malformed),
+        cmocka_unit_test(test_wanted_channels),
         cmocka_unit_test(test_truncated),      cmocka_unit_test(test_alloc_failures),
         cmocka_unit_test(test_direct_v5_layout), cmocka_unit_test(test_fork_after_io),
     };

@@ -75,6 +75,14 @@ typedef struct mrs_io_options {
     /** Readers: 1 keeps the file's units; 0 (default) converts every known unit
      *  to SI (mrs_recording_units_to_si()) and records each conversion. */
     int keep_units;
+    /** MAT reader: the channels wanted, "A,B,..." (names as in the file). In
+     *  a plain uncompressed v5 file (read directly) vectors of other names
+     *  are skipped unread; the sample-rate, units and metadata variables,
+     *  the time channel and matrices are always read, and so is everything
+     *  when none of the wanted vectors is there. Other files (compressed,
+     *  v7.3, ...) and CSV files are read whole. NULL (default): every
+     *  variable. */
+    const char *channels;
     /** Writers: progress of the file being written (stage "write"); a
      *  non-zero answer stops the write with MRS_EINTERRUPTED and leaves no
      *  file (CSV: every 2 x 4096 rows; MAT through matio: every variable;

@@ -100,6 +100,7 @@ static int run(identify_ctx *x, const cli_parsed *P, int argc, char **argv)
         return cli_fail(cmd, &err);
     mrs_recording *rec = NULL;
     cli_recording_know_ident(&x->rec, &x->s);
+    cli_recording_need_ident(&x->rec, &x->s);
     if (cli_recording_read(&x->rec, P->operands[0], &rec, &err))
         return cli_fail(cmd, &err);
     mrs_output_dir *od = NULL;

@@ -380,6 +380,78 @@ void cli_recording_know_ident(cli_recording *r, const mrs_ident_settings *s)
         r->known[r->n_known++] = s->outputs[o];
 }
 
+/* The file's name of channel @p to: FROM of a "to=FROM" --map item, else
+ * @p to itself. */
+static const char *file_name(const cli_recording *r, const char *to, char *buf, size_t cap)
+{
+    const size_t nt = strlen(to);
+    for (size_t k = 0; k < r->n_maps; k++)
+        for (const char *p = r->maps[k]; p && *p;) {
+            const char *c = strchr(p, ',');
+            const size_t n = c ? (size_t)(c - p) : strlen(p);
+            const char *eq = memchr(p, '=', n);
+            if (eq) {
+                const char *a = p, *b = eq, *f = eq + 1, *e = p + n;
+                while (a < b && (*a == ' ' || *a == '\t'))
+                    a++;
+                while (b > a && (b[-1] == ' ' || b[-1] == '\t'))
+                    b--;
+                while (f < e && (*f == ' ' || *f == '\t'))
+                    f++;
+                while (e > f && (e[-1] == ' ' || e[-1] == '\t'))
+                    e--;
+                if ((size_t)(b - a) == nt && strncmp(a, to, nt) == 0 && e > f &&
+                    (size_t)(e - f) < cap) {
+                    memcpy(buf, f, (size_t)(e - f));
+                    buf[e - f] = '\0';
+                    return buf;
+                }
+            }
+            p = c ? c + 1 : NULL;
+        }
+    return to;
+}
+
+static void need(cli_recording *r, size_t *used, const char *to)
+{
+    char buf[128];
+    const char *name = file_name(r, to, buf, sizeof buf);
+    const int w = snprintf(r->channels + *used, sizeof r->channels - *used, "%s%s",
+                           *used ? "," : "", name);
+    if (w > 0 && (size_t)w < sizeof r->channels - *used)
+        *used += (size_t)w;
+    else
+        r->channels[0] = '\0', *used = sizeof r->channels; /* too many: read all */
+}
+
+void cli_recording_need_ident(cli_recording *r, const mrs_ident_settings *s)
+{
+    r->io.channels = NULL;
+    if (r->map_file)
+        return;
+    size_t used = 0;
+    const char *outs[MRS_IDENT_MAX_OUTPUTS];
+    const size_t no = mrs_ident_settings_outputs(s, outs);
+    for (size_t b = 0; b < s->n_inputs && used < sizeof r->channels; b++) {
+        need(r, &used, s->inputs[b]);
+        if (strncmp(s->inputs[b], "F_mr_", 5) == 0 && s->inputs[b][5]) {
+            char n[64];
+            snprintf(n, sizeof n, "F_sa_%s", s->inputs[b] + 5);
+            need(r, &used, n);
+            snprintf(n, sizeof n, "z_sa_%s", s->inputs[b] + 5);
+            need(r, &used, n);
+        }
+    }
+    for (size_t o = 0; o < no && used < sizeof r->channels; o++)
+        need(r, &used, outs[o]);
+    if (used < sizeof r->channels)
+        need(r, &used, "f_exc_r");
+    if (used < sizeof r->channels)
+        need(r, &used, "f_exc_l");
+    if (used < sizeof r->channels && r->channels[0])
+        r->io.channels = r->channels;
+}
+
 int cli_channel_known(const char *name, const char *const *extra, size_t n_extra)
 {
     if (strcmp(name, "t") == 0)

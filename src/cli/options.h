@@ -227,6 +227,8 @@ typedef struct cli_recording {
      * by name; a plain reader such as the bindings' read_recording may map
      * onto any name). */
     int strict_map;
+    /* The file's names of the channels the command reads (io.channels). */
+    char channels[1024];
 } cli_recording;
 extern const cli_opt CLI_RECORDING[];
 void cli_recording_default(cli_recording *r);
@@ -241,6 +243,9 @@ void cli_recording_notes(const char *cmd, const mrs_recording *rec);
 /* The channels @p s names (inputs, outputs) join r->known; strict_map on. */
 struct mrs_ident_settings;
 void cli_recording_know_ident(cli_recording *r, const struct mrs_ident_settings *s);
+/* Read only the channels @p s uses (MAT files: the others are skipped),
+ * named as in the file through the --map items; nothing with --map-file. */
+void cli_recording_need_ident(cli_recording *r, const struct mrs_ident_settings *s);
 /* @p name is "t", a channel of SPEC §11 or one of @p extra. */
 int cli_channel_known(const char *name, const char *const *extra, size_t n_extra);
 

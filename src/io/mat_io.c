@@ -457,6 +457,27 @@ static mrs_status one_variable(mat_rd *m, matvar_t *v, const char *name)
     return numeric_variable(m, v, name);
 }
 
+/* A vector the caller did not ask for (mrs_io_options.channels). */
+static int unwanted(const mat_rd *m, const char *name, size_t rows, size_t cols)
+{
+    const char *list = m->o.channels;
+    if (!list || (rows > 1 && cols > 1) || !strcmp(name, "fs") || !strcmp(name, "Fs") ||
+        !strcmp(name, "units") || !strcmp(name, "metadata") || !strcmp(name, "t") ||
+        (m->o.time_channel && !strcmp(name, m->o.time_channel)))
+        return 0;
+    const size_t n = strlen(name);
+    for (const char *p = list; *p;) {
+        const char *c = strchr(p, ',');
+        const size_t len = c ? (size_t)(c - p) : strlen(p);
+        if (len == n && strncmp(p, name, n) == 0)
+            return 0;
+        if (!c)
+            break;
+        p = c + 1;
+    }
+    return 1;
+}
+
 /* Every variable of the file, in the file's order. */
 static mrs_status read_variables(mat_rd *m, mat_t *mat)
 {
@@ -713,6 +734,22 @@ mrs_status mrs_mat_read(const char *path, const mrs_io_options *opt, mrs_recordi
         mrs_mat5_item *items = NULL;
         size_t ni = 0;
         plain = mrs_mat5_scan(fd, sb.st_size, &items, &ni);
+        /* Only what the caller reads, in a plain file (whose every element
+         * the scan has checked): unless none of it is there, then all of it,
+         * so the messages are the usual ones. */
+        size_t kept = 0, wanted_vectors = 0;
+        for (size_t k = 0; plain == 1 && m.o.channels && k < ni; k++)
+            if (!unwanted(&m, items[k].name, items[k].rows, items[k].cols)) {
+                wanted_vectors += plain_channel(&m, &items[k]) && strcmp(items[k].name, "t");
+                items[kept++] = items[k];
+            }
+        if (plain == 1 && m.o.channels && wanted_vectors)
+            ni = kept;
+        else if (plain == 1 && m.o.channels) {
+            mrs_free(items); /* the compaction moved them: scan again */
+            items = NULL;
+            plain = mrs_mat5_scan(fd, sb.st_size, &items, &ni);
+        }
         if (plain == 1)
             st = read_direct(&m, fd, items, ni);
         else if (plain < 0)
