@@ -35,6 +35,10 @@ int mrs_corner_index(const char *name);
 
 /** Seconds of CLOCK_MONOTONIC (for wall times reported in results). */
 double mrs_clock_seconds(void);
+/** Non-zero when x[0..n) are all finite: one branch-free pass at memory
+ *  speed (x·0 is 0 for finite x, NaN otherwise); callers search for the
+ *  culprit only when it says no. */
+int mrs_all_finite(const double *x, size_t n);
 
 /* ------------------------------------------------------------------------ */
 /* Progress.                                                                */

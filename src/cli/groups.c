@@ -322,34 +322,54 @@ void cli_recording_default(cli_recording *r)
 
 /* "t = Time" among the --map items (or the map file's lines): the reader
  * must know the time column before the rename, to take the rate from it. */
-static const char *time_source(const char *spec, char *buf, size_t cap)
+/* One item of a `to=from[,...]` list at @p p: the trimmed names (*to NULL
+ * when the item has no '='). Returns the next item, NULL after the last. */
+static const char *map_next(const char *p, const char **to, size_t *nt, const char **from,
+                            size_t *nf)
 {
+    const char *c = strchr(p, ',');
+    const char *end = c ? c : p + strlen(p);
+    const char *eq = memchr(p, '=', (size_t)(end - p));
+    *to = NULL;
+    *nt = *nf = 0;
+    if (eq) {
+        const char *a = p, *b = eq, *f = eq + 1, *e = end;
+        while (a < b && (*a == ' ' || *a == '\t'))
+            a++;
+        while (b > a && (b[-1] == ' ' || b[-1] == '\t'))
+            b--;
+        while (f < e && (*f == ' ' || *f == '\t'))
+            f++;
+        while (e > f && (e[-1] == ' ' || e[-1] == '\t' || e[-1] == '\r' || e[-1] == '\n'))
+            e--;
+        *to = a;
+        *nt = (size_t)(b - a);
+        *from = f;
+        *nf = (size_t)(e - f);
+    }
+    return c ? c + 1 : NULL;
+}
+
+/* The FROM of item "@p to = FROM" in @p spec, into @p buf; NULL if none. */
+static const char *map_lookup(const char *spec, const char *to, char *buf, size_t cap)
+{
+    const size_t n = strlen(to);
     for (const char *p = spec; p && *p;) {
-        const char *c = strchr(p, ',');
-        size_t n = c ? (size_t)(c - p) : strlen(p);
-        const char *eq = memchr(p, '=', n);
-        if (eq) {
-            const char *a = p, *b = eq;
-            while (a < b && (*a == ' ' || *a == '\t'))
-                a++;
-            while (b > a && (b[-1] == ' ' || b[-1] == '\t'))
-                b--;
-            if (b - a == 1 && *a == 't') {
-                const char *f = eq + 1, *e = p + n;
-                while (f < e && (*f == ' ' || *f == '\t'))
-                    f++;
-                while (e > f && (e[-1] == ' ' || e[-1] == '\t' || e[-1] == '\r' || e[-1] == '\n'))
-                    e--;
-                if (e > f && (size_t)(e - f) < cap) {
-                    memcpy(buf, f, (size_t)(e - f));
-                    buf[e - f] = '\0';
-                    return buf;
-                }
-            }
+        const char *t, *f;
+        size_t nt, nf;
+        p = map_next(p, &t, &nt, &f, &nf);
+        if (t && nt == n && strncmp(t, to, n) == 0 && nf && nf < cap) {
+            memcpy(buf, f, nf);
+            buf[nf] = '\0';
+            return buf;
         }
-        p = c ? c + 1 : NULL;
     }
     return NULL;
+}
+
+static const char *time_source(const char *spec, char *buf, size_t cap)
+{
+    return map_lookup(spec, "t", buf, cap);
 }
 
 static const char *time_source_file(const char *path, char *buf, size_t cap)
@@ -384,31 +404,9 @@ void cli_recording_know_ident(cli_recording *r, const mrs_ident_settings *s)
  * @p to itself. */
 static const char *file_name(const cli_recording *r, const char *to, char *buf, size_t cap)
 {
-    const size_t nt = strlen(to);
     for (size_t k = 0; k < r->n_maps; k++)
-        for (const char *p = r->maps[k]; p && *p;) {
-            const char *c = strchr(p, ',');
-            const size_t n = c ? (size_t)(c - p) : strlen(p);
-            const char *eq = memchr(p, '=', n);
-            if (eq) {
-                const char *a = p, *b = eq, *f = eq + 1, *e = p + n;
-                while (a < b && (*a == ' ' || *a == '\t'))
-                    a++;
-                while (b > a && (b[-1] == ' ' || b[-1] == '\t'))
-                    b--;
-                while (f < e && (*f == ' ' || *f == '\t'))
-                    f++;
-                while (e > f && (e[-1] == ' ' || e[-1] == '\t'))
-                    e--;
-                if ((size_t)(b - a) == nt && strncmp(a, to, nt) == 0 && e > f &&
-                    (size_t)(e - f) < cap) {
-                    memcpy(buf, f, (size_t)(e - f));
-                    buf[e - f] = '\0';
-                    return buf;
-                }
-            }
-            p = c ? c + 1 : NULL;
-        }
+        if (map_lookup(r->maps[k], to, buf, cap))
+            return buf;
     return to;
 }
 
@@ -472,27 +470,21 @@ static mrs_status check_targets(const cli_recording *r, const char *spec, const 
                                 mrs_error *err)
 {
     for (const char *p = spec; p && *p;) {
-        const char *c = strchr(p, ',');
-        size_t n = c ? (size_t)(c - p) : strlen(p);
-        const char *eq = memchr(p, '=', n);
-        if (eq) {
-            const char *a = p, *b = eq;
-            while (a < b && (*a == ' ' || *a == '\t'))
-                a++;
-            while (b > a && (b[-1] == ' ' || b[-1] == '\t'))
-                b--;
-            char to[128];
-            size_t len = (size_t)(b - a) < sizeof to - 1 ? (size_t)(b - a) : sizeof to - 1;
-            memcpy(to, a, len);
-            to[len] = '\0';
-            if (len && !cli_channel_known(to, r->known, r->n_known))
-                return mrs_error_set(err, MRS_EINVAL,
-                                     "%s: '%s' is not a channel mrsusp reads (the names of SPEC "
-                                     "§11: t, i_fr, F_sa_fr, F_sa_fl, z_sa_fr, z_sa_fl, a_sf, "
-                                     "f_exc_r, ...; or one named by --inputs/--outputs)",
-                                     where, to);
-        }
-        p = c ? c + 1 : NULL;
+        const char *t, *f;
+        size_t nt, nf;
+        p = map_next(p, &t, &nt, &f, &nf);
+        char to[128];
+        const size_t len = nt < sizeof to - 1 ? nt : sizeof to - 1;
+        if (!t || !len)
+            continue;
+        memcpy(to, t, len);
+        to[len] = '\0';
+        if (!cli_channel_known(to, r->known, r->n_known))
+            return mrs_error_set(err, MRS_EINVAL,
+                                 "%s: '%s' is not a channel mrsusp reads (the names of SPEC "
+                                 "§11: t, i_fr, F_sa_fr, F_sa_fl, z_sa_fr, z_sa_fl, a_sf, "
+                                 "f_exc_r, ...; or one named by --inputs/--outputs)",
+                                 where, to);
     }
     return MRS_OK;
 }

@@ -24,6 +24,22 @@ int mrs_corner_index(const char *name)
     return -1;
 }
 
+int mrs_all_finite(const double *x, size_t n)
+{
+    double z0 = 0.0, z1 = 0.0, z2 = 0.0, z3 = 0.0;
+    size_t i = 0;
+    for (; i + 4 <= n; i += 4) { /* four sums: independent, so they pipeline */
+        z0 += x[i] * 0.0;
+        z1 += x[i + 1] * 0.0;
+        z2 += x[i + 2] * 0.0;
+        z3 += x[i + 3] * 0.0;
+    }
+    for (; i < n; i++)
+        z0 += x[i] * 0.0;
+    const double z = (z0 + z1) + (z2 + z3);
+    return z == z;
+}
+
 double mrs_clock_seconds(void)
 {
     struct timespec ts;

@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "dsp_internal.h"
+#include "mrsusp/core.h"
 #include "mrsusp/alloc.h"
 
 #define MAXSEC ((MRS_BUTTER_MAX_ORDER + 1) / 2)
@@ -25,20 +26,7 @@ struct mrs_butter {
 
 mrs_status mrs_dsp_check_finite(const double *x, size_t n, const char *what, mrs_error *err)
 {
-    /* x·0 is 0 for finite x, NaN otherwise: a branch-free pass at memory
-     * speed first, the search for the culprit only when there is one */
-    double z0 = 0.0, z1 = 0.0, z2 = 0.0, z3 = 0.0;
-    size_t j = 0;
-    for (; j + 4 <= n; j += 4) {
-        z0 += x[j] * 0.0;
-        z1 += x[j + 1] * 0.0;
-        z2 += x[j + 2] * 0.0;
-        z3 += x[j + 3] * 0.0;
-    }
-    for (; j < n; j++)
-        z0 += x[j] * 0.0;
-    const double z = (z0 + z1) + (z2 + z3);
-    if (z == z)
+    if (mrs_all_finite(x, n)) /* the search for the culprit only when there is one */
         return MRS_OK;
     for (size_t i = 0; i < n; i++)
         if (!isfinite(x[i]))

@@ -236,22 +236,9 @@ static int provisional_fs_from_t(const mrs_recording *rec, const char *tname, do
 static int all_finite(const mrs_recording *rec)
 {
     const size_t n = mrs_recording_length(rec);
-    for (size_t k = 0; k < mrs_recording_channel_count(rec); k++) {
-        const double *x = mrs_recording_channel_data_const(rec, k);
-        double z0 = 0.0, z1 = 0.0, z2 = 0.0, z3 = 0.0;
-        size_t i = 0;
-        for (; i + 4 <= n; i += 4) {
-            z0 += x[i] * 0.0;
-            z1 += x[i + 1] * 0.0;
-            z2 += x[i + 2] * 0.0;
-            z3 += x[i + 3] * 0.0;
-        }
-        for (; i < n; i++)
-            z0 += x[i] * 0.0;
-        const double z = (z0 + z1) + (z2 + z3);
-        if (z != z)
+    for (size_t k = 0; k < mrs_recording_channel_count(rec); k++)
+        if (!mrs_all_finite(mrs_recording_channel_data_const(rec, k), n))
             return 0;
-    }
     return 1;
 }
 

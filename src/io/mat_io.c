@@ -21,6 +21,7 @@
 #include "io_internal.h"
 #include "mat5.h"
 #include "par2.h"
+#include "mrsusp/core.h"
 #include "mrsusp/alloc.h"
 
 static const char *class_name(enum matio_classes c)
@@ -538,22 +539,6 @@ typedef struct preads {
     size_t n;
 } preads;
 
-/* Non-zero when x[0..n) are all finite (x·0 is 0 only for finite x). */
-static int chunk_finite(const double *x, size_t n)
-{
-    double z0 = 0.0, z1 = 0.0, z2 = 0.0, z3 = 0.0;
-    size_t i = 0;
-    for (; i + 4 <= n; i += 4) {
-        z0 += x[i] * 0.0;
-        z1 += x[i + 1] * 0.0;
-        z2 += x[i + 2] * 0.0;
-        z3 += x[i + 3] * 0.0;
-    }
-    for (; i < n; i++)
-        z0 += x[i] * 0.0;
-    const double z = (z0 + z1) + (z2 + z3);
-    return z == z;
-}
 
 /* A double variable is read in pieces that stay in the cache, each checked
  * for finite samples right after it arrives (the readers' check would read
@@ -571,7 +556,7 @@ static void pread_part(void *ctx, int part)
             const size_t len = it->nbytes - at < PIECE_BYTES ? it->nbytes - at : PIECE_BYTES;
             if (mrs_mat5_pread_all(p->fd, d + at, len, it->data_at + (off_t)at))
                 p->rc[k] = errno ? errno : EIO;
-            else if (it->cls == MRS_MX_DOUBLE && !chunk_finite((const double *)(void *)(d + at),
+            else if (it->cls == MRS_MX_DOUBLE && !mrs_all_finite((const double *)(void *)(d + at),
                                                                len / sizeof(double)))
                 p->nonfinite[k] = 1;
         }
