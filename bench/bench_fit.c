@@ -19,6 +19,7 @@
  * Each prints its wall time, the evaluations, the error after the fit and
  * the fitted values (from summary.json), so "the same result" is visible. */
 #define _POSIX_C_SOURCE 200809L
+#include "bench_common.h"
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -29,27 +30,6 @@
 #ifndef MRS_BENCH_CLI
 #define MRS_BENCH_CLI "mrsusp"
 #endif
-
-static double now(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
-
-static int cmp_d(const void *a, const void *b)
-{
-    const double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-static double run_cmd(const char *cmd)
-{
-    double t0 = now();
-    int rc = system(cmd);
-    double dt = now() - t0;
-    return rc == 0 ? dt : -1.0;
-}
 
 static char *slurp(const char *path)
 {
@@ -112,7 +92,7 @@ int main(int argc, char **argv)
     snprintf(rec, sizeof rec, "%s/bench_fit_rec.mat", dir);
     snprintf(cmd, sizeof cmd,
              "%s simulate --protocol hold --hold 56 --seed 1 -o %s 2>/dev/null", cli, rec);
-    if (run_cmd(cmd) < 0) {
+    if (bench_run_cmd(cmd) < 0) {
         fprintf(stderr, "bench_fit: simulate failed: %s\n", cmd);
         return 1;
     }
@@ -134,13 +114,13 @@ int main(int argc, char **argv)
                      "env %s %s fit %s --fit-params c_us,k_t_fr,zeta_res,g_res --set c_us=420 "
                      "--set zeta_res=0.06 %s --no-figures --force -o %s >/dev/null 2>&1",
                      V[v].env, cli, rec, V[v].opts, out);
-            t[r] = run_cmd(cmd);
+            t[r] = bench_run_cmd(cmd);
             if (t[r] < 0) {
                 fprintf(stderr, "bench_fit: failed: %s\n", cmd);
                 return 1;
             }
         }
-        qsort(t, (size_t)n, sizeof t[0], cmp_d);
+        qsort(t, (size_t)n, sizeof t[0], bench_cmp_d);
         med[v] = t[n / 2];
         printf("  %-40s %7.2f s\n", V[v].name, med[v]);
         outcome(out);

@@ -17,6 +17,7 @@
  * already in memory) and scipy.io.loadmat (/usr/bin/python3, when present).
  * MB = 1e6 bytes. */
 #define _POSIX_C_SOURCE 200809L
+#include "bench_common.h"
 #include <fcntl.h>
 #include <math.h>
 #include <stdio.h>
@@ -30,25 +31,6 @@
 #include "mrsusp/io.h"
 #include "mrsusp/sim.h"
 
-static double now(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
-
-static int cmp_d(const void *a, const void *b)
-{
-    const double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-static double median(double *v, int n)
-{
-    qsort(v, (size_t)n, sizeof *v, cmp_d);
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
 static long file_size(const char *path)
 {
     struct stat sb;
@@ -59,12 +41,12 @@ static double read_once(const char *path)
 {
     mrs_recording *r = NULL;
     mrs_error e;
-    double t0 = now();
+    double t0 = bench_now();
     if (mrs_recording_read(path, NULL, &r, &e) != MRS_OK) {
         fprintf(stderr, "bench_io: %s\n", e.msg);
         return -1.0;
     }
-    double dt = now() - t0;
+    double dt = bench_now() - t0;
     mrs_recording_destroy(r);
     return dt;
 }
@@ -72,7 +54,7 @@ static double read_once(const char *path)
 /* Fresh memory: n bytes in arrays of @p chunk bytes, every byte written. */
 static double touch_fresh(size_t n, size_t chunk)
 {
-    double t0 = now();
+    double t0 = bench_now();
     for (size_t at = 0; at < n; at += chunk) {
         char *p = malloc(chunk);
         if (!p)
@@ -82,7 +64,7 @@ static double touch_fresh(size_t n, size_t chunk)
             return -1.0; /* keeps the stores */
         /* not freed: the next array is fresh memory too */
     }
-    return now() - t0;
+    return bench_now() - t0;
 }
 
 /* f(arg) in a child process; its result through a pipe. */
@@ -124,7 +106,7 @@ static double page_cache_copy(const char *path, char *buf, size_t n)
     int fd = open(path, O_RDONLY);
     if (fd < 0)
         return -1.0;
-    double t0 = now();
+    double t0 = bench_now();
     size_t got = 0;
     while (got < n) {
         ssize_t r = read(fd, buf + got, n - got);
@@ -132,7 +114,7 @@ static double page_cache_copy(const char *path, char *buf, size_t n)
             break;
         got += (size_t)r;
     }
-    double dt = now() - t0;
+    double dt = bench_now() - t0;
     close(fd);
     return got == n ? dt : -1.0;
 }
@@ -195,12 +177,12 @@ int main(int argc, char **argv)
         mrs_io_options_default(&o);
         if (k == 1)
             o.mat_version = MRS_MAT_V5;
-        double t0 = now();
+        double t0 = bench_now();
         if (mrs_recording_write(rec, path[k], &o, &e) != MRS_OK) {
             fprintf(stderr, "bench_io: %s\n", e.msg);
             return 1;
         }
-        tw[k] = now() - t0;
+        tw[k] = bench_now() - t0;
     }
     mrs_recording_destroy(rec);
     printf("\nwriting (mrs_recording_write, one run each; synced and renamed):\n");
@@ -219,7 +201,7 @@ int main(int argc, char **argv)
             wm[r] = read_once(path[k]);
             bad |= fr[r] < 0.0 || wm[r] < 0.0;
         }
-        const double f = median(fr, reps), w = median(wm, reps);
+        const double f = bench_median(fr, reps), w = bench_median(wm, reps);
         const double py = k < 2 ? scipy_loadmat(path[k]) : NAN;
         printf("  %-20s %7.1f MB  %7.3f s %6.0f MB/s  %7.3f s %6.0f MB/s", label[k], mb, f,
                mb / f, w, mb / w);
@@ -241,7 +223,7 @@ int main(int argc, char **argv)
         bad |= ft[r] < 0.0 || ct[r] < 0.0;
     }
     free(buf);
-    const double mb = (double)bytes / 1e6, f = median(ft, reps), cp = median(ct, reps);
+    const double mb = (double)bytes / 1e6, f = bench_median(ft, reps), cp = bench_median(ct, reps);
     printf("\nbaselines for the MAT file's %.1f MB:\n", mb);
     printf("  fresh memory (a new process writes every byte of %zu arrays once) %7.3f s %6.0f MB/s\n",
            nch, f, mb / f);

@@ -23,6 +23,7 @@
  * Times are wall clock (CLOCK_MONOTONIC); CPU time beside them where it
  * tells the machine's load apart. */
 #define _POSIX_C_SOURCE 200809L
+#include "bench_common.h"
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -38,43 +39,6 @@
 #ifndef MRS_BENCH_CLI
 #define MRS_BENCH_CLI "mrsusp"
 #endif
-
-static double now(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
-
-static double cpu_now(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
-
-static int cmp_d(const void *a, const void *b)
-{
-    const double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-static double median(double *v, int n)
-{
-    qsort(v, (size_t)n, sizeof *v, cmp_d);
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-static void print_load(void)
-{
-    double l[3];
-    FILE *f = fopen("/proc/loadavg", "r");
-    if (f && fscanf(f, "%lf %lf %lf", &l[0], &l[1], &l[2]) == 3)
-        printf("load average %.2f %.2f %.2f (%ld CPUs)\n", l[0], l[1], l[2],
-               sysconf(_SC_NPROCESSORS_ONLN));
-    if (f)
-        fclose(f);
-}
 
 /* ---- the "warm" allocator: freed blocks are kept (by size) for reuse ---- */
 
@@ -191,7 +155,7 @@ static double stepping(mrs_sim *s, const mrs_sim_config *c, inputs *in, double *
     const double *fr = in->f, *fl = in->f + N, *ifr = in->cur, *ifl = in->cur + N;
     const double i_settle[4] = {c->current_mean, c->current_mean, 0.0, 0.0};
     const double rest[2] = {0.0, 0.0};
-    double t0 = now(), c0 = cpu_now();
+    double t0 = bench_now(), c0 = bench_cpu_now();
     if (mrs_sim_reset(s, NULL, i_settle, rest, &e) || mrs_sim_settle(s, c->settle_time, &e))
         return -1.0;
     double X[MRS_NX];
@@ -221,8 +185,8 @@ static double stepping(mrs_sim *s, const mrs_sim_config *c, inputs *in, double *
         o[12][n] = v.z_sa[MRS_FL];
         o[13][n] = v.a_sf_hat;
     }
-    *cpu = cpu_now() - c0;
-    return now() - t0;
+    *cpu = bench_cpu_now() - c0;
+    return bench_now() - t0;
 }
 
 static int bench_stepping(const mrs_params *p, int repeats)
@@ -251,8 +215,8 @@ static int bench_stepping(const mrs_params *p, int repeats)
         unsigned long steps = 0, evals = 0;
         mrs_sim_counters(s, &steps, &evals);
         mrs_sim_destroy(s);
-        med[q] = median(w, nr);
-        double mc = median(cp, nr);
+        med[q] = bench_median(w, nr);
+        double mc = bench_median(cp, nr);
         printf("  %-6s %7.4f s (CPU %.4f s)  %7.0f x real time   %lu steps, %lu F_X "
                "evaluations after settling\n",
                names[q], med[q], mc, T / med[q], steps, evals);
@@ -279,13 +243,13 @@ static int bench_run(const mrs_params *p, int repeats, mrs_recording **keep)
         for (int r = warm ? -1 : 0; r < repeats; r++) { /* warm: one untimed run fills the pool */
             mrs_error e;
             mrs_recording *rec = NULL;
-            double t0 = now();
+            double t0 = bench_now();
             if (mrs_sim_run(p, &c, NULL, &rec, NULL, &e) != MRS_OK) {
                 fprintf(stderr, "bench_sim: %s\n", e.msg);
                 mrs_set_allocator(NULL);
                 return 1;
             }
-            double dt = now() - t0;
+            double dt = bench_now() - t0;
             if (r >= 0)
                 w[r] = dt;
             if (!warm && keep && r + 1 == repeats)
@@ -297,7 +261,7 @@ static int bench_run(const mrs_params *p, int repeats, mrs_recording **keep)
             mrs_set_allocator(NULL);
             pool_drain();
         }
-        double m = median(w, repeats);
+        double m = bench_median(w, repeats);
         printf("  %s: %7.4f s  %6.0f x real time\n",
                warm ? "warm memory (freed blocks reused)" : "cold memory (as the CLI)       ", m,
                T / m);
@@ -319,24 +283,16 @@ static double paper_approach(const mrs_params *p, const mrs_sim_config *c0, cons
     if (!s)
         return -1.0;
     const size_t N = in->n;
-    double t0 = now();
+    double t0 = bench_now();
     const double i0[4] = {in->cur[0], in->cur[N], 0.0, 0.0}, f0[2] = {in->f[0], in->f[N]};
     mrs_status st = mrs_sim_reset(s, NULL, i0, f0, &e);
     for (size_t k = 1; k < N && !st; k++) {
         const double i[4] = {in->cur[k], in->cur[N + k], 0.0, 0.0}, f[2] = {in->f[k], in->f[N + k]};
         st = mrs_sim_step(s, i, f, &e);
     }
-    double dt = now() - t0;
+    double dt = bench_now() - t0;
     mrs_sim_destroy(s);
     return st ? -1.0 : dt;
-}
-
-static double run_cmd(const char *cmd)
-{
-    double t0 = now();
-    int rc = system(cmd);
-    double dt = now() - t0;
-    return rc == 0 ? dt : -1.0;
 }
 
 static int bench_command(const mrs_params *p, int repeats, const char *dir, const char *cli)
@@ -366,7 +322,7 @@ static int bench_command(const mrs_params *p, int repeats, const char *dir, cons
                      "'%s' simulate --protocol hold --hold 56%s -o '%s/bench_sim_rec.%s' "
                      "2>/dev/null",
                      cli, opts[k], dir, ext[k]);
-            if ((wc[k][r] = run_cmd(cmd)) < 0.0) {
+            if ((wc[k][r] = bench_run_cmd(cmd)) < 0.0) {
                 fprintf(stderr, "bench_sim: '%s' failed\n", cmd);
                 return 1;
             }
@@ -384,10 +340,10 @@ static int bench_command(const mrs_params *p, int repeats, const char *dir, cons
             remove(path);
         }
     }
-    const double b = median(wb, repeats);
+    const double b = bench_median(wb, repeats);
     printf("  baseline: rkf45 1e-6 stopping at every sample, no output  %7.3f s\n", b);
     for (int k = 0; k < 3; k++) {
-        const double m = median(wc[k], repeats);
+        const double m = bench_median(wc[k], repeats);
         printf("  mrsusp simulate -> %-31s %7.3f s   %5.2f x faster than the baseline\n",
                kinds[k], m, b / m);
     }
@@ -400,12 +356,12 @@ static int bench_command(const mrs_params *p, int repeats, const char *dir, cons
 static int write_once(const mrs_recording *rec, const char *path, const mrs_io_options *o)
 {
     mrs_error e;
-    double t0 = now(), c0 = cpu_now();
+    double t0 = bench_now(), c0 = bench_cpu_now();
     if (mrs_recording_write(rec, path, o, &e) != MRS_OK) {
         fprintf(stderr, "bench_sim: writing %s: %s\n", path, e.msg);
         return 1;
     }
-    double w = now() - t0, cpu = cpu_now() - c0;
+    double w = bench_now() - t0, cpu = bench_cpu_now() - c0;
     FILE *f = fopen(path, "rb");
     long size = -1;
     if (f && fseek(f, 0, SEEK_END) == 0)
@@ -429,7 +385,7 @@ int main(int argc, char **argv)
         repeats = 64;
     mrs_params p;
     mrs_params_default(&p);
-    print_load();
+    bench_print_load();
     printf("medians of %d repeats, wall time\n", repeats);
     mrs_recording *keep = NULL;
     if (bench_stepping(&p, repeats) || bench_run(&p, repeats, &keep) ||
@@ -450,6 +406,6 @@ int main(int argc, char **argv)
     snprintf(path, sizeof path, "%s/bench_sim.csv", dir);
     bad |= write_once(keep, path, NULL);
     mrs_recording_destroy(keep);
-    print_load();
+    bench_print_load();
     return bad;
 }
