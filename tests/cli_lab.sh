@@ -106,6 +106,13 @@ same "tab-separated .tsv" "$T/tab.tsv" --map "$MAP"
 same "tab-separated, --delimiter tab" "$T/tab.tsv" --map "$MAP" --delimiter tab
 lab "$T/t0.csv" , . 0 0 100 ""
 same "a time axis from 100 s, --map t=Time" "$T/t0.csv" --map "$MAP"
+# --window-start counts in the file's own time.
+"$BIN" identify "$T/rec.csv" --window-length 10 --window-start 2 --no-figures -o "$T/ws_ref" 2>/dev/null
+rm -rf "$T/o"
+"$BIN" identify "$T/t0.csv" --map "$MAP" --window-length 10 --window-start 102 --no-figures -o "$T/o" 2>"$T/err"
+check "--window-start 102 on a time axis from 100 s = 2 s into the record" frf_close "$T/ws_ref/frf.csv" "$T/o/frf.csv" 1e-9
+expect_fail "--window-start before the file's time: usage, naming its range" 2 "runs from 100 to" \
+  -- "$BIN" identify "$T/t0.csv" --map "$MAP" --window-length 10 --window-start 50 -o "$T/x"
 expect_fail "a time column the map names but the file lacks" 1 "no time column 'Clock'" \
   -- "$BIN" identify "$T/nounits.csv" "${ID[@]}" --map "${MAP/Time/Clock}" --units ForceRight=kN -o "$T/x"
 # '# Fs = 2000' and no time column at all.

@@ -306,6 +306,8 @@ static int run(fit_ctx *x, const cli_parsed *P, int argc, char **argv)
     if (!rc && (mrs_sim_config_from_meta(&meta, rec, MRS_SIM_META_NUMERICS, &err) ||
                 cli_rebuild(P, x, &meta, CLI_NONE, &err)))
         rc = cli_fail(cmd, &err);
+    if (!rc)
+        rc = cli_window_in_file_time(cmd, &x->s.ident, rec);
     if (!rc && x->target && mrs_fit_target_read(x->target, &x->s, &target, &err))
         rc = cli_fail(cmd, &err);
     fit_inputs in = {rec, &p, target};

@@ -103,8 +103,13 @@ static int run(identify_ctx *x, const cli_parsed *P, int argc, char **argv)
     cli_recording_need_ident(&x->rec, &x->s);
     if (cli_recording_read(&x->rec, P->operands[0], &rec, &err))
         return cli_fail(cmd, &err);
+    int rc = cli_window_in_file_time(cmd, &x->s, rec);
+    if (rc) {
+        mrs_recording_destroy(rec);
+        return rc;
+    }
     mrs_output_dir *od = NULL;
-    int rc = cli_output_open(cmd, &x->out, &od);
+    rc = cli_output_open(cmd, &x->out, &od);
     if (rc) {
         mrs_recording_destroy(rec);
         return rc;

@@ -242,12 +242,29 @@ static const cli_word WINDOW_ALL[] = {{"all", 0.0}, {NULL, 0}};
 const cli_opt CLI_WINDOW[] = {
     {.kind = CLI_DOUBLE, .name = "window-start", .offset = IDENT(window_start), .arg = "S|auto",
      .words = WINDOW_AUTO, .check = CLI_MIN, .lo = 0.0,
-     .help = "start of the analysis window (default auto: the most stable exciter frequency; "
-             "the centre without exciter channels)"},
+     .help = "start of the analysis window in the recording's time (its t column, which may "
+             "start anywhere; default auto: the most stable exciter frequency; the centre "
+             "without exciter channels)"},
     {.kind = CLI_DOUBLE, .name = "window-length", .offset = IDENT(window_length),
      .arg = "S|all", .words = WINDOW_ALL, .check = CLI_MIN, .lo = 1e-6,
      .help = "length of the window (default 48; all: the whole recording)"},
     {0}};
+
+int cli_window_in_file_time(const char *cmd, mrs_ident_settings *s, const mrs_recording *rec)
+{
+    const double t0 = mrs_recording_t0(rec);
+    if (!(s->window_start >= 0.0) || t0 == 0.0)
+        return 0;
+    const double fs = mrs_recording_fs(rec);
+    const double t1 = t0 + (double)mrs_recording_length(rec) / (fs > 0.0 ? fs : 1.0);
+    if (s->window_start < t0)
+        return cli_usage_error(cmd,
+                               "--window-start %g: before the recording, whose time runs from "
+                               "%.6g to %.6g s",
+                               s->window_start, t0, t1);
+    s->window_start -= t0;
+    return 0;
+}
 
 /* ---- reading a recording (cli_recording) ----------------------------------- */
 

@@ -212,6 +212,13 @@ extern const cli_opt CLI_SIM_SENSORS[];
 extern const cli_opt CLI_PIPELINE[];
 extern const cli_opt CLI_WINDOW[];
 
+/* --window-start counts in the recording's own time (its t column may start
+ * anywhere): the settings' start from the record's first sample. A start
+ * before the record is a usage error (the exit code; 0 otherwise). */
+struct mrs_ident_settings;
+int cli_window_in_file_time(const char *cmd, struct mrs_ident_settings *s,
+                            const mrs_recording *rec);
+
 /* Reading a recording (cli_recording): --fs, --map, --map-file, --units,
  * --keep-units, --delimiter, --decimal, --nan, --split-matrix. */
 typedef struct cli_recording {
