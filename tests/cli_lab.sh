@@ -188,5 +188,27 @@ check "SIGINT during simulate: stopped promptly (${ms} ms; under 3 s even under 
 check "SIGINT during simulate: one line naming the interrupt" \
   eval 'test "$(wc -l <"$T/int.err")" -eq 1 && grep -qi interrupt "$T/int.err"'
 expect_absent "SIGINT during simulate: no file" "$T/int.csv"
+# ... while identify reads and processes, and in the middle of reproduce:
+# 130, nothing of the result folder left.
+for at in 0.05 0.3; do
+  "$BIN" identify "$T/rec.csv" --window-length 10 -o "$T/int_id" 2>"$T/int.err" &
+  pid=$!
+  sleep "$at"
+  kill -INT "$pid"
+  wait "$pid"
+  rc=$?
+  # a run that finished before the signal is fine; one that saw it exits 130
+  if [ "$rc" -eq 130 ]; then ok; expect_absent "SIGINT during identify at $at s: no folder" "$T/int_id"
+  elif [ "$rc" -eq 0 ]; then ok; rm -rf "$T/int_id"
+  else bad "SIGINT during identify at $at s: exit $rc ($(cat "$T/int.err"))"; fi
+done
+"$BIN" reproduce --quick -o "$T/int_rep" >/dev/null 2>"$T/int.err" &
+pid=$!
+sleep 3
+kill -INT "$pid"
+wait "$pid"
+rc=$?
+check "SIGINT during reproduce: exit 130" test "$rc" -eq 130
+expect_absent "SIGINT during reproduce: no folder" "$T/int_rep"
 no_tmp "no temporary file left" "$T"
 summary cli_lab
