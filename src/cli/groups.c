@@ -337,8 +337,6 @@ void cli_recording_default(cli_recording *r)
     mrs_io_options_default(&r->io);
 }
 
-/* "t = Time" among the --map items (or the map file's lines): the reader
- * must know the time column before the rename, to take the rate from it. */
 /* One item of a `to=from[,...]` list at @p p: the trimmed names (*to NULL
  * when the item has no '='). Returns the next item, NULL after the last. */
 static const char *map_next(const char *p, const char **to, size_t *nt, const char **from,
@@ -384,6 +382,8 @@ static const char *map_lookup(const char *spec, const char *to, char *buf, size_
     return NULL;
 }
 
+/* "t = Time" among the --map items (or the map file's lines): the reader
+ * must know the time column before the rename, to take the rate from it. */
 static const char *time_source(const char *spec, char *buf, size_t cap)
 {
     return map_lookup(spec, "t", buf, cap);
