@@ -12,3 +12,6 @@ mrs_cli_test(cli_output SCRIPT tests/cli_output.sh TIMEOUT 300)
 # commas, time columns, missing samples, --map mistakes and the plausibility
 # warnings of identify.
 mrs_cli_test(cli_lab SCRIPT tests/cli_lab.sh TIMEOUT 300)
+# Every example of the README's "Using mrsusp" block as written (2-3 min:
+# the control study and the full reproduce): label slow.
+mrs_cli_test(cli_readme SCRIPT tests/cli_readme.sh LABELS slow TIMEOUT 900)
