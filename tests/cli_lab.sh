@@ -122,6 +122,12 @@ same "'# Fs = 2000', no time column" "$T/fsmeta2.csv" --map "${MAP%,t=Time}"
 expect_fail "--fs against the time column" 1 "contradictory sample rates" \
   -- "$BIN" identify "$T/t0.csv" "${ID[@]}" --map "$MAP" --fs 1000 -o "$T/x"
 
+# A gap of 5 samples in the time column: located at its line, named as in the file.
+awk 'NR < 1002 || NR > 1006' "$T/t0.csv" >"$T/gap.csv"
+expect_fail "a gap in the time column: its line and the file's column name" 1 \
+  "gap.csv:1002: time column 'Time' is not uniformly sampled" \
+  -- "$BIN" identify "$T/gap.csv" "${ID[@]}" --map "$MAP" -o "$T/x"
+
 # Missing samples: refused by default at their line, dropped on request.
 lab "$T/nan.csv" , . 0 0 0 ""
 awk -F, 'NR == 2 || NR == 3 { $2 = "" } 1' OFS=, "$T/nan.csv" >"$T/nan2.csv"

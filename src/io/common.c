@@ -54,8 +54,8 @@ int mrs_io_fs_agree(double a, double b, double rel)
     return fabs(a - b) <= rel * fmax(fabs(a), fabs(b));
 }
 
-mrs_status mrs_io_check_time(const double *t, size_t n, const char *src, mrs_io_where_fn where,
-                             void *ctx, double *fs_t, mrs_error *err)
+mrs_status mrs_io_check_time(const double *t, size_t n, const char *src, const char *name,
+                             mrs_io_where_fn where, void *ctx, double *fs_t, mrs_error *err)
 {
     char loc[96];
     *fs_t = 0.0;
@@ -63,9 +63,9 @@ mrs_status mrs_io_check_time(const double *t, size_t n, const char *src, mrs_io_
         if (!(t[i] > t[i - 1])) {
             where(ctx, i, loc, sizeof loc);
             return mrs_error_set(err, MRS_EFORMAT,
-                                 "%s%s: time column 't' is not strictly increasing "
+                                 "%s%s: time column '%s' is not strictly increasing "
                                  "(t = %.17g after %.17g)",
-                                 src, loc, t[i], t[i - 1]);
+                                 src, loc, name, t[i], t[i - 1]);
         }
     }
     if (n < 2)
@@ -92,9 +92,9 @@ mrs_status mrs_io_check_time(const double *t, size_t n, const char *src, mrs_io_
         if (d > 1.5 * dt_med || d < 0.5 * dt_med) {
             where(ctx, i, loc, sizeof loc);
             return mrs_error_set(err, MRS_EFORMAT,
-                                 "%s%s: time column 't' is not uniformly sampled: it jumps by "
+                                 "%s%s: time column '%s' is not uniformly sampled: it jumps by "
                                  "%.6g s after t = %.17g, the typical step being %.6g s (%s)",
-                                 src, loc, d, t[i - 1], dt_med,
+                                 src, loc, name, d, t[i - 1], dt_med,
                                  d > 1.5 * dt_med ? "missing samples?" : "a repeated sample?");
         }
     }
@@ -116,15 +116,15 @@ mrs_status mrs_io_check_time(const double *t, size_t n, const char *src, mrs_io_
         if (fabs(t[i] - expect) > 0.25 * dt) {
             where(ctx, i, loc, sizeof loc);
             return mrs_error_set(err, MRS_EFORMAT,
-                                 "%s%s: time column 't' is not uniformly sampled "
+                                 "%s%s: time column '%s' is not uniformly sampled "
                                  "(t = %.17g, expected %.17g for dt = %.6g s: a gap or "
                                  "a repeated sample?)",
-                                 src, loc, t[i], expect, dt);
+                                 src, loc, name, t[i], expect, dt);
         }
     }
     if (!(dt > 0.0) || !isfinite(1.0 / dt))
-        return mrs_error_set(err, MRS_EFORMAT, "%s: time column 't' gives no usable sample rate",
-                             src);
+        return mrs_error_set(err, MRS_EFORMAT,
+                             "%s: time column '%s' gives no usable sample rate", src, name);
     *fs_t = 1.0 / dt;
     return MRS_OK;
 }
@@ -196,7 +196,7 @@ static mrs_status time_column(mrs_recording *rec, const char *tname, int require
     const double *t = mrs_recording_channel_data_const(rec, (size_t)k);
     shifted_where w = {where, wctx, offset};
     mrs_status st = mrs_io_check_time(t, mrs_recording_length(rec), mrs_recording_source(rec),
-                                      where_shifted, &w, fs_t, err);
+                                      tname, where_shifted, &w, fs_t, err);
     if (!st && mrs_recording_length(rec))
         mrs_recording_set_t0(rec, t[0]);
     return st;

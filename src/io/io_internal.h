@@ -42,11 +42,12 @@ void mrs_io_options_resolve(const mrs_io_options *opt, mrs_io_options *dst);
 /** Relative agreement test for two sample rates. */
 int mrs_io_fs_agree(double a, double b, double rel);
 
-/** Strictly increasing, uniform t (see io.h). Returns MRS_OK and *fs_t, or an
- *  error naming sample index via @p where (formats the location). */
+/** Strictly increasing, uniform t (see io.h), the column @p name. Returns
+ *  MRS_OK and *fs_t, or an error naming the column and the sample via
+ *  @p where (formats the location). */
 typedef void (*mrs_io_where_fn)(void *ctx, size_t sample, char *buf, size_t size);
-mrs_status mrs_io_check_time(const double *t, size_t n, const char *src, mrs_io_where_fn where,
-                             void *ctx, double *fs_t, mrs_error *err);
+mrs_status mrs_io_check_time(const double *t, size_t n, const char *src, const char *name,
+                             mrs_io_where_fn where, void *ctx, double *fs_t, mrs_error *err);
 
 /** Combine the sample-rate sources (SPEC §11): @p given[k] > 0 for the k-th
  *  explicit source named names[k]; t-derived @p fs_t (0 if none) with its
