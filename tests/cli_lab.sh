@@ -216,5 +216,20 @@ wait "$pid"
 rc=$?
 check "SIGINT during reproduce: exit 130" test "$rc" -eq 130
 expect_absent "SIGINT during reproduce: no folder" "$T/int_rep"
+# ... during the control study and the damper benchmark.
+BW=../shared/data/boucwen-benchmark
+for c in "control:2" "damper:1"; do
+  name=${c%%:*}
+  if [ "$name" = control ]; then "$BIN" control -o "$T/int_$name" >/dev/null 2>"$T/int.err" &
+  elif [ -d "$BW" ]; then "$BIN" damper benchmark --data "$BW" -o "$T/int_$name" >/dev/null 2>"$T/int.err" &
+  else continue; fi
+  pid=$!
+  sleep "${c##*:}"
+  kill -INT "$pid"
+  wait "$pid"
+  rc=$?
+  check "SIGINT during $name: exit 130 ($rc)" test "$rc" -eq 130
+  expect_absent "SIGINT during $name: no folder" "$T/int_$name"
+done
 no_tmp "no temporary file left" "$T"
 summary cli_lab
