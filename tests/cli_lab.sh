@@ -218,7 +218,7 @@ check "SIGINT during reproduce: exit 130" test "$rc" -eq 130
 expect_absent "SIGINT during reproduce: no folder" "$T/int_rep"
 # ... during the control study and the damper benchmark.
 BW=../shared/data/boucwen-benchmark
-for c in "control:2" "damper:1"; do
+for c in "control:2" "damper:0.3"; do
   name=${c%%:*}
   if [ "$name" = control ]; then "$BIN" control -o "$T/int_$name" >/dev/null 2>"$T/int.err" &
   elif [ -d "$BW" ]; then "$BIN" damper benchmark --data "$BW" -o "$T/int_$name" >/dev/null 2>"$T/int.err" &
