@@ -141,6 +141,14 @@ static mrs_status require_finite(const ident_work *w, const char *name, const do
                                  const char **unit)
 {
     mrs_status st = mrs_recording_require(w->rec, name, d, w->err);
+    if (st == MRS_ENOTFOUND) {
+        char msg[sizeof w->err->msg];
+        snprintf(msg, sizeof msg, "%s", w->err->msg);
+        return mrs_error_set(w->err, MRS_ENOTFOUND,
+                             "%s; --map renames the file's channels, --inputs and --output(s) "
+                             "choose others",
+                             msg);
+    }
     /* A SPEC §11 channel in a unit that is not its SI one (unknown, or kept
      * with keep_units) would make the spring compensation and |H| silently
      * wrong: refused, naming the channel and the unit. */
@@ -178,7 +186,8 @@ static mrs_status compensated_input(ident_work *w, size_t b, int *done)
         if (mrs_recording_find(w->rec, name) < 0)
             return mrs_error_set(w->err, MRS_ENOTFOUND,
                                  "%s: input '%s' needs channel '%s' itself, or '%s' and '%s' "
-                                 "for spring compensation",
+                                 "for spring compensation (--map renames the file's channels, "
+                                 "--inputs chooses others)",
                                  w->src, name, name, fsa, zsa);
         return MRS_OK;
     }

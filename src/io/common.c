@@ -161,7 +161,8 @@ mrs_status mrs_io_choose_fs(const char *src, const double *given, const char *co
     else
         return mrs_error_set(err, MRS_ENOTFOUND,
                              "%s: no sample rate: the file has no fs (metadata, column or "
-                             "variable) and no time column 't'; give it with --fs",
+                             "variable) and no time column 't'; give it with --fs, or name "
+                             "the time column with --map t=NAME",
                              src);
     return MRS_OK;
 }
