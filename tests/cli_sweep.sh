@@ -87,9 +87,11 @@ cat > "$T/long.cfg" <<EOF
 kind = "identify";
 seed = 3;
 sim = { protocol = "hold"; t_hold = 16.0; settle_time = 1.0; };
-grid = { params = { m_s = { from = 300.0; to = 400.0; count = 6; }; }; };
+grid = { params = { m_s = { from = 300.0; to = 400.0; count = 12; }; }; };
 collect = ["coherence.mean"];
 EOF
+# 12 cases of about 0.3 s: enough left after the second for the signal to land
+# mid-sweep on a fast or a loaded machine.
 "$MRS" sweep "$T/long.cfg" -o "$T/ref" --no-figures > /dev/null 2>&1 || fail "the reference run"
 complete() { ls "$1/cases" 2>/dev/null | grep -vc '\.'; }
 wait_for() { # folder, count: until that many cases are complete (at most 60 s)
@@ -107,7 +109,7 @@ grep -q "run the same command again" "$T/int.err" || fail "SIGINT message: $(cat
 ls "$T/int/cases" | grep -q '\.tmp$' && fail "SIGINT left a temporary folder"
 grep -q ",pending," "$T/int/results.csv" || fail "SIGINT: results.csv without pending cases"
 before=$(complete "$T/int")
-[ "$before" -ge 2 ] && [ "$before" -lt 6 ] || fail "SIGINT: $before cases complete"
+[ "$before" -ge 2 ] && [ "$before" -lt 12 ] || fail "SIGINT: $before cases complete"
 "$MRS" sweep "$T/long.cfg" -o "$T/int" --jobs 2 --no-figures > "$T/int2.out" 2>&1 || fail "rerun"
 grep -q "($before complete from an earlier run)" "$T/int2.out" || fail "rerun: $(cat "$T/int2.out")"
 [ "$(grep -c ',earlier$' "$T/int/times.csv")" -eq "$before" ] || fail "rerun ran complete cases again"

@@ -129,7 +129,8 @@ void mrs_drive_free(mrs_drive *d);
 
 typedef struct mrs_replay_options {
     mrs_drive_options drive;  /**< the model's inputs (decimate must be 1) */
-    mrs_sim_config sim;       /**< numerics, settling, sensors (noise 0: the model itself);
+    mrs_sim_config sim;       /**< numerics, settling, sensor ranges (record_truth on, noise
+                                   and quantisation off whatever is set: the model itself);
                                    mrs_sim_config_default() with record_truth = 1. A
                                    recording that mrsusp simulated (mrs_drive_own_start())
                                    brings its own integrator, tolerances and settle time */

@@ -222,6 +222,10 @@ enum {
  *  so they read back exactly). mrs_sim_run() calls it. */
 mrs_status mrs_sim_config_to_meta(const mrs_sim_config *cfg, mrs_recording *rec,
                                   mrs_error *err);
+/** Write every parameter of @p p as metadata `param.<key>` of @p rec, from
+ *  the parameter-file text itself (mrs_params_write), so the keys and the
+ *  values are exactly the file's. */
+mrs_status mrs_params_to_meta(const mrs_params *p, mrs_recording *rec, mrs_error *err);
 
 /**
  * Read back into @p cfg the keys of the groups in @p groups (OR of

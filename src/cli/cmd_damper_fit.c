@@ -228,15 +228,7 @@ static mrs_status read_records(const dfit_ctx *x, char **files, size_t n, mrs_da
                                mrs_error *err)
 {
     mrs_channel_map *map = NULL;
-    mrs_status st = MRS_OK;
-    if (x->rec.n_maps || x->rec.map_file) {
-        map = mrs_channel_map_create(err);
-        st = map ? MRS_OK : err->code;
-        for (size_t k = 0; k < x->rec.n_maps && !st; k++)
-            st = mrs_channel_map_parse(map, x->rec.maps[k], err);
-        if (!st && x->rec.map_file)
-            st = mrs_channel_map_load(map, x->rec.map_file, err);
-    }
+    mrs_status st = cli_recording_map(&x->rec, &map, err);
     for (size_t f = 0; f < n && !st; f++)
         st = mrs_damper_record_read(files[f], &x->rec.io, map, &x->cols, &rec[f], err);
     mrs_channel_map_destroy(map);

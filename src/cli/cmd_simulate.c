@@ -129,38 +129,6 @@ const cli_command CLI_SIMULATE = {
     .max_operands = 0,
 };
 
-/* Every parameter into the recording's metadata as param.<key>, from the
- * parameter-file text itself so the keys are exactly the file's. */
-static mrs_status params_to_meta(const mrs_params *p, mrs_recording *rec, mrs_error *err)
-{
-    char *buf = NULL;
-    size_t len = 0;
-    FILE *f = open_memstream(&buf, &len);
-    if (!f)
-        return mrs_error_set(err, MRS_ENOMEM, "out of memory");
-    mrs_status st = mrs_params_write(p, f, NULL, err);
-    fclose(f);
-    for (char *line = buf; !st && line && *line;) {
-        char *nl = strchr(line, '\n');
-        if (nl)
-            *nl = '\0';
-        char *eq = strstr(line, " = ");
-        if (line[0] != '#' && eq) {
-            *eq = '\0';
-            char *val = eq + 3;
-            size_t vl = strlen(val);
-            if (vl && val[vl - 1] == ';')
-                val[vl - 1] = '\0';
-            char key[96];
-            snprintf(key, sizeof key, "param.%s", line);
-            st = mrs_recording_set_meta(rec, key, val, err);
-        }
-        line = nl ? nl + 1 : NULL;
-    }
-    free(buf);
-    return st;
-}
-
 static mrs_status check(void *ctx, void *user, mrs_error *err)
 {
     return mrs_sim_config_validate(&((simulate_ctx *)ctx)->cfg, user, err);
@@ -192,11 +160,7 @@ static int run_replay(simulate_ctx *x, int argc, char **argv)
     x->rec.strict_map = 1;
     if (cli_recording_read(&x->rec, x->replay, &rec, &err))
         return cli_fail(cmd, &err);
-    x->ro.sim = x->cfg; /* the integration options */
-    x->ro.sim.record_truth = 1;
-    x->ro.sim.noise_current = x->ro.sim.noise_force = x->ro.sim.noise_lvdt = 0.0;
-    x->ro.sim.noise_accel = 0.0;
-    x->ro.sim.quant_bits = 0;
+    x->ro.sim = x->cfg; /* the integration options (the sensors are the model's own) */
     x->ro.zoom_start = x->zoom[0];
     x->ro.zoom_length = x->zoom[1];
     x->ro.progress = (mrs_progress){cli_progress, (void *)"replay"};
@@ -268,7 +232,7 @@ static int run(simulate_ctx *x, const cli_parsed *P, int argc, char **argv)
     cli_progress_done();
     char *cl = NULL;
     if (!st)
-        st = params_to_meta(&p, rec, &err);
+        st = mrs_params_to_meta(&p, rec, &err);
     if (!st) {
         cl = cli_command_line(argc, argv);
         st = mrs_recording_set_meta(rec, "command", cl ? cl : "?", &err);

@@ -526,6 +526,26 @@ static mrs_status check_map_file_targets(const cli_recording *r, mrs_error *err)
     return st;
 }
 
+mrs_status cli_recording_map(const cli_recording *r, mrs_channel_map **out, mrs_error *err)
+{
+    *out = NULL;
+    if (!r->n_maps && !r->map_file)
+        return MRS_OK;
+    mrs_error err_local;
+    err = mrs_error_or(err, &err_local);
+    mrs_channel_map *map = mrs_channel_map_create(err);
+    mrs_status st = map ? MRS_OK : err->code;
+    for (size_t k = 0; k < r->n_maps && !st; k++)
+        st = mrs_channel_map_parse(map, r->maps[k], err);
+    if (!st && r->map_file)
+        st = mrs_channel_map_load(map, r->map_file, err);
+    if (st)
+        mrs_channel_map_destroy(map);
+    else
+        *out = map;
+    return st;
+}
+
 mrs_status cli_recording_read(const cli_recording *r, const char *path, mrs_recording **out,
                               mrs_error *err)
 {
@@ -547,18 +567,12 @@ mrs_status cli_recording_read(const cli_recording *r, const char *path, mrs_reco
         io.time_channel = time_source_file(r->map_file, tbuf, sizeof tbuf);
     mrs_recording *rec = NULL;
     st = mrs_recording_read(path, &io, &rec, err);
-    if (!st && (r->n_maps || r->map_file)) {
-        mrs_channel_map *map = mrs_channel_map_create(err);
-        if (!map)
-            st = err->code;
-        for (size_t k = 0; k < r->n_maps && !st; k++)
-            st = mrs_channel_map_parse(map, r->maps[k], err);
-        if (!st && r->map_file)
-            st = mrs_channel_map_load(map, r->map_file, err);
-        if (!st)
-            st = mrs_channel_map_apply(map, rec, err);
-        mrs_channel_map_destroy(map);
-    }
+    mrs_channel_map *map = NULL;
+    if (!st)
+        st = cli_recording_map(r, &map, err);
+    if (!st && map)
+        st = mrs_channel_map_apply(map, rec, err);
+    mrs_channel_map_destroy(map);
     if (st)
         mrs_recording_destroy(rec);
     else

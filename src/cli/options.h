@@ -244,6 +244,9 @@ void cli_recording_default(cli_recording *r);
  * neither a channel of SPEC §11 nor in r->known is MRS_EINVAL naming it. */
 mrs_status cli_recording_read(const cli_recording *r, const char *path, mrs_recording **out,
                               mrs_error *err);
+/* The channel map of the --map and --map-file options (*out NULL when none
+ * was given; destroy it with mrs_channel_map_destroy). */
+mrs_status cli_recording_map(const cli_recording *r, mrs_channel_map **out, mrs_error *err);
 /* One warning line each for unit conversions and missing samples the
  * reader handled (recorded in the recording's metadata). */
 void cli_recording_notes(const char *cmd, const mrs_recording *rec);

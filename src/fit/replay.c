@@ -97,8 +97,13 @@ mrs_status mrs_replay_run(const mrs_recording *rec, const mrs_params *p,
                              o.zoom_length);
     if (!isfinite(o.zoom_start))
         return mrs_error_set(err, MRS_EINVAL, "replay: zoom_start is not finite");
-    /* a recording mrsusp made says how it was integrated and settled */
+    /* The model itself is compared: every channel recorded, no sensor noise
+     * or quantisation, whatever the caller's sensor settings. */
     mrs_sim_config cfg = o.sim;
+    cfg.record_truth = 1;
+    cfg.noise_current = cfg.noise_force = cfg.noise_lvdt = cfg.noise_accel = 0.0;
+    cfg.quant_bits = 0;
+    /* a recording mrsusp made says how it was integrated and settled */
     if (mrs_drive_own_start(rec)) {
         mrs_status st = mrs_sim_config_from_meta(&cfg, rec,
                                                  MRS_SIM_META_NUMERICS | MRS_SIM_META_CURRENTS,

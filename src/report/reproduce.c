@@ -224,37 +224,6 @@ void repro_progress_end(progress *pg)
     repro_progress_report(pg, 0.0);
 }
 
-/* Every parameter into the recording's metadata as param.<key>, from the
- * parameter-file text (mrs_params_write), so the keys are the file's. */
-static mrs_status params_into_meta(const mrs_params *p, mrs_recording *rec, mrs_error *err)
-{
-    char *buf = NULL;
-    size_t len = 0;
-    FILE *f = open_memstream(&buf, &len);
-    if (!f)
-        return mrs_error_set(err, MRS_ENOMEM, "parameters into metadata: out of memory");
-    mrs_status st = mrs_params_write(p, f, NULL, err);
-    if (fclose(f) != 0 && !st)
-        st = mrs_error_set(err, MRS_ENOMEM, "parameters into metadata: out of memory");
-    char *save = NULL;
-    for (char *line = st ? NULL : strtok_r(buf, "\n", &save); line && !st;
-         line = strtok_r(NULL, "\n", &save)) {
-        char *eq = strstr(line, " = ");
-        if (line[0] == '#' || !eq)
-            continue;
-        *eq = '\0';
-        char *val = eq + 3;
-        size_t vl = strlen(val);
-        if (vl && val[vl - 1] == ';')
-            val[vl - 1] = '\0';
-        char key[128];
-        snprintf(key, sizeof key, "param.%s", line);
-        st = mrs_recording_set_meta(rec, key, val, err);
-    }
-    free(buf);
-    return st;
-}
-
 /* ---- protocol -------------------------------------------------------------- */
 
 void repro_base_config(const mrs_reproduce_options *o, mrs_sim_config *cfg)
@@ -443,7 +412,7 @@ static mrs_status run_case(const mrs_params *p, const mrs_reproduce_options *o, 
     if (!st)
         st = write_case_info(sub, p, &cfg, &is, o->command, err);
     if (!st)
-        st = params_into_meta(p, rec, err);
+        st = mrs_params_to_meta(p, rec, err);
     if (!st && o->command)
         st = mrs_recording_set_meta(rec, "command", o->command, err);
     if (st) {

@@ -188,3 +188,32 @@ mrs_status mrs_sim_config_from_meta(mrs_sim_config *cfg, const mrs_recording *re
 size_t mrs_sim_meta_key_count(void) { return NKEYS; }
 
 const char *mrs_sim_meta_key_name(size_t i) { return i < NKEYS ? KEYS[i].name : NULL; }
+
+mrs_status mrs_params_to_meta(const mrs_params *p, mrs_recording *rec, mrs_error *err)
+{
+    char *buf = NULL;
+    size_t len = 0;
+    FILE *f = open_memstream(&buf, &len);
+    if (!f)
+        return mrs_error_set(err, MRS_ENOMEM, "parameters into metadata: out of memory");
+    mrs_status st = mrs_params_write(p, f, NULL, err);
+    if (fclose(f) != 0 && !st)
+        st = mrs_error_set(err, MRS_ENOMEM, "parameters into metadata: out of memory");
+    char *save = NULL;
+    for (char *line = st ? NULL : strtok_r(buf, "\n", &save); line && !st;
+         line = strtok_r(NULL, "\n", &save)) {
+        char *eq = strstr(line, " = ");
+        if (line[0] == '#' || !eq)
+            continue;
+        *eq = '\0';
+        char *val = eq + 3;
+        size_t vl = strlen(val);
+        if (vl && val[vl - 1] == ';')
+            val[vl - 1] = '\0';
+        char key[128];
+        snprintf(key, sizeof key, "param.%s", line);
+        st = mrs_recording_set_meta(rec, key, val, err);
+    }
+    free(buf);
+    return st;
+}
