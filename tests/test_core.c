@@ -105,6 +105,41 @@ static void test_recording_channels(void **state)
 }
 
 
+/* Views: the recording never frees them (ASan would report a free of this
+ * stack array) and releases what holds them once, at destroy, after the
+ * channels; a second holder is refused. */
+static int g_released;
+static void release_count(void *held)
+{
+    assert_int_equal(*(int *)held, 42);
+    g_released++;
+}
+
+static void test_recording_views(void **state)
+{
+    (void)state;
+    mrs_error e;
+    double a[4] = {1, 2, 3, 4}, b[4] = {5, 6, 7, 8};
+    int token = 42;
+    mrs_recording *r = mrs_recording_create(100.0, 4, &e);
+    assert_non_null(r);
+    assert_int_equal(mrs_recording_hold(r, &token, release_count, &e), MRS_OK);
+    assert_int_equal(mrs_recording_hold(r, &token, release_count, &e), MRS_EINVAL);
+    assert_int_equal(mrs_recording_view_channel(r, "a", "N", a, &e), MRS_OK);
+    assert_int_equal(mrs_recording_view_channel(r, "b", "", b, &e), MRS_OK);
+    assert_int_equal(mrs_recording_view_channel(r, "a", "", b, &e), MRS_EINVAL); /* duplicate */
+    assert_true(mrs_recording_get(r, "b") == b);
+    mrs_recording_channel_data(r, 0)[1] = -2.0; /* a view writes through */
+    assert_true(a[1] == -2.0);
+    mrs_recording_remove(r, "a");
+    assert_int_equal(mrs_recording_channel_count(r), 1);
+    assert_int_equal(mrs_recording_add_channel(r, "c", "", b, NULL, &e), MRS_OK);
+    assert_int_equal(g_released, 0);
+    mrs_recording_destroy(r);
+    assert_int_equal(g_released, 1);
+    assert_true(a[0] == 1.0 && b[3] == 8.0);
+}
+
 static void test_unit_table(void **state)
 {
     (void)state;
@@ -202,6 +237,7 @@ int main(void)
         cmocka_unit_test(test_error_set_and_prefix),
         cmocka_unit_test(test_allocation_failure_every_n),
         cmocka_unit_test(test_recording_channels),
+        cmocka_unit_test(test_recording_views),
         cmocka_unit_test(test_unit_table),
         cmocka_unit_test(test_fill_missing),
     };

@@ -165,6 +165,78 @@ static void test_wanted_channels(void **state)
     mrs_recording_destroy(a);
 }
 
+/* Whether the file at @p path is mapped into this process (Linux: listed in
+ * /proc/self/maps); -1 when that cannot be told. */
+static int is_mapped(const char *path)
+{
+    FILE *f = fopen("/proc/self/maps", "r");
+    if (!f)
+        return -1;
+    char line[512]; /* the path is absolute (g_dir is made under /tmp) */
+    int found = 0;
+    while (fgets(line, sizeof line, f))
+        found |= strstr(line, path) != NULL;
+    fclose(f);
+    return found;
+}
+
+static uint64_t file_hash(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    assert_non_null(f);
+    uint64_t h = 1469598103934665603u;
+    int c;
+    while ((c = fgetc(f)) != EOF)
+        h = (h ^ (uint64_t)c) * 1099511628211u;
+    fclose(f);
+    return h;
+}
+
+/* A plain v5 file is mapped (issue 11): its channels are the file's pages,
+ * the same samples as the copying reader's, held as long as the recording
+ * lives; a caller that changes samples changes its own copy, never the
+ * file; a view removed from the recording is not freed. */
+static void test_mapped_read(void **state)
+{
+    (void)state;
+    mrs_recording *a = make_rec();
+    char path[128];
+    path_in(path, sizeof path, "mapped.mat");
+    mrs_io_options o;
+    mrs_io_options_default(&o);
+    o.mat_version = MRS_MAT_V5_UNCOMPRESSED;
+    mrs_error e;
+    if (mrs_recording_write(a, path, &o, &e))
+        fail_msg("write: %s", e.msg);
+    const uint64_t h0 = file_hash(path);
+    mrs_recording *m = read_ok(path, &o);
+    o.no_map = 1;
+    mrs_recording *c = read_ok(path, &o);
+    assert_int_equal(is_mapped(path) != 0, 1); /* m maps it (or /proc is not there: -1) */
+    assert_int_equal(mrs_recording_channel_count(m), mrs_recording_channel_count(c));
+    for (size_t k = 0; k < mrs_recording_channel_count(c); k++) {
+        assert_string_equal(mrs_recording_channel_name(m, k), mrs_recording_channel_name(c, k));
+        assert_string_equal(mrs_recording_channel_unit(m, k), mrs_recording_channel_unit(c, k));
+        assert_memory_equal(mrs_recording_channel_data_const(m, k),
+                            mrs_recording_channel_data_const(c, k), 1000 * sizeof(double));
+    }
+    assert_string_equal(mrs_recording_meta(m, "seed"), "7");
+    double *x = mrs_recording_channel_data(m, (size_t)mrs_recording_find(m, "a_sf"));
+    for (size_t i = 0; i < 1000; i++)
+        x[i] = 1.0;
+    mrs_recording_remove(m, "F_sa_fr");
+    mrs_recording_destroy(m);
+    assert_int_equal(is_mapped(path) > 0, 0); /* released with the recording */
+    assert_true(file_hash(path) == h0);     /* copy-on-write: the file is as written */
+    m = read_ok(path, NULL);
+    assert_memory_equal(mrs_recording_get(m, "a_sf"), mrs_recording_get(c, "a_sf"),
+                        1000 * sizeof(double));
+    mrs_recording_destroy(m);
+    mrs_recording_destroy(c);
+    mrs_recording_destroy(a);
+    remove(path);
+}
+
 static void test_round_trip(void **state)
 {
     (void)state;
@@ -653,7 +725,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_f16_mat_vs_csv), cmocka_unit_test(test_boucwen_needs_fs),
         cmocka_unit_test(test_round_trip),     cmocka_unit_test(test_malformed),
-        cmocka_unit_test(test_wanted_channels),
+        cmocka_unit_test(test_wanted_channels), cmocka_unit_test(test_mapped_read),
         cmocka_unit_test(test_truncated),      cmocka_unit_test(test_alloc_failures),
         cmocka_unit_test(test_direct_v5_layout), cmocka_unit_test(test_fork_after_io),
     };

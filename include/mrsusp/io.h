@@ -83,6 +83,13 @@ typedef struct mrs_io_options {
      *  v7.3, ...) and CSV files are read whole. NULL (default): every
      *  variable. */
     const char *channels;
+    /** MAT reader: 1 = read a plain uncompressed v5 file into memory; 0
+     *  (default) = map it (copy-on-write) and let its double vectors be the
+     *  channels where they lie, which reads several times faster. A mapped
+     *  file that another program truncates while the recording lives ends
+     *  the process with SIGBUS when a lost page is touched: set this for
+     *  files that may change under the reader. */
+    int no_map;
     /** Writers: progress of the file being written (stage "write"); a
      *  non-zero answer stops the write with MRS_EINTERRUPTED and leaves no
      *  file (CSV: every 2 x 4096 rows; MAT through matio: every variable;

@@ -50,6 +50,24 @@ mrs_status mrs_recording_add_channel(mrs_recording *rec, const char *name, const
 mrs_status mrs_recording_adopt_channel(mrs_recording *rec, const char *name, const char *unit,
                                        double *data, mrs_error *err);
 
+/**
+ * Add a channel over @p data (mrs_recording_length() samples) that the
+ * recording does not own: a view into memory it holds (mrs_recording_hold(),
+ * e.g. a file mapped copy-on-write by a reader), valid and writable until
+ * the recording is destroyed. Never freed by the recording, not even on
+ * error. A duplicate name is MRS_EINVAL.
+ */
+mrs_status mrs_recording_view_channel(mrs_recording *rec, const char *name, const char *unit,
+                                      double *data, mrs_error *err);
+
+/**
+ * Make the recording release @p held with @p release(held) when it is
+ * destroyed, after its channels: the memory its views live in. One holder
+ * per recording (a second is MRS_EINVAL).
+ */
+mrs_status mrs_recording_hold(mrs_recording *rec, void *held, void (*release)(void *held),
+                              mrs_error *err);
+
 /** Index of channel @p name, or -1. */
 long mrs_recording_find(const mrs_recording *rec, const char *name);
 

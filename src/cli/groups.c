@@ -8,6 +8,7 @@
 #include <limits.h>
 #include <stddef.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "mrsusp/ident.h"
@@ -335,6 +336,10 @@ void cli_recording_default(cli_recording *r)
 {
     memset(r, 0, sizeof *r);
     mrs_io_options_default(&r->io);
+    /* MAT files are mapped, not copied (mrs_io_options.no_map); one that
+     * may be truncated while mrsusp reads it is read with MRSUSP_NO_MMAP=1 */
+    const char *e = getenv("MRSUSP_NO_MMAP");
+    r->io.no_map = e && e[0] && strcmp(e, "0") != 0;
 }
 
 /* One item of a `to=from[,...]` list at @p p: the trimmed names (*to NULL

@@ -10,6 +10,7 @@ typedef struct channel {
     char *name;
     char *unit;
     double *data;
+    int view; /* data lives in memory held by the recording (a mapped file), not owned */
 } channel;
 
 typedef struct meta {
@@ -26,6 +27,9 @@ struct mrs_recording {
     size_t nmd, capmd;
     char *source;
     double t0; /* time of sample 0 in the file's own axis [s] */
+    /* what the channel views live in (mrs_recording_hold), released last */
+    void *held;
+    void (*release)(void *held);
 };
 
 mrs_recording *mrs_recording_create(double fs, size_t n, mrs_error *err)
@@ -51,7 +55,8 @@ void mrs_recording_destroy(mrs_recording *r)
     for (size_t k = 0; k < r->nch; k++) {
         mrs_free(r->ch[k].name);
         mrs_free(r->ch[k].unit);
-        mrs_free(r->ch[k].data);
+        if (!r->ch[k].view)
+            mrs_free(r->ch[k].data);
     }
     for (size_t k = 0; k < r->nmd; k++) {
         mrs_free(r->md[k].key);
@@ -60,6 +65,8 @@ void mrs_recording_destroy(mrs_recording *r)
     mrs_free(r->ch);
     mrs_free(r->md);
     mrs_free(r->source);
+    if (r->release)
+        r->release(r->held);
     mrs_free(r);
 }
 
@@ -112,15 +119,14 @@ const double *mrs_recording_get(const mrs_recording *r, const char *name)
     return k < 0 ? NULL : r->ch[k].data;
 }
 
-mrs_status mrs_recording_adopt_channel(mrs_recording *r, const char *name, const char *unit,
-                                       double *data, mrs_error *err)
+/* A channel over @p data, owned or a view; @p data is left alone on error. */
+static mrs_status add_storage(mrs_recording *r, const char *name, const char *unit, double *data,
+                              int view, mrs_error *err)
 {
     if (!r || !name || !name[0] || !data) {
-        mrs_free(data);
         return mrs_error_set(err, MRS_EINVAL, "channel needs a non-empty name and data");
     }
     if (mrs_recording_find(r, name) >= 0) {
-        mrs_free(data);
         return mrs_error_set(err, MRS_EINVAL, "%s%sduplicate channel name '%s'",
                              r->source ? r->source : "", r->source ? ": " : "", name);
     }
@@ -128,8 +134,7 @@ mrs_status mrs_recording_adopt_channel(mrs_recording *r, const char *name, const
         size_t cap = r->capch ? 2 * r->capch : 16;
         channel *nc = mrs_realloc(r->ch, cap * sizeof *nc);
         if (!nc) {
-            mrs_free(data);
-            return mrs_error_set(err, MRS_ENOMEM, "out of memory adding channel '%s'", name);
+                return mrs_error_set(err, MRS_ENOMEM, "out of memory adding channel '%s'", name);
         }
         r->ch = nc;
         r->capch = cap;
@@ -139,10 +144,38 @@ mrs_status mrs_recording_adopt_channel(mrs_recording *r, const char *name, const
     if (!nm || !un) {
         mrs_free(nm);
         mrs_free(un);
-        mrs_free(data);
         return mrs_error_set(err, MRS_ENOMEM, "out of memory adding channel '%s'", name);
     }
-    r->ch[r->nch++] = (channel){nm, un, data};
+    r->ch[r->nch++] = (channel){nm, un, data, view};
+    return MRS_OK;
+}
+
+mrs_status mrs_recording_adopt_channel(mrs_recording *r, const char *name, const char *unit,
+                                       double *data, mrs_error *err)
+{
+    mrs_status st = add_storage(r, name, unit, data, 0, err);
+    if (st)
+        mrs_free(data);
+    return st;
+}
+
+mrs_status mrs_recording_view_channel(mrs_recording *r, const char *name, const char *unit,
+                                      double *data, mrs_error *err)
+{
+    return add_storage(r, name, unit, data, 1, err);
+}
+
+mrs_status mrs_recording_hold(mrs_recording *r, void *held, void (*release)(void *held),
+                              mrs_error *err)
+{
+    if (!r || !release)
+        return mrs_error_set(err, MRS_EINVAL, "mrs_recording_hold: NULL %s",
+                             !r ? "recording" : "release");
+    if (r->release)
+        return mrs_error_set(err, MRS_EINVAL, "mrs_recording_hold: the recording holds memory "
+                                              "already");
+    r->held = held;
+    r->release = release;
     return MRS_OK;
 }
 
@@ -214,7 +247,8 @@ void mrs_recording_remove(mrs_recording *r, const char *name)
         return;
     mrs_free(r->ch[k].name);
     mrs_free(r->ch[k].unit);
-    mrs_free(r->ch[k].data);
+    if (!r->ch[k].view)
+        mrs_free(r->ch[k].data);
     memmove(&r->ch[k], &r->ch[k + 1], (r->nch - (size_t)k - 1) * sizeof *r->ch);
     r->nch--;
 }

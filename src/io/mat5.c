@@ -315,6 +315,20 @@ void mrs_io_advise_hugepages(void *p, size_t bytes)
 #endif
 }
 
+void mrs_io_populate(const void *p, size_t bytes)
+{
+#if defined(__linux__) && defined(MADV_POPULATE_READ)
+    const long ps = sysconf(_SC_PAGESIZE); /* madvise wants a page-aligned start */
+    const uintptr_t page = ps > 0 ? (uintptr_t)ps : 4096;
+    const uintptr_t a = (uintptr_t)p & ~(page - 1);
+    if (p && bytes)
+        (void)madvise((void *)a, (size_t)((uintptr_t)p + bytes - a), MADV_POPULATE_READ);
+#else
+    (void)p;
+    (void)bytes;
+#endif
+}
+
 int mrs_mat5_pread_all(int fd, void *dst, size_t nbytes, off_t at)
 {
     char *c = dst;

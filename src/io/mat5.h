@@ -79,6 +79,11 @@ int mrs_mat5_scan(int fd, off_t size, mrs_mat5_item **items, size_t *n);
  * than the copy. */
 void mrs_io_advise_hugepages(void *p, size_t bytes);
 
+/* Map the pages of [p, p + bytes) of a file mapping in one call (Linux
+ * MADV_POPULATE_READ; advice only, nothing elsewhere): a page at a time,
+ * as touching them would, costs a fault per few pages. */
+void mrs_io_populate(const void *p, size_t bytes);
+
 /* Read @p nbytes at @p at into @p dst (all of them, or -1 with errno;
  * a short file gives EIO). */
 int mrs_mat5_pread_all(int fd, void *dst, size_t nbytes, off_t at);

@@ -15,6 +15,7 @@
 #include <stdio.h>
 #include <string.h>
 #include <fcntl.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -113,6 +114,7 @@ typedef struct pending {
     char *name;
     double *data;
     size_t n;
+    int view; /* data is in the file's mapping (not owned) */
 } pending;
 
 typedef struct rd {
@@ -120,14 +122,17 @@ typedef struct rd {
     size_t np, cap;
 } rd;
 
-static mrs_status push(rd *r, const char *path, const char *name, double *data, size_t n,
-                       mrs_error *err)
+/* A channel's samples: owned (freed on error) or, with @p view, in the
+ * file's mapping. */
+static mrs_status push_data(rd *r, const char *path, const char *name, double *data, size_t n,
+                            int view, mrs_error *err)
 {
     if (r->np == r->cap) {
         size_t nc = r->cap ? 2 * r->cap : 16;
         pending *q = mrs_realloc(r->p, nc * sizeof *q);
         if (!q) {
-            mrs_free(data);
+            if (!view)
+                mrs_free(data);
             return mrs_error_set(err, MRS_ENOMEM, "%s: out of memory", path);
         }
         r->p = q;
@@ -135,11 +140,18 @@ static mrs_status push(rd *r, const char *path, const char *name, double *data, 
     }
     char *nm = mrs_strdup(name);
     if (!nm) {
-        mrs_free(data);
+        if (!view)
+            mrs_free(data);
         return mrs_error_set(err, MRS_ENOMEM, "%s: out of memory", path);
     }
-    r->p[r->np++] = (pending){nm, data, n};
+    r->p[r->np++] = (pending){nm, data, n, view};
     return MRS_OK;
+}
+
+static mrs_status push(rd *r, const char *path, const char *name, double *data, size_t n,
+                       mrs_error *err)
+{
+    return push_data(r, path, name, data, n, 0, err);
 }
 
 static void free_pairs(char **s, size_t n)
@@ -288,15 +300,39 @@ typedef struct mat_rd {
     size_t nvars;
     size_t file_size; /* bytes (0: unknown) */
     int all_finite; /* every channel seen finite while read (the direct reader) */
+    struct file_map *map; /* the file mapped (the direct reader), until the recording holds it */
     mrs_error *err;
 } mat_rd;
+
+/* A plain file mapped copy-on-write (issue 11): its double vectors become
+ * the recording's channels where they lie, without a copy. On a virtual
+ * machine the first touch of fresh memory costs more than the copy into it
+ * (a page fault per 4 KiB, 350 MB/s here), while pages of the page cache
+ * are mapped many at a time (3-4 GB/s). Private and writable, so a caller
+ * that changes samples (unit conversion, interpolation) changes its own
+ * copy of those pages, never the file. */
+typedef struct file_map {
+    void *p;
+    size_t len;
+} file_map;
+
+static void file_unmap(void *held)
+{
+    file_map *fm = held;
+    if (fm) {
+        munmap(fm->p, fm->len);
+        mrs_free(fm);
+    }
+}
 
 static void mat_rd_free(mat_rd *m)
 {
     for (size_t k = 0; k < m->r.np; k++) {
         mrs_free(m->r.p[k].name);
-        mrs_free(m->r.p[k].data);
+        if (!m->r.p[k].view)
+            mrs_free(m->r.p[k].data);
     }
+    file_unmap(m->map);
     mrs_free(m->r.p);
     free_pairs(m->meta, m->nmeta);
     free_pairs(m->units, m->nunits);
@@ -534,6 +570,7 @@ typedef struct preads {
     int fd;
     const mrs_mat5_item *it;
     void **d;
+    const char *view; /* per variable: d[k] lies in the file's mapping */
     int *rc;
     char *nonfinite; /* per variable: a sample is not finite */
     size_t n;
@@ -552,6 +589,11 @@ static void pread_part(void *ctx, int part)
         const mrs_mat5_item *it = &p->it[k];
         char *d = p->d[k];
         p->rc[k] = 0;
+        if (p->view[k]) { /* mapped: its pages in at once, then the check */
+            mrs_io_populate(d, it->nbytes);
+            p->nonfinite[k] = !mrs_all_finite((const double *)(void *)d, it->rows * it->cols);
+            continue;
+        }
         for (size_t at = 0; at < it->nbytes && !p->rc[k]; at += PIECE_BYTES) {
             const size_t len = it->nbytes - at < PIECE_BYTES ? it->nbytes - at : PIECE_BYTES;
             if (mrs_mat5_pread_all(p->fd, d + at, len, it->data_at + (off_t)at))
@@ -563,23 +605,46 @@ static void pread_part(void *ctx, int part)
     }
 }
 
+/* The file mapped (file_map), or NULL: not asked for, not a native-order
+ * host, or the system would not map it (the reads then copy). */
+static file_map *map_file(const mat_rd *m, int fd)
+{
+    if (m->o.no_map || !mrs_mat5_native() || m->file_size == 0)
+        return NULL;
+    file_map *fm = mrs_malloc(sizeof *fm);
+    if (!fm)
+        return NULL;
+    fm->len = m->file_size;
+    fm->p = mmap(NULL, fm->len, PROT_READ | PROT_WRITE, MAP_PRIVATE, fd, 0);
+    if (fm->p == MAP_FAILED) {
+        mrs_free(fm);
+        return NULL;
+    }
+    return fm;
+}
+
 /*
  * A plain v5 file without matio (mat5.c; the same checks and messages, in
- * the same order): every variable read from the file straight into its own
- * array, two at a time (on this kind of machine the new memory's page faults
- * cost more than the copy, and they overlap); then, in file order, a double
- * vector becomes its channel as it is, everything else (fs, units, metadata,
- * and what is refused) is judged by the code of matio's path through a
- * matvar_t describing it.
+ * the same order). Mapped (file_map), a double vector (8-byte aligned, as
+ * every element of a v5 file is) is viewed where it lies and checked, two
+ * at a time; every other variable, or all of them when the file is not
+ * mapped, is read from the file straight into its own array, two at a time
+ * (on this kind of machine the new memory's page faults cost more than the
+ * copy, and they overlap). Then, in file order, a double vector becomes its
+ * channel as it is, everything else (fs, units, metadata, and what is
+ * refused) is judged by the code of matio's path through a matvar_t
+ * describing it.
  */
 static mrs_status read_direct(mat_rd *m, int fd, const mrs_mat5_item *it, size_t n)
 {
     void **d = mrs_calloc(n ? n : 1, sizeof *d);
     int *rc = mrs_calloc(n ? n : 1, sizeof *rc);
     char *bad = mrs_calloc(n ? n : 1, 1);
-    mrs_status st = d && rc && bad ? MRS_OK
-                                   : mrs_error_set(m->err, MRS_ENOMEM, "%s: out of memory",
-                                                   m->path);
+    char *view = mrs_calloc(n ? n : 1, 1);
+    mrs_status st = d && rc && bad && view
+                        ? MRS_OK
+                        : mrs_error_set(m->err, MRS_ENOMEM, "%s: out of memory", m->path);
+    file_map *fm = st ? NULL : map_file(m, fd);
     size_t stop = n; /* the first variable refused before reading (its status: late) */
     mrs_status late = MRS_OK;
     for (size_t k = 0; k < n && !st; k++) {
@@ -587,6 +652,11 @@ static mrs_status read_direct(mat_rd *m, int fd, const mrs_mat5_item *it, size_t
         matvar_t v;
         describe(&it[k], dims, &v);
         late = check_claim(m, &v, it[k].name);
+        if (!late && fm && plain_channel(m, &it[k]) && it[k].data_at % 8 == 0) {
+            d[k] = (char *)fm->p + it[k].data_at;
+            view[k] = 1;
+            continue;
+        }
         if (!late && !(d[k] = mrs_malloc(it[k].nbytes ? it[k].nbytes : 1)))
             late = mrs_error_set(m->err, MRS_ENOMEM, "%s: out of memory for '%s'", m->path,
                                  it[k].name);
@@ -597,7 +667,7 @@ static mrs_status read_direct(mat_rd *m, int fd, const mrs_mat5_item *it, size_t
         mrs_io_advise_hugepages(d[k], it[k].nbytes);
     }
     const size_t ns = st ? 0 : stop;
-    preads pr = {fd, it, d, rc, bad, ns};
+    preads pr = {fd, it, d, view, rc, bad, ns};
     mrs_io_run2(pread_part, &pr);
     m->all_finite = !st && stop == n;
     for (size_t k = 0; k < ns; k++)
@@ -610,7 +680,8 @@ static mrs_status read_direct(mat_rd *m, int fd, const mrs_mat5_item *it, size_t
             break;
         }
         if (plain_channel(m, &it[k])) { /* the array becomes the channel */
-            st = push(&m->r, m->path, it[k].name, d[k], it[k].rows * it[k].cols, m->err);
+            st = push_data(&m->r, m->path, it[k].name, d[k], it[k].rows * it[k].cols, view[k],
+                           m->err);
             d[k] = NULL;
             continue;
         }
@@ -625,10 +696,13 @@ static mrs_status read_direct(mat_rd *m, int fd, const mrs_mat5_item *it, size_t
         st = late; /* its message is still the one set: nothing before it failed */
     }
     for (size_t k = 0; d && k < n; k++)
-        mrs_free(d[k]);
+        if (!view || !view[k])
+            mrs_free(d[k]);
+    m->map = fm; /* the recording takes it over if a channel lies in it */
     mrs_free(d);
     mrs_free(rc);
     mrs_free(bad);
+    mrs_free(view);
     return st;
 }
 
@@ -661,6 +735,14 @@ static mrs_status build_recording(mat_rd *m, size_t n, mrs_recording **out)
     if (!rec)
         return m->err->code;
     mrs_status st = mrs_recording_set_source(rec, m->path, m->err);
+    int views = 0;
+    for (size_t k = 0; k < m->r.np; k++)
+        views |= m->r.p[k].view;
+    if (!st && views) { /* the mapping lives as long as the recording */
+        st = mrs_recording_hold(rec, m->map, file_unmap, m->err);
+        if (!st)
+            m->map = NULL;
+    }
     /* v7.3 (HDF5) lists variables by name: restore the written channel order
      * from `units`, which names every channel in order. */
     rd *r = &m->r;
@@ -681,7 +763,8 @@ static mrs_status build_recording(mat_rd *m, size_t n, mrs_recording **out)
                 unit = m->units[m->nunits + u];
         double *d = r->p[k].data;
         r->p[k].data = NULL;
-        st = mrs_recording_adopt_channel(rec, r->p[k].name, unit, d, m->err);
+        st = r->p[k].view ? mrs_recording_view_channel(rec, r->p[k].name, unit, d, m->err)
+                          : mrs_recording_adopt_channel(rec, r->p[k].name, unit, d, m->err);
     }
     for (size_t k = 0; k < m->nmeta && !st; k++)
         st = mrs_recording_set_meta(rec, m->meta[k], m->meta[m->nmeta + k], m->err);
