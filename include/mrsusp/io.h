@@ -99,6 +99,15 @@ typedef struct mrs_io_options {
 
 void mrs_io_options_default(mrs_io_options *opt);
 
+/**
+ * Write @p v as the shortest of 15, 16 or 17 significant digits that reads
+ * back to it exactly (the writers' number format: "0.1" stays "0.1"), in a
+ * %g-like layout, "nan"/"inf"/"-inf" when not finite, into @p buf of at
+ * least 32 bytes; returns the length. About ten times faster than
+ * printf("%.17g") where the long double fast path applies (x86).
+ */
+int mrs_io_format_exact(char *buf, double v);
+
 /* ---- Recordings: dispatch by extension (.csv, .mat; case-insensitive) ---- */
 
 /** Read @p path into a new recording (*out; NULL on error). Sets the source. */

@@ -96,26 +96,40 @@ static void put_header(FILE *f, const mrs_frf *t)
     fputs(",valid,cond_S,removed\n", f);
 }
 
+/* A cell: the number exact and short (mrs_io_format_exact, ten times
+ * printf's speed: the table has thousands of rows), after a comma unless
+ * it starts the row. */
+static void put_num(FILE *f, double x, int first)
+{
+    char buf[40];
+    if (!first)
+        fputc(',', f);
+    fwrite(buf, 1, (size_t)mrs_io_format_exact(buf, x), f);
+}
+
 /* A number, or an empty cell when it is not finite (unknown, singular). */
 static void put_optional(FILE *f, double x)
 {
     if (isfinite(x))
-        fprintf(f, ",%.17g", x);
+        put_num(f, x, 0);
     else
         fputc(',', f);
 }
 
 static void put_row(FILE *f, const mrs_frf *t, size_t k)
 {
-    fprintf(f, "%.17g", t->f[k]);
+    put_num(f, t->f[k], 1);
     for (size_t o = 0; o < t->p; o++)
         for (size_t b = 0; b < t->m; b++) {
             double complex z = t->H[mrs_frf_index(t, o, b, k)];
-            if (t->has_phase)
-                fprintf(f, ",%.17g,%.17g,%.17g,%.17g", cabs(z), carg(z) * MRS_DEG_PER_RAD,
-                        creal(z), cimag(z));
-            else
-                fprintf(f, ",%.17g", creal(z));
+            if (t->has_phase) {
+                put_num(f, cabs(z), 0);
+                put_num(f, carg(z) * MRS_DEG_PER_RAD, 0);
+                put_num(f, creal(z), 0);
+                put_num(f, cimag(z), 0);
+            } else {
+                put_num(f, creal(z), 0);
+            }
         }
     for (size_t o = 0; o < t->p; o++)
         put_optional(f, t->coherence[o * t->nf + k]);

@@ -26,12 +26,6 @@ enum {
  */
 int mrs_io_parse_number(const char *s, size_t len, double *out);
 
-/**
- * Write the shortest of 15, 16, 17 significant digits that reads back to @p v
- * exactly (@p buf >= 32 bytes; returns the length). %g-like layout.
- */
-int mrs_io_format_exact(char *buf, double v);
-
 /** @p size − 1 random letters and digits and a NUL into @p out, for temporary
  *  names; @p salt (any address of the caller's) separates concurrent callers. */
 void mrs_io_random_letters(char *out, size_t size, const void *salt);
