@@ -68,11 +68,31 @@ find_package(Threads REQUIRED)
 # everything but the sweep's MPI mode builds and works.
 find_package(MPI COMPONENTS C)
 
-set(MRS_EXTERNAL PkgConfig::GSL ${FFTW_THREADS_LIB} PkgConfig::FFTW PkgConfig::NLOPT PkgConfig::LIBCONFIG
-    PkgConfig::MATIO PkgConfig::CJSON ${CSV_LIB} Threads::Threads ${M_LIB})
+# The library links everything but matio, which it loads when a file needs
+# it (src/io/matio_lazy.h: linked, matio and HDF5's 35 libraries cost every
+# process 25 ms at start-up). Its soname, for dlopen, from the library file.
+set(MRS_EXTERNAL_LIB PkgConfig::GSL ${FFTW_THREADS_LIB} PkgConfig::FFTW PkgConfig::NLOPT
+    PkgConfig::LIBCONFIG PkgConfig::CJSON ${CSV_LIB} Threads::Threads ${M_LIB} ${CMAKE_DL_LIBS})
 if(OpenMP_C_FOUND)
-  list(APPEND MRS_EXTERNAL OpenMP::OpenMP_C)
+  list(APPEND MRS_EXTERNAL_LIB OpenMP::OpenMP_C)
 endif()
+# Tests, benchmarks and fuzz targets also build MAT files with matio itself.
+set(MRS_EXTERNAL ${MRS_EXTERNAL_LIB} PkgConfig::MATIO)
+set(MRS_MATIO_SONAME "")
+find_program(MRS_OBJDUMP NAMES objdump ${CMAKE_OBJDUMP})
+foreach(_lib ${MATIO_LINK_LIBRARIES})
+  if(MRS_OBJDUMP AND _lib MATCHES "matio" AND NOT MRS_MATIO_SONAME)
+    execute_process(COMMAND ${MRS_OBJDUMP} -p ${_lib} OUTPUT_VARIABLE _dump ERROR_QUIET)
+    if(_dump MATCHES "SONAME +([^ \n]+)")
+      set(MRS_MATIO_SONAME ${CMAKE_MATCH_1})
+    endif()
+  endif()
+endforeach()
+if(NOT MRS_MATIO_SONAME)
+  message(FATAL_ERROR "cannot find the soname of matio (${MATIO_LINK_LIBRARIES}): objdump -p "
+                      "shows none; install binutils and libmatio-dev")
+endif()
+message(STATUS "matio is loaded when needed: ${MRS_MATIO_SONAME}")
 
 # ---------------------------------------------------------------------------
 # Library modules follow the data flow (docs/ARCHITECTURE.md). Each is an OBJECT
@@ -104,7 +124,7 @@ foreach(m ${MRS_MODULES})
     add_library(mrs_${m} OBJECT ${_srcs})
     target_include_directories(mrs_${m} PUBLIC ${PROJECT_SOURCE_DIR}/include
                                PRIVATE ${PROJECT_SOURCE_DIR}/src/${m} ${PROJECT_SOURCE_DIR}/src)
-    target_link_libraries(mrs_${m} PUBLIC ${MRS_EXTERNAL})
+    target_link_libraries(mrs_${m} PUBLIC ${MRS_EXTERNAL_LIB})
     set_target_properties(mrs_${m} PROPERTIES POSITION_INDEPENDENT_CODE ON)
     list(APPEND MRS_ALL_OBJECTS $<TARGET_OBJECTS:mrs_${m}>)
     list(APPEND MRS_PRESENT_MODULES ${m})
@@ -118,7 +138,10 @@ endforeach()
 add_library(mrsusp STATIC ${MRS_ALL_OBJECTS})
 target_include_directories(mrsusp PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
                                          $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(mrsusp PUBLIC "$<BUILD_INTERFACE:${MRS_EXTERNAL}>")
+target_link_libraries(mrsusp PUBLIC "$<BUILD_INTERFACE:${MRS_EXTERNAL_LIB}>")
+# matio's header, for the io module's types; its library through dlopen
+target_include_directories(mrs_io PRIVATE ${MATIO_INCLUDE_DIRS})
+target_compile_definitions(mrs_io PRIVATE MRS_MATIO_SONAME="${MRS_MATIO_SONAME}")
 set_target_properties(mrsusp PROPERTIES EXPORT_NAME mrsusp_static)
 # The MPI part: only the sweep module talks to MPI (MRS_HAVE_MPI); what links
 # its objects links MPI (tests/sweep.cmake does the same for its tests; the
@@ -146,7 +169,7 @@ add_dependencies(mrsusp_shared mrsusp_symbol_map)
 target_include_directories(mrsusp_shared PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
                                                 $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 # libm in the interface: the headers' inline functions (bouc_wen.h) call it.
-target_link_libraries(mrsusp_shared PRIVATE ${MRS_EXTERNAL} INTERFACE m)
+target_link_libraries(mrsusp_shared PRIVATE ${MRS_EXTERNAL_LIB} INTERFACE m)
 if(MPI_C_FOUND AND TARGET mrs_sweep)
   target_link_libraries(mrsusp_shared PRIVATE MPI::MPI_C)
 endif()

@@ -12,7 +12,8 @@ include(CMakePackageConfigHelpers)
 # What a program that links the static library also needs: the libraries
 # libmrsusp.a calls directly, by name (theirs come with their shared
 # objects; the shared libmrsusp carries its own).
-set(MRS_STATIC_LINK_NAMES fftw3_threads fftw3 gsl gslcblas nlopt config matio cjson csv)
+# (matio is loaded at run time when a file needs it: src/io/matio_lazy.h)
+set(MRS_STATIC_LINK_NAMES fftw3_threads fftw3 gsl gslcblas nlopt config cjson csv ${CMAKE_DL_LIBS})
 # OpenMP by its runtime's name (gomp), so that a consumer needs no OpenMP
 # set-up of its own.
 set(_mrs_static_install ${MRS_STATIC_LINK_NAMES})

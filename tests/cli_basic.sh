@@ -84,6 +84,15 @@ mat_round_trip() {
     "$BIN" identify "$T/rec.mat" --window-length 10 --no-figures -o "$T/id7" 2>"$T/err"
 }
 check "MAT simulate + identify" mat_round_trip
+# matio is loaded only for the files that need it (src/io/matio_lazy.h): the
+# binary does not link it, a compressed file still reads through it.
+check "the binary does not link matio" eval '! ldd "$BIN" | grep -q libmatio'
+compressed_mat() {
+  "$BIN" "${SIM[@]}" --compress -o "$T/recz.mat" 2>/dev/null &&
+    "$BIN" identify "$T/recz.mat" --window-length 10 --no-figures -o "$T/id8" 2>"$T/err" &&
+    cmp -s <(grep -v '^#' "$T/id7/frf.csv") <(grep -v '^#' "$T/id8/frf.csv")
+}
+check "compressed MAT (through matio) identifies as the plain one" compressed_mat
 no_tmp "no temporary files after the runs" "$T"
 
 summary "cli_basic"

@@ -18,6 +18,7 @@
 #include "mrsusp/io.h"
 
 #include "fail_alloc.h"
+#include "io/matio_lazy.h"
 
 static char g_dir[64];
 
@@ -235,6 +236,25 @@ static void test_mapped_read(void **state)
     mrs_recording_destroy(c);
     mrs_recording_destroy(a);
     remove(path);
+}
+
+/* matio is loaded when a file needs it: a library that cannot be loaded is
+ * one clear error naming the file and the library, never a crash; the real
+ * one gives its functions. */
+static void test_matio_lazy(void **state)
+{
+    (void)state;
+    mrs_matio_api api;
+    mrs_error e;
+    assert_int_equal(mrs_matio_load("libmrs_no_such_matio.so.0", "x.mat", &api, &e),
+                     MRS_EUNSUPPORTED);
+    assert_non_null(strstr(e.msg, "x.mat: this MAT file needs matio (libmrs_no_such_matio.so.0), "
+                                  "which cannot be loaded: "));
+    assert_null(api.Open);
+    const mrs_matio_api *mx = mrs_matio("y.mat", &e);
+    assert_non_null(mx);
+    assert_non_null(mx->Open);
+    assert_true(mx == mrs_matio(NULL, &e)); /* loaded once */
 }
 
 static void test_round_trip(void **state)
@@ -726,6 +746,7 @@ int main(void)
         cmocka_unit_test(test_f16_mat_vs_csv), cmocka_unit_test(test_boucwen_needs_fs),
         cmocka_unit_test(test_round_trip),     cmocka_unit_test(test_malformed),
         cmocka_unit_test(test_wanted_channels), cmocka_unit_test(test_mapped_read),
+        cmocka_unit_test(test_matio_lazy),
         cmocka_unit_test(test_truncated),      cmocka_unit_test(test_alloc_failures),
         cmocka_unit_test(test_direct_v5_layout), cmocka_unit_test(test_fork_after_io),
     };

@@ -3,7 +3,6 @@
 
 #include <fftw3.h>
 #include <gsl/gsl_errno.h>
-#include <matio.h>
 #include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -80,19 +79,10 @@ mrs_error *mrs_error_or(mrs_error *err, mrs_error *local)
     return local;
 }
 
-/* matio reports problems through a log function; the default prints to stderr
- * and, for Mat_Critical, may abort. Swallow them here: every matio call site
- * checks return values and produces its own message. */
-static void mrs_matio_log(int log_level, char *message)
-{
-    (void)log_level;
-    (void)message;
-}
-
 static void library_init_once(void)
 {
     gsl_set_error_handler_off();
-    Mat_LogInitFunc("mrsusp", mrs_matio_log);
+    /* matio's log function is silenced where it is loaded (io/matio_lazy.c) */
     /* FFTW's planner is global; with this, objects that own plans may be
      * created from several threads (fit and reproduce run in parallel). */
     fftw_make_planner_thread_safe();

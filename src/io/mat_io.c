@@ -21,6 +21,7 @@
 
 #include "io_internal.h"
 #include "mat5.h"
+#include "matio_lazy.h"
 #include "par2.h"
 #include "mrsusp/core.h"
 #include "mrsusp/alloc.h"
@@ -41,6 +42,23 @@ static const char *class_name(enum matio_classes c)
 }
 
 static int is_numeric(enum matio_classes c) { return c >= MAT_C_DOUBLE && c <= MAT_C_UINT64; }
+
+/* Bytes per element of a numeric class (Mat_SizeOfClass, without matio:
+ * the direct reader judges its variables with this code too). */
+static size_t class_bytes(enum matio_classes c)
+{
+    switch (c) {
+    case MAT_C_DOUBLE:
+    case MAT_C_INT64:
+    case MAT_C_UINT64: return 8;
+    case MAT_C_SINGLE:
+    case MAT_C_INT32:
+    case MAT_C_UINT32: return 4;
+    case MAT_C_INT16:
+    case MAT_C_UINT16: return 2;
+    default: return 1;
+    }
+}
 
 /* element i of a real numeric variable, as double */
 static double elem(const matvar_t *v, size_t i)
@@ -460,7 +478,7 @@ static mrs_status numeric_variable(mat_rd *m, const matvar_t *v, const char *nam
         return mrs_error_set(m->err, MRS_EFORMAT, "%s: variable '%s' is complex", m->path, name);
     if (total == 0 || !v->data)
         return mrs_error_set(m->err, MRS_EFORMAT, "%s: variable '%s' is empty", m->path, name);
-    if (v->nbytes / Mat_SizeOfClass((int)v->class_type) < total)
+    if (v->nbytes / class_bytes(v->class_type) < total)
         return mrs_error_set(m->err, MRS_EFORMAT,
                              "%s: variable '%s' holds fewer numbers than its dimensions claim "
                              "(corrupt file)",
@@ -516,25 +534,25 @@ static int unwanted(const mat_rd *m, const char *name, size_t rows, size_t cols)
 }
 
 /* Every variable of the file, in the file's order. */
-static mrs_status read_variables(mat_rd *m, mat_t *mat)
+static mrs_status read_variables(mat_rd *m, const mrs_matio_api *mx, mat_t *mat)
 {
     mrs_status st = MRS_OK;
     matvar_t *info;
-    while (!st && (info = Mat_VarReadNextInfo(mat)) != NULL) {
+    while (!st && (info = mx->VarReadNextInfo(mat)) != NULL) {
         m->nvars++;
         char name[64];
         snprintf(name, sizeof name, "%s", info->name ? info->name : "?");
         st = check_claim(m, info, name);
-        Mat_VarFree(info);
+        mx->VarFree(info);
         if (st)
             break;
-        matvar_t *v = Mat_VarRead(mat, name);
+        matvar_t *v = mx->VarRead(mat, name);
         if (!v)
             return mrs_error_set(m->err, MRS_EFORMAT,
                                  "%s: variable '%s' cannot be read (truncated or corrupt file)",
                                  m->path, name);
         st = one_variable(m, v, name);
-        Mat_VarFree(v);
+        mx->VarFree(v);
     }
     return st;
 }
@@ -828,12 +846,15 @@ mrs_status mrs_mat_read(const char *path, const mrs_io_options *opt, mrs_recordi
     if (fd >= 0)
         close(fd);
     if (plain == 0) {
-        mat_t *mat = Mat_Open(path, MAT_ACC_RDONLY);
+        const mrs_matio_api *mx = mrs_matio(path, err);
+        if (!mx)
+            return err->code;
+        mat_t *mat = mx->Open(path, MAT_ACC_RDONLY);
         if (!mat)
             return mrs_error_set(err, MRS_EFORMAT,
                                  "%s: not a readable MAT file (bad or truncated header)", path);
-        st = read_variables(&m, mat);
-        Mat_Close(mat);
+        st = read_variables(&m, mx, mat);
+        mx->Close(mat);
     }
     size_t n = 0;
     mrs_recording *rec = NULL;
@@ -894,7 +915,8 @@ static mrs_status pairs_text(const char *path, size_t n, const char *const *a,
 /* `a[i] = b[i]` lines as one char row vector (skipped when n = 0). Why not a
  * cell of strings: matio 1.5.23 mis-reads cells holding an empty string after
  * a multi-byte UTF-8 one (returns NULL or crashes); plain text is robust. */
-static mrs_status write_pairs(mat_t *mat, const char *path, const char *name, size_t n,
+static mrs_status write_pairs(const mrs_matio_api *mx, mat_t *mat, const char *path,
+                              const char *name, size_t n,
                               const char *const *a, const char *const *b,
                               enum matio_compression comp, mrs_error *err)
 {
@@ -904,9 +926,11 @@ static mrs_status write_pairs(mat_t *mat, const char *path, const char *name, si
     if (st || !text)
         return st;
     size_t dims[2] = {1, w};
-    matvar_t *v = Mat_VarCreate(name, MAT_C_CHAR, MAT_T_UTF8, 2, dims, text, MAT_F_DONT_COPY_DATA);
-    int rc = v ? Mat_VarWrite(mat, v, comp) : -1;
-    Mat_VarFree(v);
+    matvar_t *v = mx->VarCreate(name, MAT_C_CHAR, MAT_T_UTF8, 2, dims, text,
+                                MAT_F_DONT_COPY_DATA);
+    int rc = v ? mx->VarWrite(mat, v, comp) : -1;
+    if (v)
+        mx->VarFree(v);
     mrs_free(text);
     if (rc != 0)
         return mrs_error_set(err, v ? MRS_EIO : MRS_ENOMEM, "%s: writing variable '%s' failed",
@@ -916,8 +940,11 @@ static mrs_status write_pairs(mat_t *mat, const char *path, const char *name, si
 
 /* matio does not report failed writes (a full disk gave a truncated file and
  * success, issue 6): read the written file's structure back before the
- * rename: every variable present, none cut short. */
-static mrs_status verify_written(const char *tmp, const char *path, size_t nvars, mrs_error *err)
+ * rename: every variable present, none cut short. A v5 file's top-level
+ * elements are its variables (counted by check_v5_complete); a v7.3 file's
+ * are counted by matio (@p mx; NULL for a v5 file). */
+static mrs_status verify_written(const mrs_matio_api *mx, const char *tmp, const char *path,
+                                 size_t nvars, mrs_error *err)
 {
     FILE *f = fopen(tmp, "rb");
     size_t n5 = 0;
@@ -926,15 +953,13 @@ static mrs_status verify_written(const char *tmp, const char *path, size_t nvars
                                       path, strerror(errno));
     if (f)
         fclose(f);
-    size_t n = 0;
-    mat_t *mat = st ? NULL : Mat_Open(tmp, MAT_ACC_RDONLY);
+    size_t n = n5;
+    mat_t *mat = st || !mx ? NULL : mx->Open(tmp, MAT_ACC_RDONLY);
     if (mat) {
         matvar_t *v;
-        while ((v = Mat_VarReadNextInfo(mat)) != NULL) {
-            n++;
-            Mat_VarFree(v);
-        }
-        Mat_Close(mat);
+        for (n = 0; (v = mx->VarReadNextInfo(mat)) != NULL; n++)
+            mx->VarFree(v);
+        mx->Close(mat);
     }
     if (!st && n != nvars)
         st = mrs_error_set(err, MRS_EIO,
@@ -948,7 +973,8 @@ static mrs_status verify_written(const char *tmp, const char *path, size_t nvars
 
 /* The recording through matio (v7.3, and v5 where the direct writer is not
  * available): every channel, fs, units, metadata. *nvars: variables written. */
-static mrs_status write_matio(const mrs_recording *rec, const char *tmp, const char *path,
+static mrs_status write_matio(const mrs_matio_api *mx, const mrs_recording *rec,
+                              const char *tmp, const char *path,
                               mrs_mat_version version, const char **a, const char **b,
                               const mrs_progress *pg, size_t *nvars, mrs_error *err)
 {
@@ -958,7 +984,7 @@ static mrs_status write_matio(const mrs_recording *rec, const char *tmp, const c
     enum matio_compression comp =
         version == MRS_MAT_V5_UNCOMPRESSED ? MAT_COMPRESSION_NONE : MAT_COMPRESSION_ZLIB;
     mrs_status st = MRS_OK;
-    mat_t *mat = Mat_CreateVer(tmp, NULL, ft);
+    mat_t *mat = mx->CreateVer(tmp, NULL, ft);
     if (!mat)
         st = mrs_error_set(err, ft == MAT_FT_MAT73 ? MRS_EUNSUPPORTED : MRS_EIO,
                            "%s: matio cannot create the file%s", path,
@@ -969,7 +995,7 @@ static mrs_status write_matio(const mrs_recording *rec, const char *tmp, const c
             break;
         }
         size_t dims[2] = {n, 1};
-        matvar_t *v = Mat_VarCreate(mrs_recording_channel_name(rec, k), MAT_C_DOUBLE,
+        matvar_t *v = mx->VarCreate(mrs_recording_channel_name(rec, k), MAT_C_DOUBLE,
                                     MAT_T_DOUBLE, 2, dims,
                                     (void *)(uintptr_t)mrs_recording_channel_data_const(rec, k),
                                     MAT_F_DONT_COPY_DATA);
@@ -978,35 +1004,36 @@ static mrs_status write_matio(const mrs_recording *rec, const char *tmp, const c
                                mrs_recording_channel_name(rec, k));
             break;
         }
-        if (Mat_VarWrite(mat, v, comp) != 0)
+        if (mx->VarWrite(mat, v, comp) != 0)
             st = mrs_error_set(err, MRS_EIO, "%s: writing variable '%s' failed (disk full?)",
                                path, mrs_recording_channel_name(rec, k));
-        Mat_VarFree(v);
+        mx->VarFree(v);
     }
     if (!st) {
         double fs = mrs_recording_fs(rec);
         size_t dims[2] = {1, 1};
-        matvar_t *v = Mat_VarCreate("fs", MAT_C_DOUBLE, MAT_T_DOUBLE, 2, dims, &fs,
+        matvar_t *v = mx->VarCreate("fs", MAT_C_DOUBLE, MAT_T_DOUBLE, 2, dims, &fs,
                                     MAT_F_DONT_COPY_DATA);
-        if (!v || Mat_VarWrite(mat, v, comp) != 0)
+        if (!v || mx->VarWrite(mat, v, comp) != 0)
             st = mrs_error_set(err, MRS_EIO, "%s: writing variable 'fs' failed", path);
-        Mat_VarFree(v);
+        if (v)
+            mx->VarFree(v);
     }
     if (!st) {
         for (size_t k = 0; k < nch; k++) {
             a[k] = mrs_recording_channel_name(rec, k);
             b[k] = mrs_recording_channel_unit(rec, k);
         }
-        st = write_pairs(mat, path, "units", nch, a, b, comp, err);
+        st = write_pairs(mx, mat, path, "units", nch, a, b, comp, err);
     }
     if (!st) {
         for (size_t k = 0; k < nmd; k++) {
             a[k] = mrs_recording_meta_key(rec, k);
             b[k] = mrs_recording_meta_value(rec, k);
         }
-        st = write_pairs(mat, path, "metadata", nmd, a, b, comp, err);
+        st = write_pairs(mx, mat, path, "metadata", nmd, a, b, comp, err);
     }
-    if (mat && Mat_Close(mat) != 0 && !st)
+    if (mat && mx->Close(mat) != 0 && !st)
         st = mrs_error_set(err, MRS_EIO, "%s: closing the MAT file failed", path);
     *nvars = nch + 2 + (nmd ? 1 : 0);
     return st;
@@ -1112,13 +1139,17 @@ mrs_status mrs_mat_write(const mrs_recording *rec, const char *path, const mrs_i
     else if (direct)
         st = write_direct(rec, mrs_atomic_file_temp_path(af), path,
                           o.mat_version == MRS_MAT_V5, a, b, &nvars, err);
-    else
-        st = write_matio(rec, mrs_atomic_file_temp_path(af), path, o.mat_version, a, b,
+    const mrs_matio_api *mx = direct || st ? NULL : mrs_matio(path, err);
+    if (!direct && !st && !mx)
+        st = err->code;
+    else if (!direct && !st)
+        st = write_matio(mx, rec, mrs_atomic_file_temp_path(af), path, o.mat_version, a, b,
                          &o.progress, &nvars, err);
     if (!st && mrs_progress_report(&o.progress, 1.0, "write"))
         st = mrs_error_set(err, MRS_EINTERRUPTED, "%s: interrupted while writing", path);
-    if (!st)
-        st = verify_written(mrs_atomic_file_temp_path(af), path, nvars, err);
+    if (!st) /* a v5 file counts its own variables; v7.3 needs matio */
+        st = verify_written(o.mat_version == MRS_MAT_V73 ? mx : NULL,
+                            mrs_atomic_file_temp_path(af), path, nvars, err);
     if (!st)
         st = mrs_atomic_file_commit(af, err);
     mrs_atomic_file_destroy(af);
