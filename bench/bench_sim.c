@@ -271,6 +271,25 @@ static int bench_run(const mrs_params *p, int repeats, mrs_recording **keep)
 
 /* ---- 3. the simulate command against the paper's approach ---- */
 
+/* The floor of any command that leaves a file of @p bytes: writing them
+ * from memory already touched into a new file, fsync and rename, as the
+ * atomic writer does (seconds; < 0 on failure). */
+static double write_floor(const char *dir, const char *buf, size_t bytes)
+{
+    char tmp[1100], dst[1100];
+    snprintf(tmp, sizeof tmp, "%s/bench_sim_floor.tmp", dir);
+    snprintf(dst, sizeof dst, "%s/bench_sim_floor.bin", dir);
+    double t0 = bench_now();
+    FILE *f = fopen(tmp, "wb");
+    int bad = !f || fwrite(buf, 1, bytes, f) != bytes || fflush(f) != 0 || fsync(fileno(f)) != 0;
+    if (f)
+        bad |= fclose(f) != 0;
+    bad |= rename(tmp, dst) != 0;
+    double t = bench_now() - t0;
+    remove(dst);
+    return bad ? -1.0 : t;
+}
+
 /* GSL rkf45 at rtol = atol = 1e-6 stopping at every sample of the
  * protocol in c, writing nothing, no settling. Wall seconds or -1. */
 static double paper_approach(const mrs_params *p, const mrs_sim_config *c0, const inputs *in)
@@ -310,7 +329,9 @@ static int bench_command(const mrs_params *p, int repeats, const char *dir, cons
                                          "CSV (exact digits)"};
     static const char *const opts[3] = {"", " --compress", ""};
     static const char *const ext[3] = {"mat", "mat", "csv"};
-    double wb[64], wc[3][64];
+    double wb[64], wc[3][64], wf[64];
+    size_t mat_bytes = 0;
+    char *floor_buf = NULL;
     for (int r = 0; r < repeats; r++) { /* interleaved: a change of load hits all alike */
         if ((wb[r] = paper_approach(p, &c, &in)) < 0.0) {
             fprintf(stderr, "bench_sim: the rkf45 baseline failed\n");
@@ -328,20 +349,34 @@ static int bench_command(const mrs_params *p, int repeats, const char *dir, cons
             }
             char path[1100];
             snprintf(path, sizeof path, "%s/bench_sim_rec.%s", dir, ext[k]);
-            if (r + 1 == repeats) {
-                FILE *f = fopen(path, "rb");
-                long sz = -1;
-                if (f && fseek(f, 0, SEEK_END) == 0)
-                    sz = ftell(f);
-                if (f)
-                    fclose(f);
+            FILE *f = fopen(path, "rb");
+            long sz = -1;
+            if (f && fseek(f, 0, SEEK_END) == 0)
+                sz = ftell(f);
+            if (f)
+                fclose(f);
+            if (r + 1 == repeats)
                 printf("  %-32s %.1f MB\n", path, (double)sz / 1e6);
+            if (k == 0 && sz > 0 && !floor_buf) {
+                mat_bytes = (size_t)sz;
+                if ((floor_buf = malloc(mat_bytes)) != NULL)
+                    memset(floor_buf, 1, mat_bytes);
             }
             remove(path);
         }
+        if (!floor_buf || (wf[r] = write_floor(dir, floor_buf, mat_bytes)) < 0.0) {
+            fprintf(stderr, "bench_sim: the file-writing floor failed\n");
+            free(floor_buf);
+            return 1;
+        }
     }
+    free(floor_buf);
     const double b = bench_median(wb, repeats);
     printf("  baseline: rkf45 1e-6 stopping at every sample, no output  %7.3f s\n", b);
+    const double fl = bench_median(wf, repeats);
+    printf("  floor: writing %.1f MB from memory, fsync, rename           %7.3f s   (10x the "
+           "baseline needs %.3f s in all)\n",
+           (double)mat_bytes / 1e6, fl, b / 10.0);
     for (int k = 0; k < 3; k++) {
         const double m = bench_median(wc[k], repeats);
         printf("  mrsusp simulate -> %-31s %7.3f s   %5.2f x faster than the baseline\n",

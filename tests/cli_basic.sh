@@ -93,6 +93,12 @@ compressed_mat() {
     cmp -s <(grep -v '^#' "$T/id7/frf.csv") <(grep -v '^#' "$T/id8/frf.csv")
 }
 check "compressed MAT (through matio) identifies as the plain one" compressed_mat
+copied_mat() {
+  MRSUSP_NO_MMAP=1 MRSUSP_MALLOC=system "$BIN" identify "$T/rec.mat" --window-length 10 \
+    --no-figures -o "$T/id9" 2>"$T/err" &&
+    cmp -s <(grep -v '^#' "$T/id7/frf.csv") <(grep -v '^#' "$T/id9/frf.csv")
+}
+check "MAT read into memory (MRSUSP_NO_MMAP=1), glibc's allocator: the same result" copied_mat
 no_tmp "no temporary files after the runs" "$T"
 
 summary "cli_basic"

@@ -69,7 +69,12 @@ static void usage(FILE *f)
             "  --force           replace a folder holding the results of an earlier run\n\n"
             "Exit status: 0 success, 1 failure (message on stderr), 2 usage error,\n"
             "130 interrupted. Results are written atomically: an interrupted run leaves none.\n"
-            "Figures are drawn last; a missing or failing gnuplot is one warning (exit 0).\n");
+            "Figures are drawn last; a missing or failing gnuplot is one warning (exit 0).\n\n"
+            "Environment:\n"
+            "  MRSUSP_NO_MMAP=1     read MAT files into memory instead of mapping them (for\n"
+            "                       a file another program may truncate while mrsusp runs)\n"
+            "  MRSUSP_MALLOC=system glibc's own memory settings (no block reuse, no huge\n"
+            "                       pages; slower on virtual machines)\n");
 }
 
 /* The commands free and allocate recordings of tens of MB over and over
