@@ -2,9 +2,14 @@
  *
  * Reads the input through both code paths (the fast numeric-row path and the
  * libcsv path) and checks they agree: the same status, and on success the
- * same channels, samples and sample rate. A disagreement is reported as a
- * crash (abort in the harness, never in the library). */
+ * same channels, samples and sample rate; then from a file (a memfd, which
+ * the reader can map) with the second half on a second core (csv_threads 2)
+ * and checks that agrees with the fast path to the message. A disagreement
+ * is reported as a crash (abort in the harness, never in the library). */
+#define _GNU_SOURCE /* memfd_create */
 #include <math.h>
+#include <sys/mman.h>
+#include <unistd.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -43,6 +48,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     mrs_recording *rec[2] = {NULL, NULL};
     mrs_status st[2];
+    char msg0[MRS_ERROR_MSG_SIZE] = "";
     for (int pass = 0; pass < 2; pass++) {
         FILE *f = fmemopen(size ? (void *)(uintptr_t)data : (void *)"", size ? size : 1, "rb");
         if (!f)
@@ -62,6 +68,30 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             abort();
         if (st[pass] != MRS_OK && err.msg[0] == '\0')
             abort(); /* every failure has a message */
+        if (pass == 0)
+            memcpy(msg0, err.msg, sizeof msg0);
+    }
+    int fd = memfd_create("fuzz.csv", 0);
+    FILE *f = fd >= 0 && (size == 0 || write(fd, data, size) == (ssize_t)size) ? fdopen(fd, "rb")
+                                                                              : NULL;
+    if (f) {
+        mrs_io_options o;
+        mrs_io_options_default(&o);
+        o.csv_threads = 2;
+        o.max_samples = 1u << 20;
+        o.max_channels = 64;
+        mrs_error err = {0};
+        mrs_recording *split = NULL;
+        rewind(f);
+        mrs_status ss = mrs_csv_read_stream(f, "fuzz.csv", &o, &split, &err);
+        fclose(f);
+        if (ss != st[0] || (ss != MRS_OK && strcmp(err.msg, msg0) != 0))
+            abort();
+        if (split)
+            same_or_die(rec[0], split);
+        mrs_recording_destroy(split);
+    } else if (fd >= 0) {
+        close(fd);
     }
     if (st[0] != st[1])
         abort();

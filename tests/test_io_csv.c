@@ -698,6 +698,106 @@ static void test_alloc_failures(void **state)
     mrs_recording_destroy(r);
 }
 
+/* Two reads of one file, alike: the same status and message, or the same
+ * channels, names, units and samples to the bit. */
+static void same_read(const char *path, const mrs_io_options *a, const mrs_io_options *b)
+{
+    mrs_recording *r[2] = {NULL, NULL};
+    mrs_error e[2];
+    mrs_status st[2];
+    const mrs_io_options *o[2] = {a, b};
+    for (int k = 0; k < 2; k++) {
+        mrs_error_clear(&e[k]);
+        st[k] = mrs_csv_read(path, o[k], &r[k], &e[k]);
+    }
+    if (st[0] != st[1] || (st[0] && strcmp(e[0].msg, e[1].msg) != 0))
+        fail_msg("%s: %d '%s' against %d '%s'", path, st[0], st[0] ? e[0].msg : "",
+                 st[1], st[1] ? e[1].msg : "");
+    if (!st[0]) {
+        const size_t n = mrs_recording_length(r[0]);
+        assert_int_equal(n, mrs_recording_length(r[1]));
+        assert_int_equal(mrs_recording_channel_count(r[0]), mrs_recording_channel_count(r[1]));
+        assert_true(mrs_recording_fs(r[0]) == mrs_recording_fs(r[1]));
+        for (size_t k = 0; k < mrs_recording_channel_count(r[0]); k++) {
+            assert_string_equal(mrs_recording_channel_name(r[0], k),
+                                mrs_recording_channel_name(r[1], k));
+            assert_string_equal(mrs_recording_channel_unit(r[0], k),
+                                mrs_recording_channel_unit(r[1], k));
+            if (memcmp(mrs_recording_channel_data_const(r[0], k),
+                       mrs_recording_channel_data_const(r[1], k), n * sizeof(double)) != 0)
+                fail_msg("%s: channel %zu differs", path, k);
+        }
+    }
+    mrs_recording_destroy(r[0]);
+    mrs_recording_destroy(r[1]);
+}
+
+/* The second half on a second core (csv_split.h) reads every file as the
+ * reader alone does: a clean file, and one line of every kind the half
+ * does not vouch for (missing values under each policy, quotes, blank and
+ * '#' lines, ragged rows, bad numbers, a changing fs column) at places on
+ * both sides of the split, CRLF line ends, decimal commas, trailing blank
+ * lines. The clean file has 1 MB of data: the automatic choice splits it. */
+static void test_split_equal(void **state)
+{
+    (void)state;
+    static const char *const odd[] = {
+        NULL,          "nan,1,2",      ",1,2",        "\"0.5\",1,2", "",
+        "# late",      "1,2",          "1,2,3,4",     "abc,1,2",     "0.5,1e999,2",
+        "0.5, 1 ,2",   "0.5,1,2,",     "inf,1,2"};
+    const size_t nodd = sizeof odd / sizeof odd[0];
+    char path[128];
+    path_in(path, sizeof path, "split.csv");
+    size_t cap = 24000 * 64 + 4096;
+    char *buf = malloc(cap);
+    assert_non_null(buf);
+    for (int dialect = 0; dialect < 3; dialect++) { /* 0: ',' LF, 1: ',' CRLF, 2: ';' decimal comma */
+        for (size_t w = 0; w < nodd; w++) {
+            /* the clean file: 1 MB, split automatically; the others small, split by force */
+            const size_t rows = w ? 3000 : 24000;
+            const size_t places[] = {rows / 4, rows / 2 + 7, rows - 2};
+            for (size_t pl = 0; pl < (w ? 3 : 1); pl++) {
+                const char *eol = dialect == 1 ? "\r\n" : "\n";
+                size_t len = (size_t)snprintf(buf, cap, "# fs = 1000%st [s]%cx [m]%cy%s", eol,
+                                              dialect == 2 ? ';' : ',', dialect == 2 ? ';' : ',',
+                                              eol);
+                for (size_t i = 0; i < rows; i++) {
+                    char line[96];
+                    if (w && i == places[pl]) {
+                        snprintf(line, sizeof line, "%s", odd[w]);
+                        if (dialect == 2)
+                            for (char *c = line; *c; c++)
+                                *c = *c == ',' ? ';' : *c;
+                    } else if (dialect == 2) {
+                        snprintf(line, sizeof line, "%zu,%03zu;%.6f;%zu", i / 1000, i % 1000,
+                                 (double)i * 0.37, i % 7);
+                        for (char *c = strchr(line, ';') + 1; *c; c++)
+                            *c = *c == '.' ? ',' : *c;
+                    } else {
+                        snprintf(line, sizeof line, "%.17g,%.17g,%zu", (double)i / 1000.0,
+                                 sin((double)i * 0.01) * 3.1, i % 7);
+                    }
+                    len += (size_t)snprintf(buf + len, cap - len, "%s%s", line, eol);
+                }
+                if (w == 0 && dialect == 0)
+                    len += (size_t)snprintf(buf + len, cap - len, "\n\n");
+                write_bytes(path, buf, len);
+                for (int policy = 0; policy < 3; policy++) {
+                    mrs_io_options a, b;
+                    mrs_io_options_default(&a);
+                    a.missing = (mrs_missing_policy)policy;
+                    b = a;
+                    a.csv_threads = 1;
+                    b.csv_threads = w ? 2 : 0;
+                    same_read(path, &a, &b);
+                }
+            }
+        }
+    }
+    free(buf);
+    remove(path);
+}
+
 /* Random byte edits of the fixtures: every result is a recording or an error
  * naming the file; never a crash (run under ASan). */
 static void test_mutations(void **state)
@@ -735,6 +835,12 @@ static void test_mutations(void **state)
                 }
             }
             write_bytes(path, buf, len);
+            mrs_io_options serial, two;
+            mrs_io_options_default(&serial);
+            serial.csv_threads = 1;
+            two = serial;
+            two.csv_threads = 2; /* the second half on a second core, even this small */
+            same_read(path, &serial, &two);
             for (int force = 0; force < 2; force++) {
                 mrs_io_options o;
                 mrs_io_options_default(&o);
@@ -785,6 +891,7 @@ int main(void)
         cmocka_unit_test(test_formatter_exact),
         cmocka_unit_test(test_round_trip),      cmocka_unit_test(test_dispatch),
         cmocka_unit_test(test_alloc_failures), cmocka_unit_test(test_mutations),
+        cmocka_unit_test(test_split_equal),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -48,6 +48,11 @@ typedef struct mrs_io_options {
     /** CSV reader, for the benchmark and tests: 1 = always use the libcsv path,
      *  never the fast path for plain numeric rows. */
     int csv_force_libcsv;
+    /** CSV reader: 0 (default) = the second half of a file with over 1 MB
+     *  of data is parsed on a second core (identical results: at any line
+     *  that is not a plain row of numbers the reader itself goes on from
+     *  there); 1 = one thread; 2 = two even for a small file (tests). */
+    int csv_threads;
     /** CSV reader: 1 = the file is a table, not a recording (an FRF table,
      *  frf.h): rows are not samples in time, so `# fs =`, an `fs` column and
      *  a `t` column are ordinary metadata and columns, the recording's fs is

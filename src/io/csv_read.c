@@ -20,9 +20,12 @@
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
+#include <pthread.h>
 #include <string.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
 
+#include "csv_split.h"
 #include "io_internal.h"
 #include "mrsusp/alloc.h"
 
@@ -35,6 +38,7 @@ typedef struct lreader {
     FILE *f;
     char *buf;
     size_t cap, beg, end, scan;
+    size_t base; /* file offset of buf[0] */
     int eof;
 } lreader;
 
@@ -61,6 +65,7 @@ static int lr_next(lreader *r, const char *src, size_t lineno, const char **line
         }
         if (r->beg > 0) {
             memmove(r->buf, r->buf + r->beg, r->end - r->beg);
+            r->base += r->beg;
             r->end -= r->beg;
             r->scan -= r->beg;
             r->beg = 0;
@@ -325,17 +330,7 @@ static mrs_status bad_number(ctx *c, size_t j, const char *s, size_t len, size_t
 /* The number in a cell, in the file's decimal convention. */
 static int parse_cell(const ctx *c, const char *s, size_t len, double *v)
 {
-    if (c->dec != ',' || !memchr(s, ',', len))
-        return mrs_io_parse_number(s, len, v);
-    char buf[128];
-    if (len >= sizeof buf)
-        return MRS_NUM_INVALID;
-    for (size_t i = 0; i < len; i++) {
-        if (s[i] == '.')
-            return MRS_NUM_INVALID; /* a point in a decimal-comma file: thousands? refuse */
-        buf[i] = s[i] == ',' ? '.' : s[i];
-    }
-    return mrs_io_parse_number(buf, len, v);
+    return mrs_csv_parse_cell(s, len, c->dec, v);
 }
 
 /* One data cell: field j of the current line; col = 1-based column or 0. */
@@ -880,6 +875,91 @@ static int is_blank_line(const char *s, size_t len)
     return 1;
 }
 
+/* ---------------- the second half on a second core (csv_split.h) ---------------- */
+
+/* Files whose data after the first row is at least this long are split
+ * (mrs_io_options.csv_threads 0): below it a thread costs more than it buys. */
+#define SPLIT_MIN_BYTES ((size_t)1 << 20)
+
+typedef struct split {
+    int active;         /* the worker runs or ran (join pending) */
+    char *map;          /* the file, mapped read-only */
+    size_t size, mid;   /* file bytes; offset where the half starts */
+    mrs_csv_half half;
+    pthread_t thread;
+} split;
+
+static void *half_main(void *arg)
+{
+    mrs_csv_half_parse(arg);
+    return NULL;
+}
+
+/* Exactly @p rows rows of every channel (the worker's arrays must not move). */
+static mrs_status reserve_rows(ctx *c, size_t rows)
+{
+    for (size_t k = 0; k < c->nch; k++) {
+        double *nd = mrs_realloc(c->data[k], rows * sizeof(double));
+        if (!nd)
+            return c->st = mrs_error_set(c->err, MRS_ENOMEM,
+                                         "%s:%zu: out of memory for %zu samples x %zu channels",
+                                         c->src, c->lineno, rows, c->nch);
+        c->data[k] = nd;
+    }
+    c->cap = rows;
+    return MRS_OK;
+}
+
+/* After the first data row (its sample-rate cell and decimal mark known):
+ * map the file and start the second half from the line nearest its middle
+ * of what follows @p next (the file offset of the line after that row).
+ * Nothing happens when the file is small, cannot be mapped, or a thread
+ * cannot start: the reader then reads on alone. */
+static mrs_status split_start(ctx *c, split *sp, int fd, size_t size, size_t next)
+{
+    const int threads = c->o.csv_threads;
+    if (threads == 1 || c->o.csv_force_libcsv || c->o.csv_table || fd < 0 || next >= size ||
+        (threads == 0 && size - next < SPLIT_MIN_BYTES))
+        return MRS_OK;
+    char *map = mmap(NULL, size, PROT_READ, MAP_PRIVATE, fd, 0);
+    if (map == MAP_FAILED)
+        return MRS_OK;
+    const size_t mid = mrs_csv_next_line(map, size, next + (size - next) / 2);
+    const size_t first = mrs_csv_count_lines(map + next, mid - next);
+    const size_t second = mid < size ? mrs_csv_count_lines(map + mid, size - mid) : 0;
+    if (second == 0 || 1 + first + second > c->o.max_samples) { /* the reader judges */
+        munmap(map, size);
+        return MRS_OK;
+    }
+    if (reserve_rows(c, 1 + first + second)) {
+        munmap(map, size);
+        return c->st;
+    }
+    *sp = (split){.map = map, .size = size, .mid = mid};
+    sp->half = (mrs_csv_half){.text = map + mid, .len = size - mid, .nf = c->nf, .map = c->map,
+                              .fs_field = c->fs_field, .trail_field = c->trail_field,
+                              .fs_col = c->fs_col, .delim = c->delim, .dec = c->dec,
+                              .data = c->data, .row0 = 1 + first, .cap = second};
+    if (pthread_create(&sp->thread, NULL, half_main, &sp->half) != 0) {
+        munmap(map, size);
+        memset(sp, 0, sizeof *sp);
+        return MRS_OK;
+    }
+    sp->active = 1;
+    return MRS_OK;
+}
+
+/* The worker done; its mapping gone. */
+static void split_join(split *sp)
+{
+    if (sp->active)
+        pthread_join(sp->thread, NULL);
+    if (sp->map)
+        munmap(sp->map, sp->size);
+    sp->active = 0;
+    sp->map = NULL;
+}
+
 mrs_status mrs_csv_read_stream(FILE *f, const char *name, const mrs_io_options *opt,
                                mrs_recording **out, mrs_error *err)
 {
@@ -926,6 +1006,9 @@ mrs_status mrs_csv_read_stream(FILE *f, const char *name, const mrs_io_options *
     const size_t size =
         fstat(fileno(f), &sb) == 0 && S_ISREG(sb.st_mode) ? (size_t)sb.st_size : 0;
     size_t consumed = 0;
+    const int at_start = ftell(f) == 0; /* offsets count from the file's start */
+    split sp;
+    memset(&sp, 0, sizeof sp);
     for (;;) {
         const char *line;
         size_t len;
@@ -936,6 +1019,28 @@ mrs_status mrs_csv_read_stream(FILE *f, const char *name, const mrs_io_options *
         }
         if (rc == 0)
             break;
+        if (sp.active && r.base + (size_t)(line - r.buf) >= sp.mid) {
+            /* the first half read: the second half's rows follow if every
+             * line before was one row (else, and past where it stopped,
+             * this reader goes on with the very same lines) */
+            split_join(&sp);
+            if (!blank_at && c.n == sp.half.row0 && sp.half.rows > 0) {
+                c.n += sp.half.rows;
+                c.lineno += sp.half.rows;
+                if (sp.half.stop == sp.half.len)
+                    break;
+                const size_t resume = sp.mid + sp.half.stop;
+                if (fseek(f, (long)resume, SEEK_SET) != 0) {
+                    c.st = mrs_error_set(err, MRS_EIO, "%s:%zu: cannot seek: %s", c.src,
+                                         c.lineno + 1, strerror(errno));
+                    break;
+                }
+                r.beg = r.end = r.scan = 0;
+                r.eof = 0;
+                r.base = resume;
+                continue;
+            }
+        }
         c.lineno++;
         consumed += len + 1;
         if (c.lineno == 1 && len >= 3 && (unsigned char)line[0] == 0xEF &&
@@ -996,7 +1101,11 @@ mrs_status mrs_csv_read_stream(FILE *f, const char *name, const mrs_io_options *
         }
         if (c.st)
             break;
+        if (c.n == 1 && !sp.map && header_done && size > 0 && at_start &&
+            split_start(&c, &sp, fileno(f), size, r.base + r.beg))
+            break;
     }
+    split_join(&sp);
     csv_free(&p);
     mrs_free(r.buf);
     mrs_status st = c.st;
