@@ -51,7 +51,8 @@ typedef struct mrs_io_options {
     /** CSV reader: 0 (default) = the second half of a file with over 1 MB
      *  of data is parsed on a second core (identical results: at any line
      *  that is not a plain row of numbers the reader itself goes on from
-     *  there); 1 = one thread; 2 = two even for a small file (tests). */
+     *  there; not with no_map, nor for a stream that is no regular file);
+     *  1 = one thread; 2 = two even for a small file (tests). */
     int csv_threads;
     /** CSV reader: 1 = the file is a table, not a recording (an FRF table,
      *  frf.h): rows are not samples in time, so `# fs =`, an `fs` column and
@@ -88,12 +89,14 @@ typedef struct mrs_io_options {
      *  v7.3, ...) and CSV files are read whole. NULL (default): every
      *  variable. */
     const char *channels;
-    /** MAT reader: 1 = read a plain uncompressed v5 file into memory; 0
-     *  (default) = map it (copy-on-write) and let its double vectors be the
-     *  channels where they lie, which reads several times faster. A mapped
-     *  file that another program truncates while the recording lives ends
-     *  the process with SIGBUS when a lost page is touched: set this for
-     *  files that may change under the reader. */
+    /** Readers: 1 = never map the file. 0 (default): a plain uncompressed
+     *  MAT v5 file is mapped (copy-on-write) and its double vectors are the
+     *  channels where they lie, several times faster than reading; a large
+     *  CSV file is mapped while its second half is parsed (csv_threads). A
+     *  mapped file that another program truncates meanwhile ends the
+     *  process with SIGBUS when a lost page is touched (MAT: as long as the
+     *  recording lives; CSV: during the read): set this for files that may
+     *  change under the reader. */
     int no_map;
     /** Writers: progress of the file being written (stage "write"); a
      *  non-zero answer stops the write with MRS_EINTERRUPTED and leaves no

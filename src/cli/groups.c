@@ -336,8 +336,8 @@ void cli_recording_default(cli_recording *r)
 {
     memset(r, 0, sizeof *r);
     mrs_io_options_default(&r->io);
-    /* MAT files are mapped, not copied (mrs_io_options.no_map); one that
-     * may be truncated while mrsusp reads it is read with MRSUSP_NO_MMAP=1 */
+    /* files are mapped, not copied (mrs_io_options.no_map); one that may be
+     * truncated while mrsusp reads it is read with MRSUSP_NO_MMAP=1 */
     const char *e = getenv("MRSUSP_NO_MMAP");
     r->io.no_map = e && e[0] && strcmp(e, "0") != 0;
 }

@@ -71,8 +71,8 @@ static void usage(FILE *f)
             "130 interrupted. Results are written atomically: an interrupted run leaves none.\n"
             "Figures are drawn last; a missing or failing gnuplot is one warning (exit 0).\n\n"
             "Environment:\n"
-            "  MRSUSP_NO_MMAP=1     read MAT files into memory instead of mapping them (for\n"
-            "                       a file another program may truncate while mrsusp runs)\n"
+            "  MRSUSP_NO_MMAP=1     read files into memory instead of mapping them (for a\n"
+            "                       file another program may truncate while mrsusp runs)\n"
             "  MRSUSP_MALLOC=system glibc's own memory settings (no block reuse, no huge\n"
             "                       pages; slower on virtual machines)\n");
 }

@@ -918,7 +918,8 @@ static mrs_status reserve_rows(ctx *c, size_t rows)
 static mrs_status split_start(ctx *c, split *sp, int fd, size_t size, size_t next)
 {
     const int threads = c->o.csv_threads;
-    if (threads == 1 || c->o.csv_force_libcsv || c->o.csv_table || fd < 0 || next >= size ||
+    if (threads == 1 || c->o.no_map || c->o.csv_force_libcsv || c->o.csv_table || fd < 0 ||
+        next >= size ||
         (threads == 0 && size - next < SPLIT_MIN_BYTES))
         return MRS_OK;
     char *map = mmap(NULL, size, PROT_READ, MAP_PRIVATE, fd, 0);
