@@ -496,6 +496,165 @@ void mrs_butter_filtfilt_inplace(const mrs_butter *bw, const double *x, size_t n
     reverse(ext, m);
 }
 
+/* ---- several channels at once (SPEC §5.1) ------------------------------ */
+
+/* The channels of mrs_butter_filtfilt_multi run in the lanes of one vector
+ * recursion: one channel's 8th-order recursion is latency bound (each
+ * sample waits for the previous one), so lanes that are independent
+ * recursions come almost for free. Each lane does the operations of
+ * sosfilt4_inplace in the same order (IEEE multiply, add, subtract, each
+ * rounded; nothing fused), so every lane equals the one-channel path to the
+ * bit. GCC/clang vector extensions: without AVX the compiler splits a
+ * 4-lane operation into two SSE2 ones. */
+#define LANES 4
+typedef double v4d __attribute__((vector_size(LANES * sizeof(double))));
+
+/* sample i of the odd extension of x (n samples, e on each side) */
+static double ext_at(const double *x, size_t n, size_t e, size_t i)
+{
+    if (i < e)
+        return 2.0 * x[0] - x[e - i];
+    if (i < e + n)
+        return x[i - e];
+    return 2.0 * x[n - 1] - x[n - 2 - (i - e - n)];
+}
+
+/* one section of sosfilt4_inplace on all lanes: state z0, z1; xc in, out */
+#define SECTION4(cs, z0, z1, xc)                                                                \
+    do {                                                                                       \
+        v4d xn_ = (cs)[0] * (xc) + (z0);                                                       \
+        (z0) = (cs)[1] * (xc) - (cs)[4] * xn_ + (z1);                                          \
+        (z1) = (cs)[2] * (xc) - (cs)[5] * xn_;                                                 \
+        (xc) = xn_;                                                                            \
+    } while (0)
+
+#define CASCADE4(xc)                                                                           \
+    do {                                                                                       \
+        SECTION4(C[0], z[0], z[1], xc);                                                        \
+        SECTION4(C[1], z[2], z[3], xc);                                                        \
+        SECTION4(C[2], z[4], z[5], xc);                                                        \
+        SECTION4(C[3], z[6], z[7], xc);                                                        \
+    } while (0)
+
+/* Up to LANES channels (the unused lanes repeat channel 0) of the four-section
+ * case; work holds LANES (n + 2e) doubles: the forward pass, lane-interleaved. */
+static inline __attribute__((always_inline)) void
+filtfilt4_lanes(const mrs_butter *bw, size_t nch, const double *const *x, size_t n, size_t q,
+                size_t first, size_t count, double *const *y, double *work)
+{
+    const size_t e = bw->padlen, m = n + 2 * e;
+    const double *xs[LANES];
+    for (size_t c = 0; c < LANES; c++)
+        xs[c] = x[c < nch ? c : 0];
+    v4d C[4][6], Z[8], z[8], v;
+    for (size_t s = 0; s < 4; s++)
+        for (size_t k = 0; k < 6; k++)
+            for (size_t c = 0; c < LANES; c++)
+                C[s][k][c] = bw->sos[6 * s + k];
+    for (size_t k = 0; k < 8; k++)
+        for (size_t c = 0; c < LANES; c++)
+            Z[k][c] = bw->zi[k];
+
+    /* forward pass from the steady state scaled by ext[0] */
+    for (size_t c = 0; c < LANES; c++)
+        v[c] = ext_at(xs[c], n, e, 0);
+    for (size_t k = 0; k < 8; k++)
+        z[k] = Z[k] * v;
+    /* in blocks: the block's extended input is first written interleaved
+     * into work (in cache), then filtered in place. Gathering the lanes
+     * inside the recursion instead made the compiler merge the loads into
+     * the register of the previous sample's output: a false dependency that
+     * doubled the time. */
+    for (size_t i0 = 0; i0 < m; i0 += 256) {
+        const size_t i1 = m - i0 < 256 ? m : i0 + 256;
+        for (size_t i = i0; i < i1; i++) {
+            double *o = work + LANES * i;
+            if (i >= e && i < e + n)
+                for (size_t c = 0; c < LANES; c++)
+                    o[c] = xs[c][i - e];
+            else
+                for (size_t c = 0; c < LANES; c++)
+                    o[c] = ext_at(xs[c], n, e, i);
+        }
+        for (size_t i = i0; i < i1; i++) {
+            memcpy(&v, work + LANES * i, sizeof v);
+            CASCADE4(v);
+            memcpy(work + LANES * i, &v, sizeof v);
+        }
+    }
+
+    /* backward pass from the steady state scaled by its first sample (the
+     * forward pass's last), down to the first sample kept */
+    memcpy(&v, work + LANES * (m - 1), sizeof v);
+    for (size_t k = 0; k < 8; k++)
+        z[k] = Z[k] * v;
+    if (count == 0)
+        return;
+    size_t j = count - 1, keep = e + first + j * q;
+    for (size_t i = m; i-- > 0;) {
+        memcpy(&v, work + LANES * i, sizeof v);
+        CASCADE4(v);
+        if (i == keep) {
+            for (size_t c = 0; c < nch; c++)
+                y[c][j] = v[c];
+            if (j == 0)
+                break;
+            j--;
+            keep -= q;
+        }
+    }
+}
+
+#if (defined(__x86_64__) || defined(__i386__)) && (defined(__GNUC__) || defined(__clang__))
+#define HAVE_AVX_VARIANT 1
+__attribute__((target("avx"))) static void
+filtfilt4_avx(const mrs_butter *bw, size_t nch, const double *const *x, size_t n, size_t q,
+              size_t first, size_t count, double *const *y, double *work)
+{
+    filtfilt4_lanes(bw, nch, x, n, q, first, count, y, work);
+}
+#endif
+
+static void filtfilt4_plain(const mrs_butter *bw, size_t nch, const double *const *x, size_t n,
+                            size_t q, size_t first, size_t count, double *const *y,
+                            double *work)
+{
+    filtfilt4_lanes(bw, nch, x, n, q, first, count, y, work);
+}
+
+size_t mrs_butter_filtfilt_multi_work(const mrs_butter *bw, size_t n)
+{
+    return LANES * (n + 2 * bw->padlen);
+}
+
+void mrs_butter_filtfilt_multi(const mrs_butter *bw, size_t nch, const double *const *x,
+                               size_t n, size_t q, size_t first, size_t count,
+                               double *const *y, double *work)
+{
+    if (bw->nsec != 4) {
+        /* other orders: one channel at a time */
+        for (size_t c = 0; c < nch; c++) {
+            mrs_butter_filtfilt_inplace(bw, x[c], n, work);
+            for (size_t j = 0; j < count; j++)
+                y[c][j] = work[bw->padlen + first + j * q];
+        }
+        return;
+    }
+#ifdef HAVE_AVX_VARIANT
+    const int avx = __builtin_cpu_supports("avx");
+#endif
+    for (size_t c = 0; c < nch; c += LANES) {
+        const size_t k = nch - c < LANES ? nch - c : LANES;
+#ifdef HAVE_AVX_VARIANT
+        if (avx) {
+            filtfilt4_avx(bw, k, x + c, n, q, first, count, y + c, work);
+            continue;
+        }
+#endif
+        filtfilt4_plain(bw, k, x + c, n, q, first, count, y + c, work);
+    }
+}
+
 void mrs_butter_filtfilt_ws(const mrs_butter *bw, const double *x, double *y, size_t n,
                             double *work)
 {

@@ -134,3 +134,41 @@ mrs_status mrs_decimator_execute(mrs_decimator *d, const double *x, size_t n, do
         *ny = nout;
     return MRS_OK;
 }
+
+mrs_status mrs_decimator_execute_multi(mrs_decimator *d, size_t nch, const double *const *x,
+                                       size_t n, size_t j0, size_t count, double *const *y,
+                                       mrs_error *err)
+{
+    size_t nout = mrs_decimator_output_length(d, n);
+    if (j0 > nout || count > nout - j0)
+        return mrs_error_set(err, MRS_ERANGE,
+                             "decimator: output samples %zu..%zu beyond the %zu of %zu inputs",
+                             j0, j0 + count, nout, n);
+    size_t pad = mrs_butter_padlen(d->lp);
+    if (d->zero_phase && n <= pad)
+        return mrs_error_set(err, MRS_ESHORT,
+                             "decimator: signal of %zu samples is too short for zero-phase "
+                             "filtering (order %u pads %zu samples each end; needs more than %zu)",
+                             n, mrs_butter_order(d->lp), pad, pad);
+    if (n > SIZE_MAX / sizeof(double) / 8 - 2 * pad)
+        return mrs_error_set(err, MRS_ENOMEM, "decimator: %zu samples too many", n);
+    size_t need = d->zero_phase ? mrs_butter_filtfilt_multi_work(d->lp, n) : n;
+    if (need > d->work_cap) {
+        double *w = mrs_realloc(d->work, need * sizeof *w);
+        if (!w)
+            return mrs_error_set(err, MRS_ENOMEM,
+                                 "decimator: out of memory for %zu work samples", need);
+        d->work = w;
+        d->work_cap = need;
+    }
+    if (d->zero_phase) {
+        mrs_butter_filtfilt_multi(d->lp, nch, x, n, d->q, j0 * d->q, count, y, d->work);
+        return MRS_OK;
+    }
+    for (size_t c = 0; c < nch; c++) {
+        mrs_butter_filter_fresh(d->lp, x[c], d->work, n);
+        for (size_t j = 0; j < count; j++)
+            y[c][j] = d->work[(j0 + j) * d->q];
+    }
+    return MRS_OK;
+}

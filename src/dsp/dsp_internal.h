@@ -19,6 +19,26 @@ void mrs_butter_filtfilt_inplace(const mrs_butter *bw, const double *x, size_t n
 void mrs_butter_filtfilt_ws(const mrs_butter *bw, const double *x, double *y, size_t n,
                             double *work);
 
+/* Zero-phase filtering of nch channels of n samples each (n > padlen, x
+ * finite: not checked), keeping every q-th sample from first on:
+ * y[c][j] = sosfiltfilt(x[c])[first + j q] for j < count (first + (count-1) q
+ * < n). Equal to the bit to mrs_butter_filtfilt_inplace channel by channel;
+ * several channels run in the lanes of one vector recursion (SPEC §5.1).
+ * work: mrs_butter_filtfilt_multi_work(bw, n) doubles. */
+size_t mrs_butter_filtfilt_multi_work(const mrs_butter *bw, size_t n);
+void mrs_butter_filtfilt_multi(const mrs_butter *bw, size_t nch, const double *const *x,
+                               size_t n, size_t q, size_t first, size_t count,
+                               double *const *y, double *work);
+
+/* mrs_decimator_execute of nch channels at once, keeping count output
+ * samples from j0 on: y[c][j] = (decimated x[c])[j0 + j], j0 + count <=
+ * mrs_decimator_output_length(d, n). The inputs must be finite (not checked:
+ * the caller has). Zero-phase: mrs_butter_filtfilt_multi, the same bits as
+ * mrs_decimator_execute channel by channel. */
+mrs_status mrs_decimator_execute_multi(mrs_decimator *d, size_t nch, const double *const *x,
+                                       size_t n, size_t j0, size_t count, double *const *y,
+                                       mrs_error *err);
+
 /* Causal filtering from zero state with private state (bw untouched). */
 void mrs_butter_filter_fresh(const mrs_butter *bw, const double *x, double *y, size_t n);
 

@@ -12,6 +12,7 @@
 #include <string.h>
 
 #include "mrsusp/alloc.h"
+#include "dsp/dsp_internal.h"
 
 void mrs_ident_result_free(mrs_ident_result *r)
 {
@@ -89,7 +90,6 @@ typedef struct ident_work {
     size_t a, b_end, off, span, n_dec; /* filtered span [a, b_end) at fs_in and its output */
     /* Objects and buffers. */
     mrs_decimator *dec;
-    double *work;  /* decimator output of the span */
     double *truth; /* the compensated force over the span (stage 3) */
     mrs_xcorr *xc;
     mrs_welch *w;
@@ -106,7 +106,6 @@ static void work_free(ident_work *w)
     mrs_xcorr_destroy(w->xc);
     mrs_welch_destroy(w->w);
     mrs_harmrem_destroy(w->hr);
-    mrs_free(w->work);
     mrs_free(w->truth);
     mrs_ident_result_free(w->r);
     memset(w, 0, sizeof *w);
@@ -361,67 +360,51 @@ static mrs_status start_result(ident_work *w)
         w->dec = mrs_decimator_create(w->fs_in, w->q, w->s.aa_cutoff, &dopt, w->err);
         if (!w->dec)
             return w->err->code;
-        if (!(w->work = mrs_malloc(w->n_dec * sizeof *w->work)))
-            return mrs_error_set(w->err, MRS_ENOMEM, "out of memory");
     }
+    /* one compensated force per compensated input: they are filtered together */
+    size_t ncomp = 0;
     for (size_t b = 0; b < w->m; b++)
-        if (w->comp[b]) {
-            if (!(w->truth = mrs_malloc(w->span * sizeof *w->truth)))
-                return mrs_error_set(w->err, MRS_ENOMEM, "out of memory");
-            break;
-        }
+        ncomp += (size_t)(w->comp[b] != 0);
+    if (ncomp && !(w->truth = mrs_malloc(ncomp * w->span * sizeof *w->truth)))
+        return mrs_error_set(w->err, MRS_ENOMEM, "out of memory");
     return MRS_OK;
 }
 
 /* ---- stages 1-3 at work: compensate, filter, decimate, window ----------------------- */
 
 /* Stage 3 (inverse of eq. 6): F_mr = F_sa + k_sa (z_sa + z_sa_static) over
- * the span, at the recording's rate. Linear, so it commutes with the
- * anti-alias filter: one channel to filter instead of two. */
-static void compensate(ident_work *w, size_t b)
+ * the span, at the recording's rate, into f. Linear, so it commutes with the
+ * anti-alias filter: one channel to filter instead of two. The inputs are
+ * finite (require_finite) but the sum may overflow: MRS_ENUMERIC then. */
+static mrs_status compensate(ident_work *w, size_t b, double *f)
 {
+    const double *fsa = w->in_main[b] + w->a, *zsa = w->in_z[b] + w->a;
+    const double k = w->k_sa[b], zs = w->z_static[b];
     for (size_t i = 0; i < w->span; i++)
-        w->truth[i] =
-            w->in_main[b][w->a + i] + w->k_sa[b] * (w->in_z[b][w->a + i] + w->z_static[b]);
-}
-
-/* Stage 1 + 2: decimate (or copy when q == 1) the samples x[a..b) of a
- * channel and keep the n output samples from off on: the window. */
-static mrs_status decimate_window(ident_work *w, const double *x, size_t a, size_t b,
-                                  double *out)
-{
-    const double *src = x + a;
-    if (w->dec) {
-        size_t ny = 0;
-        mrs_status st = mrs_decimator_execute(w->dec, x + a, b - a, w->work, w->n_dec, &ny,
-                                              w->err);
-        if (st)
-            return st;
-        src = w->work;
-    }
-    memcpy(out, src + w->off, w->n * sizeof *out);
-    return MRS_OK;
+        f[i] = fsa[i] + k * (zsa[i] + zs);
+    return mrs_dsp_check_finite(f, w->span, "compensated force", w->err);
 }
 
 /* The compensation against the simulator's true damper force, at the
  * recording's rate over the window (the filter is linear and the same for
  * both, so it need not run on the truth too): RMS of the difference, means
- * removed, relative to the RMS of the truth. */
-static void compensation_check(ident_work *w, size_t b)
+ * removed, relative to the RMS of the truth. f: the compensated force over
+ * the span. */
+static void compensation_check(ident_work *w, size_t b, const double *f)
 {
     const size_t q = w->q;
     const size_t w0 = w->i0 * q, w1 = (w->i0 + w->n) * q < w->n_in ? (w->i0 + w->n) * q : w->n_in;
     const double *tr = w->in_truth[b];
     double mx = 0, mt = 0;
     for (size_t i = w0; i < w1; i++) {
-        mx += w->truth[i - w->a];
+        mx += f[i - w->a];
         mt += tr[i];
     }
     mx /= (double)(w1 - w0);
     mt /= (double)(w1 - w0);
     double e2 = 0, t2 = 0;
     for (size_t i = w0; i < w1; i++) {
-        double d = (w->truth[i - w->a] - mx) - (tr[i] - mt);
+        double d = (f[i - w->a] - mx) - (tr[i] - mt);
         e2 += d * d;
         t2 += (tr[i] - mt) * (tr[i] - mt);
     }
@@ -452,27 +435,41 @@ static mrs_status check_input_varies(ident_work *w, size_t b)
                          w->r->window_start + w->r->window_length);
 }
 
+/* Stages 1-3: compensate, then filter, decimate and window all channels
+ * together (mrs_decimator_execute_multi: the channels share the
+ * recursion's latency), or copy the window when q == 1. */
 static mrs_status filter_channels(ident_work *w)
 {
+    const size_t nch = w->nch;
+    const double *x[MRS_IDENT_MAX_INPUTS + MRS_IDENT_MAX_OUTPUTS];
+    double *y[MRS_IDENT_MAX_INPUTS + MRS_IDENT_MAX_OUTPUTS];
     mrs_status st = MRS_OK;
-    for (size_t b = 0; b < w->m && !st; b++) {
-        double *x = w->r->signal + b * w->n;
-        if (w->comp[b]) {
-            compensate(w, b);
-            st = decimate_window(w, w->truth, 0, w->span, x);
+    double *f = w->truth;
+    for (size_t c = 0; c < nch && !st; c++) {
+        y[c] = w->r->signal + c * w->n;
+        if (c < w->m && w->comp[c]) {
+            st = compensate(w, c, f);
+            if (st)
+                mrs_error_prefix(w->err, "%s: input '%s': ", w->src, w->s.inputs[c]);
+            x[c] = f;
+            f += w->span;
         } else {
-            st = decimate_window(w, w->in_main[b], w->a, w->b_end, x);
+            x[c] = (c < w->m ? w->in_main[c] : w->y_in[c - w->m]) + w->a;
         }
-        if (!st && w->comp[b] && w->in_truth[b])
-            compensation_check(w, b);
-        if (st)
-            mrs_error_prefix(w->err, "%s: input '%s': ", w->src, w->s.inputs[b]);
     }
-    for (size_t o = 0; o < w->n_out && !st; o++) {
-        st = decimate_window(w, w->y_in[o], w->a, w->b_end, w->r->signal + (w->m + o) * w->n);
+    if (st)
+        return st;
+    if (w->dec) {
+        st = mrs_decimator_execute_multi(w->dec, nch, x, w->span, w->off, w->n, y, w->err);
         if (st)
-            mrs_error_prefix(w->err, "%s: output '%s': ", w->src, w->outputs[o]);
+            return mrs_error_prefix(w->err, "%s: ", w->src);
+    } else {
+        for (size_t c = 0; c < nch; c++)
+            memcpy(y[c], x[c] + w->off, w->n * sizeof *y[c]);
     }
+    for (size_t b = 0; b < w->m; b++)
+        if (w->comp[b] && w->in_truth[b])
+            compensation_check(w, b, x[b]);
     for (size_t b = 0; b < w->m && !st; b++)
         st = check_input_varies(w, b);
     return st;
