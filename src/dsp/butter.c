@@ -509,14 +509,20 @@ void mrs_butter_filtfilt_inplace(const mrs_butter *bw, const double *x, size_t n
 #define LANES 4
 typedef double v4d __attribute__((vector_size(LANES * sizeof(double))));
 
-/* sample i of the odd extension of x (n samples, e on each side) */
-static double ext_at(const double *x, size_t n, size_t e, size_t i)
+/* sample j of a channel: x[j] + k (z[j] + z0) when z, else x[j] */
+static double chan_at(const mrs_dsp_chan *ch, size_t j)
+{
+    return ch->z ? ch->x[j] + ch->k * (ch->z[j] + ch->z0) : ch->x[j];
+}
+
+/* sample i of the odd extension of a channel (n samples, e on each side) */
+static double ext_at(const mrs_dsp_chan *ch, size_t n, size_t e, size_t i)
 {
     if (i < e)
-        return 2.0 * x[0] - x[e - i];
+        return 2.0 * chan_at(ch, 0) - chan_at(ch, e - i);
     if (i < e + n)
-        return x[i - e];
-    return 2.0 * x[n - 1] - x[n - 2 - (i - e - n)];
+        return chan_at(ch, i - e);
+    return 2.0 * chan_at(ch, n - 1) - chan_at(ch, n - 2 - (i - e - n));
 }
 
 /* one section of sosfilt4_inplace on all lanes: state z0, z1; xc in, out */
@@ -539,13 +545,13 @@ static double ext_at(const double *x, size_t n, size_t e, size_t i)
 /* Up to LANES channels (the unused lanes repeat channel 0) of the four-section
  * case; work holds LANES (n + 2e) doubles: the forward pass, lane-interleaved. */
 static inline __attribute__((always_inline)) void
-filtfilt4_lanes(const mrs_butter *bw, size_t nch, const double *const *x, size_t n, size_t q,
+filtfilt4_lanes(const mrs_butter *bw, size_t nch, const mrs_dsp_chan *x, size_t n, size_t q,
                 size_t first, size_t count, double *const *y, double *work)
 {
     const size_t e = bw->padlen, m = n + 2 * e;
-    const double *xs[LANES];
+    const mrs_dsp_chan *xs[LANES];
     for (size_t c = 0; c < LANES; c++)
-        xs[c] = x[c < nch ? c : 0];
+        xs[c] = &x[c < nch ? c : 0];
     v4d C[4][6], Z[8], z[8], v;
     for (size_t s = 0; s < 4; s++)
         for (size_t k = 0; k < 6; k++)
@@ -567,14 +573,21 @@ filtfilt4_lanes(const mrs_butter *bw, size_t nch, const double *const *x, size_t
      * doubled the time. */
     for (size_t i0 = 0; i0 < m; i0 += 256) {
         const size_t i1 = m - i0 < 256 ? m : i0 + 256;
-        for (size_t i = i0; i < i1; i++) {
-            double *o = work + LANES * i;
-            if (i >= e && i < e + n)
+        const size_t a = i0 > e ? i0 : e, b = i1 < e + n ? i1 : e + n;
+        for (size_t i = i0; i < i1; i++)
+            if (i < a || i >= b)
                 for (size_t c = 0; c < LANES; c++)
-                    o[c] = xs[c][i - e];
+                    work[LANES * i + c] = ext_at(xs[c], n, e, i);
+        for (size_t c = 0; c < LANES && a < b; c++) {
+            const double *xc = xs[c]->x, *zc = xs[c]->z;
+            const double k = xs[c]->k, z0 = xs[c]->z0;
+            double *o = work + c;
+            if (zc)
+                for (size_t i = a; i < b; i++)
+                    o[LANES * i] = xc[i - e] + k * (zc[i - e] + z0); /* as chan_at */
             else
-                for (size_t c = 0; c < LANES; c++)
-                    o[c] = ext_at(xs[c], n, e, i);
+                for (size_t i = a; i < b; i++)
+                    o[LANES * i] = xc[i - e];
         }
         for (size_t i = i0; i < i1; i++) {
             memcpy(&v, work + LANES * i, sizeof v);
@@ -608,14 +621,14 @@ filtfilt4_lanes(const mrs_butter *bw, size_t nch, const double *const *x, size_t
 #if (defined(__x86_64__) || defined(__i386__)) && (defined(__GNUC__) || defined(__clang__))
 #define HAVE_AVX_VARIANT 1
 __attribute__((target("avx"))) static void
-filtfilt4_avx(const mrs_butter *bw, size_t nch, const double *const *x, size_t n, size_t q,
+filtfilt4_avx(const mrs_butter *bw, size_t nch, const mrs_dsp_chan *x, size_t n, size_t q,
               size_t first, size_t count, double *const *y, double *work)
 {
     filtfilt4_lanes(bw, nch, x, n, q, first, count, y, work);
 }
 #endif
 
-static void filtfilt4_plain(const mrs_butter *bw, size_t nch, const double *const *x, size_t n,
+static void filtfilt4_plain(const mrs_butter *bw, size_t nch, const mrs_dsp_chan *x, size_t n,
                             size_t q, size_t first, size_t count, double *const *y,
                             double *work)
 {
@@ -627,14 +640,17 @@ size_t mrs_butter_filtfilt_multi_work(const mrs_butter *bw, size_t n)
     return LANES * (n + 2 * bw->padlen);
 }
 
-void mrs_butter_filtfilt_multi(const mrs_butter *bw, size_t nch, const double *const *x,
+void mrs_butter_filtfilt_multi(const mrs_butter *bw, size_t nch, const mrs_dsp_chan *x,
                                size_t n, size_t q, size_t first, size_t count,
                                double *const *y, double *work)
 {
     if (bw->nsec != 4) {
-        /* other orders: one channel at a time */
+        /* other orders: one channel at a time, from a copy of it */
         for (size_t c = 0; c < nch; c++) {
-            mrs_butter_filtfilt_inplace(bw, x[c], n, work);
+            double *xc = work + n + 2 * bw->padlen;
+            for (size_t j = 0; j < n; j++)
+                xc[j] = chan_at(&x[c], j);
+            mrs_butter_filtfilt_inplace(bw, xc, n, work);
             for (size_t j = 0; j < count; j++)
                 y[c][j] = work[bw->padlen + first + j * q];
         }

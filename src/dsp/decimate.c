@@ -135,7 +135,7 @@ mrs_status mrs_decimator_execute(mrs_decimator *d, const double *x, size_t n, do
     return MRS_OK;
 }
 
-mrs_status mrs_decimator_execute_multi(mrs_decimator *d, size_t nch, const double *const *x,
+mrs_status mrs_decimator_execute_multi(mrs_decimator *d, size_t nch, const mrs_dsp_chan *x,
                                        size_t n, size_t j0, size_t count, double *const *y,
                                        mrs_error *err)
 {
@@ -166,7 +166,9 @@ mrs_status mrs_decimator_execute_multi(mrs_decimator *d, size_t nch, const doubl
         return MRS_OK;
     }
     for (size_t c = 0; c < nch; c++) {
-        mrs_butter_filter_fresh(d->lp, x[c], d->work, n);
+        for (size_t j = 0; j < n; j++) /* the channel, then filtered in place */
+            d->work[j] = x[c].z ? x[c].x[j] + x[c].k * (x[c].z[j] + x[c].z0) : x[c].x[j];
+        mrs_butter_filter_fresh(d->lp, d->work, d->work, n);
         for (size_t j = 0; j < count; j++)
             y[c][j] = d->work[(j0 + j) * d->q];
     }

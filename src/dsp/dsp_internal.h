@@ -19,14 +19,22 @@ void mrs_butter_filtfilt_inplace(const mrs_butter *bw, const double *x, size_t n
 void mrs_butter_filtfilt_ws(const mrs_butter *bw, const double *x, double *y, size_t n,
                             double *work);
 
-/* Zero-phase filtering of nch channels of n samples each (n > padlen, x
- * finite: not checked), keeping every q-th sample from first on:
+/* A channel to filter: x[j] + k (z[j] + z0) when z is not NULL (the
+ * spring-compensated force of SPEC §5.3, computed as the filter reads it:
+ * no buffer for it), else x[j]. */
+typedef struct mrs_dsp_chan {
+    const double *x, *z;
+    double k, z0;
+} mrs_dsp_chan;
+
+/* Zero-phase filtering of nch channels of n samples each (n > padlen, the
+ * samples finite: not checked), keeping every q-th sample from first on:
  * y[c][j] = sosfiltfilt(x[c])[first + j q] for j < count (first + (count-1) q
  * < n). Equal to the bit to mrs_butter_filtfilt_inplace channel by channel;
  * several channels run in the lanes of one vector recursion (SPEC §5.1).
  * work: mrs_butter_filtfilt_multi_work(bw, n) doubles. */
 size_t mrs_butter_filtfilt_multi_work(const mrs_butter *bw, size_t n);
-void mrs_butter_filtfilt_multi(const mrs_butter *bw, size_t nch, const double *const *x,
+void mrs_butter_filtfilt_multi(const mrs_butter *bw, size_t nch, const mrs_dsp_chan *x,
                                size_t n, size_t q, size_t first, size_t count,
                                double *const *y, double *work);
 
@@ -35,7 +43,7 @@ void mrs_butter_filtfilt_multi(const mrs_butter *bw, size_t nch, const double *c
  * mrs_decimator_output_length(d, n). The inputs must be finite (not checked:
  * the caller has). Zero-phase: mrs_butter_filtfilt_multi, the same bits as
  * mrs_decimator_execute channel by channel. */
-mrs_status mrs_decimator_execute_multi(mrs_decimator *d, size_t nch, const double *const *x,
+mrs_status mrs_decimator_execute_multi(mrs_decimator *d, size_t nch, const mrs_dsp_chan *x,
                                        size_t n, size_t j0, size_t count, double *const *y,
                                        mrs_error *err);
 

@@ -13,6 +13,7 @@
 
 #include "mrsusp/alloc.h"
 #include "dsp/dsp_internal.h"
+#include "par_internal.h"
 
 void mrs_ident_result_free(mrs_ident_result *r)
 {
@@ -90,10 +91,13 @@ typedef struct ident_work {
     size_t a, b_end, off, span, n_dec; /* filtered span [a, b_end) at fs_in and its output */
     /* Objects and buffers. */
     mrs_decimator *dec;
-    double *truth; /* the compensated force over the span (stage 3) */
     mrs_xcorr *xc;
     mrs_welch *w;
     mrs_harmrem *hr;
+    /* Made on a second thread while the channels are filtered (make_objects);
+     * a failure is reported where the serial pipeline would have made it. */
+    mrs_status st_xc, st_w, st_hr;
+    mrs_error err_xc, err_w, err_hr;
     mrs_ident_result *r;
     /* A given f0's check: the file's own estimate and where it came from. */
     double f0_check;
@@ -106,7 +110,6 @@ static void work_free(ident_work *w)
     mrs_xcorr_destroy(w->xc);
     mrs_welch_destroy(w->w);
     mrs_harmrem_destroy(w->hr);
-    mrs_free(w->truth);
     mrs_ident_result_free(w->r);
     memset(w, 0, sizeof *w);
 }
@@ -156,6 +159,8 @@ static mrs_status require_finite(const ident_work *w, const char *name, const do
     if (st)
         return st;
     *unit = mrs_recording_channel_unit(w->rec, (size_t)mrs_recording_find(w->rec, name));
+    if (mrs_all_finite(*d, w->n_in)) /* the search only when there is a culprit */
+        return MRS_OK;
     for (size_t i = 0; i < w->n_in; i++)
         if (!isfinite((*d)[i])) {
             const char *src = mrs_recording_source(w->rec);
@@ -361,50 +366,40 @@ static mrs_status start_result(ident_work *w)
         if (!w->dec)
             return w->err->code;
     }
-    /* one compensated force per compensated input: they are filtered together */
-    size_t ncomp = 0;
-    for (size_t b = 0; b < w->m; b++)
-        ncomp += (size_t)(w->comp[b] != 0);
-    if (ncomp && !(w->truth = mrs_malloc(ncomp * w->span * sizeof *w->truth)))
-        return mrs_error_set(w->err, MRS_ENOMEM, "out of memory");
     return MRS_OK;
 }
 
 /* ---- stages 1-3 at work: compensate, filter, decimate, window ----------------------- */
 
-/* Stage 3 (inverse of eq. 6): F_mr = F_sa + k_sa (z_sa + z_sa_static) over
- * the span, at the recording's rate, into f. Linear, so it commutes with the
- * anti-alias filter: one channel to filter instead of two. The inputs are
- * finite (require_finite) but the sum may overflow: MRS_ENUMERIC then. */
-static mrs_status compensate(ident_work *w, size_t b, double *f)
+/* Stage 3 (inverse of eq. 6): F_mr = F_sa + k_sa (z_sa + z_sa_static), at
+ * the recording's rate. Linear, so it commutes with the anti-alias filter:
+ * one channel to filter instead of two; the filter computes it as it reads
+ * it (mrs_dsp_chan). */
+static mrs_dsp_chan compensated(const ident_work *w, size_t b)
 {
-    const double *fsa = w->in_main[b] + w->a, *zsa = w->in_z[b] + w->a;
-    const double k = w->k_sa[b], zs = w->z_static[b];
-    for (size_t i = 0; i < w->span; i++)
-        f[i] = fsa[i] + k * (zsa[i] + zs);
-    return mrs_dsp_check_finite(f, w->span, "compensated force", w->err);
+    return (mrs_dsp_chan){w->in_main[b], w->in_z[b], w->k_sa[b], w->z_static[b]};
 }
 
 /* The compensation against the simulator's true damper force, at the
  * recording's rate over the window (the filter is linear and the same for
  * both, so it need not run on the truth too): RMS of the difference, means
- * removed, relative to the RMS of the truth. f: the compensated force over
- * the span. */
-static void compensation_check(ident_work *w, size_t b, const double *f)
+ * removed, relative to the RMS of the truth. */
+static void compensation_check(ident_work *w, size_t b)
 {
     const size_t q = w->q;
     const size_t w0 = w->i0 * q, w1 = (w->i0 + w->n) * q < w->n_in ? (w->i0 + w->n) * q : w->n_in;
     const double *tr = w->in_truth[b];
+    const double *fsa = w->in_main[b], *zsa = w->in_z[b], k = w->k_sa[b], zs = w->z_static[b];
     double mx = 0, mt = 0;
     for (size_t i = w0; i < w1; i++) {
-        mx += f[i - w->a];
+        mx += fsa[i] + k * (zsa[i] + zs);
         mt += tr[i];
     }
     mx /= (double)(w1 - w0);
     mt /= (double)(w1 - w0);
     double e2 = 0, t2 = 0;
     for (size_t i = w0; i < w1; i++) {
-        double d = (f[i - w->a] - mx) - (tr[i] - mt);
+        double d = (fsa[i] + k * (zsa[i] + zs) - mx) - (tr[i] - mt);
         e2 += d * d;
         t2 += (tr[i] - mt) * (tr[i] - mt);
     }
@@ -435,41 +430,44 @@ static mrs_status check_input_varies(ident_work *w, size_t b)
                          w->r->window_start + w->r->window_length);
 }
 
-/* Stages 1-3: compensate, then filter, decimate and window all channels
- * together (mrs_decimator_execute_multi: the channels share the
- * recursion's latency), or copy the window when q == 1. */
+/* Stages 1-3: filter, decimate and window all channels together
+ * (mrs_decimator_execute_multi: the channels share the recursion's
+ * latency), or copy the window when q == 1. */
 static mrs_status filter_channels(ident_work *w)
 {
     const size_t nch = w->nch;
-    const double *x[MRS_IDENT_MAX_INPUTS + MRS_IDENT_MAX_OUTPUTS];
+    mrs_dsp_chan x[MRS_IDENT_MAX_INPUTS + MRS_IDENT_MAX_OUTPUTS];
     double *y[MRS_IDENT_MAX_INPUTS + MRS_IDENT_MAX_OUTPUTS];
-    mrs_status st = MRS_OK;
-    double *f = w->truth;
-    for (size_t c = 0; c < nch && !st; c++) {
+    for (size_t c = 0; c < nch; c++) {
         y[c] = w->r->signal + c * w->n;
-        if (c < w->m && w->comp[c]) {
-            st = compensate(w, c, f);
-            if (st)
-                mrs_error_prefix(w->err, "%s: input '%s': ", w->src, w->s.inputs[c]);
-            x[c] = f;
-            f += w->span;
-        } else {
-            x[c] = (c < w->m ? w->in_main[c] : w->y_in[c - w->m]) + w->a;
-        }
+        if (c < w->m && w->comp[c])
+            x[c] = compensated(w, c);
+        else
+            x[c] = (mrs_dsp_chan){c < w->m ? w->in_main[c] : w->y_in[c - w->m], NULL, 0.0, 0.0};
+        x[c].x += w->a;
+        if (x[c].z)
+            x[c].z += w->a;
     }
-    if (st)
-        return st;
+    mrs_status st = MRS_OK;
     if (w->dec) {
         st = mrs_decimator_execute_multi(w->dec, nch, x, w->span, w->off, w->n, y, w->err);
         if (st)
             return mrs_error_prefix(w->err, "%s: ", w->src);
     } else {
         for (size_t c = 0; c < nch; c++)
-            memcpy(y[c], x[c] + w->off, w->n * sizeof *y[c]);
+            for (size_t i = 0; i < w->n; i++)
+                y[c][i] = (x[c].z ? x[c].x[w->off + i] +
+                                        x[c].k * (x[c].z[w->off + i] + x[c].z0)
+                                  : x[c].x[w->off + i]);
     }
+    /* The read channels are finite (require_finite); the compensated sum of
+     * two could still overflow, which the filtered window shows. */
     for (size_t b = 0; b < w->m; b++)
-        if (w->comp[b] && w->in_truth[b])
-            compensation_check(w, b, x[b]);
+        if (w->comp[b] && !mrs_all_finite(y[b], w->n))
+            return mrs_error_set(w->err, MRS_ENUMERIC,
+                                 "%s: input '%s': the spring-compensated force F_sa + k_sa "
+                                 "(z_sa + z_sa_static) is not finite",
+                                 w->src, w->s.inputs[b]);
     for (size_t b = 0; b < w->m && !st; b++)
         st = check_input_varies(w, b);
     return st;
@@ -477,7 +475,8 @@ static mrs_status filter_channels(ident_work *w)
 
 /* ---- stage 5: correlations ------------------------------------------------------------- */
 
-static mrs_status correlations(ident_work *w, double *corr, double *xmax, long *xlag)
+static mrs_status correlations(ident_work *w, double *corr, double *xmax, long *xlag,
+                               mrs_error *err)
 {
     const size_t m = w->m, n = w->n;
     const double *sig = w->r->signal;
@@ -486,12 +485,12 @@ static mrs_status correlations(ident_work *w, double *corr, double *xmax, long *
         xlag[a * m + a] = 0;
         for (size_t b = a + 1; b < m; b++) {
             double r;
-            mrs_status st = mrs_pearson(sig + a * n, sig + b * n, n, &r, w->err);
+            mrs_status st = mrs_pearson(sig + a * n, sig + b * n, n, &r, err);
             if (st == MRS_OK)
                 st = mrs_xcorr_execute(w->xc, sig + a * n, sig + b * n, NULL, &xmax[a * m + b],
-                                       &xlag[a * m + b], w->err);
+                                       &xlag[a * m + b], err);
             if (st)
-                return mrs_error_prefix(w->err, "correlation of inputs '%s' and '%s': ",
+                return mrs_error_prefix(err, "correlation of inputs '%s' and '%s': ",
                                         w->s.inputs[a], w->s.inputs[b]);
             corr[a * m + b] = corr[b * m + a] = r;
             xmax[b * m + a] = xmax[a * m + b];
@@ -501,48 +500,45 @@ static mrs_status correlations(ident_work *w, double *corr, double *xmax, long *
     return MRS_OK;
 }
 
-static mrs_status correlations_before(ident_work *w)
+static mrs_status correlations_before(ident_work *w, mrs_error *err)
 {
     if (w->m < 2)
         return MRS_OK;
-    const double maxlag = w->s.maxlag;
-    size_t lag = maxlag < 0 ? w->n - 1 : (size_t)fmin((double)(w->n - 1), maxlag * w->fs);
-    w->xc = mrs_xcorr_create(w->n, lag, w->err);
-    if (!w->xc)
-        return w->err->code;
+    if (w->st_xc) {
+        *err = w->err_xc;
+        return w->st_xc;
+    }
     mrs_ident_result *r = w->r;
-    return correlations(w, r->corr_before, r->xcorr_before, r->xcorr_lag_before);
+    return correlations(w, r->corr_before, r->xcorr_before, r->xcorr_lag_before, err);
 }
 
-static mrs_status correlations_after(ident_work *w)
+static mrs_status correlations_after(ident_work *w, mrs_error *err)
 {
     if (w->m < 2)
         return MRS_OK;
     mrs_ident_result *r = w->r;
-    return correlations(w, r->corr_after, r->xcorr_after, r->xcorr_lag_after);
+    return correlations(w, r->corr_after, r->xcorr_after, r->xcorr_lag_after, err);
 }
 
 /* ---- stage 6: spectra before harmonic removal ---------------------------------------- */
 
 /* The Welch object (one for both passes) and the PSDs before removal. */
-static mrs_status spectra_before(ident_work *w)
+static mrs_status spectra_before(ident_work *w, mrs_error *err)
 {
-    w->w = mrs_welch_create(w->n, w->fs, w->nch, &w->s.welch, w->err);
-    if (!w->w) {
-        mrs_status st = w->err->code;
-        mrs_error_prefix(w->err, "%s: window of %zu samples: ", w->src, w->n);
-        return st;
+    if (w->st_w) {
+        *err = w->err_w;
+        return w->st_w;
     }
     const size_t nf = mrs_welch_nfreq(w->w);
     mrs_ident_result *r = w->r;
     r->psd_before = mrs_malloc(w->nch * nf * sizeof *r->psd_before);
     if (!r->psd_before)
-        return mrs_error_set(w->err, MRS_ENOMEM, "out of memory");
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory");
     mrs_status st = MRS_OK;
     for (size_t c = 0; c < w->nch && !st; c++) {
-        st = mrs_welch_execute(w->w, c, r->signal + c * w->n, w->err);
+        st = mrs_welch_execute(w->w, c, r->signal + c * w->n, err);
         if (!st)
-            st = mrs_welch_psd(w->w, c, r->psd_before + c * nf, w->err);
+            st = mrs_welch_psd(w->w, c, r->psd_before + c * nf, err);
     }
     return st;
 }
@@ -636,9 +632,10 @@ static mrs_status remove_harmonics(ident_work *w)
         }
         w->err = keep;
     }
-    w->hr = mrs_harmrem_create(w->n, w->fs, w->err);
-    if (!w->hr)
-        return w->err->code;
+    if (w->st_hr) {
+        *w->err = w->err_hr;
+        return w->st_hr;
+    }
     for (size_t c = 0; c < w->nch && !st; c++)
         st = mrs_harmrem_execute(w->hr, r->signal + c * w->n, r->signal + c * w->n, f0,
                                  s->band_halfwidth, s->keep_dc, w->err);
@@ -656,18 +653,25 @@ static mrs_status remove_harmonics(ident_work *w)
 
 /* ---- stages 6-7: Welch of the processed signals, H1, multiple coherence ---------------- */
 
-static mrs_status spectra_h1(ident_work *w)
+/* The spectra of the processed signals (stage 6). */
+static mrs_status spectra_after(ident_work *w, mrs_error *err)
 {
     mrs_ident_result *r = w->r;
     mrs_status st = MRS_OK;
     for (size_t c = 0; c < w->nch && !st; c++) {
-        st = mrs_welch_execute(w->w, c, r->signal + c * w->n, w->err);
+        st = mrs_welch_execute(w->w, c, r->signal + c * w->n, err);
         if (st)
-            mrs_error_prefix(w->err, "%s: channel '%s': ", w->src,
+            mrs_error_prefix(err, "%s: channel '%s': ", w->src,
                              c < w->m ? w->s.inputs[c] : w->outputs[c - w->m]);
     }
-    if (st)
-        return st;
+    return st;
+}
+
+/* Stage 7 from the spectra of spectra_after. */
+static mrs_status spectra_h1(ident_work *w)
+{
+    mrs_ident_result *r = w->r;
+    mrs_status st = MRS_OK;
     /* One decomposition of the input spectral matrix per bin for all p
      * outputs (mimo_h1.h): the spectra are shared. */
     size_t ins[MRS_IDENT_MAX_INPUTS], outs[MRS_IDENT_MAX_OUTPUTS];
@@ -840,22 +844,58 @@ static double lap(double *t0)
     return d;
 }
 
+/* Two stages of the pipeline run at once (mrs_par2): each writes its own
+ * part of the result and its own error record; the status is the one the
+ * serial order a-then-b gives. *time_a, *time_b: each stage's own wall time. */
+typedef struct {
+    ident_work *w;
+    mrs_status (*fn)(ident_work *, mrs_error *);
+    mrs_error err;
+    mrs_status st;
+    double t;
+} stage_job;
+
+static void stage_run(void *p)
+{
+    stage_job *j = p;
+    mrs_error_clear(&j->err);
+    double t0 = mrs_clock_seconds();
+    j->st = j->fn(j->w, &j->err);
+    j->t = mrs_clock_seconds() - t0;
+}
+
+static mrs_status stage_pair(ident_work *w, mrs_status (*a)(ident_work *, mrs_error *),
+                             mrs_status (*b)(ident_work *, mrs_error *), double *time_a,
+                             double *time_b)
+{
+    stage_job ja = {.w = w, .fn = a}, jb = {.w = w, .fn = b};
+    mrs_par2(stage_run, &ja, stage_run, &jb);
+    *time_a += ja.t;
+    *time_b += jb.t;
+    const stage_job *bad = ja.st ? &ja : jb.st ? &jb : NULL;
+    if (!bad)
+        return MRS_OK;
+    *w->err = bad->err;
+    return bad->st;
+}
+
 /* Stages 4-8 on the windowed signals (the order of SPEC §5: the PSDs and
- * correlations before removal are taken before stage 4 changes the signals). */
+ * correlations before removal are taken before stage 4 changes the signals).
+ * The correlations and the spectra read the same signals and write apart:
+ * they run on both cores. The stage times overlap then. */
 static mrs_status analyse(ident_work *w, double *t0)
 {
     mrs_ident_result *r = w->r;
-    mrs_status st = correlations_before(w);
-    r->time_correlation = lap(t0);
-    if (!st)
-        st = spectra_before(w);
-    r->time_spectra = lap(t0);
+    mrs_status st = stage_pair(w, correlations_before, spectra_before, &r->time_correlation,
+                               &r->time_spectra);
+    lap(t0);
     if (!st)
         st = remove_harmonics(w);
     r->time_harmonic = lap(t0);
     if (!st)
-        st = correlations_after(w);
-    r->time_correlation += lap(t0);
+        st = stage_pair(w, correlations_after, spectra_after, &r->time_correlation,
+                        &r->time_spectra);
+    lap(t0);
     if (!st)
         st = spectra_h1(w);
     if (!st)
@@ -869,6 +909,47 @@ static mrs_status analyse(ident_work *w, double *t0)
     }
     r->time_spectra += lap(t0);
     return st;
+}
+
+/* The FFT objects of stages 4-7 (their plans cost milliseconds) and the
+ * compensation check, on a second thread while the channels are filtered:
+ * they depend on the sizes and the recording only. */
+static void make_objects(void *p)
+{
+    ident_work *w = p;
+    for (size_t b = 0; b < w->m; b++) /* writes only compensation_error[b] */
+        if (w->comp[b] && w->in_truth[b])
+            compensation_check(w, b);
+    if (w->m >= 2) {
+        const double maxlag = w->s.maxlag;
+        size_t lag =
+            maxlag < 0 ? w->n - 1 : (size_t)fmin((double)(w->n - 1), maxlag * w->fs);
+        mrs_error_clear(&w->err_xc);
+        w->xc = mrs_xcorr_create(w->n, lag, &w->err_xc);
+        w->st_xc = w->xc ? MRS_OK : w->err_xc.code;
+    }
+    mrs_error_clear(&w->err_w);
+    w->w = mrs_welch_create(w->n, w->fs, w->nch, &w->s.welch, &w->err_w);
+    if (!w->w) {
+        w->st_w = w->err_w.code;
+        mrs_error_prefix(&w->err_w, "%s: window of %zu samples: ", w->src, w->n);
+    }
+    if (w->s.f0_source != MRS_F0_NONE) {
+        mrs_error_clear(&w->err_hr);
+        w->hr = mrs_harmrem_create(w->n, w->fs, &w->err_hr);
+        w->st_hr = w->hr ? MRS_OK : w->err_hr.code;
+    }
+}
+
+typedef struct {
+    ident_work *w;
+    mrs_status st;
+} filter_job;
+
+static void filter_run(void *p)
+{
+    filter_job *j = p;
+    j->st = filter_channels(j->w);
 }
 
 mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
@@ -913,8 +994,11 @@ mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
         st = start_result(&w);
     }
     double t0 = mrs_clock_seconds();
-    if (!st)
-        st = filter_channels(&w);
+    if (!st) {
+        filter_job fj = {&w, MRS_OK};
+        mrs_par2(filter_run, &fj, make_objects, &w);
+        st = fj.st;
+    }
     if (w.r)
         w.r->time_filter = lap(&t0);
     if (!st)
