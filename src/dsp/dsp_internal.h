@@ -4,6 +4,8 @@
 
 #include <stddef.h>
 
+#include <fftw3.h>
+
 #include "mrsusp/dsp.h"
 #include "mrsusp/core.h"
 
@@ -46,6 +48,15 @@ void mrs_butter_filtfilt_multi(const mrs_butter *bw, size_t nch, const mrs_dsp_c
 mrs_status mrs_decimator_execute_multi(mrs_decimator *d, size_t nch, const mrs_dsp_chan *x,
                                        size_t n, size_t j0, size_t count, double *const *y,
                                        mrs_error *err);
+
+/* FFTW_ESTIMATE plans of n points for these arrays' layout (in-place or
+ * not, alignment), kept for the whole process and shared (fftplan.c):
+ * execute them with fftw_execute_dft_r2c / _c2r on the arrays they were
+ * asked for (or others of the same layout). NULL when FFTW fails. Give each
+ * back with mrs_dsp_plan_release (destroys it only if it was not kept). */
+fftw_plan mrs_dsp_plan_r2c(int n, double *in, fftw_complex *out);
+fftw_plan mrs_dsp_plan_c2r(int n, fftw_complex *in, double *out);
+void mrs_dsp_plan_release(fftw_plan p);
 
 /* Causal filtering from zero state with private state (bw untouched). */
 void mrs_butter_filter_fresh(const mrs_butter *bw, const double *x, double *y, size_t n);

@@ -42,9 +42,8 @@ mrs_harmrem *mrs_harmrem_create(size_t n, double fs, mrs_error *err)
     h->spec = mrs_malloc((n / 2 + 1) * sizeof *h->spec);
     if (!h->buf || !h->spec)
         goto nomem;
-    /* FFTW_ESTIMATE does not touch the arrays while planning */
-    h->fwd = fftw_plan_dft_r2c_1d((int)n, h->buf, h->spec, FFTW_ESTIMATE);
-    h->inv = fftw_plan_dft_c2r_1d((int)n, h->spec, h->buf, FFTW_ESTIMATE);
+    h->fwd = mrs_dsp_plan_r2c((int)n, h->buf, h->spec); /* kept plans (fftplan.c) */
+    h->inv = mrs_dsp_plan_c2r((int)n, h->spec, h->buf);
     if (!h->fwd || !h->inv)
         goto nomem;
     return h;
@@ -58,10 +57,8 @@ void mrs_harmrem_destroy(mrs_harmrem *h)
 {
     if (!h)
         return;
-    if (h->fwd)
-        fftw_destroy_plan(h->fwd);
-    if (h->inv)
-        fftw_destroy_plan(h->inv);
+    mrs_dsp_plan_release(h->fwd);
+    mrs_dsp_plan_release(h->inv);
     mrs_free(h->buf);
     mrs_free(h->spec);
     mrs_free(h->bands);
@@ -117,7 +114,7 @@ mrs_status mrs_harmrem_execute(mrs_harmrem *h, const double *x, double *y, doubl
     }
 
     memcpy(h->buf, x, n * sizeof *x);
-    fftw_execute(h->fwd);
+    fftw_execute_dft_r2c(h->fwd, h->buf, h->spec);
 
     h->nbands = 0;
     if (!keep_dc) {
@@ -154,7 +151,7 @@ mrs_status mrs_harmrem_execute(mrs_harmrem *h, const double *x, double *y, doubl
     }
     h->have_bands = 1;
 
-    fftw_execute(h->inv);
+    fftw_execute_dft_c2r(h->inv, h->spec, h->buf);
     const double scale = 1.0 / (double)n;
     for (size_t i = 0; i < n; i++)
         y[i] = h->buf[i] * scale;
@@ -209,7 +206,7 @@ mrs_f0est *mrs_f0est_create(size_t n, double fs, unsigned pad, mrs_error *err)
     e->mag2 = mrs_malloc((e->nfft / 2 + 1) * sizeof *e->mag2);
     if (!e->win || !e->buf || !e->spec || !e->mag2)
         goto nomem;
-    e->fwd = fftw_plan_dft_r2c_1d((int)e->nfft, e->buf, e->spec, FFTW_ESTIMATE);
+    e->fwd = mrs_dsp_plan_r2c((int)e->nfft, e->buf, e->spec);
     if (!e->fwd)
         goto nomem;
     for (size_t i = 0; i < n; i++)
@@ -225,8 +222,7 @@ void mrs_f0est_destroy(mrs_f0est *e)
 {
     if (!e)
         return;
-    if (e->fwd)
-        fftw_destroy_plan(e->fwd);
+    mrs_dsp_plan_release(e->fwd);
     mrs_free(e->win);
     mrs_free(e->buf);
     mrs_free(e->spec);
@@ -292,7 +288,7 @@ mrs_status mrs_f0est_execute(mrs_f0est *e, const double *x, double fmin, double 
     for (size_t i = 0; i < e->n; i++)
         e->buf[i] = (x[i] - mean) * e->win[i];
     memset(e->buf + e->n, 0, (e->nfft - e->n) * sizeof *e->buf);
-    fftw_execute(e->fwd);
+    fftw_execute_dft_r2c(e->fwd, e->buf, e->spec);
     const size_t nb = e->nfft / 2 + 1;
     for (size_t i = 0; i < nb; i++)
         e->mag2[i] = e->spec[i][0] * e->spec[i][0] + e->spec[i][1] * e->spec[i][1];

@@ -99,9 +99,9 @@ mrs_xcorr *mrs_xcorr_create(size_t n, size_t maxlag, mrs_error *err)
     if (!xc->a || !xc->b || !xc->A || !xc->B)
         goto nomem;
     int nf = (int)xc->nfft;
-    xc->fa = fftw_plan_dft_r2c_1d(nf, xc->a, xc->A, FFTW_ESTIMATE);
-    xc->fb = fftw_plan_dft_r2c_1d(nf, xc->b, xc->B, FFTW_ESTIMATE);
-    xc->inv = fftw_plan_dft_c2r_1d(nf, xc->A, xc->a, FFTW_ESTIMATE);
+    xc->fa = mrs_dsp_plan_r2c(nf, xc->a, xc->A); /* kept plans (fftplan.c) */
+    xc->fb = mrs_dsp_plan_r2c(nf, xc->b, xc->B);
+    xc->inv = mrs_dsp_plan_c2r(nf, xc->A, xc->a);
     if (!xc->fa || !xc->fb || !xc->inv)
         goto nomem;
     return xc;
@@ -115,12 +115,9 @@ void mrs_xcorr_destroy(mrs_xcorr *xc)
 {
     if (!xc)
         return;
-    if (xc->fa)
-        fftw_destroy_plan(xc->fa);
-    if (xc->fb)
-        fftw_destroy_plan(xc->fb);
-    if (xc->inv)
-        fftw_destroy_plan(xc->inv);
+    mrs_dsp_plan_release(xc->fa);
+    mrs_dsp_plan_release(xc->fb);
+    mrs_dsp_plan_release(xc->inv);
     mrs_free(xc->a);
     mrs_free(xc->b);
     mrs_free(xc->A);
@@ -156,15 +153,15 @@ mrs_status mrs_xcorr_execute(mrs_xcorr *xc, const double *x, const double *y, do
     }
     memset(xc->a + n, 0, (nfft - n) * sizeof *xc->a);
     memset(xc->b + n, 0, (nfft - n) * sizeof *xc->b);
-    fftw_execute(xc->fa);
-    fftw_execute(xc->fb);
+    fftw_execute_dft_r2c(xc->fa, xc->a, xc->A);
+    fftw_execute_dft_r2c(xc->fb, xc->b, xc->B);
     /* R(m) = sum_i x(i+m) y(i)  <->  X(k) conj(Y(k)) */
     for (size_t k = 0; k < nb; k++) {
         double ar = xc->A[k][0], ai = xc->A[k][1], br = xc->B[k][0], bi = xc->B[k][1];
         xc->A[k][0] = ar * br + ai * bi;
         xc->A[k][1] = ai * br - ar * bi;
     }
-    fftw_execute(xc->inv);
+    fftw_execute_dft_c2r(xc->inv, xc->A, xc->a);
     const double scale = 1.0 / ((double)nfft * sqrt(sxx * syy));
     const long L = (long)xc->maxlag;
     double best = -1.0;

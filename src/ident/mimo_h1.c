@@ -10,6 +10,7 @@
 #include <string.h>
 
 #include "mrsusp/alloc.h"
+#include "par_internal.h"
 #include "welch_internal.h"
 
 void mrs_h1_options_default(mrs_h1_options *opt)
@@ -69,6 +70,96 @@ static double complex cm_get(const gsl_matrix_complex *A, size_t i, size_t j)
     return d[0] + I * d[1]; /* finite values: no CMPLX needed (clang lacks it) */
 }
 
+/* Bins [k0, k1) of mrs_h1_estimate with their own GSL workspace: the bins
+ * are independent, so two halves run on both cores (mrs_par2) and give the
+ * serial result. */
+typedef struct {
+    const mrs_welch *w;
+    const size_t *inputs, *outputs;
+    size_t m, p, nf, k0, k1, n_invalid;
+    double cond_max;
+    mrs_h1_result *r;
+    int nomem;
+} h1_bins_job;
+
+static void h1_bins(void *arg)
+{
+    h1_bins_job *j = arg;
+    const mrs_welch *w = j->w;
+    const size_t *inputs = j->inputs, *outputs = j->outputs;
+    const size_t m = j->m, p = j->p, nf = j->nf;
+    mrs_h1_result *r = j->r;
+    gsl_matrix_complex *S = gsl_matrix_complex_alloc(m, m);
+    gsl_matrix_complex *V = gsl_matrix_complex_alloc(m, m);
+    gsl_vector *lambda = gsl_vector_alloc(m);
+    gsl_eigen_hermv_workspace *ws = gsl_eigen_hermv_alloc(m);
+    j->nomem = !S || !V || !lambda || !ws;
+    for (size_t k = j->k0; k < j->k1 && !j->nomem; k++) {
+        /* S(f) = [⟨conj(U_a) U_b⟩], Hermitian (SPEC §5.7). */
+        for (size_t a = 0; a < m; a++) {
+            double saa = mrs_welch_auto_bin(w, inputs[a], k);
+            r->psd_in[a * nf + k] = saa;
+            cm_set(S, a, a, saa);
+            for (size_t b = a + 1; b < m; b++) {
+                double complex sab = mrs_welch_cross_bin(w, inputs[a], inputs[b], k);
+                cm_set(S, a, b, sab);
+                cm_set(S, b, a, conj(sab));
+            }
+        }
+        for (size_t q = 0; q < p; q++)
+            r->psd_out[q * nf + k] = mrs_welch_auto_bin(w, outputs[q], k);
+
+        if (gsl_eigen_hermv(S, lambda, V, ws) != GSL_SUCCESS) {
+            r->cond[k] = INFINITY;
+            j->n_invalid++;
+            continue;
+        }
+        double lmin = INFINITY, lmax = -INFINITY;
+        for (size_t i = 0; i < m; i++) {
+            double l = gsl_vector_get(lambda, i);
+            lmin = l < lmin ? l : lmin;
+            lmax = l > lmax ? l : lmax;
+        }
+        int singular = !(lmax > 0.0) || !(lmin > 0.0);
+        r->cond[k] = singular ? INFINITY : lmax / lmin;
+        if (singular || !(r->cond[k] <= j->cond_max)) {
+            j->n_invalid++; /* H, γ² stay 0 */
+            continue;
+        }
+        r->valid[k] = 1;
+
+        /* S = V Λ V^H, so H = V Λ^{-1} V^H S_uY (eq. 14) and
+         * S_uY^H S^{-1} S_uY = Σ_i |v_i^H S_uY|² / λ_i (eq. 15). */
+        for (size_t q = 0; q < p; q++) {
+            double complex sv[MRS_H1_MAX_INPUTS], h[MRS_H1_MAX_INPUTS] = {0};
+            for (size_t a = 0; a < m; a++)
+                sv[a] = mrs_welch_cross_bin(w, inputs[a], outputs[q], k);
+            double quad = 0.0;
+            for (size_t i = 0; i < m; i++) {
+                double complex z = 0.0;
+                for (size_t a = 0; a < m; a++)
+                    z += conj(cm_get(V, a, i)) * sv[a];
+                double li = gsl_vector_get(lambda, i);
+                quad += (creal(z) * creal(z) + cimag(z) * cimag(z)) / li;
+                for (size_t b = 0; b < m; b++)
+                    h[b] += cm_get(V, b, i) * (z / li);
+            }
+            for (size_t b = 0; b < m; b++)
+                r->H[(b * p + q) * nf + k] = h[b];
+            double syy = r->psd_out[q * nf + k];
+            r->coherence[q * nf + k] = syy > 0.0 ? quad / syy : 0.0;
+        }
+    }
+    if (ws)
+        gsl_eigen_hermv_free(ws);
+    if (lambda)
+        gsl_vector_free(lambda);
+    if (V)
+        gsl_matrix_complex_free(V);
+    if (S)
+        gsl_matrix_complex_free(S);
+}
+
 mrs_status mrs_h1_estimate(const mrs_welch *w, const size_t *inputs, size_t m,
                            const size_t *outputs, size_t p, const mrs_h1_options *opt,
                            mrs_h1_result **out, mrs_error *err)
@@ -105,87 +196,20 @@ mrs_status mrs_h1_estimate(const mrs_welch *w, const size_t *inputs, size_t m,
     if (p > SIZE_MAX / sizeof(double complex) / m / nf)
         return mrs_error_set(err, MRS_ERANGE, "h1: %zu outputs x %zu bins is too large", p, nf);
     mrs_h1_result *r = result_alloc(m, p, nf);
-    gsl_matrix_complex *S = gsl_matrix_complex_alloc(m, m);
-    gsl_matrix_complex *V = gsl_matrix_complex_alloc(m, m);
-    gsl_vector *lambda = gsl_vector_alloc(m);
-    gsl_eigen_hermv_workspace *ws = gsl_eigen_hermv_alloc(m);
-    mrs_status st = MRS_OK;
-    if (!r || !S || !V || !lambda || !ws) {
-        st = mrs_error_set(err, MRS_ENOMEM, "h1: out of memory (%zu inputs, %zu bins)", m, nf);
-        goto done;
-    }
+    if (!r)
+        return mrs_error_set(err, MRS_ENOMEM, "h1: out of memory (%zu inputs, %zu bins)", m, nf);
     memcpy(r->f, mrs_welch_freq(w), nf * sizeof *r->f);
-
-    for (size_t k = 0; k < nf; k++) {
-        /* S(f) = [⟨conj(U_a) U_b⟩], Hermitian (SPEC §5.7). */
-        for (size_t a = 0; a < m; a++) {
-            double saa = mrs_welch_auto_bin(w, inputs[a], k);
-            r->psd_in[a * nf + k] = saa;
-            cm_set(S, a, a, saa);
-            for (size_t b = a + 1; b < m; b++) {
-                double complex sab = mrs_welch_cross_bin(w, inputs[a], inputs[b], k);
-                cm_set(S, a, b, sab);
-                cm_set(S, b, a, conj(sab));
-            }
-        }
-        for (size_t q = 0; q < p; q++)
-            r->psd_out[q * nf + k] = mrs_welch_auto_bin(w, outputs[q], k);
-
-        if (gsl_eigen_hermv(S, lambda, V, ws) != GSL_SUCCESS) {
-            r->cond[k] = INFINITY;
-            r->n_invalid++;
-            continue;
-        }
-        double lmin = INFINITY, lmax = -INFINITY;
-        for (size_t i = 0; i < m; i++) {
-            double l = gsl_vector_get(lambda, i);
-            lmin = l < lmin ? l : lmin;
-            lmax = l > lmax ? l : lmax;
-        }
-        int singular = !(lmax > 0.0) || !(lmin > 0.0);
-        r->cond[k] = singular ? INFINITY : lmax / lmin;
-        if (singular || !(r->cond[k] <= o.cond_max)) {
-            r->n_invalid++; /* H, γ² stay 0 */
-            continue;
-        }
-        r->valid[k] = 1;
-
-        /* S = V Λ V^H, so H = V Λ^{-1} V^H S_uY and
-         * S_uY^H S^{-1} S_uY = Σ_i |v_i^H S_uY|² / λ_i. */
-        for (size_t q = 0; q < p; q++) {
-            double complex s[MRS_H1_MAX_INPUTS], h[MRS_H1_MAX_INPUTS] = {0};
-            for (size_t a = 0; a < m; a++)
-                s[a] = mrs_welch_cross_bin(w, inputs[a], outputs[q], k);
-            double quad = 0.0;
-            for (size_t i = 0; i < m; i++) {
-                double complex z = 0.0;
-                for (size_t a = 0; a < m; a++)
-                    z += conj(cm_get(V, a, i)) * s[a];
-                double li = gsl_vector_get(lambda, i);
-                quad += (creal(z) * creal(z) + cimag(z) * cimag(z)) / li;
-                for (size_t b = 0; b < m; b++)
-                    h[b] += cm_get(V, b, i) * (z / li);
-            }
-            for (size_t b = 0; b < m; b++)
-                r->H[(b * p + q) * nf + k] = h[b];
-            double syy = r->psd_out[q * nf + k];
-            r->coherence[q * nf + k] = syy > 0.0 ? quad / syy : 0.0;
-        }
-    }
-
-done:
-    if (ws)
-        gsl_eigen_hermv_free(ws);
-    if (lambda)
-        gsl_vector_free(lambda);
-    if (V)
-        gsl_matrix_complex_free(V);
-    if (S)
-        gsl_matrix_complex_free(S);
-    if (st != MRS_OK) {
+    h1_bins_job lo = {.w = w, .inputs = inputs, .outputs = outputs, .m = m, .p = p, .nf = nf,
+                      .k0 = 0, .k1 = nf / 2, .cond_max = o.cond_max, .r = r};
+    h1_bins_job hi = lo;
+    hi.k0 = nf / 2;
+    hi.k1 = nf;
+    mrs_par2(h1_bins, &lo, h1_bins, &hi);
+    if (lo.nomem || hi.nomem) {
         mrs_h1_result_free(r);
-        return st;
+        return mrs_error_set(err, MRS_ENOMEM, "h1: out of memory (%zu inputs, %zu bins)", m, nf);
     }
+    r->n_invalid = lo.n_invalid + hi.n_invalid;
     *out = r;
     return MRS_OK;
 }

@@ -8,6 +8,7 @@
 #include <stdint.h>
 #include <string.h>
 
+#include "dsp/dsp_internal.h"
 #include "mrsusp/alloc.h"
 #include "welch_internal.h"
 
@@ -236,7 +237,7 @@ mrs_welch *mrs_welch_create(size_t n, double fs, size_t nchannels, const mrs_wel
         w->scale[k] = twice ? 2.0 * base : base;
     }
 
-    w->plan = fftw_plan_dft_r2c_1d((int)nfft, w->in, w->out, FFTW_ESTIMATE);
+    w->plan = mrs_dsp_plan_r2c((int)nfft, w->in, w->out); /* kept plans (fftplan.c) */
     if (!w->plan) {
         mrs_error_set(err, MRS_ENOMEM, "welch: FFTW could not make a plan for nfft = %zu", nfft);
         mrs_welch_destroy(w);
@@ -250,7 +251,7 @@ void mrs_welch_destroy(mrs_welch *w)
     if (!w)
         return;
     if (w->plan)
-        fftw_destroy_plan(w->plan);
+        mrs_dsp_plan_release(w->plan);
     mrs_free(w->win);
     mrs_free(w->freq);
     mrs_free(w->scale);
@@ -293,7 +294,7 @@ mrs_status mrs_welch_execute(mrs_welch *w, size_t channel, const double *x, mrs_
             w->in[i] = w->win[i] * (seg[i] - mean);
         for (size_t i = w->L; i < w->nfft; i++)
             w->in[i] = 0.0; /* zero padding; FFTW r2c may not preserve its input */
-        fftw_execute(w->plan);
+        fftw_execute_dft_r2c(w->plan, w->in, w->out);
         memcpy(dst + s * w->nr, w->out, w->nr * sizeof *dst);
     }
     w->stored[channel] = 1;
