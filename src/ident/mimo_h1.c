@@ -82,6 +82,39 @@ typedef struct {
     int nomem;
 } h1_bins_job;
 
+/* Bin k of two inputs in closed form, S = [a b; conj(b) d] (GSL's general
+ * eigensolver took most of the time of the two-input case): eigenvalues
+ * (a+d)/2 -+ hypot((a-d)/2, |b|) for the condition number, then
+ * H = S^-1 S_uY (eq. 14) with S^-1 = [d -b; -conj(b) a] / (l1 l2) and
+ * γ² = Re(S_uY^H H) / S_YY (eq. 15). */
+static void h1_bin2(h1_bins_job *j, const gsl_matrix_complex *S, size_t k)
+{
+    mrs_h1_result *r = j->r;
+    const size_t p = j->p, nf = j->nf;
+    const double a = creal(cm_get(S, 0, 0)), d = creal(cm_get(S, 1, 1));
+    const double complex b = cm_get(S, 0, 1);
+    const double rad = hypot(0.5 * (a - d), cabs(b)), mid = 0.5 * (a + d);
+    const double lmin = mid - rad, lmax = mid + rad;
+    const int singular = !(lmax > 0.0) || !(lmin > 0.0);
+    r->cond[k] = singular ? INFINITY : lmax / lmin;
+    if (singular || !(r->cond[k] <= j->cond_max)) {
+        j->n_invalid++; /* H, γ² stay 0 */
+        return;
+    }
+    r->valid[k] = 1;
+    const double det = lmin * lmax;
+    for (size_t q = 0; q < p; q++) {
+        const double complex s0 = mrs_welch_cross_bin(j->w, j->inputs[0], j->outputs[q], k);
+        const double complex s1 = mrs_welch_cross_bin(j->w, j->inputs[1], j->outputs[q], k);
+        const double complex h0 = (d * s0 - b * s1) / det, h1 = (a * s1 - conj(b) * s0) / det;
+        r->H[(0 * p + q) * nf + k] = h0;
+        r->H[(1 * p + q) * nf + k] = h1;
+        const double quad = creal(conj(s0) * h0 + conj(s1) * h1);
+        const double syy = r->psd_out[q * nf + k];
+        r->coherence[q * nf + k] = syy > 0.0 ? quad / syy : 0.0;
+    }
+}
+
 static void h1_bins(void *arg)
 {
     h1_bins_job *j = arg;
@@ -109,6 +142,10 @@ static void h1_bins(void *arg)
         for (size_t q = 0; q < p; q++)
             r->psd_out[q * nf + k] = mrs_welch_auto_bin(w, outputs[q], k);
 
+        if (m == 2) {
+            h1_bin2(j, S, k);
+            continue;
+        }
         if (gsl_eigen_hermv(S, lambda, V, ws) != GSL_SUCCESS) {
             r->cond[k] = INFINITY;
             j->n_invalid++;
