@@ -230,18 +230,30 @@ static mrs_status find_channels(ident_work *w)
 
 /* ---- stage 2: the analysis window ---------------------------------------------------- */
 
+/* The mean exciter frequency at sample i of the analysis rate (the
+ * recording's sample i q). */
+static double exciter_mean(const ident_work *w, size_t i)
+{
+    size_t j = i * w->q;
+    double a = w->fex_r ? w->fex_r[j] : w->fex_l[j], b = w->fex_l ? w->fex_l[j] : a;
+    return 0.5 * (a + b);
+}
+
 /* Window start maximising exciter-frequency stability (SPEC §5.2): among the
  * windows where the exciters run (mean frequency above 1 Hz), the one with
- * the smallest standard deviation of the mean exciter frequency. */
-static size_t stable_window(const double *f, size_t n_all, size_t n, double fs)
+ * the smallest standard deviation of the mean exciter frequency. The mean
+ * is computed where it is needed (no buffer: a fresh one of n_all samples
+ * cost more in page faults than the search). */
+static size_t stable_window(const ident_work *w, size_t n_all, size_t n, double fs)
 {
     if (n >= n_all)
         return 0;
     size_t step = (size_t)fmax(1.0, floor(fs * 0.1));
     double s1 = 0, s2 = 0;
     for (size_t i = 0; i < n; i++) {
-        s1 += f[i];
-        s2 += f[i] * f[i];
+        const double f = exciter_mean(w, i);
+        s1 += f;
+        s2 += f * f;
     }
     size_t best = (n_all - n) / 2;
     double best_sd = INFINITY;
@@ -255,7 +267,7 @@ static size_t stable_window(const double *f, size_t n_all, size_t n, double fs)
         if (i0 + step + n > n_all)
             break;
         for (size_t k = 0; k < step; k++) {
-            double a = f[i0 + k], b = f[i0 + n + k];
+            double a = exciter_mean(w, i0 + k), b = exciter_mean(w, i0 + n + k);
             s1 += b - a;
             s2 += b * b - a * a;
         }
@@ -270,16 +282,7 @@ static mrs_status automatic_start(ident_work *w)
     w->i0 = (w->n_all - w->n) / 2;
     if (!w->fex_r && !w->fex_l)
         return MRS_OK;
-    double *fmean = mrs_malloc(w->n_all * sizeof *fmean);
-    if (!fmean)
-        return mrs_error_set(w->err, MRS_ENOMEM, "out of memory");
-    for (size_t i = 0; i < w->n_all; i++) {
-        size_t j = i * w->q;
-        double a = w->fex_r ? w->fex_r[j] : w->fex_l[j], b = w->fex_l ? w->fex_l[j] : a;
-        fmean[i] = 0.5 * (a + b);
-    }
-    w->i0 = stable_window(fmean, w->n_all, w->n, w->fs);
-    mrs_free(fmean);
+    w->i0 = stable_window(w, w->n_all, w->n, w->fs);
     return MRS_OK;
 }
 
