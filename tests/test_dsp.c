@@ -19,6 +19,7 @@
 #include "mrsusp/dsp.h"
 #include "mrsusp/status.h"
 
+#include "dsp/dsp_internal.h"
 #include "fail_alloc.h"
 
 #define PI 3.14159265358979323846
@@ -358,6 +359,126 @@ static void test_filtfilt_zero_phase_passband(void **state)
     free(y);
     free(yc);
     mrs_butter_destroy(bw);
+}
+
+/* ---- several channels at once ----------------------------------------------- */
+
+static int same_bits(double a, double b)
+{
+    return memcmp(&a, &b, sizeof a) == 0;
+}
+
+/* mrs_butter_filtfilt_multi (the channels in the lanes of one recursion) gives
+ * every channel the bits of mrs_butter_filtfilt_inplace: 1..6 channels (a
+ * group of four lanes, a partial one, unused lanes), compensated channels
+ * x + k (z + z0) against the sum formed first, several q / first / count, and
+ * orders with four sections (8, 7: the lanes) and two (4: one channel at a
+ * time). */
+static void test_filtfilt_multi_equals_single(void **state)
+{
+    (void)state;
+    enum { NCH = 6 };
+    const size_t n = 3001;
+    rng_t g = {0x9e3779b97f4a7c15ULL};
+    double *x[NCH], *z[NCH], *sum[NCH], *y[NCH];
+    mrs_dsp_chan ch[NCH];
+    for (size_t c = 0; c < NCH; c++) {
+        x[c] = dalloc(n);
+        z[c] = dalloc(n);
+        sum[c] = dalloc(n);
+        y[c] = dalloc(n);
+        for (size_t i = 0; i < n; i++) {
+            x[c][i] = 100.0 * rng_normal(&g) + 50.0 * sin(0.01 * (double)(i * (c + 1)));
+            z[c][i] = 1e-3 * rng_normal(&g);
+        }
+        const double k = 22208.0, z0 = 0.0125 * (double)c;
+        ch[c] = (mrs_dsp_chan){x[c], c % 2 ? z[c] : NULL, c % 2 ? k : 0.0, c % 2 ? z0 : 0.0};
+        for (size_t i = 0; i < n; i++)
+            sum[c][i] = c % 2 ? x[c][i] + k * (z[c][i] + z0) : x[c][i];
+    }
+    const unsigned orders[] = {8, 7, 4};
+    const size_t cases[][3] = {{1, 0, 3001}, {10, 0, 301}, {10, 35, 120}, {7, 13, 427}, {3, 2999, 1}};
+    mrs_error e;
+    size_t checked = 0;
+    for (size_t o = 0; o < sizeof orders / sizeof orders[0]; o++) {
+        mrs_butter *bw = mrs_butter_create(orders[o], MRS_LOWPASS, 100.0, 10000.0, &e);
+        assert_non_null(bw);
+        const size_t pad = mrs_butter_padlen(bw);
+        double *work = dalloc(mrs_butter_filtfilt_multi_work(bw, n));
+        double *ref = dalloc(n + 2 * pad);
+        for (size_t nch = 1; nch <= NCH; nch++)
+            for (size_t t = 0; t < sizeof cases / sizeof cases[0]; t++) {
+                const size_t q = cases[t][0], first = cases[t][1], count = cases[t][2];
+                assert_true(first + (count - 1) * q < n);
+                mrs_butter_filtfilt_multi(bw, nch, ch, n, q, first, count, y, work);
+                for (size_t c = 0; c < nch; c++) {
+                    mrs_butter_filtfilt_inplace(bw, sum[c], n, ref);
+                    for (size_t j = 0; j < count; j++)
+                        if (!same_bits(y[c][j], ref[pad + first + j * q]))
+                            fail_msg("order %u, %zu channels, q %zu: channel %zu sample %zu: "
+                                     "%.17g, one channel alone %.17g",
+                                     orders[o], nch, q, c, j, y[c][j], ref[pad + first + j * q]);
+                    checked += count;
+                }
+            }
+        free(work);
+        free(ref);
+        mrs_butter_destroy(bw);
+    }
+    print_message("filtfilt of several channels at once: %zu samples, all the same bits\n",
+                  checked);
+    for (size_t c = 0; c < NCH; c++) {
+        free(x[c]);
+        free(z[c]);
+        free(sum[c]);
+        free(y[c]);
+    }
+}
+
+/* mrs_decimator_execute_multi keeps a stretch of each channel's
+ * mrs_decimator_execute output, to the bit, zero-phase and causal; a
+ * stretch beyond the output is refused. */
+static void test_decimator_multi_equals_single(void **state)
+{
+    (void)state;
+    const size_t n = 20005, q = 10;
+    rng_t g = {42};
+    double *x[3], *y[3], *full = dalloc(n);
+    mrs_dsp_chan ch[3];
+    for (size_t c = 0; c < 3; c++) {
+        x[c] = dalloc(n);
+        y[c] = dalloc(n);
+        for (size_t i = 0; i < n; i++)
+            x[c][i] = rng_normal(&g);
+        ch[c] = (mrs_dsp_chan){x[c], NULL, 0.0, 0.0};
+    }
+    mrs_error e;
+    for (int zp = 0; zp <= 1; zp++) {
+        mrs_decimator_options o;
+        mrs_decimator_options_default(&o);
+        o.zero_phase = zp;
+        mrs_decimator *d = mrs_decimator_create(10000.0, (unsigned)q, 100.0, &o, &e);
+        assert_non_null(d);
+        const size_t nout = mrs_decimator_output_length(d, n), j0 = 37, cnt = 1500;
+        assert_int_equal(mrs_decimator_execute_multi(d, 3, ch, n, j0, cnt, y, &e), MRS_OK);
+        for (size_t c = 0; c < 3; c++) {
+            size_t ny = 0;
+            assert_int_equal(mrs_decimator_execute(d, x[c], n, full, n, &ny, &e), MRS_OK);
+            assert_int_equal(ny, nout);
+            for (size_t j = 0; j < cnt; j++)
+                if (!same_bits(y[c][j], full[j0 + j]))
+                    fail_msg("zero_phase %d, channel %zu, sample %zu: %.17g vs %.17g", zp, c, j,
+                             y[c][j], full[j0 + j]);
+        }
+        assert_int_equal(mrs_decimator_execute_multi(d, 3, ch, n, nout - 10, 11, y, &e),
+                         MRS_ERANGE);
+        mrs_decimator_destroy(d);
+    }
+    for (size_t c = 0; c < 3; c++) {
+        free(x[c]);
+        free(y[c]);
+    }
+    free(full);
 }
 
 /* ---- decimation ------------------------------------------------------------ */
@@ -1381,6 +1502,8 @@ int main(void)
         cmocka_unit_test(test_butter_magnitude_analytic),
         cmocka_unit_test(test_butter_response_phase_vs_filter),
         cmocka_unit_test(test_filters_vs_scipy),
+        cmocka_unit_test(test_filtfilt_multi_equals_single),
+        cmocka_unit_test(test_decimator_multi_equals_single),
         cmocka_unit_test(test_filtfilt_zero_phase_passband),
         cmocka_unit_test(test_decimate_10k_to_1k),
         cmocka_unit_test(test_harmonic_removal_periodic),

@@ -19,6 +19,8 @@
 #include "mrsusp/ident.h"
 #include "mrsusp/io.h"
 
+#include "ident/par_internal.h"
+
 #define PI 3.14159265358979323846
 
 /* A biquad b/a applied causally (direct form I), and its response. */
@@ -184,6 +186,53 @@ static void test_decimation_applied(void **state)
     const mrs_ident_result *r = ((two_paths *)*state)->r;
     assert_int_equal(r->q, 10);
     assert_true(fabs(r->fs - 1000.0) < 1e-9);
+}
+
+#define SAME_ARRAY(a, b, count)                                                                  \
+    do {                                                                                         \
+        if (memcmp((a), (b), (count) * sizeof *(a)) != 0)                                        \
+            fail_msg("%s differs between the threaded and the serial run", #a);                  \
+    } while (0)
+
+/* The stages that run on two threads (filter beside the FFT plans and the
+ * compensation check, correlations beside the spectra, the H1 bins in two
+ * halves) give the serial run's result to the bit. */
+static void test_threads_equal_serial(void **state)
+{
+    const two_paths *T = *state;
+    const mrs_ident_result *a = T->r;
+    mrs_ident_settings s;
+    mrs_ident_settings_default(&s);
+    s.window_length = 48.0;
+    s.welch.window = MRS_WINDOW_HANN; /* as setup_two_paths */
+    mrs_ident_result *b = NULL;
+    mrs_error e;
+    mrs_par_set_serial(1);
+    mrs_status st = mrs_identify(T->S.rec, NULL, &s, &b, &e);
+    mrs_par_set_serial(0);
+    assert_int_equal(st, MRS_OK);
+    const size_t nch = a->m + a->p, nf = a->h1->nf, m = a->m;
+    assert_int_equal(b->n, a->n);
+    assert_int_equal(b->h1->nf, nf);
+    SAME_ARRAY(b->signal, a->signal, nch * a->n);
+    SAME_ARRAY(b->psd_before, a->psd_before, nch * nf);
+    SAME_ARRAY(b->h1->H, a->h1->H, m * a->p * nf);
+    SAME_ARRAY(b->h1->coherence, a->h1->coherence, a->p * nf);
+    SAME_ARRAY(b->h1->cond, a->h1->cond, nf);
+    SAME_ARRAY(b->h1->valid, a->h1->valid, nf);
+    SAME_ARRAY(b->h1->psd_in, a->h1->psd_in, m * nf);
+    SAME_ARRAY(b->h1->psd_out, a->h1->psd_out, a->p * nf);
+    assert_int_equal(b->h1->n_invalid, a->h1->n_invalid);
+    SAME_ARRAY(b->corr_before, a->corr_before, m * m);
+    SAME_ARRAY(b->corr_after, a->corr_after, m * m);
+    SAME_ARRAY(b->xcorr_before, a->xcorr_before, m * m);
+    SAME_ARRAY(b->xcorr_after, a->xcorr_after, m * m);
+    SAME_ARRAY(b->xcorr_lag_before, a->xcorr_lag_before, m * m);
+    SAME_ARRAY(b->xcorr_lag_after, a->xcorr_lag_after, m * m);
+    SAME_ARRAY(b->compensation_error, a->compensation_error, m);
+    assert_int_equal(b->n_bands, a->n_bands);
+    assert_true(b->f0 == a->f0);
+    mrs_ident_result_free(b);
 }
 
 /* F_sa + k z_sa equals the true F_mr up to the filter's edge effects. */
@@ -766,6 +815,7 @@ int main(void)
 {
     const struct CMUnitTest two_paths_tests[] = {
         cmocka_unit_test(test_decimation_applied),
+        cmocka_unit_test(test_threads_equal_serial),
         cmocka_unit_test(test_spring_compensation_matches_truth),
         cmocka_unit_test(test_harmonic_removal_decorrelates),
         cmocka_unit_test(test_paths_match_analytic),
