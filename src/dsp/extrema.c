@@ -26,6 +26,7 @@ typedef struct curve {
     size_t n;
     double lo, hi;
     int sign;
+    int ascending; /* f non-decreasing: no usable bin beyond the first outside [lo, hi] */
 } curve;
 
 static int usable(const curve *c, size_t k)
@@ -45,6 +46,8 @@ static double prominence(const curve *c, size_t k, double v)
 {
     double lmin = v, rmin = v;
     for (size_t j = k; j-- > 0;) {
+        if (c->ascending && c->f[j] < c->lo)
+            break; /* the rest is below the range: not usable, as the scan would find */
         if (!usable(c, j))
             continue;
         double w = level(c, j);
@@ -54,6 +57,8 @@ static double prominence(const curve *c, size_t k, double v)
             lmin = w;
     }
     for (size_t j = k + 1; j < c->n; j++) {
+        if (c->ascending && c->f[j] > c->hi)
+            break;
         if (!usable(c, j))
             continue;
         double w = level(c, j);
@@ -90,7 +95,10 @@ size_t mrs_find_extrema(const double *f, const double *y, const unsigned char *u
 {
     if (!f || !y || (!out && max))
         return 0;
-    const curve c = {f, y, use, n, lo, hi, sign < 0 ? -1 : 1};
+    int ascending = 1;
+    for (size_t k = 1; k < n && ascending; k++)
+        ascending = f[k] >= f[k - 1];
+    const curve c = {f, y, use, n, lo, hi, sign < 0 ? -1 : 1, ascending};
     size_t found = 0, kept = 0;
     /* Walk the usable bins with a window (prev, cur, next) of usable indices. */
     size_t prev = n, cur = n;

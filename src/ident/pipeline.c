@@ -824,8 +824,28 @@ static mrs_status find_peaks(ident_work *w)
     unsigned char *use = mrs_malloc(nf ? nf : 1);
     double *absh = mrs_malloc((nf ? nf : 1) * sizeof *absh);
     mrs_status st = (!use || !absh) ? mrs_error_set(w->err, MRS_ENOMEM, "out of memory") : MRS_OK;
+    /* use[k] = valid[k] && !mrs_ident_bin_removed(r, k), band by band
+     * (the bins ascend in frequency) instead of every band for every bin */
     for (size_t k = 0; k < nf && !st; k++)
-        use[k] = (unsigned char)(h->valid[k] && !mrs_ident_bin_removed(r, k));
+        use[k] = h->valid[k];
+    for (size_t j = 0; j < r->n_bands && !st; j++) {
+        const mrs_harmonic_band *b = &r->bands[j];
+        if (b->k == 0) {
+            if (nf)
+                use[0] = 0;
+            continue;
+        }
+        size_t lo = 0, hi = nf; /* first bin with f >= f_lo */
+        while (lo < hi) {
+            size_t mid = lo + (hi - lo) / 2;
+            if (h->f[mid] < b->f_lo)
+                lo = mid + 1;
+            else
+                hi = mid;
+        }
+        for (size_t k = lo; k < nf && h->f[k] <= b->f_hi; k++)
+            use[k] = 0;
+    }
     for (size_t j = 0; j < w->m * w->n_out && !st; j++) {
         for (size_t k = 0; k < nf; k++)
             absh[k] = cabs(h->H[j * nf + k]);

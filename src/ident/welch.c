@@ -294,8 +294,15 @@ mrs_status mrs_welch_execute(mrs_welch *w, size_t channel, const double *x, mrs_
             w->in[i] = w->win[i] * (seg[i] - mean);
         for (size_t i = w->L; i < w->nfft; i++)
             w->in[i] = 0.0; /* zero padding; FFTW r2c may not preserve its input */
-        fftw_execute_dft_r2c(w->plan, w->in, w->out);
-        memcpy(dst + s * w->nr, w->out, w->nr * sizeof *dst);
+        /* straight into the stored spectra when FFTW allows (the same
+         * alignment as the planned output), else through w->out */
+        double complex *seg_out = dst + s * w->nr;
+        if (fftw_alignment_of((double *)seg_out) == fftw_alignment_of((double *)w->out)) {
+            fftw_execute_dft_r2c(w->plan, w->in, seg_out);
+        } else {
+            fftw_execute_dft_r2c(w->plan, w->in, w->out);
+            memcpy(seg_out, w->out, w->nr * sizeof *dst);
+        }
     }
     w->stored[channel] = 1;
     return MRS_OK;
