@@ -542,12 +542,16 @@ static double ext_at(const mrs_dsp_chan *ch, size_t n, size_t e, size_t i)
         SECTION4(C[3], z[6], z[7], xc);                                                        \
     } while (0)
 
-/* Up to LANES channels (the unused lanes repeat channel 0) of the four-section
- * case; work holds LANES (n + 2e) doubles: the forward pass, lane-interleaved. */
+/* nl = 1..LANES channels of the four-section case (a constant where it is
+ * inlined); work holds LANES (n + 2e) doubles, of which the forward pass
+ * fills nl (n + 2e), lane-interleaved: only the channels' lanes are stored
+ * (fewer pages to fault in), a vector load takes the next sample's first
+ * lanes into the unused ones, whose results are never kept. */
 static inline __attribute__((always_inline)) void
-filtfilt4_lanes(const mrs_butter *bw, size_t nch, const mrs_dsp_chan *x, size_t n, size_t q,
+filtfilt4_lanes(const mrs_butter *bw, size_t nl, const mrs_dsp_chan *x, size_t n, size_t q,
                 size_t first, size_t count, double *const *y, double *work)
 {
+    const size_t nch = nl;
     const size_t e = bw->padlen, m = n + 2 * e;
     const mrs_dsp_chan *xs[LANES];
     for (size_t c = 0; c < LANES; c++)
@@ -576,36 +580,36 @@ filtfilt4_lanes(const mrs_butter *bw, size_t nch, const mrs_dsp_chan *x, size_t 
         const size_t a = i0 > e ? i0 : e, b = i1 < e + n ? i1 : e + n;
         for (size_t i = i0; i < i1; i++)
             if (i < a || i >= b)
-                for (size_t c = 0; c < LANES; c++)
-                    work[LANES * i + c] = ext_at(xs[c], n, e, i);
-        for (size_t c = 0; c < LANES && a < b; c++) {
+                for (size_t c = 0; c < nl; c++)
+                    work[nl * i + c] = ext_at(xs[c], n, e, i);
+        for (size_t c = 0; c < nl && a < b; c++) {
             const double *xc = xs[c]->x, *zc = xs[c]->z;
             const double k = xs[c]->k, z0 = xs[c]->z0;
             double *o = work + c;
             if (zc)
                 for (size_t i = a; i < b; i++)
-                    o[LANES * i] = xc[i - e] + k * (zc[i - e] + z0); /* as chan_at */
+                    o[nl * i] = xc[i - e] + k * (zc[i - e] + z0); /* as chan_at */
             else
                 for (size_t i = a; i < b; i++)
-                    o[LANES * i] = xc[i - e];
+                    o[nl * i] = xc[i - e];
         }
         for (size_t i = i0; i < i1; i++) {
-            memcpy(&v, work + LANES * i, sizeof v);
+            memcpy(&v, work + nl * i, sizeof v);
             CASCADE4(v);
-            memcpy(work + LANES * i, &v, sizeof v);
+            memcpy(work + nl * i, &v, nl * sizeof(double));
         }
     }
 
     /* backward pass from the steady state scaled by its first sample (the
      * forward pass's last), down to the first sample kept */
-    memcpy(&v, work + LANES * (m - 1), sizeof v);
+    memcpy(&v, work + nl * (m - 1), sizeof v);
     for (size_t k = 0; k < 8; k++)
         z[k] = Z[k] * v;
     if (count == 0)
         return;
     size_t j = count - 1, keep = e + first + j * q;
     for (size_t i = m; i-- > 0;) {
-        memcpy(&v, work + LANES * i, sizeof v);
+        memcpy(&v, work + nl * i, sizeof v);
         CASCADE4(v);
         if (i == keep) {
             for (size_t c = 0; c < nch; c++)
@@ -624,7 +628,12 @@ __attribute__((target("avx"))) static void
 filtfilt4_avx(const mrs_butter *bw, size_t nch, const mrs_dsp_chan *x, size_t n, size_t q,
               size_t first, size_t count, double *const *y, double *work)
 {
-    filtfilt4_lanes(bw, nch, x, n, q, first, count, y, work);
+    switch (nch) {
+    case 1: filtfilt4_lanes(bw, 1, x, n, q, first, count, y, work); break;
+    case 2: filtfilt4_lanes(bw, 2, x, n, q, first, count, y, work); break;
+    case 3: filtfilt4_lanes(bw, 3, x, n, q, first, count, y, work); break;
+    default: filtfilt4_lanes(bw, 4, x, n, q, first, count, y, work); break;
+    }
 }
 #endif
 
@@ -632,7 +641,12 @@ static void filtfilt4_plain(const mrs_butter *bw, size_t nch, const mrs_dsp_chan
                             size_t q, size_t first, size_t count, double *const *y,
                             double *work)
 {
-    filtfilt4_lanes(bw, nch, x, n, q, first, count, y, work);
+    switch (nch) {
+    case 1: filtfilt4_lanes(bw, 1, x, n, q, first, count, y, work); break;
+    case 2: filtfilt4_lanes(bw, 2, x, n, q, first, count, y, work); break;
+    case 3: filtfilt4_lanes(bw, 3, x, n, q, first, count, y, work); break;
+    default: filtfilt4_lanes(bw, 4, x, n, q, first, count, y, work); break;
+    }
 }
 
 size_t mrs_butter_filtfilt_multi_work(const mrs_butter *bw, size_t n)

@@ -98,6 +98,8 @@ typedef struct ident_work {
      * a failure is reported where the serial pipeline would have made it. */
     mrs_status st_xc, st_w, st_hr;
     mrs_error err_xc, err_w, err_hr;
+    double f0_exc; /* exciters_mean, when have_f0_exc */
+    int have_f0_exc;
     mrs_ident_result *r;
     /* A given f0's check: the file's own estimate and where it came from. */
     double f0_check;
@@ -549,24 +551,31 @@ static mrs_status spectra_before(ident_work *w, mrs_error *err)
 /* ---- stage 4: harmonic removal ----------------------------------------------------------- */
 
 /* Mean of the exciter-frequency channels over the window. */
+/* The mean over the window at the recording's rate, right then left at each
+ * sample (the order of the sum). Needs one of the two channels. */
+static double exciters_mean(const ident_work *w)
+{
+    const double *fr = w->fex_r, *fl = w->fex_l;
+    const size_t i0 = w->i0 * w->q;
+    const size_t i1 = (w->i0 + w->n) * w->q < w->n_in ? (w->i0 + w->n) * w->q : w->n_in;
+    double sum = 0;
+    if (fr && fl)
+        for (size_t i = i0; i < i1; i++) {
+            sum += fr[i];
+            sum += fl[i];
+        }
+    else
+        for (size_t i = i0; i < i1; i++)
+            sum += fr ? fr[i] : fl[i];
+    return sum / (double)((i1 - i0) * (fr && fl ? 2 : 1));
+}
+
 static mrs_status f0_from_exciters(ident_work *w, double *f0)
 {
     if (!w->fex_r && !w->fex_l)
         return mrs_error_set(w->err, MRS_ENOTFOUND,
                              "%s: --f0 exciter needs channel 'f_exc_r' or 'f_exc_l'", w->src);
-    double sum = 0;
-    size_t cnt = 0;
-    for (size_t i = w->i0 * w->q; i < (w->i0 + w->n) * w->q && i < w->n_in; i++) {
-        if (w->fex_r) {
-            sum += w->fex_r[i];
-            cnt++;
-        }
-        if (w->fex_l) {
-            sum += w->fex_l[i];
-            cnt++;
-        }
-    }
-    *f0 = sum / (double)cnt;
+    *f0 = w->have_f0_exc ? w->f0_exc : exciters_mean(w); /* make_objects may have */
     return MRS_OK;
 }
 
@@ -943,6 +952,10 @@ static void make_objects(void *p)
     for (size_t b = 0; b < w->m; b++) /* writes only compensation_error[b] */
         if (w->comp[b] && w->in_truth[b])
             compensation_check(w, b);
+    if (w->fex_r || w->fex_l) {
+        w->f0_exc = exciters_mean(w);
+        w->have_f0_exc = 1;
+    }
     if (w->m >= 2) {
         const double maxlag = w->s.maxlag;
         size_t lag =
