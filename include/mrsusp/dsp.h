@@ -14,13 +14,18 @@
  *   returns NULL on error, `_destroy` is NULL-safe, `_reset` returns the
  *   object to its just-created state, `_execute` does the work.
  *
- * FFTW and threads: objects that own FFTW plans (::mrs_harmrem,
- * ::mrs_f0est, ::mrs_xcorr) make their plans once in `_create` with
- * FFTW_ESTIMATE (deterministic) and reuse them for every `_execute`.
- * Their `_create` calls mrs_library_init(), which makes FFTW's planner
- * thread-safe (fftw_make_planner_thread_safe), so these objects may be
- * created, used and destroyed from any thread; one object is used by one
- * thread at a time.
+ * FFTW and threads: objects that use FFTW plans (::mrs_harmrem,
+ * ::mrs_f0est, ::mrs_xcorr) get them in `_create`, FFTW_ESTIMATE
+ * (deterministic), and reuse them for every `_execute`. The plans are kept
+ * for the life of the process and shared by every object of the same
+ * transform, length and array alignment (the first `_create` of a length
+ * plans, later ones find the plan; each object runs it on its own arrays),
+ * so a kept plan computes what a fresh one would. The library keeps at most
+ * 64 of them (about 1 kB each plus FFTW's twiddle tables); further lengths
+ * are planned per object as before. `_create` calls mrs_library_init(),
+ * which makes FFTW's planner thread-safe (fftw_make_planner_thread_safe),
+ * so these objects may be created, used and destroyed from any thread; one
+ * object is used by one thread at a time.
  */
 #ifndef MRSUSP_DSP_H
 #define MRSUSP_DSP_H

@@ -238,6 +238,13 @@ void mrs_ident_result_free(mrs_ident_result *res);
  * frequencies among well-conditioned ones are not an error: res->h1->valid
  * flags them. The status does not depend on whether @p err is NULL. On
  * error *out is NULL.
+ *
+ * Threads: independent stages (the filter beside the FFT planning, the
+ * correlations beside the Welch spectra, the two halves of the H1 bins) run
+ * on a second POSIX thread made and joined within the call, so up to two
+ * cores are busy; when no thread can be made they run one after the other.
+ * The result is the same to the bit either way. Calls from several threads
+ * at once are safe (each with its own result).
  */
 mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p,
                         const mrs_ident_settings *s, mrs_ident_result **out, mrs_error *err);

@@ -4,8 +4,9 @@
  *
  * An ::mrs_welch object is made for one record length N, one sample rate fs
  * and one set of options. Each channel handed to mrs_welch_execute() is cut
- * into segments, windowed and transformed once (FFTW r2c, plan made once at
- * create time with FFTW_ESTIMATE); the segment spectra are stored, so any
+ * into segments, windowed and transformed once (FFTW r2c, FFTW_ESTIMATE plan
+ * got at create time, kept and shared per process as described in dsp.h);
+ * the segment spectra are stored, so any
  * auto- or cross-spectrum between stored channels is then an average over
  * segments without another FFT: p channels cost p FFT passes, not p².
  *
