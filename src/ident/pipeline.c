@@ -98,6 +98,7 @@ typedef struct ident_work {
      * a failure is reported where the serial pipeline would have made it. */
     mrs_status st_xc, st_w, st_hr;
     mrs_error err_xc, err_w, err_hr;
+    double *sig2;  /* stage 4's output, then the signals before it (analyse) */
     double f0_exc; /* exciters_mean, when have_f0_exc */
     int have_f0_exc;
     mrs_ident_result *r;
@@ -112,6 +113,7 @@ static void work_free(ident_work *w)
     mrs_xcorr_destroy(w->xc);
     mrs_welch_destroy(w->w);
     mrs_harmrem_destroy(w->hr);
+    mrs_free(w->sig2);
     mrs_ident_result_free(w->r);
     memset(w, 0, sizeof *w);
 }
@@ -648,8 +650,12 @@ static mrs_status remove_harmonics(ident_work *w)
         *w->err = w->err_hr;
         return w->st_hr;
     }
+    /* into a second buffer: the correlations before removal may still be
+     * reading the signals (analyse) */
+    if (!(w->sig2 = mrs_malloc(w->nch * w->n * sizeof *w->sig2)))
+        return mrs_error_set(w->err, MRS_ENOMEM, "out of memory");
     for (size_t c = 0; c < w->nch && !st; c++)
-        st = mrs_harmrem_execute(w->hr, r->signal + c * w->n, r->signal + c * w->n, f0,
+        st = mrs_harmrem_execute(w->hr, r->signal + c * w->n, w->sig2 + c * w->n, f0,
                                  s->band_halfwidth, s->keep_dc, w->err);
     if (st)
         return st;
@@ -668,10 +674,10 @@ static mrs_status remove_harmonics(ident_work *w)
 /* The spectra of the processed signals (stage 6). */
 static mrs_status spectra_after(ident_work *w, mrs_error *err)
 {
-    mrs_ident_result *r = w->r;
+    const double *sig = w->sig2 ? w->sig2 : w->r->signal; /* stage 4's output */
     mrs_status st = MRS_OK;
     for (size_t c = 0; c < w->nch && !st; c++) {
-        st = mrs_welch_execute(w->w, c, r->signal + c * w->n, err);
+        st = mrs_welch_execute(w->w, c, sig + c * w->n, err);
         if (st)
             mrs_error_prefix(err, "%s: channel '%s': ", w->src,
                              c < w->m ? w->s.inputs[c] : w->outputs[c - w->m]);
@@ -911,35 +917,67 @@ static mrs_status stage_pair(ident_work *w, mrs_status (*a)(ident_work *, mrs_er
     return bad->st;
 }
 
-/* Stages 4-8 on the windowed signals (the order of SPEC §5: the PSDs and
- * correlations before removal are taken before stage 4 changes the signals).
- * The correlations and the spectra read the same signals and write apart:
- * they run on both cores. The stage times overlap then. */
-static mrs_status analyse(ident_work *w, double *t0)
+/* The spectra before removal, the removal (stage 4, into sig2) and the
+ * spectra after it: the second thread's part beside correlations_before.
+ * The correlations use their own error record only, so this part may use
+ * w->err (set to its own for the time). */
+static mrs_status spectra_removal(ident_work *w, mrs_error *err)
 {
-    mrs_ident_result *r = w->r;
-    mrs_status st = stage_pair(w, correlations_before, spectra_before, &r->time_correlation,
-                               &r->time_spectra);
-    lap(t0);
+    mrs_error *keep = w->err;
+    w->err = err;
+    double t0 = mrs_clock_seconds();
+    mrs_status st = spectra_before(w, err);
+    w->r->time_spectra += lap(&t0);
     if (!st)
         st = remove_harmonics(w);
-    r->time_harmonic = lap(t0);
+    w->r->time_harmonic = lap(&t0);
     if (!st)
-        st = stage_pair(w, correlations_after, spectra_after, &r->time_correlation,
-                        &r->time_spectra);
-    lap(t0);
-    if (!st)
-        st = spectra_h1(w);
+        st = spectra_after(w, err);
+    w->r->time_spectra += lap(&t0);
+    w->err = keep;
+    return st;
+}
+
+/* Stages 7-8 beside correlations_after (w->err as in spectra_removal). */
+static mrs_status h1_peaks(ident_work *w, mrs_error *err)
+{
+    mrs_error *keep = w->err;
+    w->err = err;
+    mrs_status st = spectra_h1(w);
     if (!st)
         st = check_band_valid(w);
     if (!st)
         st = find_peaks(w);
+    w->err = keep;
+    return st;
+}
+
+/* Stages 4-8 on the windowed signals (the order of SPEC §5: the PSDs and
+ * correlations before removal are taken from the signals before stage 4,
+ * which writes its output apart, sig2). Two threads: the correlations
+ * before removal beside the spectra, the removal and the spectra after it;
+ * then the correlations after removal beside H1 and the peaks. The stage
+ * times overlap then. */
+static mrs_status analyse(ident_work *w, double *t0)
+{
+    mrs_ident_result *r = w->r;
+    double t_spectra = 0.0;
+    mrs_status st = stage_pair(w, correlations_before, spectra_removal, &r->time_correlation,
+                               &t_spectra);
+    if (w->sig2) { /* the processed signals are the result's; the others go */
+        double *before = r->signal;
+        r->signal = w->sig2;
+        w->sig2 = before;
+    }
+    if (!st)
+        st = stage_pair(w, correlations_after, h1_peaks, &r->time_correlation,
+                        &r->time_spectra);
     if (!st) {
         check_f0(w);
         check_removal(w);
         check_segments(w);
     }
-    r->time_spectra += lap(t0);
+    lap(t0);
     return st;
 }
 
