@@ -76,6 +76,12 @@ void mrs_h1_result_free(mrs_h1_result *res);
  * Errors: MRS_EINVAL (m = 0 or > MRS_H1_MAX_INPUTS, p = 0, NULL pointers,
  * channel not stored or out of range, bad cond_max), MRS_ENOMEM.
  * Flagged bins are not an error: check res->n_invalid.
+ * Two inputs are solved in closed form (eigenvalues of the 2x2 Hermitian S
+ * for the condition number, S^-1 by its adjugate), more inputs with GSL's
+ * Hermitian eigensolver. The bins are independent: the two halves run on
+ * a second POSIX thread made and joined within the call (one after the
+ * other when none can be made), with the same result to the bit; @p w is
+ * only read, so it must not be changed meanwhile.
  */
 mrs_status mrs_h1_estimate(const mrs_welch *w, const size_t *inputs, size_t m,
                            const size_t *outputs, size_t p, const mrs_h1_options *opt,
