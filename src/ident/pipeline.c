@@ -12,6 +12,8 @@
 #include <string.h>
 
 #include "mrsusp/alloc.h"
+#include "dsp/dsp_internal.h"
+#include "par_internal.h"
 
 void mrs_ident_result_free(mrs_ident_result *r)
 {
@@ -89,11 +91,16 @@ typedef struct ident_work {
     size_t a, b_end, off, span, n_dec; /* filtered span [a, b_end) at fs_in and its output */
     /* Objects and buffers. */
     mrs_decimator *dec;
-    double *work;  /* decimator output of the span */
-    double *truth; /* the compensated force over the span (stage 3) */
     mrs_xcorr *xc;
     mrs_welch *w;
     mrs_harmrem *hr;
+    /* Made on a second thread while the channels are filtered (make_objects);
+     * a failure is reported where the serial pipeline would have made it. */
+    mrs_status st_xc, st_w, st_hr;
+    mrs_error err_xc, err_w, err_hr;
+    double *sig2;  /* stage 4's output, then the signals before it (analyse) */
+    double f0_exc; /* exciters_mean, when have_f0_exc */
+    int have_f0_exc;
     mrs_ident_result *r;
     /* A given f0's check: the file's own estimate and where it came from. */
     double f0_check;
@@ -106,8 +113,7 @@ static void work_free(ident_work *w)
     mrs_xcorr_destroy(w->xc);
     mrs_welch_destroy(w->w);
     mrs_harmrem_destroy(w->hr);
-    mrs_free(w->work);
-    mrs_free(w->truth);
+    mrs_free(w->sig2);
     mrs_ident_result_free(w->r);
     memset(w, 0, sizeof *w);
 }
@@ -157,6 +163,8 @@ static mrs_status require_finite(const ident_work *w, const char *name, const do
     if (st)
         return st;
     *unit = mrs_recording_channel_unit(w->rec, (size_t)mrs_recording_find(w->rec, name));
+    if (mrs_all_finite(*d, w->n_in)) /* the search only when there is a culprit */
+        return MRS_OK;
     for (size_t i = 0; i < w->n_in; i++)
         if (!isfinite((*d)[i])) {
             const char *src = mrs_recording_source(w->rec);
@@ -226,18 +234,30 @@ static mrs_status find_channels(ident_work *w)
 
 /* ---- stage 2: the analysis window ---------------------------------------------------- */
 
+/* The mean exciter frequency at sample i of the analysis rate (the
+ * recording's sample i q). */
+static double exciter_mean(const ident_work *w, size_t i)
+{
+    size_t j = i * w->q;
+    double a = w->fex_r ? w->fex_r[j] : w->fex_l[j], b = w->fex_l ? w->fex_l[j] : a;
+    return 0.5 * (a + b);
+}
+
 /* Window start maximising exciter-frequency stability (SPEC §5.2): among the
  * windows where the exciters run (mean frequency above 1 Hz), the one with
- * the smallest standard deviation of the mean exciter frequency. */
-static size_t stable_window(const double *f, size_t n_all, size_t n, double fs)
+ * the smallest standard deviation of the mean exciter frequency. The mean
+ * is computed where it is needed (no buffer: a fresh one of n_all samples
+ * cost more in page faults than the search). */
+static size_t stable_window(const ident_work *w, size_t n_all, size_t n, double fs)
 {
     if (n >= n_all)
         return 0;
     size_t step = (size_t)fmax(1.0, floor(fs * 0.1));
     double s1 = 0, s2 = 0;
     for (size_t i = 0; i < n; i++) {
-        s1 += f[i];
-        s2 += f[i] * f[i];
+        const double f = exciter_mean(w, i);
+        s1 += f;
+        s2 += f * f;
     }
     size_t best = (n_all - n) / 2;
     double best_sd = INFINITY;
@@ -251,7 +271,7 @@ static size_t stable_window(const double *f, size_t n_all, size_t n, double fs)
         if (i0 + step + n > n_all)
             break;
         for (size_t k = 0; k < step; k++) {
-            double a = f[i0 + k], b = f[i0 + n + k];
+            double a = exciter_mean(w, i0 + k), b = exciter_mean(w, i0 + n + k);
             s1 += b - a;
             s2 += b * b - a * a;
         }
@@ -266,16 +286,7 @@ static mrs_status automatic_start(ident_work *w)
     w->i0 = (w->n_all - w->n) / 2;
     if (!w->fex_r && !w->fex_l)
         return MRS_OK;
-    double *fmean = mrs_malloc(w->n_all * sizeof *fmean);
-    if (!fmean)
-        return mrs_error_set(w->err, MRS_ENOMEM, "out of memory");
-    for (size_t i = 0; i < w->n_all; i++) {
-        size_t j = i * w->q;
-        double a = w->fex_r ? w->fex_r[j] : w->fex_l[j], b = w->fex_l ? w->fex_l[j] : a;
-        fmean[i] = 0.5 * (a + b);
-    }
-    w->i0 = stable_window(fmean, w->n_all, w->n, w->fs);
-    mrs_free(fmean);
+    w->i0 = stable_window(w, w->n_all, w->n, w->fs);
     return MRS_OK;
 }
 
@@ -361,46 +372,19 @@ static mrs_status start_result(ident_work *w)
         w->dec = mrs_decimator_create(w->fs_in, w->q, w->s.aa_cutoff, &dopt, w->err);
         if (!w->dec)
             return w->err->code;
-        if (!(w->work = mrs_malloc(w->n_dec * sizeof *w->work)))
-            return mrs_error_set(w->err, MRS_ENOMEM, "out of memory");
     }
-    for (size_t b = 0; b < w->m; b++)
-        if (w->comp[b]) {
-            if (!(w->truth = mrs_malloc(w->span * sizeof *w->truth)))
-                return mrs_error_set(w->err, MRS_ENOMEM, "out of memory");
-            break;
-        }
     return MRS_OK;
 }
 
 /* ---- stages 1-3 at work: compensate, filter, decimate, window ----------------------- */
 
-/* Stage 3 (inverse of eq. 6): F_mr = F_sa + k_sa (z_sa + z_sa_static) over
- * the span, at the recording's rate. Linear, so it commutes with the
- * anti-alias filter: one channel to filter instead of two. */
-static void compensate(ident_work *w, size_t b)
+/* Stage 3 (inverse of eq. 6): F_mr = F_sa + k_sa (z_sa + z_sa_static), at
+ * the recording's rate. Linear, so it commutes with the anti-alias filter:
+ * one channel to filter instead of two; the filter computes it as it reads
+ * it (mrs_dsp_chan). */
+static mrs_dsp_chan compensated(const ident_work *w, size_t b)
 {
-    for (size_t i = 0; i < w->span; i++)
-        w->truth[i] =
-            w->in_main[b][w->a + i] + w->k_sa[b] * (w->in_z[b][w->a + i] + w->z_static[b]);
-}
-
-/* Stage 1 + 2: decimate (or copy when q == 1) the samples x[a..b) of a
- * channel and keep the n output samples from off on: the window. */
-static mrs_status decimate_window(ident_work *w, const double *x, size_t a, size_t b,
-                                  double *out)
-{
-    const double *src = x + a;
-    if (w->dec) {
-        size_t ny = 0;
-        mrs_status st = mrs_decimator_execute(w->dec, x + a, b - a, w->work, w->n_dec, &ny,
-                                              w->err);
-        if (st)
-            return st;
-        src = w->work;
-    }
-    memcpy(out, src + w->off, w->n * sizeof *out);
-    return MRS_OK;
+    return (mrs_dsp_chan){w->in_main[b], w->in_z[b], w->k_sa[b], w->z_static[b]};
 }
 
 /* The compensation against the simulator's true damper force, at the
@@ -412,16 +396,17 @@ static void compensation_check(ident_work *w, size_t b)
     const size_t q = w->q;
     const size_t w0 = w->i0 * q, w1 = (w->i0 + w->n) * q < w->n_in ? (w->i0 + w->n) * q : w->n_in;
     const double *tr = w->in_truth[b];
+    const double *fsa = w->in_main[b], *zsa = w->in_z[b], k = w->k_sa[b], zs = w->z_static[b];
     double mx = 0, mt = 0;
     for (size_t i = w0; i < w1; i++) {
-        mx += w->truth[i - w->a];
+        mx += fsa[i] + k * (zsa[i] + zs);
         mt += tr[i];
     }
     mx /= (double)(w1 - w0);
     mt /= (double)(w1 - w0);
     double e2 = 0, t2 = 0;
     for (size_t i = w0; i < w1; i++) {
-        double d = (w->truth[i - w->a] - mx) - (tr[i] - mt);
+        double d = (fsa[i] + k * (zsa[i] + zs) - mx) - (tr[i] - mt);
         e2 += d * d;
         t2 += (tr[i] - mt) * (tr[i] - mt);
     }
@@ -452,27 +437,44 @@ static mrs_status check_input_varies(ident_work *w, size_t b)
                          w->r->window_start + w->r->window_length);
 }
 
+/* Stages 1-3: filter, decimate and window all channels together
+ * (mrs_decimator_execute_multi: the channels share the recursion's
+ * latency), or copy the window when q == 1. */
 static mrs_status filter_channels(ident_work *w)
 {
+    const size_t nch = w->nch;
+    mrs_dsp_chan x[MRS_IDENT_MAX_INPUTS + MRS_IDENT_MAX_OUTPUTS];
+    double *y[MRS_IDENT_MAX_INPUTS + MRS_IDENT_MAX_OUTPUTS];
+    for (size_t c = 0; c < nch; c++) {
+        y[c] = w->r->signal + c * w->n;
+        if (c < w->m && w->comp[c])
+            x[c] = compensated(w, c);
+        else
+            x[c] = (mrs_dsp_chan){c < w->m ? w->in_main[c] : w->y_in[c - w->m], NULL, 0.0, 0.0};
+        x[c].x += w->a;
+        if (x[c].z)
+            x[c].z += w->a;
+    }
     mrs_status st = MRS_OK;
-    for (size_t b = 0; b < w->m && !st; b++) {
-        double *x = w->r->signal + b * w->n;
-        if (w->comp[b]) {
-            compensate(w, b);
-            st = decimate_window(w, w->truth, 0, w->span, x);
-        } else {
-            st = decimate_window(w, w->in_main[b], w->a, w->b_end, x);
-        }
-        if (!st && w->comp[b] && w->in_truth[b])
-            compensation_check(w, b);
+    if (w->dec) {
+        st = mrs_decimator_execute_multi(w->dec, nch, x, w->span, w->off, w->n, y, w->err);
         if (st)
-            mrs_error_prefix(w->err, "%s: input '%s': ", w->src, w->s.inputs[b]);
+            return mrs_error_prefix(w->err, "%s: ", w->src);
+    } else {
+        for (size_t c = 0; c < nch; c++)
+            for (size_t i = 0; i < w->n; i++)
+                y[c][i] = (x[c].z ? x[c].x[w->off + i] +
+                                        x[c].k * (x[c].z[w->off + i] + x[c].z0)
+                                  : x[c].x[w->off + i]);
     }
-    for (size_t o = 0; o < w->n_out && !st; o++) {
-        st = decimate_window(w, w->y_in[o], w->a, w->b_end, w->r->signal + (w->m + o) * w->n);
-        if (st)
-            mrs_error_prefix(w->err, "%s: output '%s': ", w->src, w->outputs[o]);
-    }
+    /* The read channels are finite (require_finite); the compensated sum of
+     * two could still overflow, which the filtered window shows. */
+    for (size_t b = 0; b < w->m; b++)
+        if (w->comp[b] && !mrs_all_finite(y[b], w->n))
+            return mrs_error_set(w->err, MRS_ENUMERIC,
+                                 "%s: input '%s': the spring-compensated force F_sa + k_sa "
+                                 "(z_sa + z_sa_static) is not finite",
+                                 w->src, w->s.inputs[b]);
     for (size_t b = 0; b < w->m && !st; b++)
         st = check_input_varies(w, b);
     return st;
@@ -480,7 +482,8 @@ static mrs_status filter_channels(ident_work *w)
 
 /* ---- stage 5: correlations ------------------------------------------------------------- */
 
-static mrs_status correlations(ident_work *w, double *corr, double *xmax, long *xlag)
+static mrs_status correlations(ident_work *w, double *corr, double *xmax, long *xlag,
+                               mrs_error *err)
 {
     const size_t m = w->m, n = w->n;
     const double *sig = w->r->signal;
@@ -489,12 +492,12 @@ static mrs_status correlations(ident_work *w, double *corr, double *xmax, long *
         xlag[a * m + a] = 0;
         for (size_t b = a + 1; b < m; b++) {
             double r;
-            mrs_status st = mrs_pearson(sig + a * n, sig + b * n, n, &r, w->err);
+            mrs_status st = mrs_pearson(sig + a * n, sig + b * n, n, &r, err);
             if (st == MRS_OK)
                 st = mrs_xcorr_execute(w->xc, sig + a * n, sig + b * n, NULL, &xmax[a * m + b],
-                                       &xlag[a * m + b], w->err);
+                                       &xlag[a * m + b], err);
             if (st)
-                return mrs_error_prefix(w->err, "correlation of inputs '%s' and '%s': ",
+                return mrs_error_prefix(err, "correlation of inputs '%s' and '%s': ",
                                         w->s.inputs[a], w->s.inputs[b]);
             corr[a * m + b] = corr[b * m + a] = r;
             xmax[b * m + a] = xmax[a * m + b];
@@ -504,48 +507,45 @@ static mrs_status correlations(ident_work *w, double *corr, double *xmax, long *
     return MRS_OK;
 }
 
-static mrs_status correlations_before(ident_work *w)
+static mrs_status correlations_before(ident_work *w, mrs_error *err)
 {
     if (w->m < 2)
         return MRS_OK;
-    const double maxlag = w->s.maxlag;
-    size_t lag = maxlag < 0 ? w->n - 1 : (size_t)fmin((double)(w->n - 1), maxlag * w->fs);
-    w->xc = mrs_xcorr_create(w->n, lag, w->err);
-    if (!w->xc)
-        return w->err->code;
+    if (w->st_xc) {
+        *err = w->err_xc;
+        return w->st_xc;
+    }
     mrs_ident_result *r = w->r;
-    return correlations(w, r->corr_before, r->xcorr_before, r->xcorr_lag_before);
+    return correlations(w, r->corr_before, r->xcorr_before, r->xcorr_lag_before, err);
 }
 
-static mrs_status correlations_after(ident_work *w)
+static mrs_status correlations_after(ident_work *w, mrs_error *err)
 {
     if (w->m < 2)
         return MRS_OK;
     mrs_ident_result *r = w->r;
-    return correlations(w, r->corr_after, r->xcorr_after, r->xcorr_lag_after);
+    return correlations(w, r->corr_after, r->xcorr_after, r->xcorr_lag_after, err);
 }
 
 /* ---- stage 6: spectra before harmonic removal ---------------------------------------- */
 
 /* The Welch object (one for both passes) and the PSDs before removal. */
-static mrs_status spectra_before(ident_work *w)
+static mrs_status spectra_before(ident_work *w, mrs_error *err)
 {
-    w->w = mrs_welch_create(w->n, w->fs, w->nch, &w->s.welch, w->err);
-    if (!w->w) {
-        mrs_status st = w->err->code;
-        mrs_error_prefix(w->err, "%s: window of %zu samples: ", w->src, w->n);
-        return st;
+    if (w->st_w) {
+        *err = w->err_w;
+        return w->st_w;
     }
     const size_t nf = mrs_welch_nfreq(w->w);
     mrs_ident_result *r = w->r;
     r->psd_before = mrs_malloc(w->nch * nf * sizeof *r->psd_before);
     if (!r->psd_before)
-        return mrs_error_set(w->err, MRS_ENOMEM, "out of memory");
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory");
     mrs_status st = MRS_OK;
     for (size_t c = 0; c < w->nch && !st; c++) {
-        st = mrs_welch_execute(w->w, c, r->signal + c * w->n, w->err);
+        st = mrs_welch_execute(w->w, c, r->signal + c * w->n, err);
         if (!st)
-            st = mrs_welch_psd(w->w, c, r->psd_before + c * nf, w->err);
+            st = mrs_welch_psd(w->w, c, r->psd_before + c * nf, err);
     }
     return st;
 }
@@ -553,24 +553,31 @@ static mrs_status spectra_before(ident_work *w)
 /* ---- stage 4: harmonic removal ----------------------------------------------------------- */
 
 /* Mean of the exciter-frequency channels over the window. */
+/* The mean over the window at the recording's rate, right then left at each
+ * sample (the order of the sum). Needs one of the two channels. */
+static double exciters_mean(const ident_work *w)
+{
+    const double *fr = w->fex_r, *fl = w->fex_l;
+    const size_t i0 = w->i0 * w->q;
+    const size_t i1 = (w->i0 + w->n) * w->q < w->n_in ? (w->i0 + w->n) * w->q : w->n_in;
+    double sum = 0;
+    if (fr && fl)
+        for (size_t i = i0; i < i1; i++) {
+            sum += fr[i];
+            sum += fl[i];
+        }
+    else
+        for (size_t i = i0; i < i1; i++)
+            sum += fr ? fr[i] : fl[i];
+    return sum / (double)((i1 - i0) * (fr && fl ? 2 : 1));
+}
+
 static mrs_status f0_from_exciters(ident_work *w, double *f0)
 {
     if (!w->fex_r && !w->fex_l)
         return mrs_error_set(w->err, MRS_ENOTFOUND,
                              "%s: --f0 exciter needs channel 'f_exc_r' or 'f_exc_l'", w->src);
-    double sum = 0;
-    size_t cnt = 0;
-    for (size_t i = w->i0 * w->q; i < (w->i0 + w->n) * w->q && i < w->n_in; i++) {
-        if (w->fex_r) {
-            sum += w->fex_r[i];
-            cnt++;
-        }
-        if (w->fex_l) {
-            sum += w->fex_l[i];
-            cnt++;
-        }
-    }
-    *f0 = sum / (double)cnt;
+    *f0 = w->have_f0_exc ? w->f0_exc : exciters_mean(w); /* make_objects may have */
     return MRS_OK;
 }
 
@@ -639,11 +646,16 @@ static mrs_status remove_harmonics(ident_work *w)
         }
         w->err = keep;
     }
-    w->hr = mrs_harmrem_create(w->n, w->fs, w->err);
-    if (!w->hr)
-        return w->err->code;
+    if (w->st_hr) {
+        *w->err = w->err_hr;
+        return w->st_hr;
+    }
+    /* into a second buffer: the correlations before removal may still be
+     * reading the signals (analyse) */
+    if (!(w->sig2 = mrs_malloc(w->nch * w->n * sizeof *w->sig2)))
+        return mrs_error_set(w->err, MRS_ENOMEM, "out of memory");
     for (size_t c = 0; c < w->nch && !st; c++)
-        st = mrs_harmrem_execute(w->hr, r->signal + c * w->n, r->signal + c * w->n, f0,
+        st = mrs_harmrem_execute(w->hr, r->signal + c * w->n, w->sig2 + c * w->n, f0,
                                  s->band_halfwidth, s->keep_dc, w->err);
     if (st)
         return st;
@@ -659,18 +671,25 @@ static mrs_status remove_harmonics(ident_work *w)
 
 /* ---- stages 6-7: Welch of the processed signals, H1, multiple coherence ---------------- */
 
+/* The spectra of the processed signals (stage 6). */
+static mrs_status spectra_after(ident_work *w, mrs_error *err)
+{
+    const double *sig = w->sig2 ? w->sig2 : w->r->signal; /* stage 4's output */
+    mrs_status st = MRS_OK;
+    for (size_t c = 0; c < w->nch && !st; c++) {
+        st = mrs_welch_execute(w->w, c, sig + c * w->n, err);
+        if (st)
+            mrs_error_prefix(err, "%s: channel '%s': ", w->src,
+                             c < w->m ? w->s.inputs[c] : w->outputs[c - w->m]);
+    }
+    return st;
+}
+
+/* Stage 7 from the spectra of spectra_after. */
 static mrs_status spectra_h1(ident_work *w)
 {
     mrs_ident_result *r = w->r;
     mrs_status st = MRS_OK;
-    for (size_t c = 0; c < w->nch && !st; c++) {
-        st = mrs_welch_execute(w->w, c, r->signal + c * w->n, w->err);
-        if (st)
-            mrs_error_prefix(w->err, "%s: channel '%s': ", w->src,
-                             c < w->m ? w->s.inputs[c] : w->outputs[c - w->m]);
-    }
-    if (st)
-        return st;
     /* One decomposition of the input spectral matrix per bin for all p
      * outputs (mimo_h1.h): the spectra are shared. */
     size_t ins[MRS_IDENT_MAX_INPUTS], outs[MRS_IDENT_MAX_OUTPUTS];
@@ -820,8 +839,28 @@ static mrs_status find_peaks(ident_work *w)
     unsigned char *use = mrs_malloc(nf ? nf : 1);
     double *absh = mrs_malloc((nf ? nf : 1) * sizeof *absh);
     mrs_status st = (!use || !absh) ? mrs_error_set(w->err, MRS_ENOMEM, "out of memory") : MRS_OK;
+    /* use[k] = valid[k] && !mrs_ident_bin_removed(r, k), band by band
+     * (the bins ascend in frequency) instead of every band for every bin */
     for (size_t k = 0; k < nf && !st; k++)
-        use[k] = (unsigned char)(h->valid[k] && !mrs_ident_bin_removed(r, k));
+        use[k] = h->valid[k];
+    for (size_t j = 0; j < r->n_bands && !st; j++) {
+        const mrs_harmonic_band *b = &r->bands[j];
+        if (b->k == 0) {
+            if (nf)
+                use[0] = 0;
+            continue;
+        }
+        size_t lo = 0, hi = nf; /* first bin with f >= f_lo */
+        while (lo < hi) {
+            size_t mid = lo + (hi - lo) / 2;
+            if (h->f[mid] < b->f_lo)
+                lo = mid + 1;
+            else
+                hi = mid;
+        }
+        for (size_t k = lo; k < nf && h->f[k] <= b->f_hi; k++)
+            use[k] = 0;
+    }
     for (size_t j = 0; j < w->m * w->n_out && !st; j++) {
         for (size_t k = 0; k < nf; k++)
             absh[k] = cabs(h->H[j * nf + k]);
@@ -843,35 +882,148 @@ static double lap(double *t0)
     return d;
 }
 
-/* Stages 4-8 on the windowed signals (the order of SPEC §5: the PSDs and
- * correlations before removal are taken before stage 4 changes the signals). */
-static mrs_status analyse(ident_work *w, double *t0)
+/* Two stages of the pipeline run at once (mrs_par2): each writes its own
+ * part of the result and its own error record; the status is the one the
+ * serial order a-then-b gives. *time_a, *time_b: each stage's own wall time. */
+typedef struct {
+    ident_work *w;
+    mrs_status (*fn)(ident_work *, mrs_error *);
+    mrs_error err;
+    mrs_status st;
+    double t;
+} stage_job;
+
+static void stage_run(void *p)
 {
-    mrs_ident_result *r = w->r;
-    mrs_status st = correlations_before(w);
-    r->time_correlation = lap(t0);
-    if (!st)
-        st = spectra_before(w);
-    r->time_spectra = lap(t0);
+    stage_job *j = p;
+    mrs_error_clear(&j->err);
+    double t0 = mrs_clock_seconds();
+    j->st = j->fn(j->w, &j->err);
+    j->t = mrs_clock_seconds() - t0;
+}
+
+static mrs_status stage_pair(ident_work *w, mrs_status (*a)(ident_work *, mrs_error *),
+                             mrs_status (*b)(ident_work *, mrs_error *), double *time_a,
+                             double *time_b)
+{
+    stage_job ja = {.w = w, .fn = a}, jb = {.w = w, .fn = b};
+    mrs_par2(stage_run, &ja, stage_run, &jb);
+    *time_a += ja.t;
+    *time_b += jb.t;
+    const stage_job *bad = ja.st ? &ja : jb.st ? &jb : NULL;
+    if (!bad)
+        return MRS_OK;
+    *w->err = bad->err;
+    return bad->st;
+}
+
+/* The spectra before removal, the removal (stage 4, into sig2) and the
+ * spectra after it: the second thread's part beside correlations_before.
+ * The correlations use their own error record only, so this part may use
+ * w->err (set to its own for the time). */
+static mrs_status spectra_removal(ident_work *w, mrs_error *err)
+{
+    mrs_error *keep = w->err;
+    w->err = err;
+    double t0 = mrs_clock_seconds();
+    mrs_status st = spectra_before(w, err);
+    w->r->time_spectra += lap(&t0);
     if (!st)
         st = remove_harmonics(w);
-    r->time_harmonic = lap(t0);
+    w->r->time_harmonic = lap(&t0);
     if (!st)
-        st = correlations_after(w);
-    r->time_correlation += lap(t0);
-    if (!st)
-        st = spectra_h1(w);
+        st = spectra_after(w, err);
+    w->r->time_spectra += lap(&t0);
+    w->err = keep;
+    return st;
+}
+
+/* Stages 7-8 beside correlations_after (w->err as in spectra_removal). */
+static mrs_status h1_peaks(ident_work *w, mrs_error *err)
+{
+    mrs_error *keep = w->err;
+    w->err = err;
+    mrs_status st = spectra_h1(w);
     if (!st)
         st = check_band_valid(w);
     if (!st)
         st = find_peaks(w);
+    w->err = keep;
+    return st;
+}
+
+/* Stages 4-8 on the windowed signals (the order of SPEC §5: the PSDs and
+ * correlations before removal are taken from the signals before stage 4,
+ * which writes its output apart, sig2). Two threads: the correlations
+ * before removal beside the spectra, the removal and the spectra after it;
+ * then the correlations after removal beside H1 and the peaks. The stage
+ * times overlap then. */
+static mrs_status analyse(ident_work *w, double *t0)
+{
+    mrs_ident_result *r = w->r;
+    double t_spectra = 0.0;
+    mrs_status st = stage_pair(w, correlations_before, spectra_removal, &r->time_correlation,
+                               &t_spectra);
+    if (w->sig2) { /* the processed signals are the result's; the others go */
+        double *before = r->signal;
+        r->signal = w->sig2;
+        w->sig2 = before;
+    }
+    if (!st)
+        st = stage_pair(w, correlations_after, h1_peaks, &r->time_correlation,
+                        &r->time_spectra);
     if (!st) {
         check_f0(w);
         check_removal(w);
         check_segments(w);
     }
-    r->time_spectra += lap(t0);
+    lap(t0);
     return st;
+}
+
+/* The FFT objects of stages 4-7 (their plans cost milliseconds) and the
+ * compensation check, on a second thread while the channels are filtered:
+ * they depend on the sizes and the recording only. */
+static void make_objects(void *p)
+{
+    ident_work *w = p;
+    for (size_t b = 0; b < w->m; b++) /* writes only compensation_error[b] */
+        if (w->comp[b] && w->in_truth[b])
+            compensation_check(w, b);
+    if (w->fex_r || w->fex_l) {
+        w->f0_exc = exciters_mean(w);
+        w->have_f0_exc = 1;
+    }
+    if (w->m >= 2) {
+        const double maxlag = w->s.maxlag;
+        size_t lag =
+            maxlag < 0 ? w->n - 1 : (size_t)fmin((double)(w->n - 1), maxlag * w->fs);
+        mrs_error_clear(&w->err_xc);
+        w->xc = mrs_xcorr_create(w->n, lag, &w->err_xc);
+        w->st_xc = w->xc ? MRS_OK : w->err_xc.code;
+    }
+    mrs_error_clear(&w->err_w);
+    w->w = mrs_welch_create(w->n, w->fs, w->nch, &w->s.welch, &w->err_w);
+    if (!w->w) {
+        w->st_w = w->err_w.code;
+        mrs_error_prefix(&w->err_w, "%s: window of %zu samples: ", w->src, w->n);
+    }
+    if (w->s.f0_source != MRS_F0_NONE) {
+        mrs_error_clear(&w->err_hr);
+        w->hr = mrs_harmrem_create(w->n, w->fs, &w->err_hr);
+        w->st_hr = w->hr ? MRS_OK : w->err_hr.code;
+    }
+}
+
+typedef struct {
+    ident_work *w;
+    mrs_status st;
+} filter_job;
+
+static void filter_run(void *p)
+{
+    filter_job *j = p;
+    j->st = filter_channels(j->w);
 }
 
 mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
@@ -916,8 +1068,11 @@ mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
         st = start_result(&w);
     }
     double t0 = mrs_clock_seconds();
-    if (!st)
-        st = filter_channels(&w);
+    if (!st) {
+        filter_job fj = {&w, MRS_OK};
+        mrs_par2(filter_run, &fj, make_objects, &w);
+        st = fj.st;
+    }
     if (w.r)
         w.r->time_filter = lap(&t0);
     if (!st)
