@@ -16,10 +16,10 @@
 #include <string.h>
 
 #include "mrsusp/alloc.h"
+#include "mrsusp/core.h"
 #include "mrsusp/ident.h"
 #include "mrsusp/io.h"
 
-#include "ident/par_internal.h"
 
 #define PI 3.14159265358979323846
 
@@ -207,9 +207,9 @@ static void test_threads_equal_serial(void **state)
     s.welch.window = MRS_WINDOW_HANN; /* as setup_two_paths */
     mrs_ident_result *b = NULL;
     mrs_error e;
-    mrs_par_set_serial(1);
+    mrs_set_single_thread(1);
     mrs_status st = mrs_identify(T->S.rec, NULL, &s, &b, &e);
-    mrs_par_set_serial(0);
+    mrs_set_single_thread(0);
     assert_int_equal(st, MRS_OK);
     const size_t nch = a->m + a->p, nf = a->h1->nf, m = a->m;
     assert_int_equal(b->n, a->n);

@@ -40,6 +40,17 @@ double mrs_clock_seconds(void);
  *  culprit only when it says no. */
 int mrs_all_finite(const double *x, size_t n);
 
+/** Run a(arg_a) on the calling thread and b(arg_b) on a second one, and
+ *  return when both are done; when no thread can be made (or after
+ *  mrs_set_single_thread(1)) b runs here after a: the same results, since
+ *  a and b must share nothing they write. No thread outlives the call. */
+void mrs_run2(void (*a)(void *), void *arg_a, void (*b)(void *), void *arg_b);
+/** on != 0: the library's two-part work (identify's stages, the readers and
+ *  writers) stays on the calling thread, with results equal to the bit;
+ *  for programs that must not start threads, and for tests. Process-wide,
+ *  thread-safe; the CSV reader's split is mrs_io_options.csv_threads. */
+void mrs_set_single_thread(int on);
+
 /* ------------------------------------------------------------------------ */
 /* Progress.                                                                */
 

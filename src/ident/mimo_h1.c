@@ -10,7 +10,7 @@
 #include <string.h>
 
 #include "mrsusp/alloc.h"
-#include "par_internal.h"
+#include "mrsusp/core.h"
 #include "welch_internal.h"
 
 void mrs_h1_options_default(mrs_h1_options *opt)
@@ -71,7 +71,7 @@ static double complex cm_get(const gsl_matrix_complex *A, size_t i, size_t j)
 }
 
 /* Bins [k0, k1) of mrs_h1_estimate with their own GSL workspace: the bins
- * are independent, so two halves run on both cores (mrs_par2) and give the
+ * are independent, so two halves run on both cores (mrs_run2) and give the
  * serial result. */
 typedef struct {
     const mrs_welch *w;
@@ -241,7 +241,7 @@ mrs_status mrs_h1_estimate(const mrs_welch *w, const size_t *inputs, size_t m,
     h1_bins_job hi = lo;
     hi.k0 = nf / 2;
     hi.k1 = nf;
-    mrs_par2(h1_bins, &lo, h1_bins, &hi);
+    mrs_run2(h1_bins, &lo, h1_bins, &hi);
     if (lo.nomem || hi.nomem) {
         mrs_h1_result_free(r);
         return mrs_error_set(err, MRS_ENOMEM, "h1: out of memory (%zu inputs, %zu bins)", m, nf);

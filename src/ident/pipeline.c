@@ -13,7 +13,6 @@
 
 #include "mrsusp/alloc.h"
 #include "dsp/dsp_internal.h"
-#include "par_internal.h"
 
 void mrs_ident_result_free(mrs_ident_result *r)
 {
@@ -882,7 +881,7 @@ static double lap(double *t0)
     return d;
 }
 
-/* Two stages of the pipeline run at once (mrs_par2): each writes its own
+/* Two stages of the pipeline run at once (mrs_run2): each writes its own
  * part of the result and its own error record; the status is the one the
  * serial order a-then-b gives. *time_a, *time_b: each stage's own wall time. */
 typedef struct {
@@ -907,7 +906,7 @@ static mrs_status stage_pair(ident_work *w, mrs_status (*a)(ident_work *, mrs_er
                              double *time_b)
 {
     stage_job ja = {.w = w, .fn = a}, jb = {.w = w, .fn = b};
-    mrs_par2(stage_run, &ja, stage_run, &jb);
+    mrs_run2(stage_run, &ja, stage_run, &jb);
     *time_a += ja.t;
     *time_b += jb.t;
     const stage_job *bad = ja.st ? &ja : jb.st ? &jb : NULL;
@@ -1070,7 +1069,7 @@ mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
     double t0 = mrs_clock_seconds();
     if (!st) {
         filter_job fj = {&w, MRS_OK};
-        mrs_par2(filter_run, &fj, make_objects, &w);
+        mrs_run2(filter_run, &fj, make_objects, &w);
         st = fj.st;
     }
     if (w.r)

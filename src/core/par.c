@@ -1,8 +1,9 @@
-/* Two independent pieces of work on both cores (par_internal.h). The
- * identification's stages are small (milliseconds), so a thread per pair
- * (tens of microseconds) is cheaper than a pool to keep alive between calls
- * of a library that owns no other global state. */
-#include "par_internal.h"
+/* Two independent pieces of work on both cores (core.h: mrs_run2). The
+ * work is small (the identification's stages take milliseconds), so a
+ * thread per pair (tens of microseconds) is cheaper than a pool kept alive
+ * between calls; and no thread outlives a call, so a process may fork
+ * after using the library (a pool left behind deadlocked such a child). */
+#include "mrsusp/core.h"
 
 #include <pthread.h>
 #include <stdatomic.h>
@@ -14,7 +15,7 @@ typedef struct {
 
 static atomic_int par_serial;
 
-void mrs_par_set_serial(int on)
+void mrs_set_single_thread(int on)
 {
     atomic_store(&par_serial, on != 0);
 }
@@ -26,7 +27,7 @@ static void *par_run(void *p)
     return NULL;
 }
 
-void mrs_par2(void (*a)(void *), void *arg_a, void (*b)(void *), void *arg_b)
+void mrs_run2(void (*a)(void *), void *arg_a, void (*b)(void *), void *arg_b)
 {
     par_job jb = {b, arg_b};
     pthread_t t;
