@@ -20,6 +20,7 @@
 #include <gsl/gsl_rng.h>
 
 #include "mrsusp/alloc.h"
+#include "mrsusp/core.h"
 #include "mrsusp/frf.h"
 #include "mrsusp/ident.h"
 #include "mrsusp/io.h"
@@ -166,6 +167,36 @@ static void test_round_trip_exact(void **state)
     assert_tables_equal(t, back);
     assert_true(isinf(back->cond[4]));
     mrs_frf_free(back);
+    mrs_frf_free(t);
+}
+
+/* A table of 1024 rows or more is formatted in two halves at once: the
+ * rows come back whole, in order, and the text is the serial writer's
+ * (mrs_set_single_thread keeps the halves on this thread, as when no
+ * thread can be made). */
+static void test_round_trip_large(void **state)
+{
+    (void)state;
+    mrs_frf *t = awkward_table(2, 1, 3001);
+    mrs_frf *back = write_read(t, "big.csv");
+    assert_tables_equal(t, back);
+    mrs_frf_free(back);
+    mrs_set_single_thread(1);
+    mrs_frf *one = write_read(t, "big1.csv");
+    mrs_set_single_thread(0);
+    assert_tables_equal(t, one);
+    mrs_frf_free(one);
+    FILE *a = fopen(tmp_path("big.csv"), "rb"), *b = fopen(tmp_path("big1.csv"), "rb");
+    assert_non_null(a);
+    assert_non_null(b);
+    int ca, cb;
+    do {
+        ca = fgetc(a);
+        cb = fgetc(b);
+    } while (ca == cb && ca != EOF);
+    assert_int_equal(ca, cb);
+    fclose(a);
+    fclose(b);
     mrs_frf_free(t);
 }
 
@@ -790,6 +821,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_round_trip_exact),
         cmocka_unit_test(test_round_trip_outputs),
+        cmocka_unit_test(test_round_trip_large),
         cmocka_unit_test(test_round_trip_magnitudes_only),
         cmocka_unit_test(test_channel_lines),
         cmocka_unit_test(test_previous_version_file),

@@ -6,6 +6,7 @@
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "frf_internal.h"
@@ -138,6 +139,46 @@ static void put_row(FILE *f, const mrs_frf *t, size_t k)
     fprintf(f, ",%d\n", t->removed[k] ? 1 : 0);
 }
 
+/* Rows k0..k1-1 formatted into memory (open_memstream), for the two halves
+ * of a large table at once: formatting exact digits is most of the
+ * writer's time (identify's frf.csv has 8193 rows of 14 numbers). */
+typedef struct rows_job {
+    const mrs_frf *t;
+    size_t k0, k1;
+    char *buf;
+    size_t len;
+    int bad;
+} rows_job;
+
+static void rows_run(void *arg)
+{
+    rows_job *j = arg;
+    FILE *m = open_memstream(&j->buf, &j->len);
+    if (!m) {
+        j->bad = 1;
+        return;
+    }
+    for (size_t k = j->k0; k < j->k1; k++)
+        put_row(m, j->t, k);
+    j->bad = fclose(m) != 0;
+}
+
+static void put_rows(FILE *f, const mrs_frf *t)
+{
+    rows_job h[2] = {{t, 0, t->nf / 2, NULL, 0, 0}, {t, t->nf / 2, t->nf, NULL, 0, 0}};
+    if (t->nf >= 1024)
+        mrs_run2(rows_run, &h[0], rows_run, &h[1]);
+    if (t->nf >= 1024 && !h[0].bad && !h[1].bad) {
+        fwrite(h[0].buf, 1, h[0].len, f);
+        fwrite(h[1].buf, 1, h[1].len, f);
+    } else { /* small, or out of memory for the halves: one row after another */
+        for (size_t k = 0; k < t->nf; k++)
+            put_row(f, t, k);
+    }
+    free(h[0].buf); /* open_memstream's, from malloc */
+    free(h[1].buf);
+}
+
 mrs_status mrs_frf_write(const mrs_frf *t, const char *path, mrs_error *err)
 {
     mrs_error err_local;
@@ -155,8 +196,7 @@ mrs_status mrs_frf_write(const mrs_frf *t, const char *path, mrs_error *err)
         fprintf(f, "# %s = %s\n", t->meta_keys[i], t->meta_values[i]);
     put_channels(f, t);
     put_header(f, t);
-    for (size_t k = 0; k < t->nf; k++)
-        put_row(f, t, k);
+    put_rows(f, t);
     st = mrs_atomic_file_commit(af, err);
     mrs_atomic_file_destroy(af);
     return st;
