@@ -18,6 +18,7 @@
 
 #include "fail_alloc.h"
 #include "sim/bw_flow.h"
+#include "sim/sim_internal.h"
 
 /* Relative RMS error of a against the reference b, relative to the RMS of
  * b's fluctuation (mean removed: the static load must not hide errors). */
@@ -177,6 +178,42 @@ static void test_fast_stiff_dampers(void **state)
     print_message("gamma x 3e8: %s\n", e.msg);
     assert_non_null(strstr(e.msg, "state component p_sa"));
     assert_non_null(strstr(e.msg, "fast_max_step"));
+}
+
+/* The bound of the hysteretic stiffness (mrs_sim_hyst_bound) with which the
+ * fast integrator skips its per-step test: above |γ(i) λ(i)| kh at every
+ * current in [0, i_max] (sampled finely), within 3 % of its maximum, below
+ * AB4's limit (ω h)² = 0.04 at 1e-4 s with Table 1 (the test skipped) and
+ * above it with γ × 3 (the test made: test_fast_stiff_dampers). */
+static void test_hyst_bound(void **state)
+{
+    (void)state;
+    mrs_params p;
+    mrs_params_default(&p);
+    for (int pass = 0; pass < 2; pass++) {
+        const double a = 2.0 * p.bw_eps - 1.0, bound = mrs_sim_hyst_bound(&p);
+        double worst = 0.0;
+        for (int k = 0; k < 4; k++) {
+            const double gz = p.g_z[k < 2 ? MRS_FRONT : MRS_REAR];
+            const double kh = p.bw_s * (1.0 + fmax(a, 0.0)) * gz * gz / p.m_u[k];
+            for (int j = 0; j <= 100000; j++) {
+                const double i = p.i_max * j / 100000.0;
+                const double gl = mrs_poly3(p.bw_gamma, i) * mrs_poly3(p.bw_lambda, i);
+                worst = fmax(worst, fabs(gl) * kh);
+            }
+        }
+        print_message("hysteretic stiffness bound %s: %.6g, sampled maximum %.6g, (omega h)^2 "
+                      "%.4f at 1e-4 s\n",
+                      pass ? "gamma x 3" : "Table 1", bound, worst, bound * 1e-8);
+        assert_true(bound >= worst);
+        assert_true(bound <= 1.03 * worst);
+        if (pass == 0)
+            assert_true(bound * 1e-8 <= 0.04);
+        else
+            assert_true(bound * 1e-8 > 0.04);
+        for (int k = 0; k < 4; k++)
+            p.bw_gamma[k] *= 3.0;
+    }
 }
 
 /* A Bouc–Wen exponent other than 2 has no closed-form flow: the fast
@@ -1020,7 +1057,7 @@ int main(void)
         cmocka_unit_test(test_fast_vs_rkf45),   cmocka_unit_test(test_fast_low_rate),
         cmocka_unit_test(test_fast_2khz),       cmocka_unit_test(test_fast_config4_and_rk4),
         cmocka_unit_test(test_fast_other_exponent), cmocka_unit_test(test_bw_flow),
-        cmocka_unit_test(test_fast_stiff_dampers),
+        cmocka_unit_test(test_fast_stiff_dampers), cmocka_unit_test(test_hyst_bound),
         cmocka_unit_test(test_determinism),
         cmocka_unit_test(test_current_signals), cmocka_unit_test(test_paper_configs),
         cmocka_unit_test(test_constant_current), cmocka_unit_test(test_tire_liftoff),

@@ -49,6 +49,7 @@ typedef struct fast_state {
     double arm_p[4], arm_r[4], gz[4]; /* eq. 5 geometry of the corners */
     double s_bw, a, r;       /* s_bw; a = 2ε − 1; sqrt(a) if a > 0 */
     double kh[4];            /* s_bw (1 + max(a, 0)) g_z² / m_u: ω_h² per γ λ */
+    double w2_bound;         /* ≥ ω_h² of every corner at every current (hyst_bound) */
     unsigned nhist;          /* derivatives held in f (0 after a reset) */
     unsigned head;           /* f[head] is the newest */
     double f[4][MRS_NX];     /* F_X at the last four step points */
@@ -105,6 +106,7 @@ static void fast_bind(fast_state *s, const mrs_vehicle *veh)
     s->r = s->a > 0.0 ? sqrt(s->a) : 0.0;
     for (int k = 0; k < 4; k++)
         s->kh[k] = s->s_bw * (1.0 + fmax(s->a, 0.0)) * s->gz[k] * s->gz[k] / p->m_u[k];
+    s->w2_bound = mrs_sim_hyst_bound(p);
 }
 
 /*
@@ -133,6 +135,39 @@ static inline double hyst_stiffness(const fast_state *s, const mrs_vehicle_dampe
     return w2 * h * h;
 }
 enum { AB4_WH2_MAX_X100 = 4, RK4_WH2_MAX_X100 = 625 }; /* (ω h)² bounds × 100 */
+
+/* An upper bound of |c(x)| for x in [m − r, m + r], c a cubic of eq. 9: the
+ * Taylor coefficients at m by the triangle inequality. */
+static double cubic_bound(const double c[4], double m, double r)
+{
+    const double t0 = mrs_poly3(c, m), t1 = c[1] + m * (2.0 * c[2] + 3.0 * c[3] * m),
+                 t2 = c[2] + 3.0 * c[3] * m, t3 = c[3];
+    return fabs(t0) + r * (fabs(t1) + r * (fabs(t2) + r * fabs(t3)));
+}
+
+/*
+ * An upper bound of hyst_stiffness's ω_h² (without h²) over every corner and
+ * every current the model takes ([0, i_max], eq. 9 clamps): |γ(i) λ(i)| on 64
+ * subintervals, each bounded by cubic_bound (within about 1 % of the maximum
+ * at Table 1), times the largest kh, with a margin for rounding. When it is
+ * below AB4's limit the per-step test could never fail, so fast_apply skips
+ * it (the same steps, the same bits).
+ */
+double mrs_sim_hyst_bound(const mrs_params *p)
+{
+    enum { NSUB = 64 };
+    const double a = 2.0 * p->bw_eps - 1.0, r = 0.5 * p->i_max / NSUB;
+    double kh = 0.0, gl = 0.0;
+    for (int k = 0; k < 4; k++) {
+        const double gz = p->g_z[k < 2 ? MRS_FRONT : MRS_REAR];
+        kh = fmax(kh, p->bw_s * (1.0 + fmax(a, 0.0)) * gz * gz / p->m_u[k]);
+    }
+    for (int j = 0; j < NSUB; j++) {
+        const double m = (2 * j + 1) * r;
+        gl = fmax(gl, cubic_bound(p->bw_gamma, m, r) * cubic_bound(p->bw_lambda, m, r));
+    }
+    return gl * kh * (1.0 + 1e-9);
+}
 
 /* Damper deflections z_sa and velocities v_sa of the four corners at X. */
 static inline void sa_kinematics(const fast_state *s, const double *X, double z[4], double v[4])
@@ -298,6 +333,7 @@ static mrs_status fast_apply(void *state, mrs_sim_interval *iv, double X[MRS_NX]
     const unsigned m = s->m;
     const double hs = iv->h / (double)m;
     const mrs_vehicle *veh = iv->veh;
+    const int ab4_always = s->w2_bound * hs * hs <= AB4_WH2_MAX_X100 / 100.0;
     const int const_i = iv->di[0] == 0.0 && iv->di[1] == 0.0 && iv->di[2] == 0.0 &&
                         iv->di[3] == 0.0;
     mrs_vehicle_dampers dbuf[3];
@@ -336,9 +372,12 @@ static mrs_status fast_apply(void *state, mrs_sim_interval *iv, double X[MRS_NX]
             memcpy(f, iv->k1, sizeof s->f[0]);
         fl = f;
         t_fl = iv->t0 + tau;
-        const double wh2 = hyst_stiffness(s, dA, dB, hs);
-        if (wh2 > RK4_WH2_MAX_X100 / 100.0)
-            return hyst_error(iv, tau, wh2, dA, dB, hs, err);
+        double wh2 = 0.0; /* below AB4's limit at every current: no test needed */
+        if (!ab4_always) {
+            wh2 = hyst_stiffness(s, dA, dB, hs);
+            if (wh2 > RK4_WH2_MAX_X100 / 100.0)
+                return hyst_error(iv, tau, wh2, dA, dB, hs, err);
+        }
         if (s->nhist <= FAST_START || wh2 > AB4_WH2_MAX_X100 / 100.0) {
             /* start-up after a reset, or a stiffness AB4 would not take */
             mrs_vehicle_dampers dmid;

@@ -143,6 +143,10 @@ struct mrs_integrator_type {
 /* The fast integrator's vtable (fast.c). */
 extern const mrs_integrator_type mrs_sim_fast_type;
 
+/* An upper bound of the fast integrator's (ω_h)²/h² (the damper's
+ * hysteretic stiffness on a wheel, fast.c) over all corners and currents. */
+double mrs_sim_hyst_bound(const mrs_params *p);
+
 /* Fixed steps per output interval of rk4 and fast: max(substeps,
  * ceil(1/(fs·fast_max_step))), at most 10^6. */
 unsigned mrs_sim_fixed_substeps(const mrs_sim_config *cfg);
