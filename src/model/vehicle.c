@@ -86,19 +86,28 @@ const mrs_params *mrs_vehicle_params(const mrs_vehicle *v)
 }
 
 /* Bouc–Wen coefficients at the currents i (eqs. 8-9, currents clamped to
- * [0, i_max]); the same arithmetic as mrs_mr_damper_at. */
+ * [0, i_max]); the same arithmetic as mrs_mr_damper_at (Horner, as
+ * mrs_poly3). The coefficients in locals (d may not alias them) and loops of
+ * four, so that the corners vectorise: this runs once per sample in the fast
+ * integrator. */
 static MRS_ALWAYS_INLINE void dampers_at(const mrs_vehicle *v, const double *i,
-                                         mrs_vehicle_dampers *d)
+                                         mrs_vehicle_dampers *restrict d)
 {
     const mrs_params *p = &v->p;
+    const double i_max = p->i_max, eps = p->bw_eps, eps1 = 1.0 - p->bw_eps;
+    const double g0 = p->bw_gamma[0], g1 = p->bw_gamma[1], g2 = p->bw_gamma[2],
+                 g3 = p->bw_gamma[3];
+    const double l0 = p->bw_lambda[0], l1 = p->bw_lambda[1], l2 = p->bw_lambda[2],
+                 l3 = p->bw_lambda[3];
+    const double c0 = p->bw_c[0], c1 = p->bw_c[1], c2 = p->bw_c[2], c3 = p->bw_c[3];
     for (int k = 0; k < 4; k++) {
-        const double ic = mrs_current_clamp(i[k], p->i_max, NULL);
-        const double lam = mrs_poly3(p->bw_lambda, ic);
+        const double ic = mrs_current_clamp(i[k], i_max, NULL);
+        const double lam = ((l3 * ic + l2) * ic + l1) * ic + l0;
         d->A[k] = lam;
-        d->alpha[k] = lam * p->bw_eps;
-        d->beta[k] = lam * (1.0 - p->bw_eps);
-        d->gamma[k] = mrs_poly3(p->bw_gamma, ic);
-        d->c[k] = mrs_poly3(p->bw_c, ic);
+        d->alpha[k] = lam * eps;
+        d->beta[k] = lam * eps1;
+        d->gamma[k] = ((g3 * ic + g2) * ic + g1) * ic + g0;
+        d->c[k] = ((c3 * ic + c2) * ic + c1) * ic + c0;
     }
 }
 
