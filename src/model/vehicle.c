@@ -180,9 +180,15 @@ static MRS_ALWAYS_INLINE void eval_core(const mrs_vehicle *v, const double *rest
                              d->A[k] * vh;
     }
 
-    /* Positions' derivatives are the velocities. */
-    for (int k = 0; k < MRS_X_VEL; k++)
-        dX[k] = X[MRS_X_VEL + k];
+    /* Positions' derivatives are the velocities (in pairs: GCC turns the
+     * plain copy loop into a call of memcpy, a tenth of this function's time). */
+    _Static_assert(MRS_X_VEL == 9, "state layout");
+    for (int k = 0; k < 8; k += 2) {
+        const double a = X[MRS_X_VEL + k], b = X[MRS_X_VEL + k + 1];
+        dX[k] = a;
+        dX[k + 1] = b;
+    }
+    dX[8] = X[MRS_X_VEL + 8];
 
     /* Exciters (eq. 2) and their equations of motion (eq. 10). */
     double F_e[2];
