@@ -455,6 +455,19 @@ static void test_consistency_and_api(void **state)
         mrs_vehicle_rhs_ext(v, X, U, &e, dE);
         for (int i = 0; i < MRS_NX; i++)
             assert_true(dE[i] == dX[i]);
+        /* without the hysteresis rows (the fast integrator's F_X): the same
+         * bits elsewhere and the same outputs, ṗ = 0 */
+        mrs_vehicle_dampers d;
+        mrs_vehicle_dampers_at(v, U, &d);
+        mrs_vehicle_outputs om;
+        memset(&om, 0, sizeof om);
+        mrs_vehicle_rhs_mech(v, X, &d, U + MRS_U_ZR_R, dE, &om);
+        for (int i = 0; i < MRS_NX; i++)
+            assert_true(i >= MRS_X_P_FR && i < MRS_X_P_FR + 4 ? dE[i] == 0.0 : dE[i] == dX[i]);
+        assert_memory_equal(&om, &o, sizeof o);
+        mrs_vehicle_rhs_mech(v, X, &d, U + MRS_U_ZR_R, dE, NULL);
+        for (int i = 0; i < MRS_NX; i++)
+            assert_true(i >= MRS_X_P_FR && i < MRS_X_P_FR + 4 ? dE[i] == 0.0 : dE[i] == dX[i]);
     }
     /* names */
     for (size_t a = 0; a < MRS_NX; a++) {

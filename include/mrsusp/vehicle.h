@@ -108,6 +108,13 @@ void mrs_vehicle_rhs_dampers(const mrs_vehicle *v, const double X[MRS_NX],
                              const mrs_vehicle_dampers *d, const double road[4],
                              double dX[MRS_NX], mrs_vehicle_outputs *out);
 
+/** mrs_vehicle_rhs_dampers without the hysteresis rows (eq. 7): dX[18..21] = 0,
+ *  every other component and *out the same bits. For an integrator that
+ *  advances the Bouc–Wen states by their exact flow (the fast one). */
+void mrs_vehicle_rhs_mech(const mrs_vehicle *v, const double X[MRS_NX],
+                          const mrs_vehicle_dampers *d, const double road[4], double dX[MRS_NX],
+                          mrs_vehicle_outputs *out);
+
 #ifdef __cplusplus
 }
 #endif

@@ -130,7 +130,8 @@ static MRS_ALWAYS_INLINE void bw_powers(int nkind, double n, double p, double *p
 /*
  * The whole model in one place (eqs. 2-10, 16); every public evaluation is a
  * thin wrapper (ext and out NULL in the hot path, which the inliner folds
- * away; nkind 2 / 1 / 0 selects the n = 2, n = 1, general Bouc–Wen powers).
+ * away; nkind 2 / 1 / 0 selects the n = 2, n = 1, general Bouc–Wen powers,
+ * −1 leaves eq. 7 out: ṗ = 0 for an integrator that advances p itself).
  * The arithmetic is that of mrs_bouc_wen_pdot/_force, operation by operation,
  * so every wrapper gives the same bits. The corner loops are written over
  * contiguous 4-arrays (state indices 2..5, 11..14, 18..21) so that the
@@ -173,6 +174,10 @@ static MRS_ALWAYS_INLINE void eval_core(const mrs_vehicle *v, const double *rest
         F_sa[k] = v->neg_ksa[k] * z_sa[k] + F_mr[k];
         F_us[k] = v->neg_cus[k] * dv + v->gFs[k] * F_sa[k];
         /* eq. 7, v_h = s_bw v */
+        if (nkind < 0) {
+            dX[MRS_X_P_FR + k] = 0.0;
+            continue;
+        }
         const double vh = s_bw * v_sa[k];
         double pn1, pn;
         bw_powers(nkind, n_bw, pk, &pn1, &pn);
@@ -297,6 +302,16 @@ void mrs_vehicle_rhs_dampers(const mrs_vehicle *v, const double X[MRS_NX],
         eval_dampers(v, X, d, road, NULL, dX, out);
     else
         eval_dampers(v, X, d, road, NULL, dX, NULL);
+}
+
+void mrs_vehicle_rhs_mech(const mrs_vehicle *v, const double X[MRS_NX],
+                          const mrs_vehicle_dampers *d, const double road[4], double dX[MRS_NX],
+                          mrs_vehicle_outputs *out)
+{
+    if (out)
+        eval_core(v, X, d, road, NULL, dX, out, -1);
+    else
+        eval_core(v, X, d, road, NULL, dX, NULL, -1);
 }
 
 static const char *const STATE_NAMES[MRS_NX] = {

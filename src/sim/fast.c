@@ -195,6 +195,15 @@ static inline double flow_step(const fast_state *s, double p, double dz, double 
     return mrs_sim_bw_flow(p, ls * (dz - dz_a), s->a, s->r);
 }
 
+/* The hysteretic rows of F_X are not used here (p follows its exact flow), so
+ * F_X is mrs_vehicle_rhs_mech, also at the interval start, which the caller
+ * evaluates (sim.c asks this once the state is bound to its vehicle). */
+int mrs_sim_fast_mech(const void *state)
+{
+    const fast_state *s = state;
+    return s->veh != NULL && s->exact;
+}
+
 /* The newest derivative into the history ring; returns its slot. */
 static inline double *hist_push(fast_state *s)
 {
@@ -267,7 +276,7 @@ static void rk4x_step(const fast_state *s, const mrs_vehicle *veh, double h, dou
             Y[q] = X[q] + cs[st] * h * k[st - 1][q];
         for (int c = 0; c < 4; c++) /* θ(0) = 0: the stage's θ is its increment */
             Y[MRS_X_P_FR + c] = mrs_sim_bw_flow(p0[c], cs[st] * h * th[st - 1][c], s->a, s->r);
-        mrs_vehicle_rhs_dampers(veh, Y, d[st], r[st], k[st], NULL);
+        mrs_vehicle_rhs_mech(veh, Y, d[st], r[st], k[st], NULL);
         sa_kinematics(s, Y, z, v);
         for (int c = 0; c < 4; c++)
             th[st][c] = d[st]->A[c] * s->s_bw * v[c];
@@ -367,7 +376,7 @@ static mrs_status fast_apply(void *state, mrs_sim_interval *iv, double X[MRS_NX]
         }
         double *f = hist_push(s);
         if (j > 0 || !iv->k1)
-            mrs_vehicle_rhs_dampers(veh, X, dA, rA, f, NULL);
+            mrs_vehicle_rhs_mech(veh, X, dA, rA, f, NULL);
         else if (iv->k1 != f)
             memcpy(f, iv->k1, sizeof s->f[0]);
         fl = f;

@@ -477,6 +477,17 @@ mrs_status mrs_sim_step_road(mrs_sim *s, const double i_next[4], const double ro
     return st;
 }
 
+/* F_X at the present sample into k1 with the outputs: without the
+ * hysteresis rows when the fast integrator advances p by its exact flow. */
+static void rhs_k1(const mrs_sim *s, const double road[4], double *k1, mrs_vehicle_outputs *out)
+{
+    const mrs_vehicle_dampers *d = &s->dbuf[s->dcur];
+    if (s->type == &mrs_sim_fast_type && mrs_sim_fast_mech(s->istate))
+        mrs_vehicle_rhs_mech(s->veh, s->X, d, road, k1, out);
+    else
+        mrs_vehicle_rhs_dampers(s->veh, s->X, d, road, k1, out);
+}
+
 mrs_status mrs_sim_output_step(mrs_sim *s, mrs_vehicle_outputs *out, double U[MRS_NU],
                                const double i_next[4], const double f_next[2], mrs_error *err)
 {
@@ -495,7 +506,7 @@ mrs_status mrs_sim_output_step(mrs_sim *s, mrs_vehicle_outputs *out, double U[MR
      * mrs_sim_road0, dbuf[dcur] the dampers at its currents). */
     double k1_local[MRS_NX];
     double *k1 = s->type->k1_buffer ? s->type->k1_buffer(s->istate) : k1_local;
-    mrs_vehicle_rhs_dampers(s->veh, s->X, &s->dbuf[s->dcur], u + MRS_U_ZR_R, k1, out);
+    rhs_k1(s, u + MRS_U_ZR_R, k1, out);
     mrs_sim_interval iv;
     interval_setup(s, &iv, i_next, f_next);
     iv.k1 = k1;
@@ -518,7 +529,7 @@ mrs_status mrs_sim_output_step_road(mrs_sim *s, mrs_vehicle_outputs *out, double
         return st;
     double k1_local[MRS_NX];
     double *k1 = s->type->k1_buffer ? s->type->k1_buffer(s->istate) : k1_local;
-    mrs_vehicle_rhs_dampers(s->veh, s->X, &s->dbuf[s->dcur], u + MRS_U_ZR_R, k1, out);
+    rhs_k1(s, u + MRS_U_ZR_R, k1, out);
     mrs_sim_interval iv;
     interval_setup(s, &iv, i_next, NULL);
     interval_road(s, &iv, road_next);

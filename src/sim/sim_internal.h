@@ -143,6 +143,11 @@ struct mrs_integrator_type {
 /* The fast integrator's vtable (fast.c). */
 extern const mrs_integrator_type mrs_sim_fast_type;
 
+/* Non-zero if the fast integrator's state (bound to its vehicle, Bouc–Wen
+ * n = 2) takes its first F_X of an interval without the four ṗ
+ * (mrs_vehicle_rhs_mech). */
+int mrs_sim_fast_mech(const void *state);
+
 /* An upper bound of the fast integrator's (ω_h)²/h² (the damper's
  * hysteretic stiffness on a wheel, fast.c) over all corners and currents. */
 double mrs_sim_hyst_bound(const mrs_params *p);
