@@ -257,6 +257,16 @@ static void ab4_step(fast_state *s, double h, double X[MRS_NX], const mrs_vehicl
  * θ_k = ∫ λ s v_sa dt by RK4, p_k = flow(p_k(0), θ_k) at every stage. f0 =
  * F_X at the start; dampers dA, dM, dB at the start, middle and end; roads
  * rM, rB at the middle and end. */
+#if defined(__GNUC__)
+#define FAST_COLD __attribute__((noinline, cold))
+#else
+#define FAST_COLD
+#endif
+
+/* Out of line (FAST_COLD): four evaluations inlined would crowd the AB4 step's
+ * registers and stack frame (fast_apply's 2.4 kB frame, its prologue ~40
+ * instructions per sample). */
+FAST_COLD
 static void rk4x_step(const fast_state *s, const mrs_vehicle *veh, double h, double X[MRS_NX],
                       const double *f0, const mrs_vehicle_dampers *dA,
                       const mrs_vehicle_dampers *dM, const mrs_vehicle_dampers *dB,
