@@ -350,7 +350,7 @@ static mrs_status fast_apply(void *state, mrs_sim_interval *iv, double X[MRS_NX]
     if (!s->exact)
         return mrs_integrator_rk4->apply(s->rk4, iv, X, err);
     const unsigned m = s->m;
-    const double hs = iv->h / (double)m;
+    const double hs = m == 1 ? iv->h : iv->h / (double)m; /* (no division at 10 kHz) */
     const mrs_vehicle *veh = iv->veh;
     const int ab4_always = s->w2_bound * hs * hs <= AB4_WH2_MAX_X100 / 100.0;
     const int const_i = iv->di[0] == 0.0 && iv->di[1] == 0.0 && iv->di[2] == 0.0 &&
