@@ -118,10 +118,14 @@ static inline void mrs_sim_interval_road(const mrs_sim_interval *iv, double tau,
 static inline void mrs_sim_interval_dampers(const mrs_sim_interval *iv, double tau, int at_end,
                                             mrs_vehicle_dampers *d)
 {
+    if (at_end) { /* i1 itself, not a copy: once per sample in the fast integrator */
+        mrs_vehicle_dampers_at(iv->veh, iv->i1, d);
+        return;
+    }
     double i[4];
     const double s = tau * iv->inv_h;
     for (int k = 0; k < 4; k++)
-        i[k] = at_end ? iv->i1[k] : iv->i0[k] + iv->di[k] * s;
+        i[k] = iv->i0[k] + iv->di[k] * s;
     mrs_vehicle_dampers_at(iv->veh, i, d);
 }
 
