@@ -345,23 +345,15 @@ static void interval_setup(mrs_sim *s, mrs_sim_interval *iv, const double i_next
     iv->h = s->h;
     iv->inv_h = s->fs;
     iv->A = s->params.A_rf;
-    /* (the tests of i_next, f_next outside the loops, which then vectorise:
-     * this runs at every sample) */
-    memcpy(iv->i0, s->i, sizeof iv->i0);
-    if (i_next)
-        for (int k = 0; k < 4; k++)
-            iv->di[k] = i_next[k] - s->i[k];
-    else
-        memset(iv->di, 0, sizeof iv->di);
+    for (int k = 0; k < 4; k++) {
+        iv->i0[k] = s->i[k];
+        iv->di[k] = i_next ? i_next[k] - s->i[k] : 0.0;
+    }
     for (int b = 0; b < 2; b++) {
         iv->th0[b] = s->th[b];
         iv->w0[b] = TWO_PI * s->f[b];
+        iv->dw[b] = f_next ? TWO_PI * (f_next[b] - s->f[b]) : 0.0;
     }
-    if (f_next)
-        for (int b = 0; b < 2; b++)
-            iv->dw[b] = TWO_PI * (f_next[b] - s->f[b]);
-    else
-        iv->dw[0] = iv->dw[1] = 0.0;
     memcpy(iv->cs0, s->cs, sizeof iv->cs0);
     iv->road_given = s->road_given;
     for (int b = 0; b < 2 && s->road_given; b++) {
