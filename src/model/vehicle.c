@@ -86,19 +86,28 @@ const mrs_params *mrs_vehicle_params(const mrs_vehicle *v)
 }
 
 /* Bouc–Wen coefficients at the currents i (eqs. 8-9, currents clamped to
- * [0, i_max]); the same arithmetic as mrs_mr_damper_at. */
+ * [0, i_max]); the same arithmetic as mrs_mr_damper_at (Horner, as
+ * mrs_poly3). The coefficients in locals (d may not alias them) and loops of
+ * four, so that the corners vectorise: this runs once per sample in the fast
+ * integrator. */
 static MRS_ALWAYS_INLINE void dampers_at(const mrs_vehicle *v, const double *i,
-                                         mrs_vehicle_dampers *d)
+                                         mrs_vehicle_dampers *restrict d)
 {
     const mrs_params *p = &v->p;
+    const double i_max = p->i_max, eps = p->bw_eps, eps1 = 1.0 - p->bw_eps;
+    const double g0 = p->bw_gamma[0], g1 = p->bw_gamma[1], g2 = p->bw_gamma[2],
+                 g3 = p->bw_gamma[3];
+    const double l0 = p->bw_lambda[0], l1 = p->bw_lambda[1], l2 = p->bw_lambda[2],
+                 l3 = p->bw_lambda[3];
+    const double c0 = p->bw_c[0], c1 = p->bw_c[1], c2 = p->bw_c[2], c3 = p->bw_c[3];
     for (int k = 0; k < 4; k++) {
-        const double ic = mrs_current_clamp(i[k], p->i_max, NULL);
-        const double lam = mrs_poly3(p->bw_lambda, ic);
+        const double ic = mrs_current_clamp(i[k], i_max, NULL);
+        const double lam = ((l3 * ic + l2) * ic + l1) * ic + l0;
         d->A[k] = lam;
-        d->alpha[k] = lam * p->bw_eps;
-        d->beta[k] = lam * (1.0 - p->bw_eps);
-        d->gamma[k] = mrs_poly3(p->bw_gamma, ic);
-        d->c[k] = mrs_poly3(p->bw_c, ic);
+        d->alpha[k] = lam * eps;
+        d->beta[k] = lam * eps1;
+        d->gamma[k] = ((g3 * ic + g2) * ic + g1) * ic + g0;
+        d->c[k] = ((c3 * ic + c2) * ic + c1) * ic + c0;
     }
 }
 
@@ -121,7 +130,8 @@ static MRS_ALWAYS_INLINE void bw_powers(int nkind, double n, double p, double *p
 /*
  * The whole model in one place (eqs. 2-10, 16); every public evaluation is a
  * thin wrapper (ext and out NULL in the hot path, which the inliner folds
- * away; nkind 2 / 1 / 0 selects the n = 2, n = 1, general Bouc–Wen powers).
+ * away; nkind 2 / 1 / 0 selects the n = 2, n = 1, general Bouc–Wen powers,
+ * −1 leaves eq. 7 out: ṗ = 0 for an integrator that advances p itself).
  * The arithmetic is that of mrs_bouc_wen_pdot/_force, operation by operation,
  * so every wrapper gives the same bits. The corner loops are written over
  * contiguous 4-arrays (state indices 2..5, 11..14, 18..21) so that the
@@ -164,6 +174,10 @@ static MRS_ALWAYS_INLINE void eval_core(const mrs_vehicle *v, const double *rest
         F_sa[k] = v->neg_ksa[k] * z_sa[k] + F_mr[k];
         F_us[k] = v->neg_cus[k] * dv + v->gFs[k] * F_sa[k];
         /* eq. 7, v_h = s_bw v */
+        if (nkind < 0) {
+            dX[MRS_X_P_FR + k] = 0.0;
+            continue;
+        }
         const double vh = s_bw * v_sa[k];
         double pn1, pn;
         bw_powers(nkind, n_bw, pk, &pn1, &pn);
@@ -171,9 +185,15 @@ static MRS_ALWAYS_INLINE void eval_core(const mrs_vehicle *v, const double *rest
                              d->A[k] * vh;
     }
 
-    /* Positions' derivatives are the velocities. */
-    for (int k = 0; k < MRS_X_VEL; k++)
-        dX[k] = X[MRS_X_VEL + k];
+    /* Positions' derivatives are the velocities (in pairs: GCC turns the
+     * plain copy loop into a call of memcpy, a tenth of this function's time). */
+    _Static_assert(MRS_X_VEL == 9, "state layout");
+    for (int k = 0; k < 8; k += 2) {
+        const double a = X[MRS_X_VEL + k], b = X[MRS_X_VEL + k + 1];
+        dX[k] = a;
+        dX[k + 1] = b;
+    }
+    dX[8] = X[MRS_X_VEL + 8];
 
     /* Exciters (eq. 2) and their equations of motion (eq. 10). */
     double F_e[2];
@@ -282,6 +302,16 @@ void mrs_vehicle_rhs_dampers(const mrs_vehicle *v, const double X[MRS_NX],
         eval_dampers(v, X, d, road, NULL, dX, out);
     else
         eval_dampers(v, X, d, road, NULL, dX, NULL);
+}
+
+void mrs_vehicle_rhs_mech(const mrs_vehicle *v, const double X[MRS_NX],
+                          const mrs_vehicle_dampers *d, const double road[4], double dX[MRS_NX],
+                          mrs_vehicle_outputs *out)
+{
+    if (out)
+        eval_core(v, X, d, road, NULL, dX, out, -1);
+    else
+        eval_core(v, X, d, road, NULL, dX, NULL, -1);
 }
 
 static const char *const STATE_NAMES[MRS_NX] = {

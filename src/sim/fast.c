@@ -49,6 +49,7 @@ typedef struct fast_state {
     double arm_p[4], arm_r[4], gz[4]; /* eq. 5 geometry of the corners */
     double s_bw, a, r;       /* s_bw; a = 2ε − 1; sqrt(a) if a > 0 */
     double kh[4];            /* s_bw (1 + max(a, 0)) g_z² / m_u: ω_h² per γ λ */
+    double w2_bound;         /* ≥ ω_h² of every corner at every current (hyst_bound) */
     unsigned nhist;          /* derivatives held in f (0 after a reset) */
     unsigned head;           /* f[head] is the newest */
     double f[4][MRS_NX];     /* F_X at the last four step points */
@@ -105,6 +106,7 @@ static void fast_bind(fast_state *s, const mrs_vehicle *veh)
     s->r = s->a > 0.0 ? sqrt(s->a) : 0.0;
     for (int k = 0; k < 4; k++)
         s->kh[k] = s->s_bw * (1.0 + fmax(s->a, 0.0)) * s->gz[k] * s->gz[k] / p->m_u[k];
+    s->w2_bound = mrs_sim_hyst_bound(p);
 }
 
 /*
@@ -134,6 +136,39 @@ static inline double hyst_stiffness(const fast_state *s, const mrs_vehicle_dampe
 }
 enum { AB4_WH2_MAX_X100 = 4, RK4_WH2_MAX_X100 = 625 }; /* (ω h)² bounds × 100 */
 
+/* An upper bound of |c(x)| for x in [m − r, m + r], c a cubic of eq. 9: the
+ * Taylor coefficients at m by the triangle inequality. */
+static double cubic_bound(const double c[4], double m, double r)
+{
+    const double t0 = mrs_poly3(c, m), t1 = c[1] + m * (2.0 * c[2] + 3.0 * c[3] * m),
+                 t2 = c[2] + 3.0 * c[3] * m, t3 = c[3];
+    return fabs(t0) + r * (fabs(t1) + r * (fabs(t2) + r * fabs(t3)));
+}
+
+/*
+ * An upper bound of hyst_stiffness's ω_h² (without h²) over every corner and
+ * every current the model takes ([0, i_max], eq. 9 clamps): |γ(i) λ(i)| on 64
+ * subintervals, each bounded by cubic_bound (within about 1 % of the maximum
+ * at Table 1), times the largest kh, with a margin for rounding. When it is
+ * below AB4's limit the per-step test could never fail, so fast_apply skips
+ * it (the same steps, the same bits).
+ */
+double mrs_sim_hyst_bound(const mrs_params *p)
+{
+    enum { NSUB = 64 };
+    const double a = 2.0 * p->bw_eps - 1.0, r = 0.5 * p->i_max / NSUB;
+    double kh = 0.0, gl = 0.0;
+    for (int k = 0; k < 4; k++) {
+        const double gz = p->g_z[k < 2 ? MRS_FRONT : MRS_REAR];
+        kh = fmax(kh, p->bw_s * (1.0 + fmax(a, 0.0)) * gz * gz / p->m_u[k]);
+    }
+    for (int j = 0; j < NSUB; j++) {
+        const double m = (2 * j + 1) * r;
+        gl = fmax(gl, cubic_bound(p->bw_gamma, m, r) * cubic_bound(p->bw_lambda, m, r));
+    }
+    return gl * kh * (1.0 + 1e-9);
+}
+
 /* Damper deflections z_sa and velocities v_sa of the four corners at X. */
 static inline void sa_kinematics(const fast_state *s, const double *X, double z[4], double v[4])
 {
@@ -158,6 +193,15 @@ static inline double flow_step(const fast_state *s, double p, double dz, double 
     const double dz_a = (3.0 * f2 - 2.0 * f3) * dz + h * ((f3 - 2.0 * f2 + f) * v0 + (f3 - f2) * v1);
     p = mrs_sim_bw_flow(p, ls * dz_a, s->a, s->r);
     return mrs_sim_bw_flow(p, ls * (dz - dz_a), s->a, s->r);
+}
+
+/* The hysteretic rows of F_X are not used here (p follows its exact flow), so
+ * F_X is mrs_vehicle_rhs_mech, also at the interval start, which the caller
+ * evaluates (sim.c asks this once the state is bound to its vehicle). */
+int mrs_sim_fast_mech(const void *state)
+{
+    const fast_state *s = state;
+    return s->veh != NULL && s->exact;
 }
 
 /* The newest derivative into the history ring; returns its slot. */
@@ -213,6 +257,16 @@ static void ab4_step(fast_state *s, double h, double X[MRS_NX], const mrs_vehicl
  * θ_k = ∫ λ s v_sa dt by RK4, p_k = flow(p_k(0), θ_k) at every stage. f0 =
  * F_X at the start; dampers dA, dM, dB at the start, middle and end; roads
  * rM, rB at the middle and end. */
+#if defined(__GNUC__)
+#define FAST_COLD __attribute__((noinline, cold))
+#else
+#define FAST_COLD
+#endif
+
+/* Out of line (FAST_COLD): four evaluations inlined would crowd the AB4 step's
+ * registers and stack frame (fast_apply's 2.4 kB frame, its prologue ~40
+ * instructions per sample). */
+FAST_COLD
 static void rk4x_step(const fast_state *s, const mrs_vehicle *veh, double h, double X[MRS_NX],
                       const double *f0, const mrs_vehicle_dampers *dA,
                       const mrs_vehicle_dampers *dM, const mrs_vehicle_dampers *dB,
@@ -232,7 +286,7 @@ static void rk4x_step(const fast_state *s, const mrs_vehicle *veh, double h, dou
             Y[q] = X[q] + cs[st] * h * k[st - 1][q];
         for (int c = 0; c < 4; c++) /* θ(0) = 0: the stage's θ is its increment */
             Y[MRS_X_P_FR + c] = mrs_sim_bw_flow(p0[c], cs[st] * h * th[st - 1][c], s->a, s->r);
-        mrs_vehicle_rhs_dampers(veh, Y, d[st], r[st], k[st], NULL);
+        mrs_vehicle_rhs_mech(veh, Y, d[st], r[st], k[st], NULL);
         sa_kinematics(s, Y, z, v);
         for (int c = 0; c < 4; c++)
             th[st][c] = d[st]->A[c] * s->s_bw * v[c];
@@ -296,8 +350,9 @@ static mrs_status fast_apply(void *state, mrs_sim_interval *iv, double X[MRS_NX]
     if (!s->exact)
         return mrs_integrator_rk4->apply(s->rk4, iv, X, err);
     const unsigned m = s->m;
-    const double hs = iv->h / (double)m;
+    const double hs = m == 1 ? iv->h : iv->h / (double)m; /* (no division at 10 kHz) */
     const mrs_vehicle *veh = iv->veh;
+    const int ab4_always = s->w2_bound * hs * hs <= AB4_WH2_MAX_X100 / 100.0;
     const int const_i = iv->di[0] == 0.0 && iv->di[1] == 0.0 && iv->di[2] == 0.0 &&
                         iv->di[3] == 0.0;
     mrs_vehicle_dampers dbuf[3];
@@ -331,14 +386,17 @@ static mrs_status fast_apply(void *state, mrs_sim_interval *iv, double X[MRS_NX]
         }
         double *f = hist_push(s);
         if (j > 0 || !iv->k1)
-            mrs_vehicle_rhs_dampers(veh, X, dA, rA, f, NULL);
+            mrs_vehicle_rhs_mech(veh, X, dA, rA, f, NULL);
         else if (iv->k1 != f)
             memcpy(f, iv->k1, sizeof s->f[0]);
         fl = f;
         t_fl = iv->t0 + tau;
-        const double wh2 = hyst_stiffness(s, dA, dB, hs);
-        if (wh2 > RK4_WH2_MAX_X100 / 100.0)
-            return hyst_error(iv, tau, wh2, dA, dB, hs, err);
+        double wh2 = 0.0; /* below AB4's limit at every current: no test needed */
+        if (!ab4_always) {
+            wh2 = hyst_stiffness(s, dA, dB, hs);
+            if (wh2 > RK4_WH2_MAX_X100 / 100.0)
+                return hyst_error(iv, tau, wh2, dA, dB, hs, err);
+        }
         if (s->nhist <= FAST_START || wh2 > AB4_WH2_MAX_X100 / 100.0) {
             /* start-up after a reset, or a stiffness AB4 would not take */
             mrs_vehicle_dampers dmid;

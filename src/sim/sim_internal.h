@@ -118,10 +118,14 @@ static inline void mrs_sim_interval_road(const mrs_sim_interval *iv, double tau,
 static inline void mrs_sim_interval_dampers(const mrs_sim_interval *iv, double tau, int at_end,
                                             mrs_vehicle_dampers *d)
 {
+    if (at_end) { /* i1 itself, not a copy: once per sample in the fast integrator */
+        mrs_vehicle_dampers_at(iv->veh, iv->i1, d);
+        return;
+    }
     double i[4];
     const double s = tau * iv->inv_h;
     for (int k = 0; k < 4; k++)
-        i[k] = at_end ? iv->i1[k] : iv->i0[k] + iv->di[k] * s;
+        i[k] = iv->i0[k] + iv->di[k] * s;
     mrs_vehicle_dampers_at(iv->veh, i, d);
 }
 
@@ -142,6 +146,15 @@ struct mrs_integrator_type {
 
 /* The fast integrator's vtable (fast.c). */
 extern const mrs_integrator_type mrs_sim_fast_type;
+
+/* Non-zero if the fast integrator's state (bound to its vehicle, Bouc–Wen
+ * n = 2) takes its first F_X of an interval without the four ṗ
+ * (mrs_vehicle_rhs_mech). */
+int mrs_sim_fast_mech(const void *state);
+
+/* An upper bound of the fast integrator's (ω_h)²/h² (the damper's
+ * hysteretic stiffness on a wheel, fast.c) over all corners and currents. */
+double mrs_sim_hyst_bound(const mrs_params *p);
 
 /* Fixed steps per output interval of rk4 and fast: max(substeps,
  * ceil(1/(fs·fast_max_step))), at most 10^6. */
