@@ -26,6 +26,7 @@
 #include <sys/stat.h>
 
 #include "csv_split.h"
+#include "mat5.h" /* mrs_io_advise_hugepages, mrs_io_populate */
 #include "io_internal.h"
 #include "mrsusp/alloc.h"
 
@@ -258,6 +259,7 @@ static mrs_status grow_rows(ctx *c, size_t guess)
                                          "%s:%zu: out of memory for %zu samples x %zu channels",
                                          c->src, c->lineno, ncap, c->nch);
         c->data[k] = nd;
+        mrs_io_advise_hugepages(nd, ncap * sizeof(double));
     }
     c->cap = ncap;
     return MRS_OK;
@@ -891,7 +893,11 @@ typedef struct split {
 
 static void *half_main(void *arg)
 {
-    mrs_csv_half_parse(arg);
+    mrs_csv_half *h = arg;
+    /* the half's pages mapped in one call: touched one by one, the faults
+     * cost as much as the parsing on a virtual machine */
+    mrs_io_populate(h->text, h->len);
+    mrs_csv_half_parse(h);
     return NULL;
 }
 
@@ -905,6 +911,7 @@ static mrs_status reserve_rows(ctx *c, size_t rows)
                                          "%s:%zu: out of memory for %zu samples x %zu channels",
                                          c->src, c->lineno, rows, c->nch);
         c->data[k] = nd;
+        mrs_io_advise_hugepages(nd, rows * sizeof(double));
     }
     c->cap = rows;
     return MRS_OK;
