@@ -1,7 +1,7 @@
 /* Speed of the model fit (issue 11, target 5: fit >= 3x faster at the same
  * result), whole `mrsusp fit` processes against the v0.1 path measured in
  * the same run, medians of the repeats. Not a ctest test:
- *     ./bench_fit [repeats [dir]]          (3, /tmp)
+ *     ./bench_fit [repeats [dir [v0.1-cli]]]   (3, /tmp, none)
  *
  * The recording is the 56 s hold experiment at 10 kHz (`mrsusp simulate
  * --protocol hold --hold 56`, default parameters); the fit adjusts c_us,
@@ -16,8 +16,13 @@
  *           faulted in again);
  *   now:    the defaults: also simulated at 2 kHz (automatic
  *           --sim-decimate, the 0.1 ms integrator step kept).
- * Each prints its wall time, the evaluations, the error after the fit and
- * the fitted values (from summary.json), so "the same result" is visible. */
+ * The first row emulates v0.1 with today's code; the code shared with it
+ * gets faster too (identify's plans, buffers and threads), so with a third
+ * argument, the CLI built from the commit before issue 11 (see
+ * bench/README.md), that binary runs the same fit first and is the
+ * baseline of the headline ratio. Each prints its wall time, the
+ * evaluations, the error after the fit and the fitted values (from
+ * summary.json), so "the same result" is visible. */
 #define _POSIX_C_SOURCE 200809L
 #include "bench_common.h"
 #include <stdio.h>
@@ -77,6 +82,7 @@ int main(int argc, char **argv)
     int repeats = argc > 1 ? atoi(argv[1]) : 3;
     const char *dir = argc > 2 ? argv[2] : "/tmp";
     const char *cli = MRS_BENCH_CLI;
+    const char *old = argc > 3 ? argv[3] : NULL; /* the v0.1 binary */
     if (repeats < 1)
         repeats = 1;
     double load[3] = {0, 0, 0};
@@ -96,9 +102,30 @@ int main(int argc, char **argv)
         fprintf(stderr, "bench_fit: simulate failed: %s\n", cmd);
         return 1;
     }
+    double old_med = 0.0;
+    if (old) {
+        double t[64];
+        int n = repeats < 64 ? repeats : 64;
+        char out[1024];
+        snprintf(out, sizeof out, "%s/bench_fit_old", dir);
+        for (int r = 0; r < n; r++) {
+            snprintf(cmd, sizeof cmd,
+                     "%s fit %s --fit-params c_us,k_t_fr,zeta_res,g_res --set c_us=420 "
+                     "--set zeta_res=0.06 --no-figures --force -o %s >/dev/null 2>&1",
+                     old, rec, out);
+            if ((t[r] = bench_run_cmd(cmd)) < 0) {
+                fprintf(stderr, "bench_fit: failed: %s\n", cmd);
+                return 1;
+            }
+        }
+        qsort(t, (size_t)n, sizeof t[0], bench_cmp_d);
+        old_med = t[n / 2];
+        printf("  %-40s %7.2f s\n", "the v0.1 binary", old_med);
+        outcome(out);
+    }
     static const struct {
         const char *name, *env, *opts;
-    } V[4] = {{"v0.1 (rk4, 10 kHz, glibc defaults)", "MRSUSP_MALLOC=system",
+    } V[4] = {{"v0.1 settings (rk4, 10 kHz, glibc)", "MRSUSP_MALLOC=system",
                "--integrator rk4 --sim-decimate 1"},
               {"AB4, 10 kHz, glibc defaults", "MRSUSP_MALLOC=system", "--sim-decimate 1"},
               {"AB4, 10 kHz, freed memory reused", "", "--sim-decimate 1"},
@@ -125,8 +152,10 @@ int main(int argc, char **argv)
         printf("  %-40s %7.2f s\n", V[v].name, med[v]);
         outcome(out);
     }
-    printf("  speed-up against v0.1: AB4 %.2fx, + memory reuse %.2fx, now %.2fx (target 3x)\n",
+    printf("  speed-up against v0.1's settings: AB4 %.2fx, + memory reuse %.2fx, now %.2fx\n",
            med[0] / med[1], med[0] / med[2], med[0] / med[3]);
+    if (old)
+        printf("  now against the v0.1 binary: %.2fx (target 3x)\n", old_med / med[3]);
     remove(rec);
     return 0;
 }
