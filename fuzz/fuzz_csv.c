@@ -71,7 +71,12 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         if (pass == 0)
             memcpy(msg0, err.msg, sizeof msg0);
     }
-    int fd = memfd_create("fuzz.csv", 0);
+    /* a split needs a header, a first data row and more: below three line
+     * ends it cannot happen (and a thread per input slows the fuzzer) */
+    size_t lines = 0;
+    for (size_t i = 0; i < size && lines < 3; i++)
+        lines += data[i] == '\n';
+    int fd = lines >= 3 ? memfd_create("fuzz.csv", 0) : -1;
     FILE *f = fd >= 0 && (size == 0 || write(fd, data, size) == (ssize_t)size) ? fdopen(fd, "rb")
                                                                               : NULL;
     if (f) {
