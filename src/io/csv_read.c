@@ -1095,6 +1095,8 @@ mrs_status mrs_csv_read_stream(FILE *f, const char *name, const mrs_io_options *
         size_t guess = 0;
         if (c.n == 0 && size > consumed) /* the rest of the file in lines like this one, +25 % */
             guess = (size - consumed) / (len + 1) / 4 * 5 + 16;
+        if (c.n == c.cap && sp.active) /* (a file changed under the reader) */
+            split_join(&sp);              /* the arrays may move: the half is dropped */
         if (c.n == c.cap && grow_rows(&c, guess))
             break;
         if (!c.o.csv_force_libcsv && !memchr(line, '"', len)) {
