@@ -122,10 +122,10 @@ static void *huge_realloc(void *ptr, size_t size)
 
 static void tune_allocator(void)
 {
-#if defined(M_TRIM_THRESHOLD) && defined(M_MMAP_THRESHOLD)
     const char *m = getenv("MRSUSP_MALLOC");
     if (m && strcmp(m, "system") == 0)
         return;
+#if defined(M_TRIM_THRESHOLD) && defined(M_MMAP_THRESHOLD)
     (void)mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024); /* glibc's largest */
     (void)mallopt(M_TRIM_THRESHOLD, 1024 * 1024 * 1024);
     (void)mallopt(M_TOP_PAD, 256 * 1024 * 1024); /* address space, huge-page advised below */
