@@ -49,6 +49,18 @@ static inline void bench_print_load(void)
         fclose(f);
 }
 
+/* Bytes of the file at @p path, -1 when it cannot be told. */
+static inline long bench_file_size(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    long n = -1;
+    if (f && fseek(f, 0, SEEK_END) == 0)
+        n = ftell(f);
+    if (f)
+        fclose(f);
+    return n;
+}
+
 /* Wall time of a shell command [s], -1 when it fails. */
 static inline double bench_run_cmd(const char *cmd)
 {

@@ -85,15 +85,8 @@ int main(int argc, char **argv)
     const char *old = argc > 3 ? argv[3] : NULL; /* the v0.1 binary */
     if (repeats < 1)
         repeats = 1;
-    double load[3] = {0, 0, 0};
-    FILE *la = fopen("/proc/loadavg", "r");
-    if (la) {
-        if (fscanf(la, "%lf %lf %lf", &load[0], &load[1], &load[2]) != 3)
-            load[0] = load[1] = load[2] = 0;
-        fclose(la);
-    }
-    printf("load average %.2f %.2f %.2f; medians of %d repeats, wall time of whole processes\n",
-           load[0], load[1], load[2], repeats);
+    bench_print_load();
+    printf("medians of %d repeats, wall time of whole processes\n", repeats);
     char rec[1024], cmd[4096];
     snprintf(rec, sizeof rec, "%s/bench_fit_rec.mat", dir);
     snprintf(cmd, sizeof cmd,

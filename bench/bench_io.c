@@ -31,12 +31,6 @@
 #include "mrsusp/io.h"
 #include "mrsusp/sim.h"
 
-static long file_size(const char *path)
-{
-    struct stat sb;
-    return stat(path, &sb) == 0 ? (long)sb.st_size : -1;
-}
-
 static double read_once(const char *path)
 {
     mrs_recording *r = NULL;
@@ -146,13 +140,8 @@ int main(int argc, char **argv)
         reps = 1;
     if (reps > 64)
         reps = 64;
-    double l[3] = {0};
-    FILE *la = fopen("/proc/loadavg", "r");
-    if (la && fscanf(la, "%lf %lf %lf", &l[0], &l[1], &l[2]) == 3)
-        printf("load average %.2f %.2f %.2f; medians of %d repeats, wall time, MB = 1e6 bytes\n",
-               l[0], l[1], l[2], reps);
-    if (la)
-        fclose(la);
+    bench_print_load();
+    printf("medians of %d repeats, wall time, MB = 1e6 bytes\n", reps);
     mrs_params p;
     mrs_params_default(&p);
     mrs_sim_config c;
@@ -188,12 +177,12 @@ int main(int argc, char **argv)
     printf("\nwriting (mrs_recording_write, one run each; synced and renamed):\n");
     for (int k = 0; k < 3; k++)
         printf("  %-20s %7.1f MB  %7.3f s  %7.0f MB/s\n", label[k],
-               (double)file_size(path[k]) / 1e6, tw[k], (double)file_size(path[k]) / 1e6 / tw[k]);
+               (double)bench_file_size(path[k]) / 1e6, tw[k], (double)bench_file_size(path[k]) / 1e6 / tw[k]);
     printf("\nreading (mrs_recording_read):%32s%16s%14s\n", "fresh process", "memory reused",
            "scipy");
     int bad = 0;
     for (int k = 0; k < 3; k++) {
-        const double mb = (double)file_size(path[k]) / 1e6;
+        const double mb = (double)bench_file_size(path[k]) / 1e6;
         double fr[64], wm[64];
         bad |= read_once(path[k]) < 0.0; /* into the page cache; fills the C library's pool */
         for (int r = 0; r < reps; r++) {
@@ -210,7 +199,7 @@ int main(int argc, char **argv)
         printf("\n");
     }
     /* baselines: what any reader pays for fresh memory and for the copy */
-    const size_t bytes = (size_t)file_size(path[0]);
+    const size_t bytes = (size_t)bench_file_size(path[0]);
     fresh_arg fa = {bytes, n * sizeof(double)};
     char *buf = malloc(bytes);
     double ft[64], ct[64];

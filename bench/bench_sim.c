@@ -349,12 +349,7 @@ static int bench_command(const mrs_params *p, int repeats, const char *dir, cons
             }
             char path[1100];
             snprintf(path, sizeof path, "%s/bench_sim_rec.%s", dir, ext[k]);
-            FILE *f = fopen(path, "rb");
-            long sz = -1;
-            if (f && fseek(f, 0, SEEK_END) == 0)
-                sz = ftell(f);
-            if (f)
-                fclose(f);
+            const long sz = bench_file_size(path);
             if (r + 1 == repeats)
                 printf("  %-32s %.1f MB\n", path, (double)sz / 1e6);
             if (k == 0 && sz > 0 && !floor_buf) {
@@ -397,12 +392,7 @@ static int write_once(const mrs_recording *rec, const char *path, const mrs_io_o
         return 1;
     }
     double w = bench_now() - t0, cpu = bench_cpu_now() - c0;
-    FILE *f = fopen(path, "rb");
-    long size = -1;
-    if (f && fseek(f, 0, SEEK_END) == 0)
-        size = ftell(f);
-    if (f)
-        fclose(f);
+    const long size = bench_file_size(path);
     printf("  %-34s %7.3f s (CPU %.3f s), %6.1f MB, %6.0f MB/s\n", path, w, cpu,
            (double)size / 1e6, (double)size / 1e6 / w);
     remove(path);

@@ -215,15 +215,9 @@ mrs_status mb_map(mb_call *c, mrs_recording *rec, mrs_error *err)
     mrs_error err_local;
     err = mrs_error_or(err, &err_local);
     const cli_recording *r = mb_group(c, CLI_RECORDING);
-    if (!r || (!r->n_maps && !r->map_file))
-        return MRS_OK;
-    mrs_channel_map *map = mrs_channel_map_create(err);
-    mrs_status st = map ? MRS_OK : err->code;
-    for (size_t k = 0; k < r->n_maps && !st; k++)
-        st = mrs_channel_map_parse(map, r->maps[k], err);
-    if (!st && r->map_file)
-        st = mrs_channel_map_load(map, r->map_file, err);
-    if (!st)
+    mrs_channel_map *map = NULL;
+    mrs_status st = r ? cli_recording_map(r, &map, err) : MRS_OK; /* the CLI's --map/--map-file */
+    if (!st && map)
         st = mrs_channel_map_apply(map, rec, err);
     mrs_channel_map_destroy(map);
     return st;

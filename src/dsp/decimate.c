@@ -86,6 +86,32 @@ size_t mrs_decimator_output_length(const mrs_decimator *d, size_t n)
     return n / d->q + (n % d->q != 0);
 }
 
+/* A zero-phase filter needs more samples than it pads at each end. */
+static mrs_status check_length(const mrs_decimator *d, size_t n, mrs_error *err)
+{
+    size_t pad = mrs_butter_padlen(d->lp);
+    if (d->zero_phase && n <= pad)
+        return mrs_error_set(err, MRS_ESHORT,
+                             "decimator: signal of %zu samples is too short for zero-phase "
+                             "filtering (order %u pads %zu samples each end; needs more than %zu)",
+                             n, mrs_butter_order(d->lp), pad, pad);
+    return MRS_OK;
+}
+
+/* The work buffer, kept between calls, of at least @p need samples. */
+static mrs_status reserve_work(mrs_decimator *d, size_t need, mrs_error *err)
+{
+    if (need <= d->work_cap)
+        return MRS_OK;
+    double *w = mrs_realloc(d->work, need * sizeof *w);
+    if (!w)
+        return mrs_error_set(err, MRS_ENOMEM, "decimator: out of memory for %zu work samples",
+                             need);
+    d->work = w;
+    d->work_cap = need;
+    return MRS_OK;
+}
+
 mrs_status mrs_decimator_execute(mrs_decimator *d, const double *x, size_t n, double *y,
                                  size_t y_cap, size_t *ny, mrs_error *err)
 {
@@ -99,26 +125,19 @@ mrs_status mrs_decimator_execute(mrs_decimator *d, const double *x, size_t n, do
         return mrs_error_set(err, MRS_ERANGE,
                              "decimator: output capacity %zu < %zu samples (%zu / q = %u)", y_cap,
                              nout, n, d->q);
+    mrs_status st = check_length(d, n, err);
+    if (st)
+        return st;
     size_t pad = mrs_butter_padlen(d->lp);
-    if (d->zero_phase && n <= pad)
-        return mrs_error_set(err, MRS_ESHORT,
-                             "decimator: signal of %zu samples is too short for zero-phase "
-                             "filtering (order %u pads %zu samples each end; needs more than %zu)",
-                             n, mrs_butter_order(d->lp), pad, pad);
-    mrs_status st = mrs_dsp_check_finite(x, n, "decimator: input", err);
+    st = mrs_dsp_check_finite(x, n, "decimator: input", err);
     if (st)
         return st;
     size_t need = d->zero_phase ? n + 2 * pad : n;
     if (need > SIZE_MAX / sizeof(double))
         return mrs_error_set(err, MRS_ENOMEM, "decimator: %zu samples too many", n);
-    if (need > d->work_cap) {
-        double *w = mrs_realloc(d->work, need * sizeof *w);
-        if (!w)
-            return mrs_error_set(err, MRS_ENOMEM,
-                                 "decimator: out of memory for %zu work samples", need);
-        d->work = w;
-        d->work_cap = need;
-    }
+    st = reserve_work(d, need, err);
+    if (st)
+        return st;
     /* the filtered record: work[pad .. pad + n) zero-phase (inside its odd
      * extensions), work[0 .. n) causal; every q-th sample of it is y */
     const double *f = d->work;
@@ -144,23 +163,16 @@ mrs_status mrs_decimator_execute_multi(mrs_decimator *d, size_t nch, const mrs_d
         return mrs_error_set(err, MRS_ERANGE,
                              "decimator: output samples %zu..%zu beyond the %zu of %zu inputs",
                              j0, j0 + count, nout, n);
-    size_t pad = mrs_butter_padlen(d->lp);
-    if (d->zero_phase && n <= pad)
-        return mrs_error_set(err, MRS_ESHORT,
-                             "decimator: signal of %zu samples is too short for zero-phase "
-                             "filtering (order %u pads %zu samples each end; needs more than %zu)",
-                             n, mrs_butter_order(d->lp), pad, pad);
+    mrs_status st = check_length(d, n, err);
+    if (st)
+        return st;
+    const size_t pad = mrs_butter_padlen(d->lp);
     if (n > SIZE_MAX / sizeof(double) / 8 - 2 * pad)
         return mrs_error_set(err, MRS_ENOMEM, "decimator: %zu samples too many", n);
     size_t need = d->zero_phase ? mrs_butter_filtfilt_multi_work(d->lp, n) : n;
-    if (need > d->work_cap) {
-        double *w = mrs_realloc(d->work, need * sizeof *w);
-        if (!w)
-            return mrs_error_set(err, MRS_ENOMEM,
-                                 "decimator: out of memory for %zu work samples", need);
-        d->work = w;
-        d->work_cap = need;
-    }
+    st = reserve_work(d, need, err);
+    if (st)
+        return st;
     if (d->zero_phase) {
         mrs_butter_filtfilt_multi(d->lp, nch, x, n, d->q, j0 * d->q, count, y, d->work);
         return MRS_OK;

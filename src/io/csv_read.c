@@ -240,6 +240,23 @@ static mrs_status fail_ctrl(ctx *c, const char *at)
                                  c->lineno, (size_t)(at - c->line) + 1, ctrl_kind(ch), ch);
 }
 
+/* Exactly @p rows rows of every channel (the split's worker needs arrays that
+ * do not move). */
+static mrs_status reserve_rows(ctx *c, size_t rows)
+{
+    for (size_t k = 0; k < c->nch; k++) {
+        double *nd = mrs_realloc(c->data[k], rows * sizeof(double));
+        if (!nd)
+            return c->st = mrs_error_set(c->err, MRS_ENOMEM,
+                                         "%s:%zu: out of memory for %zu samples x %zu channels",
+                                         c->src, c->lineno, rows, c->nch);
+        c->data[k] = nd;
+        mrs_io_advise_hugepages(nd, rows * sizeof(double));
+    }
+    c->cap = rows;
+    return MRS_OK;
+}
+
 /* Room for more rows: twice as many, or at first @p guess (the rows the
  * file's size suggests: no copy of the columns while they grow, and the
  * pages beyond the real end are never touched). */
@@ -252,17 +269,7 @@ static mrs_status grow_rows(ctx *c, size_t guess)
     size_t ncap = c->cap ? c->cap * 2 : (guess > 4096 ? guess : 4096);
     if (ncap > c->o.max_samples || ncap < c->cap)
         ncap = c->o.max_samples;
-    for (size_t k = 0; k < c->nch; k++) {
-        double *nd = mrs_realloc(c->data[k], ncap * sizeof(double));
-        if (!nd)
-            return c->st = mrs_error_set(c->err, MRS_ENOMEM,
-                                         "%s:%zu: out of memory for %zu samples x %zu channels",
-                                         c->src, c->lineno, ncap, c->nch);
-        c->data[k] = nd;
-        mrs_io_advise_hugepages(nd, ncap * sizeof(double));
-    }
-    c->cap = ncap;
-    return MRS_OK;
+    return reserve_rows(c, ncap);
 }
 
 static const char *chan_name(const ctx *c, size_t j)
@@ -899,22 +906,6 @@ static void *half_main(void *arg)
     mrs_io_populate(h->text, h->len);
     mrs_csv_half_parse(h);
     return NULL;
-}
-
-/* Exactly @p rows rows of every channel (the worker's arrays must not move). */
-static mrs_status reserve_rows(ctx *c, size_t rows)
-{
-    for (size_t k = 0; k < c->nch; k++) {
-        double *nd = mrs_realloc(c->data[k], rows * sizeof(double));
-        if (!nd)
-            return c->st = mrs_error_set(c->err, MRS_ENOMEM,
-                                         "%s:%zu: out of memory for %zu samples x %zu channels",
-                                         c->src, c->lineno, rows, c->nch);
-        c->data[k] = nd;
-        mrs_io_advise_hugepages(nd, rows * sizeof(double));
-    }
-    c->cap = rows;
-    return MRS_OK;
 }
 
 /* After the first data row (its sample-rate cell and decimal mark known):
