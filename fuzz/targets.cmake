@@ -9,11 +9,10 @@ option(MRS_FUZZ "Build the libFuzzer harnesses (clang; see fuzz/build.sh)" OFF)
 
 # Every subcommand but main.c's dispatch; the report module's closure brings
 # every other module.
-set(MRS_FUZZ_CLI_SRCS src/cli/cli.c src/cli/options.c src/cli/groups.c src/cli/output.c
-    src/cli/cmd_simulate.c src/cli/cmd_identify.c src/cli/cmd_params.c src/cli/cmd_fit.c
-    src/cli/cmd_load_study.c src/cli/cmd_reproduce.c src/cli/cmd_damper.c
-    src/cli/cmd_damper_fit.c src/cli/cmd_damper_studies.c src/cli/cmd_spath.c
-    src/cli/cmd_control.c src/cli/cmd_sweep.c)
+# (paths relative to the project: mrs_fuzz_harness prefixes them)
+file(GLOB MRS_FUZZ_CLI_SRCS CONFIGURE_DEPENDS RELATIVE ${PROJECT_SOURCE_DIR}
+     ${PROJECT_SOURCE_DIR}/src/cli/*.c)
+list(REMOVE_ITEM MRS_FUZZ_CLI_SRCS src/cli/main.c)
 
 # mrs_fuzz_harness(FORMAT SOURCES f.c... MODULES m...)
 function(mrs_fuzz_harness fmt)

@@ -1,11 +1,10 @@
 mrs_cli_test(cli_basic SCRIPT tests/cli_basic.sh TIMEOUT 300)
 # The option engine and every command's table (help complete, under 80
 # columns, options exact), and the result-folder and figure contract end to end.
-mrs_test(test_cli_options SOURCES tests/test_cli_options.c src/cli/cli.c src/cli/options.c
-         src/cli/groups.c src/cli/output.c src/cli/cmd_simulate.c src/cli/cmd_identify.c
-         src/cli/cmd_fit.c src/cli/cmd_load_study.c src/cli/cmd_params.c src/cli/cmd_damper.c
-         src/cli/cmd_damper_fit.c src/cli/cmd_damper_studies.c src/cli/cmd_reproduce.c
-         src/cli/cmd_spath.c src/cli/cmd_control.c src/cli/cmd_sweep.c
+file(GLOB _mrs_cli_test_srcs CONFIGURE_DEPENDS RELATIVE ${PROJECT_SOURCE_DIR}
+     ${PROJECT_SOURCE_DIR}/src/cli/*.c)
+list(REMOVE_ITEM _mrs_cli_test_srcs src/cli/main.c) # every command but the dispatch
+mrs_test(test_cli_options SOURCES tests/test_cli_options.c ${_mrs_cli_test_srcs}
          MODULES report control sweep)
 mrs_cli_test(cli_output SCRIPT tests/cli_output.sh TIMEOUT 300)
 # Lab-style variants of one recording (issue 15): units, delimiters, decimal
