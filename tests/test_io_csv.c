@@ -434,66 +434,98 @@ static void test_number_parser_exact(void **state)
     assert_int_equal(mrs_io_parse_number("-", 1, &v), MRS_NUM_INVALID);
 }
 
-/* significant digits: first to last non-zero digit of the mantissa */
-static int sig_digits(const char *s)
+/* The decimal value of a %g- or %e-like string as sign, significant digits
+ * (no leading or trailing zeros) and the exponent of the first one. */
+static void canonical(const char *s, char *digits, int *exp10, int *neg)
 {
-    int first = -1, last = -1, pos = 0;
-    for (; *s && *s != 'e'; s++) {
-        if (*s < '0' || *s > '9')
+    *neg = *s == '-';
+    s += *s == '-' || *s == '+';
+    int n = 0, point = -1, pos = 0, first = -1;
+    for (; *s && *s != 'e' && *s != 'E'; s++) {
+        if (*s == '.') {
+            point = pos;
             continue;
-        if (*s != '0') {
-            if (first < 0)
-                first = pos;
-            last = pos;
         }
+        if (first < 0 && *s == '0') {
+            pos++;
+            continue;
+        }
+        if (first < 0)
+            first = pos;
+        digits[n++] = *s;
         pos++;
     }
-    return first < 0 ? 0 : last - first + 1;
+    while (n > 1 && digits[n - 1] == '0')
+        n--;
+    digits[n] = '\0';
+    if (point < 0)
+        point = pos;
+    *exp10 = (first < 0 ? 0 : point - first - 1) + (*s ? atoi(s + 1) : 0);
+}
+
+/* printf's answer: the shortest of its correctly rounded 15, 16, 17 digits
+ * that reads back (glibc rounds exactly, ties to even). */
+static void reference(double v, char *ref, size_t cap)
+{
+    for (int d = 15; d <= 17; d++) {
+        snprintf(ref, cap, "%.*e", d - 1, v);
+        if (strtod(ref, NULL) == v)
+            return;
+    }
+}
+
+static double formatter_case(int i)
+{
+    double v;
+    switch (i % 8) {
+    case 0: { /* any finite double */
+        uint64_t bits = rnd();
+        memcpy(&v, &bits, sizeof v);
+        return isfinite(v) ? v : 1.0;
+    }
+    case 1: /* 1e-11..1e7, full 53-bit mantissas */
+        return ldexp((double)(rnd() >> 11), (int)(rnd() % 80) - 80);
+    case 2: /* short decimals */
+        return (double)(int64_t)(rnd() % 2000001 - 1000000) / 1000.0;
+    case 3:
+        return sin((double)i) * 1500.0;
+    case 4: /* the integer path's whole range and a little beyond, 1e-13..1e18 */
+        return (rnd() & 1 ? 1 : -1) * pow(10.0, -13.0 + 31.0 * (double)(rnd() >> 11) * 0x1p-53);
+    case 5: /* powers of two (the gap below is half) and their neighbours */
+        v = ldexp(1.0, (int)(rnd() % 110) - 50);
+        return rnd() & 1 ? v : nextafter(v, rnd() & 1 ? 0.0 : INFINITY);
+    case 6: /* exact ties at 15 and 16 digits: integers and halves */
+        return (double)(rnd() % (UINT64_C(1) << 53)) * (rnd() & 1 ? 1.0 : 0.5);
+    default: { /* next to the powers of ten, where floor(log10) turns */
+        double p10 = pow(10.0, (double)((int)(rnd() % 34) - 15));
+        int steps = (int)(rnd() % 3);
+        for (int s = 0; s < steps; s++)
+            p10 = nextafter(p10, rnd() & 1 ? 0.0 : INFINITY);
+        return p10;
+    }
+    }
 }
 
 static void test_formatter_exact(void **state)
 {
     (void)state;
-    long longer = 0, total = 0;
-    for (int i = 0; i < 400000; i++) {
-        double v;
-        int kind = i % 4;
-        if (kind == 0) {
-            uint64_t bits = rnd();
-            memcpy(&v, &bits, sizeof v);
-            if (!isfinite(v))
-                continue;
-        } else if (kind == 1) {
-            v = ldexp((double)(rnd() >> 11), (int)(rnd() % 80) - 80); /* 1e-11..1e7 */
-        } else if (kind == 2) {
-            v = (double)(int64_t)(rnd() % 2000001 - 1000000) / 1000.0; /* short decimals */
-        } else {
-            v = sin((double)i) * 1500.0;
-        }
+    for (int i = 0; i < 800000; i++) {
+        const double v = formatter_case(i);
         char buf[40], ref[40];
         int w = mrs_io_format_exact(buf, v);
         assert_int_equal((size_t)w, strlen(buf));
         double back = strtod(buf, NULL);
         if (memcmp(&back, &v, sizeof v) != 0)
             fail_msg("%.17g formatted as '%s' reads back as %.17g", v, buf, back);
-        int rl = 0;
-        for (int d = 15; d <= 17; d++) {
-            rl = snprintf(ref, sizeof ref, "%.*g", d, v);
-            if (strtod(ref, NULL) == v)
-                break;
-        }
-        /* significant digits only: layouts differ (1e+20 vs 1e20) */
-        int sw = sig_digits(buf), sr = sig_digits(ref);
-        (void)rl;
-        total++;
-        if (sw > sr) {
-            if (longer < 5)
-                printf("longer: %.17g -> '%s' vs '%s'\n", v, buf, ref);
-            longer++;
-        }
+        reference(v, ref, sizeof ref);
+        /* the same digits and exponent: layouts differ (1e+20, 1.0000e+20) */
+        char d1[40], d2[40];
+        int e1, e2, n1, n2;
+        canonical(buf, d1, &e1, &n1);
+        canonical(ref, d2, &e2, &n2);
+        if (strcmp(d1, d2) != 0 || e1 != e2 || n1 != n2)
+            fail_msg("%.17g: '%s', printf's shortest exact form is '%s'", v, buf, ref);
     }
-    if (longer > 0)
-        fail_msg("%ld of %ld longer than the shortest printf form", longer, total);
     char buf[40];
     mrs_io_format_exact(buf, 0.1);
     assert_string_equal(buf, "0.1");
@@ -505,6 +537,16 @@ static void test_formatter_exact(void **state)
     assert_string_equal(buf, "123456.75");
     mrs_io_format_exact(buf, 1e300);
     assert_string_equal(buf, "1e+300");
+    mrs_io_format_exact(buf, 0.3);
+    assert_string_equal(buf, "0.3");
+    mrs_io_format_exact(buf, 1e16);
+    assert_string_equal(buf, "10000000000000000");
+    mrs_io_format_exact(buf, 1e17);
+    assert_string_equal(buf, "1e+17");
+    mrs_io_format_exact(buf, 9007199254740993.0); /* 2^53 + 1 rounds to 2^53 */
+    assert_string_equal(buf, "9007199254740992");
+    mrs_io_format_exact(buf, 5e-324);
+    assert_string_equal(buf, "4.94065645841247e-324"); /* 15 digits read back */
 }
 
 /* ---------------- round trip ---------------- */

@@ -111,8 +111,10 @@ void mrs_io_options_default(mrs_io_options *opt);
  * Write @p v as the shortest of 15, 16 or 17 significant digits that reads
  * back to it exactly (the writers' number format: "0.1" stays "0.1"), in a
  * %g-like layout, "nan"/"inf"/"-inf" when not finite, into @p buf of at
- * least 32 bytes; returns the length. About ten times faster than
- * printf("%.17g") where the long double fast path applies (x86).
+ * least 32 bytes; returns the length. The digits are printf's, correctly
+ * rounded (ties to even); for 1e-12 <= |v| < 1e17 they are found in exact
+ * 128-bit integer arithmetic (GCC and clang on 64-bit hosts), about three
+ * times faster than printf("%.17g"); other values take printf's path.
  */
 int mrs_io_format_exact(char *buf, double v);
 

@@ -97,51 +97,64 @@ static void put_header(FILE *f, const mrs_frf *t)
     fputs(",valid,cond_S,removed\n", f);
 }
 
-/* A cell: the number exact and short (mrs_io_format_exact, ten times
- * printf's speed: the table has thousands of rows), after a comma unless
- * it starts the row. */
-static void put_num(FILE *f, double x, int first)
+/* A row is built in memory and written with one fwrite: a cell holds at
+ * most mrs_io_format_exact's 32 bytes (and its comma), and the formatter may
+ * use a few bytes beyond its number (csv_write.c), hence the margin. */
+enum { CELL_MAX = 40 };
+
+static size_t row_cap(const mrs_frf *t)
 {
-    char buf[40];
+    return (1 + t->p * t->m * (t->has_phase ? 4 : 1) + t->p + 3) * CELL_MAX + CELL_MAX;
+}
+
+/* A cell: the number exact and short (mrs_io_format_exact: the table has
+ * thousands of rows), after a comma unless it starts the row. */
+static char *put_num(char *p, double x, int first)
+{
     if (!first)
-        fputc(',', f);
-    fwrite(buf, 1, (size_t)mrs_io_format_exact(buf, x), f);
+        *p++ = ',';
+    return p + mrs_io_format_exact(p, x);
 }
 
 /* A number, or an empty cell when it is not finite (unknown, singular). */
-static void put_optional(FILE *f, double x)
+static char *put_optional(char *p, double x)
 {
     if (isfinite(x))
-        put_num(f, x, 0);
-    else
-        fputc(',', f);
+        return put_num(p, x, 0);
+    *p++ = ',';
+    return p;
 }
 
-static void put_row(FILE *f, const mrs_frf *t, size_t k)
+/* Row k into line (row_cap bytes); returns its length. */
+static size_t put_row(char *line, const mrs_frf *t, size_t k)
 {
-    put_num(f, t->f[k], 1);
+    char *p = put_num(line, t->f[k], 1);
     for (size_t o = 0; o < t->p; o++)
         for (size_t b = 0; b < t->m; b++) {
             double complex z = t->H[mrs_frf_index(t, o, b, k)];
             if (t->has_phase) {
-                put_num(f, cabs(z), 0);
-                put_num(f, carg(z) * MRS_DEG_PER_RAD, 0);
-                put_num(f, creal(z), 0);
-                put_num(f, cimag(z), 0);
+                p = put_num(p, cabs(z), 0);
+                p = put_num(p, carg(z) * MRS_DEG_PER_RAD, 0);
+                p = put_num(p, creal(z), 0);
+                p = put_num(p, cimag(z), 0);
             } else {
-                put_num(f, creal(z), 0);
+                p = put_num(p, creal(z), 0);
             }
         }
     for (size_t o = 0; o < t->p; o++)
-        put_optional(f, t->coherence[o * t->nf + k]);
-    fprintf(f, ",%d", t->valid[k] ? 1 : 0);
-    put_optional(f, t->cond[k]);
-    fprintf(f, ",%d\n", t->removed[k] ? 1 : 0);
+        p = put_optional(p, t->coherence[o * t->nf + k]);
+    *p++ = ',';
+    *p++ = t->valid[k] ? '1' : '0';
+    p = put_optional(p, t->cond[k]);
+    *p++ = ',';
+    *p++ = t->removed[k] ? '1' : '0';
+    *p++ = '\n';
+    return (size_t)(p - line);
 }
 
-/* Rows k0..k1-1 formatted into memory (open_memstream), for the two halves
- * of a large table at once: formatting exact digits is most of the
- * writer's time (identify's frf.csv has 8193 rows of 14 numbers). */
+/* Rows k0..k1-1 formatted into one buffer, for the two halves of a large
+ * table at once: formatting exact digits is most of the writer's time
+ * (identify's frf.csv has 8193 rows of 13 numbers). */
 typedef struct rows_job {
     const mrs_frf *t;
     size_t k0, k1;
@@ -153,30 +166,30 @@ typedef struct rows_job {
 static void rows_run(void *arg)
 {
     rows_job *j = arg;
-    FILE *m = open_memstream(&j->buf, &j->len);
-    if (!m) {
-        j->bad = 1;
-        return;
-    }
-    for (size_t k = j->k0; k < j->k1; k++)
-        put_row(m, j->t, k);
-    j->bad = fclose(m) != 0;
+    const size_t cap = row_cap(j->t);
+    j->buf = mrs_malloc((j->k1 - j->k0) * cap + 1);
+    j->bad = !j->buf;
+    for (size_t k = j->k0; k < j->k1 && j->buf; k++)
+        j->len += put_row(j->buf + j->len, j->t, k);
 }
 
-static void put_rows(FILE *f, const mrs_frf *t)
+static mrs_status put_rows(FILE *f, const mrs_frf *t, mrs_error *err)
 {
     rows_job h[2] = {{t, 0, t->nf / 2, NULL, 0, 0}, {t, t->nf / 2, t->nf, NULL, 0, 0}};
     if (t->nf >= 1024)
         mrs_run2(rows_run, &h[0], rows_run, &h[1]);
-    if (t->nf >= 1024 && !h[0].bad && !h[1].bad) {
+    else
+        h[1].k0 = 0, rows_run(&h[1]); /* small: one buffer */
+    mrs_status st = MRS_OK;
+    if (h[0].bad || h[1].bad)
+        st = mrs_error_set(err, MRS_ENOMEM, "FRF table: out of memory for %zu rows", t->nf);
+    else {
         fwrite(h[0].buf, 1, h[0].len, f);
         fwrite(h[1].buf, 1, h[1].len, f);
-    } else { /* small, or out of memory for the halves: one row after another */
-        for (size_t k = 0; k < t->nf; k++)
-            put_row(f, t, k);
     }
-    free(h[0].buf); /* open_memstream's, from malloc */
-    free(h[1].buf);
+    mrs_free(h[0].buf);
+    mrs_free(h[1].buf);
+    return st;
 }
 
 mrs_status mrs_frf_write(const mrs_frf *t, const char *path, mrs_error *err)
@@ -196,8 +209,9 @@ mrs_status mrs_frf_write(const mrs_frf *t, const char *path, mrs_error *err)
         fprintf(f, "# %s = %s\n", t->meta_keys[i], t->meta_values[i]);
     put_channels(f, t);
     put_header(f, t);
-    put_rows(f, t);
-    st = mrs_atomic_file_commit(af, err);
+    st = put_rows(f, t, err);
+    if (!st)
+        st = mrs_atomic_file_commit(af, err);
     mrs_atomic_file_destroy(af);
     return st;
 }

@@ -261,6 +261,153 @@ static int format_printf(char *buf, double v)
     return w;
 }
 
+#if defined(__SIZEOF_INT128__)
+#define MRS_HAVE_U128 1
+__extension__ typedef unsigned __int128 u128; /* GCC and clang on 64-bit targets */
+
+/* 5^k for k = 0..27 (5^27 < 2^63); 5^28 is 5·5^27. */
+static const uint64_t pow5_u64[28] = {
+    1ULL,
+    5ULL,
+    25ULL,
+    125ULL,
+    625ULL,
+    3125ULL,
+    15625ULL,
+    78125ULL,
+    390625ULL,
+    1953125ULL,
+    9765625ULL,
+    48828125ULL,
+    244140625ULL,
+    1220703125ULL,
+    6103515625ULL,
+    30517578125ULL,
+    152587890625ULL,
+    762939453125ULL,
+    3814697265625ULL,
+    19073486328125ULL,
+    95367431640625ULL,
+    476837158203125ULL,
+    2384185791015625ULL,
+    11920928955078125ULL,
+    59604644775390625ULL,
+    298023223876953125ULL,
+    1490116119384765625ULL,
+    7450580596923828125ULL,
+};
+
+static u128 pow5(int k)
+{
+    return k < 28 ? (u128)pow5_u64[k] : (u128)pow5_u64[27] * 5;
+}
+
+static const uint64_t pow10_u64[19] = {1ULL,
+                                       10ULL,
+                                       100ULL,
+                                       1000ULL,
+                                       10000ULL,
+                                       100000ULL,
+                                       1000000ULL,
+                                       10000000ULL,
+                                       100000000ULL,
+                                       1000000000ULL,
+                                       10000000000ULL,
+                                       100000000000ULL,
+                                       1000000000000ULL,
+                                       10000000000000ULL,
+                                       100000000000000ULL,
+                                       1000000000000000ULL,
+                                       10000000000000000ULL,
+                                       100000000000000000ULL,
+                                       1000000000000000000ULL};
+
+/*
+ * The formatter's exact path, in integers (no rounding anywhere), for a
+ * normal a = M·2^e > 0 with 1e-12 <= a < 1e17. With k = 16 - floor(log10 a)
+ * the scaled value a·10^k = M·5^k·2^(e+k) lies in [1e16, 1e17); it and the
+ * bounds of the interval that reads back to a, a ± half the gap to each
+ * neighbour, are numerators over one power of two 2^t (fit in 128 bits:
+ * 4M·5^28 < 2^121, t <= 68). For p = 15, 16, 17 the value rounded to p
+ * digits (half to even, as printf) is the answer when it lies in that
+ * interval (its ends included when M is even: strtod rounds a halfway
+ * decimal to the even neighbour): the shortest of printf's correctly
+ * rounded forms that reads back, with no strtod check. Why: printf and a
+ * check per candidate made the frf.csv of `identify` cost 150 ns a number.
+ * Returns 0 outside the range (the caller's other paths).
+ */
+static int format_u128(char *buf, int neg, uint64_t bits)
+{
+    const int ef = (int)((bits >> 52) & 0x7ffu);
+    const uint64_t frac = bits & ((UINT64_C(1) << 52) - 1);
+    if (ef == 0)
+        return 0; /* subnormal: far outside the range */
+    const uint64_t M = frac | (UINT64_C(1) << 52);
+    const int e = ef - 1075; /* a = M·2^e */
+    /* floor(log10 a) or one less, from a in [2^(ef-1023), 2^(ef-1022)) */
+    int E = (int)floor((double)(ef - 1023) * 0.30102999566398119521);
+    for (int tries = 0; tries < 2; tries++) {
+        const int k = 16 - E;
+        if (k < 0 || k > 28)
+            return 0;
+        const int sh = e + k; /* a·10^k = M·5^k·2^sh */
+        /* numerators over 2^t: value 4M·5^k, bounds (4M ± 2)·5^k, the lower
+         * one (4M - 1)·5^k at a power of two (the gap below is half) */
+        const u128 f5 = pow5(k);
+        u128 nv = (u128)(4 * M) * f5;
+        u128 nhi = (u128)(4 * M + 2) * f5;
+        u128 nlo = (u128)(4 * M - (frac == 0 && ef > 1 ? 1 : 2)) * f5;
+        int t = 2 - sh;
+        if (t < 0) {
+            nv <<= -t, nhi <<= -t, nlo <<= -t;
+            t = 0;
+        }
+        if (t > 68)
+            return 0;
+        const uint64_t ip = (uint64_t)(nv >> t); /* integer part of a·10^k */
+        const u128 fp = nv & (((u128)1 << t) - 1);
+        if (ip >= pow10_u64[17]) {
+            E++;
+            continue;
+        }
+        if (ip < pow10_u64[16]) {
+            E--;
+            continue;
+        }
+        const int even = (M & 1) == 0;
+        for (int p = 15; p <= 17; p++) {
+            const uint64_t U = pow10_u64[17 - p];
+            uint64_t q = ip / U;
+            const u128 rem = ((u128)(ip - q * U) << t) + fp; /* over 2^t, < U·2^t */
+            const u128 half = (u128)U << t;                  /* twice rem compares with it */
+            if (2 * rem > half || (2 * rem == half && (q & 1)))
+                q++;
+            const u128 c = ((u128)(q * U)) << t;
+            if (c < nlo || c > nhi || (!even && (c == nlo || c == nhi)))
+                continue; /* p digits round to another double */
+            int ee = E;
+            if (q == pow10_u64[p]) { /* 9.99..→10.0: one digit more, exponent up */
+                q = pow10_u64[p - 1];
+                ee++;
+            }
+            char d[20];
+            for (int i = p - 1; i >= 0; i--) {
+                d[i] = (char)('0' + q % 10);
+                q /= 10;
+            }
+            int n = p;
+            while (n > 1 && d[n - 1] == '0')
+                n--;
+            return render(buf, neg, d, n, ee);
+        }
+        return 0; /* unreachable: 17 digits always read back */
+    }
+    return 0;
+}
+#else
+#define MRS_HAVE_U128 0
+#endif
+
 int mrs_io_format_exact(char *buf, double v)
 {
     if (v == 0.0) {
@@ -269,63 +416,13 @@ int mrs_io_format_exact(char *buf, double v)
     }
     if (!isfinite(v))
         return snprintf(buf, 32, "%g", v);
-#if MRS_HAVE_X87_LD
-    /* Fast path: digits m = round(|v|·10^(p-1-E)) in extended precision for
-     * p = 15, 16, 17, each candidate checked to read back to v exactly (with
-     * the exact converter above); why: glibc's printf costs ~650 ns per double
-     * here, which made the writer 10x slower than the reader. */
-    double a = fabs(v);
-    /* E = floor(log10 a) or one less, from the binary exponent (a in
-     * [2^(e2-1), 2^e2)): the loop below corrects an E one too small, and
-     * this costs no log10 call (a fifth of the formatter's time) */
-    uint64_t bits;
-    memcpy(&bits, &a, sizeof bits);
-    const int e2 = (int)((bits >> 52) & 0x7ffu) - 1022;
-    int E = (int)floor((double)(e2 - 1) * 0.30102999566398119521);
-    if (E >= -10 && E <= 10) {
-        for (int p = 15; p <= 17; p++) {
-            int k = p - 1 - E; /* in 4..27 */
-            long double x = (long double)a * pow10_ld[k];
-            uint64_t m = (uint64_t)(x + 0.5L);
-            int ee = E;
-            if (m >= (uint64_t)pow10_ld[p]) { /* E was one too small */
-                m = (uint64_t)((long double)a * pow10_ld[k - 1] + 0.5L);
-                ee = E + 1;
-            } else if (m < (uint64_t)pow10_ld[p - 1]) { /* one too large */
-                if (k + 1 > 27)
-                    break;
-                m = (uint64_t)((long double)a * pow10_ld[k + 1] + 0.5L);
-                ee = E - 1;
-            }
-            int found = 0;
-            uint64_t cand[3] = {m, m - 1, m + 1};
-            for (int c = 0; c < (p == 17 ? 3 : 1) && !found; c++) {
-                double back;
-                if (!fast_convert(cand[c], ee - (p - 1), &back)) {
-                    /* undecided near a halfway point: ask strtod */
-                    char t[40];
-                    snprintf(t, sizeof t, "%llue%d", (unsigned long long)cand[c], ee - (p - 1));
-                    back = strtod(t, NULL);
-                }
-                if (back == a) {
-                    m = cand[c];
-                    found = 1;
-                }
-            }
-            if (!found)
-                continue;
-            char d[20];
-            for (int i = p - 1; i >= 0; i--) {
-                d[i] = (char)('0' + m % 10);
-                m /= 10;
-            }
-            if (m != 0)
-                break; /* p+1 digits after rounding up: use the reference */
-            int q = p;
-            while (q > 1 && d[q - 1] == '0')
-                q--;
-            return render(buf, v < 0, d, q, ee);
-        }
+#if MRS_HAVE_U128
+    {
+        uint64_t bits;
+        memcpy(&bits, &v, sizeof bits);
+        const int w = format_u128(buf, signbit(v) != 0, bits & ~(UINT64_C(1) << 63));
+        if (w)
+            return w;
     }
 #endif
     return format_printf(buf, v);
