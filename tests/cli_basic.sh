@@ -99,6 +99,39 @@ copied_mat() {
     cmp -s <(grep -v '^#' "$T/id7/frf.csv") <(grep -v '^#' "$T/id9/frf.csv")
 }
 check "MAT read into memory (MRSUSP_NO_MMAP=1), glibc's allocator: the same result" copied_mat
+# FFTW's plans remembered between runs (src/cli/wisdom.c): the cache file is
+# made, used, replaced when corrupt, skipped when switched off or unwritable,
+# silently, and the results are the same to the bit in every case.
+same_frf() { cmp -s <(grep -v '^#' "$T/id7/frf.csv") <(grep -v '^#' "$1/frf.csv"); }
+idw() { "$BIN" identify "$T/rec.mat" --window-length 10 --no-figures -o "$1" 2>"$T/err" && [ ! -s "$T/err" ]; }
+wisdom_made() {
+  MRSUSP_CACHE_DIR="$T/cache/new" idw "$T/w1" && same_frf "$T/w1" &&
+    head -c 6 "$T"/cache/new/fftw-wisdom-* | grep -q '^(fftw-'
+}
+check "the first run keeps FFTW's wisdom in MRSUSP_CACHE_DIR, same result" wisdom_made
+wisdom_used() {
+  local before; before=$(stat -c %i "$T"/cache/new/fftw-wisdom-*)
+  MRSUSP_CACHE_DIR="$T/cache/new" idw "$T/w2" && same_frf "$T/w2" &&
+    [ "$before" = "$(stat -c %i "$T"/cache/new/fftw-wisdom-*)" ] &&
+    [ "$(ls "$T/cache/new" | wc -l)" -eq 1 ]
+}
+check "a second run plans from the wisdom (file unchanged), same result" wisdom_used
+wisdom_corrupt() {
+  local f; f=$(ls "$T"/cache/new/fftw-wisdom-*)
+  head -c 300 "$f" >"$f.cut" && mv "$f.cut" "$f" &&
+    MRSUSP_CACHE_DIR="$T/cache/new" idw "$T/w3" && same_frf "$T/w3" &&
+    tail -c 3 "$f" | grep -q ')' && [ "$(wc -c <"$f")" -gt 300 ]
+}
+check "truncated wisdom is planned around and replaced, same result" wisdom_corrupt
+wisdom_off() {
+  MRSUSP_FFTW_WISDOM=0 MRSUSP_CACHE_DIR="$T/cache/off" idw "$T/w4" && same_frf "$T/w4" &&
+    [ ! -e "$T/cache/off" ]
+}
+check "MRSUSP_FFTW_WISDOM=0: no cache, same result" wisdom_off
+wisdom_unwritable() {
+  : >"$T/cache/file" && MRSUSP_CACHE_DIR="$T/cache/file/sub" idw "$T/w5" && same_frf "$T/w5"
+}
+check "an unwritable cache is skipped without a word, same result" wisdom_unwritable
 no_tmp "no temporary files after the runs" "$T"
 
 summary "cli_basic"

@@ -1494,6 +1494,43 @@ static void test_allocation_failure_every_n(void **state)
     }
 }
 
+/* FFTW wisdom (dsp.h): a stable machine key, export and import back, and
+ * refusals that leave FFTW as it was. */
+static void test_wisdom_round_trip(void **state)
+{
+    (void)state;
+    char k1[MRS_DSP_WISDOM_KEY_SIZE], k2[MRS_DSP_WISDOM_KEY_SIZE];
+    mrs_dsp_wisdom_key(k1);
+    mrs_dsp_wisdom_key(k2);
+    assert_string_equal(k1, k2);
+    assert_int_equal(strlen(k1), 16);
+    assert_int_equal(strspn(k1, "0123456789abcdef"), 16);
+    /* something planned, so the wisdom is not empty */
+    mrs_error err;
+    mrs_harmrem *h = mrs_harmrem_create(4800, 1000.0, &err);
+    assert_non_null(h);
+    char *w = mrs_dsp_wisdom_export(&err);
+    assert_non_null(w);
+    assert_memory_equal(w, "(fftw-", 6);
+    assert_non_null(strstr(w, "fftw_wisdom"));
+    assert_int_equal(mrs_dsp_wisdom_import(w, &err), MRS_OK);
+    char *again = mrs_dsp_wisdom_export(&err);
+    assert_non_null(again);
+    assert_string_equal(w, again); /* importing what is known adds nothing */
+    w[strlen(w) / 2] = '\0';       /* truncated */
+    assert_int_equal(mrs_dsp_wisdom_import(w, &err), MRS_EINVAL);
+    assert_non_null(strstr(err.msg, "FFTW wisdom: refused"));
+    assert_int_equal(mrs_dsp_wisdom_import("(not wisdom at all)", &err), MRS_EINVAL);
+    assert_int_equal(mrs_dsp_wisdom_import(NULL, &err), MRS_EINVAL);
+    char *after = mrs_dsp_wisdom_export(&err);
+    assert_non_null(after);
+    assert_string_equal(after, again); /* refusals kept the wisdom as it was */
+    mrs_free(w);
+    mrs_free(again);
+    mrs_free(after);
+    mrs_harmrem_destroy(h);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1523,6 +1560,7 @@ int main(void)
         cmocka_unit_test(test_extrema_keep_prominent_overflow),
         cmocka_unit_test(test_extrema_range_edges),
         cmocka_unit_test(test_allocation_failure_every_n),
+        cmocka_unit_test(test_wisdom_round_trip),
     };
     int rc = cmocka_run_group_tests(tests, NULL, NULL);
     fftw_cleanup();

@@ -375,6 +375,38 @@ size_t mrs_find_extrema(const double *f, const double *y, const unsigned char *u
  *  @p n samples to. */
 size_t mrs_dsp_fft_size(size_t n);
 
+/* ---- FFTW wisdom kept between processes ---- */
+
+/*
+ * Planning is most of the time FFTW costs a short run: `identify` plans
+ * 48000- and 96000-point transforms anew in every process (about 25 ms,
+ * more than it spends transforming). FFTW's wisdom is the record of the
+ * plans chosen; imported, the same requests get the same plans without the
+ * search, so the results stay the same to the bit (every plan of the
+ * library is FFTW_ESTIMATE, whose choice depends only on the request and
+ * the machine). Wisdom is valid only for the FFTW build and the processor
+ * that made it: keep it under the name mrs_dsp_wisdom_key() gives. The
+ * mrsusp program keeps it in a cache file (mrsusp --help, Environment).
+ * Call these while no other thread plans (at a program's start and end).
+ */
+
+/** Bytes of the key mrs_dsp_wisdom_key() writes, its NUL included. */
+#define MRS_DSP_WISDOM_KEY_SIZE 17
+
+/** A 16-hex-digit name for this machine's wisdom: a hash of FFTW's version
+ *  and compiler and of the processor (x86: vendor, model and the feature
+ *  bits cpuid and the OS report; elsewhere /proc/cpuinfo where it exists),
+ *  into @p key of ::MRS_DSP_WISDOM_KEY_SIZE bytes. */
+void mrs_dsp_wisdom_key(char key[MRS_DSP_WISDOM_KEY_SIZE]);
+
+/** FFTW's wisdom as text (free it with mrs_free), or NULL with MRS_ENOMEM. */
+char *mrs_dsp_wisdom_export(mrs_error *err);
+
+/** Add the wisdom in @p text (as mrs_dsp_wisdom_export() wrote it on this
+ *  machine). MRS_EINVAL when FFTW refuses it (not wisdom, truncated, or of
+ *  another FFTW build): FFTW then keeps the wisdom it had. */
+mrs_status mrs_dsp_wisdom_import(const char *text, mrs_error *err);
+
 #ifdef __cplusplus
 }
 #endif

@@ -53,6 +53,11 @@ int cli_progress(const mrs_progress_info *info, void *label);
 void cli_progress_done(void);
 /* Install the SIGINT/SIGTERM handler that sets the interrupt flag. */
 void cli_install_signals(void);
+
+/* FFTW's wisdom from the cache file before a command and back after it when
+ * it grew (wisdom.c; MRSUSP_FFTW_WISDOM=0 and MRSUSP_CACHE_DIR: --help). */
+void cli_wisdom_load(void);
+void cli_wisdom_save(void);
 int cli_interrupted(void);
 /* How many SIGINT/SIGTERM arrived so far (fit: a second one after the fit
  * was stopped also stops the drawing of its figures). */

@@ -74,7 +74,11 @@ static void usage(FILE *f)
             "  MRSUSP_NO_MMAP=1     read files into memory instead of mapping them (for a\n"
             "                       file another program may truncate while mrsusp runs)\n"
             "  MRSUSP_MALLOC=system glibc's own memory settings (no block reuse, no huge\n"
-            "                       pages; slower on virtual machines)\n");
+            "                       pages; slower on virtual machines)\n"
+            "  MRSUSP_CACHE_DIR=DIR where FFTW's plans are remembered between runs (the\n"
+            "                       same results, less planning; default\n"
+            "                       $XDG_CACHE_HOME/mrsusp or ~/.cache/mrsusp)\n"
+            "  MRSUSP_FFTW_WISDOM=0 plan every transform anew (no cache file)\n");
 }
 
 /* The commands free and allocate recordings of tens of MB over and over
@@ -170,8 +174,12 @@ int main(int argc, char **argv)
         return CLI_EXIT_OK;
     }
     for (size_t i = 0; i < NCOMMANDS; i++)
-        if (!strcmp(cmd, COMMANDS[i].name))
-            return COMMANDS[i].run(argc - 1, argv + 1);
+        if (!strcmp(cmd, COMMANDS[i].name)) {
+            cli_wisdom_load();
+            const int rc = COMMANDS[i].run(argc - 1, argv + 1);
+            cli_wisdom_save();
+            return rc;
+        }
     fprintf(stderr, "mrsusp: unknown command '%s' (see 'mrsusp --help')\n", cmd);
     return CLI_EXIT_USAGE;
 }
