@@ -638,6 +638,9 @@ static file_map *map_file(const mat_rd *m, int fd)
         mrs_free(fm);
         return NULL;
     }
+    /* a file not in the page cache yet is read ahead in 2 MiB pages, which
+     * this and every later process then map whole (mat5.c, write_plain) */
+    mrs_io_advise_hugepages(fm->p, fm->len);
     return fm;
 }
 
