@@ -180,8 +180,10 @@ if [ -f "$F16" ]; then
   check "--split-matrix: Acceleration_2 identified" test -s "$T/f16/frf.csv"
 fi
 # Ctrl-C while simulate writes a large CSV (or still simulates): exit 130
-# within a second, one line, no file and no temporary file.
-"$BIN" simulate --protocol hold --hold 56 --settle 0.5 -o "$T/int.csv" 2>"$T/int.err" &
+# within a second, one line, no file and no temporary file. 300 s of
+# recording: a run that the signal did not stop would take several seconds
+# (56 s, as before, could finish within the 0.8 s once the writer got faster).
+"$BIN" simulate --protocol hold --hold 300 --settle 0.5 -o "$T/int.csv" 2>"$T/int.err" &
 pid=$!
 sleep 0.8
 kill -INT "$pid"

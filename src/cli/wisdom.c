@@ -84,24 +84,115 @@ void cli_wisdom_load(void)
         mrs_free(text); /* refused: planned anew, and the file replaced at the end */
 }
 
+/* FFTW writes its wisdom as a header line "(fftw-VERSION fftw_wisdom #x..
+ * #x..)", one line per entry "  (...)" and a closing ")". The entries come in
+ * the order of its hash table, which differs from run to run, and a run
+ * keeps only some of the entries it imported: compared as text, the wisdom
+ * would be rewritten by every run. So the file holds the union of what was
+ * loaded and what FFTW now knows, sorted, and is written only when that
+ * union grew. */
+typedef struct wis_text {
+    char *header;
+    char **entry;
+    size_t n;
+} wis_text;
+
+/* Split text (changed in place) into header and entries; 0 when it has
+ * FFTW's layout. */
+static int wis_split(char *text, wis_text *w, char **room, size_t cap)
+{
+    w->header = text;
+    w->entry = room;
+    w->n = 0;
+    char *nl = strchr(text, '\n');
+    if (strncmp(text, "(fftw-", 6) != 0 || !nl)
+        return -1;
+    *nl = '\0';
+    for (char *line = nl + 1; *line;) {
+        char *end = strchr(line, '\n');
+        if (!end)
+            return -1;
+        *end = '\0';
+        if (strcmp(line, ")") == 0)
+            return end[1] ? -1 : 0;
+        if (strncmp(line, "  (", 3) != 0 || w->n == cap)
+            return -1;
+        w->entry[w->n++] = line;
+        line = end + 1;
+    }
+    return -1;
+}
+
+static size_t lines(const char *t)
+{
+    size_t n = 0;
+    for (; t && *t; t++)
+        n += *t == '\n';
+    return n;
+}
+
+static int cmp_str(const void *a, const void *b)
+{
+    return strcmp(*(char *const *)a, *(char *const *)b);
+}
+
+/* Sorted, each once. */
+static size_t sort_unique(char **e, size_t n)
+{
+    qsort(e, n, sizeof *e, cmp_str);
+    size_t k = 0;
+    for (size_t i = 0; i < n; i++)
+        if (k == 0 || strcmp(e[k - 1], e[i]) != 0)
+            e[k++] = e[i];
+    return k;
+}
+
+static void wis_write(const char *header, char *const *entry, size_t n, const char *raw)
+{
+    if (mrs_make_dir(wis.dir, NULL))
+        return;
+    mrs_atomic_file *af = mrs_atomic_file_create(wis.path, NULL);
+    if (!af)
+        return;
+    FILE *f = mrs_atomic_file_stream(af);
+    if (raw)
+        fputs(raw, f);
+    else {
+        fprintf(f, "%s\n", header);
+        for (size_t i = 0; i < n; i++)
+            fprintf(f, "%s\n", entry[i]);
+        fputs(")\n", f);
+    }
+    (void)mrs_atomic_file_commit(af, NULL); /* a cache: a failure leaves the old one */
+    mrs_atomic_file_destroy(af);
+}
+
 void cli_wisdom_save(void)
 {
     if (!wis.on)
         return;
     wis.on = 0;
     char *now = mrs_dsp_wisdom_export(NULL);
-    const int same = now && wis.loaded && strcmp(now, wis.loaded) == 0;
+    char *raw = now ? mrs_strdup(now) : NULL;
+    const size_t cap = lines(wis.loaded) + lines(now) + 1; /* entries of both at most */
+    char **room = mrs_malloc(2 * cap * sizeof *room);
+    wis_text old = {NULL, NULL, 0}, cur = {NULL, NULL, 0};
+    const int have_old = wis.loaded && room && wis_split(wis.loaded, &old, room, cap) == 0;
+    const int have_cur = now && room && wis_split(now, &cur, room + cap, cap) == 0;
+    if (have_cur && have_old && strcmp(old.header, cur.header) == 0) {
+        const size_t n_old = sort_unique(old.entry, old.n);
+        memmove(room + n_old, cur.entry, cur.n * sizeof *room); /* old, then new */
+        const size_t n_all = sort_unique(room, n_old + cur.n);
+        if (n_all != n_old)
+            wis_write(cur.header, room, n_all, NULL);
+    } else if (have_cur) {
+        wis_write(cur.header, cur.entry, sort_unique(cur.entry, cur.n), NULL);
+    } else if (raw) {
+        wis_write(NULL, NULL, 0, raw); /* not the layout expected: as FFTW wrote it */
+    }
+    mrs_free(room);
+    mrs_free(raw);
+    mrs_free(now);
     mrs_free(wis.loaded);
     wis.loaded = NULL;
-    if (!now || same || mrs_make_dir(wis.dir, NULL)) {
-        mrs_free(now);
-        return;
-    }
-    mrs_atomic_file *af = mrs_atomic_file_create(wis.path, NULL);
-    if (af) {
-        fputs(now, mrs_atomic_file_stream(af));
-        (void)mrs_atomic_file_commit(af, NULL); /* a cache: a failure leaves the old one */
-        mrs_atomic_file_destroy(af);
-    }
-    mrs_free(now);
 }

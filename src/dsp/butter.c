@@ -10,6 +10,29 @@
 #include "mrsusp/core.h"
 #include "mrsusp/alloc.h"
 
+/* The recursions for any processor (butter_kern.h): fma() is one
+ * instruction where the processor fuses (aarch64, and x86 builds for it)
+ * and exact software elsewhere; x86 processors with AVX2 + FMA take
+ * butter_fma.c's compilation instead, the same bits. */
+typedef double kern_v4d_ __attribute__((vector_size(4 * sizeof(double))));
+/* vfma_lanes is static and inlined: there is no ABI to keep (GCC reports
+ * the 32-byte vector return at the end of the file, so not push/pop) */
+#if defined(__clang__)
+#pragma clang diagnostic ignored "-Wpsabi"
+#elif defined(__GNUC__)
+#pragma GCC diagnostic ignored "-Wpsabi"
+#endif
+static inline kern_v4d_ vfma_lanes(kern_v4d_ a, kern_v4d_ b, kern_v4d_ c)
+{
+    kern_v4d_ r;
+    for (int i = 0; i < 4; i++)
+        r[i] = fma(a[i], b[i], c[i]);
+    return r;
+}
+#define KERN_FMA(a, b, c) fma((a), (b), (c))
+#define KERN_VFMA(a, b, c) vfma_lanes((a), (b), (c))
+#include "butter_kern.h"
+
 #define MAXSEC ((MRS_BUTTER_MAX_ORDER + 1) / 2)
 #define MAXROOTS (MRS_BUTTER_MAX_ORDER + 1)
 
@@ -385,22 +408,22 @@ size_t mrs_butter_padlen(const mrs_butter *bw)
     return bw ? bw->padlen : 0;
 }
 
-/* Direct form II transposed per section, as scipy's _sosfilt. */
+/* Causal filtering from the state zi (kept): the processor's compilation. */
 static void sosfilt(const double *sos, size_t nsec, double *zi, const double *x, double *y,
                     size_t n)
 {
-    for (size_t i = 0; i < n; i++) {
-        double xc = x[i];
-        for (size_t s = 0; s < nsec; s++) {
-            const double *c = sos + 6 * s;
-            double *z = zi + 2 * s;
-            double xn = c[0] * xc + z[0];
-            z[0] = c[1] * xc - c[4] * xn + z[1];
-            z[1] = c[2] * xc - c[5] * xn;
-            xc = xn;
-        }
-        y[i] = xc;
-    }
+    if (mrs_dsp_have_fma())
+        mrs_dsp_fma_sosfilt(sos, nsec, zi, x, y, n);
+    else
+        kern_sosfilt(sos, nsec, zi, x, y, n);
+}
+
+static void sosfilt4_inplace(const double *c, const double *zi0, double *v, size_t m, int dir)
+{
+    if (mrs_dsp_have_fma())
+        mrs_dsp_fma_sosfilt4_inplace(c, zi0, v, m, dir);
+    else
+        kern_sosfilt4_inplace(c, zi0, v, m, dir);
 }
 
 mrs_status mrs_butter_execute(mrs_butter *bw, const double *x, double *y, size_t n,
@@ -430,38 +453,6 @@ static void reverse(double *v, size_t m)
         double t = v[i];
         v[i] = v[j];
         v[j] = t;
-    }
-}
-
-/* The 8th-order case (four sections, SPEC §5.1's anti-alias filter) with
- * the eight state values in registers, in place over v[0..m) forwards
- * (dir = 1) or backwards (dir = -1): the arithmetic of sosfilt operation for
- * operation (the same bits), without its state round trip through memory
- * in every section of every sample, which is most of its latency. */
-static void sosfilt4_inplace(const double *c, const double *zi0, double *v, size_t m, int dir)
-{
-    double a0 = zi0[0], a1 = zi0[1], b0 = zi0[2], b1 = zi0[3];
-    double c0 = zi0[4], c1 = zi0[5], d0 = zi0[6], d1 = zi0[7];
-    const double *s0 = c, *s1 = c + 6, *s2 = c + 12, *s3 = c + 18;
-    for (size_t k = 0; k < m; k++) {
-        const size_t i = dir > 0 ? k : m - 1 - k;
-        double xc = v[i], xn;
-        xn = s0[0] * xc + a0;
-        a0 = s0[1] * xc - s0[4] * xn + a1;
-        a1 = s0[2] * xc - s0[5] * xn;
-        xc = xn;
-        xn = s1[0] * xc + b0;
-        b0 = s1[1] * xc - s1[4] * xn + b1;
-        b1 = s1[2] * xc - s1[5] * xn;
-        xc = xn;
-        xn = s2[0] * xc + c0;
-        c0 = s2[1] * xc - s2[4] * xn + c1;
-        c1 = s2[2] * xc - s2[5] * xn;
-        xc = xn;
-        xn = s3[0] * xc + d0;
-        d0 = s3[1] * xc - s3[4] * xn + d1;
-        d1 = s3[2] * xc - s3[5] * xn;
-        v[i] = xn;
     }
 }
 
@@ -498,160 +489,9 @@ void mrs_butter_filtfilt_inplace(const mrs_butter *bw, const double *x, size_t n
 
 /* ---- several channels at once (SPEC §5.1) ------------------------------ */
 
-/* The channels of mrs_butter_filtfilt_multi run in the lanes of one vector
- * recursion: one channel's 8th-order recursion is latency bound (each
- * sample waits for the previous one), so lanes that are independent
- * recursions come almost for free. Each lane does the operations of
- * sosfilt4_inplace in the same order (IEEE multiply, add, subtract, each
- * rounded; nothing fused), so every lane equals the one-channel path to the
- * bit. GCC/clang vector extensions: without AVX the compiler splits a
- * 4-lane operation into two SSE2 ones. */
-#define LANES 4
-typedef double v4d __attribute__((vector_size(LANES * sizeof(double))));
-
-/* sample j of a channel: x[j] + k (z[j] + z0) when z, else x[j] */
-static double chan_at(const mrs_dsp_chan *ch, size_t j)
-{
-    return ch->z ? ch->x[j] + ch->k * (ch->z[j] + ch->z0) : ch->x[j];
-}
-
-/* sample i of the odd extension of a channel (n samples, e on each side) */
-static double ext_at(const mrs_dsp_chan *ch, size_t n, size_t e, size_t i)
-{
-    if (i < e)
-        return 2.0 * chan_at(ch, 0) - chan_at(ch, e - i);
-    if (i < e + n)
-        return chan_at(ch, i - e);
-    return 2.0 * chan_at(ch, n - 1) - chan_at(ch, n - 2 - (i - e - n));
-}
-
-/* one section of sosfilt4_inplace on all lanes: state z0, z1; xc in, out */
-#define SECTION4(cs, z0, z1, xc)                                                                \
-    do {                                                                                       \
-        v4d xn_ = (cs)[0] * (xc) + (z0);                                                       \
-        (z0) = (cs)[1] * (xc) - (cs)[4] * xn_ + (z1);                                          \
-        (z1) = (cs)[2] * (xc) - (cs)[5] * xn_;                                                 \
-        (xc) = xn_;                                                                            \
-    } while (0)
-
-#define CASCADE4(xc)                                                                           \
-    do {                                                                                       \
-        SECTION4(C[0], z[0], z[1], xc);                                                        \
-        SECTION4(C[1], z[2], z[3], xc);                                                        \
-        SECTION4(C[2], z[4], z[5], xc);                                                        \
-        SECTION4(C[3], z[6], z[7], xc);                                                        \
-    } while (0)
-
-/* nl = 1..LANES channels of the four-section case (a constant where it is
- * inlined); work holds LANES (n + 2e) doubles, of which the forward pass
- * fills nl (n + 2e), lane-interleaved: only the channels' lanes are stored
- * (fewer pages to fault in), a vector load takes the next sample's first
- * lanes into the unused ones, whose results are never kept. */
-static inline __attribute__((always_inline)) void
-filtfilt4_lanes(const mrs_butter *bw, size_t nl, const mrs_dsp_chan *x, size_t n, size_t q,
-                size_t first, size_t count, double *const *y, double *work)
-{
-    const size_t nch = nl;
-    const size_t e = bw->padlen, m = n + 2 * e;
-    const mrs_dsp_chan *xs[LANES];
-    for (size_t c = 0; c < LANES; c++)
-        xs[c] = &x[c < nch ? c : 0];
-    v4d C[4][6], Z[8], z[8], v;
-    for (size_t s = 0; s < 4; s++)
-        for (size_t k = 0; k < 6; k++)
-            for (size_t c = 0; c < LANES; c++)
-                C[s][k][c] = bw->sos[6 * s + k];
-    for (size_t k = 0; k < 8; k++)
-        for (size_t c = 0; c < LANES; c++)
-            Z[k][c] = bw->zi[k];
-
-    /* forward pass from the steady state scaled by ext[0] */
-    for (size_t c = 0; c < LANES; c++)
-        v[c] = ext_at(xs[c], n, e, 0);
-    for (size_t k = 0; k < 8; k++)
-        z[k] = Z[k] * v;
-    /* in blocks: the block's extended input is first written interleaved
-     * into work (in cache), then filtered in place. Gathering the lanes
-     * inside the recursion instead made the compiler merge the loads into
-     * the register of the previous sample's output: a false dependency that
-     * doubled the time. */
-    for (size_t i0 = 0; i0 < m; i0 += 256) {
-        const size_t i1 = m - i0 < 256 ? m : i0 + 256;
-        const size_t a = i0 > e ? i0 : e, b = i1 < e + n ? i1 : e + n;
-        for (size_t i = i0; i < i1; i++)
-            if (i < a || i >= b)
-                for (size_t c = 0; c < nl; c++)
-                    work[nl * i + c] = ext_at(xs[c], n, e, i);
-        for (size_t c = 0; c < nl && a < b; c++) {
-            const double *xc = xs[c]->x, *zc = xs[c]->z;
-            const double k = xs[c]->k, z0 = xs[c]->z0;
-            double *o = work + c;
-            if (zc)
-                for (size_t i = a; i < b; i++)
-                    o[nl * i] = xc[i - e] + k * (zc[i - e] + z0); /* as chan_at */
-            else
-                for (size_t i = a; i < b; i++)
-                    o[nl * i] = xc[i - e];
-        }
-        for (size_t i = i0; i < i1; i++) {
-            memcpy(&v, work + nl * i, sizeof v);
-            CASCADE4(v);
-            memcpy(work + nl * i, &v, nl * sizeof(double));
-        }
-    }
-
-    /* backward pass from the steady state scaled by its first sample (the
-     * forward pass's last), down to the first sample kept */
-    memcpy(&v, work + nl * (m - 1), sizeof v);
-    for (size_t k = 0; k < 8; k++)
-        z[k] = Z[k] * v;
-    if (count == 0)
-        return;
-    size_t j = count - 1, keep = e + first + j * q;
-    for (size_t i = m; i-- > 0;) {
-        memcpy(&v, work + nl * i, sizeof v);
-        CASCADE4(v);
-        if (i == keep) {
-            for (size_t c = 0; c < nch; c++)
-                y[c][j] = v[c];
-            if (j == 0)
-                break;
-            j--;
-            keep -= q;
-        }
-    }
-}
-
-#if (defined(__x86_64__) || defined(__i386__)) && (defined(__GNUC__) || defined(__clang__))
-#define HAVE_AVX_VARIANT 1
-__attribute__((target("avx"))) static void
-filtfilt4_avx(const mrs_butter *bw, size_t nch, const mrs_dsp_chan *x, size_t n, size_t q,
-              size_t first, size_t count, double *const *y, double *work)
-{
-    switch (nch) {
-    case 1: filtfilt4_lanes(bw, 1, x, n, q, first, count, y, work); break;
-    case 2: filtfilt4_lanes(bw, 2, x, n, q, first, count, y, work); break;
-    case 3: filtfilt4_lanes(bw, 3, x, n, q, first, count, y, work); break;
-    default: filtfilt4_lanes(bw, 4, x, n, q, first, count, y, work); break;
-    }
-}
-#endif
-
-static void filtfilt4_plain(const mrs_butter *bw, size_t nch, const mrs_dsp_chan *x, size_t n,
-                            size_t q, size_t first, size_t count, double *const *y,
-                            double *work)
-{
-    switch (nch) {
-    case 1: filtfilt4_lanes(bw, 1, x, n, q, first, count, y, work); break;
-    case 2: filtfilt4_lanes(bw, 2, x, n, q, first, count, y, work); break;
-    case 3: filtfilt4_lanes(bw, 3, x, n, q, first, count, y, work); break;
-    default: filtfilt4_lanes(bw, 4, x, n, q, first, count, y, work); break;
-    }
-}
-
 size_t mrs_butter_filtfilt_multi_work(const mrs_butter *bw, size_t n)
 {
-    return LANES * (n + 2 * bw->padlen);
+    return KERN_LANES * (n + 2 * bw->padlen);
 }
 
 void mrs_butter_filtfilt_multi(const mrs_butter *bw, size_t nch, const mrs_dsp_chan *x,
@@ -663,25 +503,22 @@ void mrs_butter_filtfilt_multi(const mrs_butter *bw, size_t nch, const mrs_dsp_c
         for (size_t c = 0; c < nch; c++) {
             double *xc = work + n + 2 * bw->padlen;
             for (size_t j = 0; j < n; j++)
-                xc[j] = chan_at(&x[c], j);
+                xc[j] = kern_chan_at(&x[c], j);
             mrs_butter_filtfilt_inplace(bw, xc, n, work);
             for (size_t j = 0; j < count; j++)
                 y[c][j] = work[bw->padlen + first + j * q];
         }
         return;
     }
-#ifdef HAVE_AVX_VARIANT
-    const int avx = __builtin_cpu_supports("avx");
-#endif
-    for (size_t c = 0; c < nch; c += LANES) {
-        const size_t k = nch - c < LANES ? nch - c : LANES;
-#ifdef HAVE_AVX_VARIANT
-        if (avx) {
-            filtfilt4_avx(bw, k, x + c, n, q, first, count, y + c, work);
-            continue;
-        }
-#endif
-        filtfilt4_plain(bw, k, x + c, n, q, first, count, y + c, work);
+    const int fused = mrs_dsp_have_fma();
+    const kern_filter f = {bw->sos, bw->zi, bw->nsec, bw->padlen};
+    for (size_t c = 0; c < nch; c += KERN_LANES) {
+        const size_t k = nch - c < KERN_LANES ? nch - c : KERN_LANES;
+        if (fused)
+            mrs_dsp_fma_filtfilt4(bw->sos, bw->zi, bw->padlen, k, x + c, n, q, first, count,
+                                  y + c, work);
+        else
+            kern_filtfilt4(&f, k, x + c, n, q, first, count, y + c, work);
     }
 }
 

@@ -40,6 +40,18 @@ void mrs_butter_filtfilt_multi(const mrs_butter *bw, size_t nch, const mrs_dsp_c
                                size_t n, size_t q, size_t first, size_t count,
                                double *const *y, double *work);
 
+/* The recursions compiled for AVX2 + FMA (butter_fma.c; the same bits as
+ * butter.c's own): used when mrs_dsp_have_fma() says the processor has
+ * both. sos, zi: the filter's sections and steady state (butter.c). */
+int mrs_dsp_have_fma(void);
+void mrs_dsp_fma_sosfilt(const double *sos, size_t nsec, double *zi, const double *x, double *y,
+                         size_t n);
+void mrs_dsp_fma_sosfilt4_inplace(const double *c, const double *zi0, double *v, size_t m,
+                                  int dir);
+void mrs_dsp_fma_filtfilt4(const double *sos, const double *zi, size_t padlen, size_t nl,
+                           const mrs_dsp_chan *x, size_t n, size_t q, size_t first, size_t count,
+                           double *const *y, double *work);
+
 /* mrs_decimator_execute of nch channels at once, keeping count output
  * samples from j0 on: y[c][j] = (decimated x[c])[j0 + j], j0 + count <=
  * mrs_decimator_output_length(d, n). The inputs must be finite (not checked:
