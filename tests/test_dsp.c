@@ -22,6 +22,26 @@
 #include "dsp/dsp_internal.h"
 #include "fail_alloc.h"
 
+/* The recursions as butter.c compiles them for a processor without FMA
+ * (libm's fma, exact in software), to compare with what the library runs
+ * here (butter_fma.c's compilation where the CPU has AVX2 + FMA). */
+#if defined(__clang__)
+#pragma clang diagnostic ignored "-Wpsabi"
+#elif defined(__GNUC__)
+#pragma GCC diagnostic ignored "-Wpsabi"
+#endif
+typedef double generic_v4d __attribute__((vector_size(4 * sizeof(double))));
+static inline generic_v4d generic_vfma(generic_v4d a, generic_v4d b, generic_v4d c)
+{
+    generic_v4d r;
+    for (int i = 0; i < 4; i++)
+        r[i] = fma(a[i], b[i], c[i]);
+    return r;
+}
+#define KERN_FMA(a, b, c) fma((a), (b), (c))
+#define KERN_VFMA(a, b, c) generic_vfma((a), (b), (c))
+#include "dsp/butter_kern.h"
+
 #define PI 3.14159265358979323846
 
 /* cmocka's assert_float_equal works in float; doubles need their own. */
@@ -1494,6 +1514,88 @@ static void test_allocation_failure_every_n(void **state)
     }
 }
 
+/* The generic compilation of the recursions (butter_kern.h with libm's fma)
+ * gives the bits the library gives here, through each of its three entry
+ * points: results do not depend on the processor. */
+static void test_filter_bits_any_cpu(void **state)
+{
+    (void)state;
+    const size_t n = 4001;
+    rng_t g = {0x2545f4914f6cdd1dULL};
+    double *x = dalloc(n), *zc = dalloc(n), *y = dalloc(n), *v = dalloc(n);
+    for (size_t i = 0; i < n; i++) {
+        x[i] = 100.0 * rng_normal(&g) + 40.0 * sin(0.003 * (double)i);
+        zc[i] = 1e-3 * rng_normal(&g);
+    }
+    mrs_error e;
+    const unsigned orders[] = {8, 5, 2};
+    for (size_t o = 0; o < sizeof orders / sizeof orders[0]; o++) {
+        mrs_butter *bw = mrs_butter_create(orders[o], MRS_LOWPASS, 120.0, 10000.0, &e);
+        assert_non_null(bw);
+        const size_t nsec = (orders[o] + 1) / 2;
+        /* causal, from rest: mrs_butter_execute against kern_sosfilt */
+        double zs[2 * 10] = {0};
+        assert_int_equal(mrs_butter_execute(bw, x, y, n, &e), MRS_OK);
+        kern_sosfilt(mrs_butter_sos(bw), nsec, zs, x, v, n);
+        for (size_t i = 0; i < n; i++)
+            if (!same_bits(y[i], v[i]))
+                fail_msg("order %u causal sample %zu: %.17g, generic %.17g", orders[o], i, y[i],
+                         v[i]);
+        if (nsec == 4) { /* the four-section kernels */
+            const size_t pad = mrs_butter_padlen(bw), m = n + 2 * pad;
+            double *ref = dalloc(m), *gen = dalloc(m);
+            mrs_butter_filtfilt_inplace(bw, x, n, ref);
+            for (size_t i = 0; i < pad; i++) { /* the same odd extension */
+                gen[i] = 2.0 * x[0] - x[pad - i];
+                gen[pad + n + i] = 2.0 * x[n - 1] - x[n - 2 - i];
+            }
+            memcpy(gen + pad, x, n * sizeof *x);
+            const double *zi = mrs_butter_zi(bw);
+            double z[8];
+            for (size_t i = 0; i < 8; i++)
+                z[i] = zi[i] * gen[0];
+            kern_sosfilt4_inplace(mrs_butter_sos(bw), z, gen, m, 1);
+            for (size_t i = 0; i < 8; i++)
+                z[i] = zi[i] * gen[m - 1];
+            kern_sosfilt4_inplace(mrs_butter_sos(bw), z, gen, m, -1);
+            for (size_t i = 0; i < m; i++)
+                if (!same_bits(ref[i], gen[i]))
+                    fail_msg("filtfilt sample %zu: %.17g, generic %.17g", i, ref[i], gen[i]);
+            /* three compensated channels in lanes, every 10th sample kept */
+            mrs_dsp_chan ch[3] = {{x, NULL, 0.0, 0.0}, {x, zc, 22208.0, 0.01}, {zc, NULL, 0, 0}};
+            double *w1 = dalloc(mrs_butter_filtfilt_multi_work(bw, n));
+            double *w2 = dalloc(mrs_butter_filtfilt_multi_work(bw, n));
+            double *y1[3], *y2[3];
+            for (size_t c = 0; c < 3; c++) {
+                y1[c] = dalloc(n / 10);
+                y2[c] = dalloc(n / 10);
+            }
+            const kern_filter f = {mrs_butter_sos(bw), zi, 4, pad};
+            mrs_butter_filtfilt_multi(bw, 3, ch, n, 10, 3, n / 10, y1, w1);
+            kern_filtfilt4(&f, 3, ch, n, 10, 3, n / 10, y2, w2);
+            for (size_t c = 0; c < 3; c++) {
+                for (size_t j = 0; j < n / 10; j++)
+                    if (!same_bits(y1[c][j], y2[c][j]))
+                        fail_msg("lanes channel %zu sample %zu: %.17g, generic %.17g", c, j,
+                                 y1[c][j], y2[c][j]);
+                free(y1[c]);
+                free(y2[c]);
+            }
+            free(w1);
+            free(w2);
+            free(ref);
+            free(gen);
+        }
+        mrs_butter_destroy(bw);
+    }
+    print_message("the generic compilation gives the same bits (this CPU: %s)\n",
+                  mrs_dsp_have_fma() ? "AVX2 + FMA kernels" : "the generic ones");
+    free(x);
+    free(zc);
+    free(y);
+    free(v);
+}
+
 /* FFTW wisdom (dsp.h): a stable machine key, export and import back, and
  * refusals that leave FFTW as it was. */
 static void test_wisdom_round_trip(void **state)
@@ -1561,6 +1663,7 @@ int main(void)
         cmocka_unit_test(test_extrema_range_edges),
         cmocka_unit_test(test_allocation_failure_every_n),
         cmocka_unit_test(test_wisdom_round_trip),
+        cmocka_unit_test(test_filter_bits_any_cpu),
     };
     int rc = cmocka_run_group_tests(tests, NULL, NULL);
     fftw_cleanup();

@@ -403,6 +403,11 @@ const double *mrs_butter_sos(const mrs_butter *bw)
     return bw ? bw->sos : NULL;
 }
 
+const double *mrs_butter_zi(const mrs_butter *bw)
+{
+    return bw ? bw->zi : NULL;
+}
+
 size_t mrs_butter_padlen(const mrs_butter *bw)
 {
     return bw ? bw->padlen : 0;

@@ -44,6 +44,9 @@ void mrs_butter_filtfilt_multi(const mrs_butter *bw, size_t nch, const mrs_dsp_c
  * butter.c's own): used when mrs_dsp_have_fma() says the processor has
  * both. sos, zi: the filter's sections and steady state (butter.c). */
 int mrs_dsp_have_fma(void);
+/* The filter's steady state for a unit step (2 per section, scipy's
+ * sosfilt_zi), for the tests of the two compilations. */
+const double *mrs_butter_zi(const mrs_butter *bw);
 void mrs_dsp_fma_sosfilt(const double *sos, size_t nsec, double *zi, const double *x, double *y,
                          size_t n);
 void mrs_dsp_fma_sosfilt4_inplace(const double *c, const double *zi0, double *v, size_t m,
