@@ -459,14 +459,24 @@ static int parse_element(const unsigned char *h, size_t hn, off_t at, off_t size
     return 1;
 }
 
-int mrs_mat5_scan(int fd, off_t size, mrs_mat5_item **items, size_t *n)
+/* [at, at + n) of the file: from its mapping when there is one (map), else read. */
+static int scan_read(int fd, const void *map, void *dst, size_t n, off_t at)
+{
+    if (map) {
+        memcpy(dst, (const char *)map + at, n);
+        return 0;
+    }
+    return mrs_mat5_pread_all(fd, dst, n, at);
+}
+
+int mrs_mat5_scan(int fd, off_t size, const void *map, mrs_mat5_item **items, size_t *n)
 {
     *items = NULL;
     *n = 0;
     unsigned char h[HEAD_MAX], fh[128];
     if (!mrs_mat5_native() || size < 128)
         return 0;
-    if (mrs_mat5_pread_all(fd, fh, sizeof fh, 0))
+    if (scan_read(fd, map, fh, sizeof fh, 0))
         return -1;
     if (fh[124] != 0x00 || fh[125] != 0x01 || fh[126] != 'I' || fh[127] != 'M')
         return 0;
@@ -475,7 +485,7 @@ int mrs_mat5_scan(int fd, off_t size, mrs_mat5_item **items, size_t *n)
     int plain = 1;
     for (off_t at = 128; at < size && plain == 1;) {
         const size_t hn = (uint64_t)(size - at) < HEAD_MAX ? (size_t)(size - at) : HEAD_MAX;
-        if (mrs_mat5_pread_all(fd, h, hn, at)) {
+        if (scan_read(fd, map, h, hn, at)) {
             plain = -1;
             break;
         }

@@ -69,9 +69,12 @@ typedef struct mrs_mat5_item {
  * without repeats, nothing after the last element; *items (mrs_malloc,
  * caller frees) then lists them in file order. Returns 0 for anything else
  * (the caller uses matio, whose messages name what is wrong), -1 with
- * errno on a read error or when out of memory.
+ * errno on a read error or when out of memory. @p map: the file mapped
+ * whole (its headers are then read from it: the page cache gets 2 MiB pages
+ * where the mapping is advised so, which reads would have cut into small
+ * ones), or NULL.
  */
-int mrs_mat5_scan(int fd, off_t size, mrs_mat5_item **items, size_t *n);
+int mrs_mat5_scan(int fd, off_t size, const void *map, mrs_mat5_item **items, size_t *n);
 
 /* Transparent huge pages for the 2 MiB-aligned interior of a large fresh
  * buffer about to be filled (Linux; advice only): a channel read into 4 KiB

@@ -358,9 +358,15 @@ static void mat_rd_free(mat_rd *m)
 
 /* Before matio: the path is a readable file, not a folder, and a v5 file
  * is not cut short (matio would read it as a shorter recording). */
-static mrs_status probe(const char *path, mrs_error *err)
+/* The complete-file check, from the file's mapping when there is one:
+ * read through stdio, its element walk started the kernel's readahead
+ * (8 MiB windows here) into small pages, which then kept the huge-page
+ * advice of the mapping from taking effect. */
+static mrs_status probe(const char *path, const file_map *fm, mrs_error *err)
 {
-    FILE *probe = fopen(path, "rb");
+    FILE *probe = fm ? fmemopen(fm->p, fm->len, "rb") : NULL;
+    if (!probe)
+        probe = fopen(path, "rb");
     if (!probe)
         return mrs_error_set(err, errno == ENOENT ? MRS_ENOTFOUND : MRS_EIO,
                              "%s: cannot open: %s", path, strerror(errno));
@@ -592,6 +598,7 @@ typedef struct preads {
     int *rc;
     char *nonfinite; /* per variable: a sample is not finite */
     size_t n;
+    const file_map *map; /* the file's mapping, or NULL */
 } preads;
 
 
@@ -599,6 +606,22 @@ typedef struct preads {
  * for finite samples right after it arrives (the readers' check would read
  * the whole recording from memory once more). */
 enum { PIECE_BYTES = 256 << 10 };
+
+/* A channel's pages in, the 2 MiB pieces of the file around it whole: a
+ * file not yet in the page cache is then read ahead in 2 MiB pages (the
+ * mapping is advised so, map_file), which every later process maps 2 MiB at
+ * a time, instead of the small pages a piece cut at a channel's ends gets. */
+static void populate_around(const file_map *fm, const char *d, size_t bytes)
+{
+    const size_t huge = (size_t)2 << 20;
+    const char *base = fm->p;
+    size_t a = (size_t)(d - base), b = a + bytes;
+    a &= ~(huge - 1);
+    b = (b + huge - 1) & ~(huge - 1);
+    if (b > fm->len)
+        b = fm->len;
+    mrs_io_populate(base + a, b - a);
+}
 
 static void pread_part(void *ctx, int part)
 {
@@ -608,7 +631,7 @@ static void pread_part(void *ctx, int part)
         char *d = p->d[k];
         p->rc[k] = 0;
         if (p->view[k]) { /* mapped: its pages in at once, then the check */
-            mrs_io_populate(d, it->nbytes);
+            populate_around(p->map, d, it->nbytes);
             p->nonfinite[k] = !mrs_all_finite((const double *)(void *)d, it->rows * it->cols);
             continue;
         }
@@ -656,7 +679,8 @@ static file_map *map_file(const mat_rd *m, int fd)
  * refused) is judged by the code of matio's path through a matvar_t
  * describing it.
  */
-static mrs_status read_direct(mat_rd *m, int fd, const mrs_mat5_item *it, size_t n)
+static mrs_status read_direct(mat_rd *m, int fd, file_map *fm, const mrs_mat5_item *it,
+                              size_t n)
 {
     void **d = mrs_calloc(n ? n : 1, sizeof *d);
     int *rc = mrs_calloc(n ? n : 1, sizeof *rc);
@@ -665,7 +689,10 @@ static mrs_status read_direct(mat_rd *m, int fd, const mrs_mat5_item *it, size_t
     mrs_status st = d && rc && bad && view
                         ? MRS_OK
                         : mrs_error_set(m->err, MRS_ENOMEM, "%s: out of memory", m->path);
-    file_map *fm = st ? NULL : map_file(m, fd);
+    if (st && fm) {
+        file_unmap(fm);
+        fm = NULL;
+    }
     size_t stop = n; /* the first variable refused before reading (its status: late) */
     mrs_status late = MRS_OK;
     for (size_t k = 0; k < n && !st; k++) {
@@ -688,7 +715,7 @@ static mrs_status read_direct(mat_rd *m, int fd, const mrs_mat5_item *it, size_t
         mrs_io_advise_hugepages(d[k], it[k].nbytes);
     }
     const size_t ns = st ? 0 : stop;
-    preads pr = {fd, it, d, view, rc, bad, ns};
+    preads pr = {fd, it, d, view, rc, bad, ns, fm};
     mrs_io_run2(pread_part, &pr);
     m->all_finite = !st && stop == n;
     for (size_t k = 0; k < ns; k++)
@@ -812,17 +839,27 @@ mrs_status mrs_mat_read(const char *path, const mrs_io_options *opt, mrs_recordi
     m.path = path;
     m.err = err;
     mrs_io_options_resolve(opt, &m.o);
-    mrs_status st = probe(path, err);
-    if (st)
-        return st;
-    int plain = 0;
     int fd = open(path, O_RDONLY | O_CLOEXEC);
     struct stat sb;
-    if (fd >= 0 && fstat(fd, &sb) == 0) {
+    const int have = fd >= 0 && fstat(fd, &sb) == 0;
+    file_map *fm = NULL; /* NULL: not mapped, the reads copy */
+    if (have && S_ISREG(sb.st_mode)) {
+        m.file_size = sb.st_size > 0 ? (size_t)sb.st_size : 0;
+        fm = map_file(&m, fd);
+    }
+    mrs_status st = probe(path, fm, err);
+    if (st) {
+        file_unmap(fm);
+        if (fd >= 0)
+            close(fd);
+        return st;
+    }
+    int plain = 0;
+    if (have) {
         m.file_size = sb.st_size > 0 ? (size_t)sb.st_size : 0;
         mrs_mat5_item *items = NULL;
         size_t ni = 0;
-        plain = mrs_mat5_scan(fd, sb.st_size, &items, &ni);
+        plain = mrs_mat5_scan(fd, sb.st_size, fm ? fm->p : NULL, &items, &ni);
         /* Only what the caller reads, in a plain file (whose every element
          * the scan has checked): unless none of it is there, then all of it,
          * so the messages are the usual ones. */
@@ -837,10 +874,14 @@ mrs_status mrs_mat_read(const char *path, const mrs_io_options *opt, mrs_recordi
         else if (plain == 1 && m.o.channels) {
             mrs_free(items); /* the compaction moved them: scan again */
             items = NULL;
-            plain = mrs_mat5_scan(fd, sb.st_size, &items, &ni);
+            plain = mrs_mat5_scan(fd, sb.st_size, fm ? fm->p : NULL, &items, &ni);
         }
+        const int scan_errno = errno;
+        if (plain != 1)
+            file_unmap(fm);
+        errno = scan_errno;
         if (plain == 1)
-            st = read_direct(&m, fd, items, ni);
+            st = read_direct(&m, fd, fm, items, ni); /* takes fm over */
         else if (plain < 0)
             st = mrs_error_set(err, errno == ENOMEM ? MRS_ENOMEM : MRS_EIO,
                                "%s: cannot read: %s", path, strerror(errno));
