@@ -648,13 +648,16 @@ static void pread_part(void *ctx, int part)
 
 /* The file mapped (file_map), or NULL: not asked for, not a native-order
  * host, or the system would not map it (the reads then copy). */
-static file_map *map_file(const mat_rd *m, int fd)
+static file_map *map_file(const mat_rd *m, int fd, int *nomem)
 {
+    *nomem = 0;
     if (m->o.no_map || !mrs_mat5_native() || m->file_size == 0)
         return NULL;
     file_map *fm = mrs_malloc(sizeof *fm);
-    if (!fm)
+    if (!fm) {
+        *nomem = 1; /* reported: out of memory is never survived silently */
         return NULL;
+    }
     fm->len = m->file_size;
     fm->p = mmap(NULL, fm->len, PROT_READ | PROT_WRITE, MAP_PRIVATE, fd, 0);
     if (fm->p == MAP_FAILED) {
@@ -845,7 +848,12 @@ mrs_status mrs_mat_read(const char *path, const mrs_io_options *opt, mrs_recordi
     file_map *fm = NULL; /* NULL: not mapped, the reads copy */
     if (have && S_ISREG(sb.st_mode)) {
         m.file_size = sb.st_size > 0 ? (size_t)sb.st_size : 0;
-        fm = map_file(&m, fd);
+        int nomem = 0;
+        fm = map_file(&m, fd, &nomem);
+        if (nomem) {
+            close(fd);
+            return mrs_error_set(err, MRS_ENOMEM, "%s: out of memory", path);
+        }
     }
     mrs_status st = probe(path, fm, err);
     if (st) {
