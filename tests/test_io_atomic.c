@@ -466,6 +466,52 @@ static int teardown(void **state)
     return system(cmd) == 0 ? 0 : -1;
 }
 
+/* An output folder: files committed inside it (and one written as gnuplot
+ * writes, without mrsusp) all appear at the commit, and nothing else: the
+ * staging marker that lets them skip their own fsync is gone. */
+static void test_output_dir_staging(void **state)
+{
+    (void)state;
+    char final[128], p[256];
+    path_in(final, sizeof final, "results");
+    mrs_error err;
+    for (int round = 0; round < 2; round++) { /* the second replaces the first */
+        mrs_output_dir *od = mrs_output_dir_create(final, 1, &err);
+        assert_non_null(od);
+        const char *tmp = mrs_output_dir_path(od);
+        snprintf(p, sizeof p, "%s/.mrsusp-staging", tmp);
+        assert_int_equal(access(p, F_OK), 0); /* staged while being written */
+        const char *names[] = {"command.txt", "frf.csv"};
+        for (int k = 0; k < 2; k++) {
+            snprintf(p, sizeof p, "%s/%s", tmp, names[k]);
+            mrs_atomic_file *af = mrs_atomic_file_create(p, &err);
+            assert_non_null(af);
+            fprintf(mrs_atomic_file_stream(af), "%s %d\n", names[k], round);
+            assert_int_equal(mrs_atomic_file_commit(af, &err), MRS_OK);
+            mrs_atomic_file_destroy(af);
+        }
+        snprintf(p, sizeof p, "%s/bode.png", tmp);
+        FILE *f = fopen(p, "wb");
+        assert_non_null(f);
+        fputs("png", f);
+        fclose(f);
+        assert_int_equal(mrs_output_dir_commit(od, &err), MRS_OK);
+        mrs_output_dir_destroy(od);
+        int ntmp = 0;
+        assert_int_equal(count_entries(final, &ntmp), 3);
+        assert_int_equal(ntmp, 0);
+        snprintf(p, sizeof p, "%s/.mrsusp-staging", final);
+        assert_int_equal(access(p, F_OK), -1);
+        snprintf(p, sizeof p, "%s/frf.csv", final);
+        char want[32];
+        snprintf(want, sizeof want, "frf.csv %d\n", round);
+        assert_string_equal(slurp(p), want);
+    }
+    int ntmp = 0;
+    count_entries(g_dir, &ntmp);
+    assert_int_equal(ntmp, 0); /* no temporary folder left beside it */
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -474,6 +520,7 @@ int main(void)
         cmocka_unit_test(test_json),      cmocka_unit_test(test_json_builder),
         cmocka_unit_test(test_json_exact_numbers),
         cmocka_unit_test(test_map),       cmocka_unit_test(test_map_file),
+        cmocka_unit_test(test_output_dir_staging),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -137,10 +137,13 @@ mrs_status mrs_atomic_file_commit(mrs_atomic_file *af, mrs_error *err)
         return mrs_error_set(err, MRS_EINVAL, "%s: already committed or aborted", af->path);
     const char *what = NULL;
     int e = 0;
+    /* in an output folder being staged, its commit syncs everything (folder.c) */
+    char *dir = dir_of(af->path);
+    const int staged = dir && mrs_io_in_staging(dir);
     if (fflush(af->f) != 0 || ferror(af->f) || af->werr) {
         what = "write";
         e = af->werr ? af->werr : EIO;
-    } else if (fsync(af->fd) != 0 && errno != EINVAL && errno != EROFS) {
+    } else if (!staged && fsync(af->fd) != 0 && errno != EINVAL && errno != EROFS) {
         what = "fsync";
         e = errno;
     }
@@ -158,19 +161,19 @@ mrs_status mrs_atomic_file_commit(mrs_atomic_file *af, mrs_error *err)
     }
     if (what) {
         unlink(af->tmp);
+        mrs_free(dir);
         return mrs_error_set(err, MRS_EIO, "%s: %s failed: %s", af->path,
                              what, strerror(e));
     }
     /* Make the rename durable; failure here is not worth failing the write. */
-    char *dir = dir_of(af->path);
-    if (dir) {
+    if (dir && !staged) {
         int dfd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
         if (dfd >= 0) {
             (void)fsync(dfd);
             close(dfd);
         }
-        mrs_free(dir);
     }
+    mrs_free(dir);
     return MRS_OK;
 }
 

@@ -185,6 +185,66 @@ static int fresh_name(char *buf, size_t cap, const char *path, const char *suffi
     return e;
 }
 
+/*
+ * Durability in one go. A file written into the temporary folder needs no
+ * fsync of its own, nor of the folder, at its commit (atomic.c asks
+ * mrs_io_in_staging): nothing in it is visible until the folder is renamed,
+ * and the folder's commit first syncs every file in it (the figures gnuplot
+ * wrote too) and the folder, then renames it and syncs the parent. The first
+ * of those fsyncs commits the file system's journal for all of them: one
+ * commit instead of two per file (identify's four files took 5.6 ms of
+ * fsyncs). The marker, an empty file, says "staging" and is removed before
+ * the rename.
+ */
+#define MRS_STAGING_MARKER ".mrsusp-staging"
+
+static void mark_staging(const char *dir)
+{
+    char p[4096];
+    if (snprintf(p, sizeof p, "%s/" MRS_STAGING_MARKER, dir) >= (int)sizeof p)
+        return;
+    int fd = open(p, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+    if (fd >= 0)
+        close(fd); /* without it the files sync themselves, as anywhere */
+}
+
+int mrs_io_in_staging(const char *dir)
+{
+    char p[4096];
+    if (snprintf(p, sizeof p, "%s/" MRS_STAGING_MARKER, dir) >= (int)sizeof p)
+        return 0;
+    return access(p, F_OK) == 0;
+}
+
+static int sync_entry(const char *p, const struct stat *sb, int flag, struct FTW *ftw)
+{
+    (void)sb;
+    (void)ftw;
+    if (flag != FTW_F && flag != FTW_DP)
+        return 0;
+    int fd = open(p, O_RDONLY | O_CLOEXEC | (flag == FTW_DP ? O_DIRECTORY : 0));
+    if (fd < 0)
+        return -1;
+    int rc = fsync(fd) != 0 && errno != EINVAL && errno != EROFS ? -1 : 0;
+    close(fd);
+    return rc;
+}
+
+/* Every file and folder of the tree durable, the folders after their files. */
+static int sync_tree(const char *path)
+{
+    return nftw(path, sync_entry, 16, FTW_DEPTH | FTW_PHYS);
+}
+
+static void sync_dir(const char *path)
+{
+    int fd = open(path, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (fd >= 0) {
+        (void)fsync(fd);
+        close(fd);
+    }
+}
+
 mrs_output_dir *mrs_output_dir_create(const char *path, int replace, mrs_error *err)
 {
     if (!path || !path[0]) {
@@ -222,8 +282,10 @@ mrs_output_dir *mrs_output_dir_create(const char *path, int replace, mrs_error *
         if (e)
             st = mrs_error_set(err, MRS_EIO, "cannot create a folder beside '%s': %s", final,
                                strerror(e));
-        else
+        else {
             od->done = 0;
+            mark_staging(tmp);
+        }
     }
     if (st) {
         mrs_output_dir_destroy(od);
@@ -246,6 +308,15 @@ mrs_status mrs_output_dir_commit(mrs_output_dir *od, mrs_error *err)
     if (st) {
         mrs_output_dir_abort(od);
         return st;
+    }
+    char marker[4096];
+    if (snprintf(marker, sizeof marker, "%s/" MRS_STAGING_MARKER, od->tmp) < (int)sizeof marker)
+        (void)unlink(marker);
+    if (sync_tree(od->tmp) != 0) {
+        int e = errno;
+        mrs_output_dir_abort(od);
+        return mrs_error_set(err, MRS_EIO, "%s: syncing the results failed: %s", od->final,
+                             strerror(e));
     }
     char *old = NULL;
     if (exists) {
@@ -278,6 +349,11 @@ mrs_status mrs_output_dir_commit(mrs_output_dir *od, mrs_error *err)
                              strerror(e));
     }
     od->done = 1;
+    char *parent = parent_of(od->final);
+    if (parent) { /* the rename durable (not worth failing the results over) */
+        sync_dir(parent);
+        mrs_free(parent);
+    }
     if (old) {
         (void)remove_tree(old);
         mrs_free(old);

@@ -62,4 +62,8 @@ mrs_status mrs_io_finish(mrs_recording *rec, const mrs_io_options *o, const doub
                          const char *const *names, size_t ng, mrs_io_where_fn where, void *wctx,
                          int finite_known, mrs_error *err);
 
+/* 1 when @p dir is an output folder being staged (mrs_output_dir, folder.c):
+ * its commit syncs every file in it, so the files need not sync themselves. */
+int mrs_io_in_staging(const char *dir);
+
 #endif
