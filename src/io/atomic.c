@@ -23,6 +23,7 @@ struct mrs_atomic_file {
     int fd;
     int werr; /* errno of the first failed write */
     int done; /* committed or aborted */
+    char *vbuf; /* the stream's buffer when mrs_atomic_file_big_buffer gave one */
 };
 
 static ssize_t cookie_write(void *c, const char *buf, size_t n)
@@ -125,6 +126,25 @@ mrs_atomic_file *mrs_atomic_file_create(const char *path, mrs_error *err)
     return af;
 }
 
+/* A large file written through a 2 MiB stream buffer reaches the kernel in
+ * writes of 2 MiB at 2 MiB offsets (stdio fills its buffer before it writes,
+ * and writes a large block in whole buffers), so the page cache keeps it in
+ * 2 MiB pages, which a later reader maps 2 MiB at a time (mat5.c explains
+ * why that matters). Before any output; 0, or -1 when out of memory (the
+ * stream keeps its small buffer then: the file is the same). */
+int mrs_atomic_file_big_buffer(mrs_atomic_file *af)
+{
+    const size_t size = (size_t)2 << 20;
+    if (!af || af->vbuf || !(af->vbuf = mrs_malloc(size)))
+        return -1;
+    if (setvbuf(af->f, af->vbuf, _IOFBF, size) != 0) {
+        mrs_free(af->vbuf);
+        af->vbuf = NULL;
+        return -1;
+    }
+    return 0;
+}
+
 FILE *mrs_atomic_file_stream(mrs_atomic_file *af) { return af ? af->f : NULL; }
 const char *mrs_atomic_file_temp_path(const mrs_atomic_file *af) { return af ? af->tmp : NULL; }
 const char *mrs_atomic_file_path(const mrs_atomic_file *af) { return af ? af->path : NULL; }
@@ -195,5 +215,6 @@ void mrs_atomic_file_destroy(mrs_atomic_file *af)
     mrs_atomic_file_abort(af);
     mrs_free(af->path);
     mrs_free(af->tmp);
+    mrs_free(af->vbuf); /* the stream is closed: its buffer is ours again */
     mrs_free(af);
 }

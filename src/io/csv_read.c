@@ -923,6 +923,7 @@ static mrs_status split_start(ctx *c, split *sp, int fd, size_t size, size_t nex
     char *map = mmap(NULL, size, PROT_READ, MAP_PRIVATE, fd, 0);
     if (map == MAP_FAILED)
         return MRS_OK;
+    mrs_io_advise_hugepages(map, size); /* from disk: cached in 2 MiB pages (mat_io.c) */
     const size_t mid = mrs_csv_next_line(map, size, next + (size - next) / 2);
     const size_t first = mrs_csv_count_lines(map + next, mid - next);
     const size_t second = mid < size ? mrs_csv_count_lines(map + mid, size - mid) : 0;

@@ -211,7 +211,14 @@ mrs_status mrs_csv_write(const mrs_recording *rec, const char *path, const mrs_i
     mrs_atomic_file *af = mrs_atomic_file_create(path, err);
     if (!af)
         return err->code;
-    mrs_status st = mrs_csv_write_stream(rec, mrs_atomic_file_stream(af), path, opt, err);
+    mrs_status st = MRS_OK;
+    /* a recording of more than a few MB: written in 2 MiB pieces (atomic.c) */
+    const double cells = (double)mrs_recording_length(rec) *
+                         (double)(mrs_recording_channel_count(rec) + 1);
+    if (cells * 20.0 > 4e6 && mrs_atomic_file_big_buffer(af))
+        st = mrs_error_set(err, MRS_ENOMEM, "%s: out of memory for the write buffer", path);
+    if (!st)
+        st = mrs_csv_write_stream(rec, mrs_atomic_file_stream(af), path, opt, err);
     if (!st)
         st = mrs_atomic_file_commit(af, err);
     mrs_atomic_file_destroy(af);
