@@ -25,21 +25,10 @@
 /* The recursions as butter.c compiles them for a processor without FMA
  * (libm's fma, exact in software), to compare with what the library runs
  * here (butter_fma.c's compilation where the CPU has AVX2 + FMA). */
-#if defined(__clang__)
-#pragma clang diagnostic ignored "-Wpsabi"
-#elif defined(__GNUC__)
-#pragma GCC diagnostic ignored "-Wpsabi"
-#endif
-typedef double generic_v4d __attribute__((vector_size(4 * sizeof(double))));
-static inline generic_v4d generic_vfma(generic_v4d a, generic_v4d b, generic_v4d c)
-{
-    generic_v4d r;
-    for (int i = 0; i < 4; i++)
-        r[i] = fma(a[i], b[i], c[i]);
-    return r;
-}
 #define KERN_FMA(a, b, c) fma((a), (b), (c))
-#define KERN_VFMA(a, b, c) generic_vfma((a), (b), (c))
+#define KERN_VFMA(a, b, c)                                                                     \
+    ((kern_v4d){fma((a)[0], (b)[0], (c)[0]), fma((a)[1], (b)[1], (c)[1]),                     \
+                fma((a)[2], (b)[2], (c)[2]), fma((a)[3], (b)[3], (c)[3])})
 #include "dsp/butter_kern.h"
 
 #define PI 3.14159265358979323846

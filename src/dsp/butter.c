@@ -13,24 +13,14 @@
 /* The recursions for any processor (butter_kern.h): fma() is one
  * instruction where the processor fuses (aarch64, and x86 builds for it)
  * and exact software elsewhere; x86 processors with AVX2 + FMA take
- * butter_fma.c's compilation instead, the same bits. */
-typedef double kern_v4d_ __attribute__((vector_size(4 * sizeof(double))));
-/* vfma_lanes is static and inlined: there is no ABI to keep (GCC reports
- * the 32-byte vector return at the end of the file, so not push/pop) */
-#if defined(__clang__)
-#pragma clang diagnostic ignored "-Wpsabi"
-#elif defined(__GNUC__)
-#pragma GCC diagnostic ignored "-Wpsabi"
-#endif
-static inline kern_v4d_ vfma_lanes(kern_v4d_ a, kern_v4d_ b, kern_v4d_ c)
-{
-    kern_v4d_ r;
-    for (int i = 0; i < 4; i++)
-        r[i] = fma(a[i], b[i], c[i]);
-    return r;
-}
+ * butter_fma.c's compilation instead, the same bits. KERN_VFMA is a macro,
+ * lane by lane: a function taking or returning the 32-byte vector would
+ * change the ABI without AVX (GCC refuses that with -Werror=psabi). Its
+ * arguments are plain variables or array elements (butter_kern.h). */
 #define KERN_FMA(a, b, c) fma((a), (b), (c))
-#define KERN_VFMA(a, b, c) vfma_lanes((a), (b), (c))
+#define KERN_VFMA(a, b, c)                                                                     \
+    ((kern_v4d){fma((a)[0], (b)[0], (c)[0]), fma((a)[1], (b)[1], (c)[1]),                     \
+                fma((a)[2], (b)[2], (c)[2]), fma((a)[3], (b)[3], (c)[3])})
 #include "butter_kern.h"
 
 #define MAXSEC ((MRS_BUTTER_MAX_ORDER + 1) / 2)

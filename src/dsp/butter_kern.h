@@ -102,12 +102,15 @@ static inline double kern_ext_at(const mrs_dsp_chan *ch, size_t n, size_t e, siz
     return 2.0 * kern_chan_at(ch, n - 1) - kern_chan_at(ch, n - 2 - (i - e - n));
 }
 
-/* KERN_SECTION on all lanes (nc: the negated a1, a2) */
+/* KERN_SECTION on all lanes (nc: the negated a1, a2); KERN_VFMA's
+ * arguments are named values, so a lane-by-lane macro evaluates nothing twice */
 #define KERN_SECTION4(cs, nc, z0, z1, xc)                                                        \
     do {                                                                                       \
         const kern_v4d y_ = KERN_VFMA((cs)[0], (xc), (z0));                                    \
-        (z0) = KERN_VFMA((nc)[0], y_, KERN_VFMA((cs)[1], (xc), (z1)));                         \
-        (z1) = KERN_VFMA((nc)[1], y_, (cs)[2] * (xc));                                         \
+        const kern_v4d t_ = KERN_VFMA((cs)[1], (xc), (z1));                                    \
+        const kern_v4d u_ = (cs)[2] * (xc);                                                    \
+        (z0) = KERN_VFMA((nc)[0], y_, t_);                                                     \
+        (z1) = KERN_VFMA((nc)[1], y_, u_);                                                     \
         (xc) = y_;                                                                             \
     } while (0)
 
