@@ -456,6 +456,12 @@ static mrs_status run_local(const mrs_sweep *s, const mrs_sweep_options *o, sw_p
         if (sw_pool_next_done(pool, 0.05, &i, &oc)) {
             record(out, i, &oc, &t);
             collected++;
+            /* the caller's stop after every case (cases of a few ms finish
+             * many to one 50 ms tick); the progress report stays on the tick */
+            if (!stopping && o->cancel && o->cancel(o->cancel_user)) {
+                stopping = 1;
+                sw_pool_stop(pool);
+            }
         }
         double now = mrs_clock_seconds();
         if (!stopping && now - last >= 0.05) {
