@@ -184,8 +184,9 @@ static mrs_status put_rows(FILE *f, const mrs_frf *t, mrs_error *err)
     if (h[0].bad || h[1].bad)
         st = mrs_error_set(err, MRS_ENOMEM, "FRF table: out of memory for %zu rows", t->nf);
     else {
-        fwrite(h[0].buf, 1, h[0].len, f);
-        fwrite(h[1].buf, 1, h[1].len, f);
+        for (int k = 0; k < 2; k++)
+            if (h[k].len) /* a small table has one buffer (h[0] unused) */
+                fwrite(h[k].buf, 1, h[k].len, f);
     }
     mrs_free(h[0].buf);
     mrs_free(h[1].buf);
