@@ -56,8 +56,14 @@ void cli_install_signals(void);
 
 /* FFTW's wisdom from the cache file before a command and back after it when
  * it grew (wisdom.c; MRSUSP_FFTW_WISDOM=0 and MRSUSP_CACHE_DIR: --help). */
-void cli_wisdom_load(void);
-void cli_wisdom_save(void);
+typedef struct cli_wisdom {
+    int on;             /* loaded (or tried): save at the end */
+    char path[4096];    /* the cache file */
+    char dir[4096];     /* its folder */
+    char *loaded;       /* the text imported, or NULL */
+} cli_wisdom;
+void cli_wisdom_load(cli_wisdom *w);
+void cli_wisdom_save(cli_wisdom *w);
 int cli_interrupted(void);
 /* How many SIGINT/SIGTERM arrived so far (fit: a second one after the fit
  * was stopped also stops the drawing of its figures). */

@@ -175,9 +175,10 @@ int main(int argc, char **argv)
     }
     for (size_t i = 0; i < NCOMMANDS; i++)
         if (!strcmp(cmd, COMMANDS[i].name)) {
-            cli_wisdom_load();
+            cli_wisdom wis = {0};
+            cli_wisdom_load(&wis);
             const int rc = COMMANDS[i].run(argc - 1, argv + 1);
-            cli_wisdom_save();
+            cli_wisdom_save(&wis);
             return rc;
         }
     fprintf(stderr, "mrsusp: unknown command '%s' (see 'mrsusp --help')\n", cmd);

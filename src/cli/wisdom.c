@@ -5,7 +5,6 @@
  * planned around (and replaced), a cache that cannot be written is skipped,
  * and nothing is said about either. The results are the same to the bit
  * with or without it (cli_basic checks). */
-#include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -19,12 +18,6 @@
 /* Larger is not wisdom this program wrote (it holds a few kB per size). */
 enum { WISDOM_MAX = 4 << 20 };
 
-static struct {
-    int on;
-    char path[4096];
-    char dir[4096];
-    char *loaded; /* the text imported, or NULL */
-} wis;
 
 static int switched_off(void)
 {
@@ -67,19 +60,19 @@ static char *read_small(const char *path)
     return text;
 }
 
-void cli_wisdom_load(void)
+void cli_wisdom_load(cli_wisdom *wis)
 {
-    if (wis.on || switched_off() || cache_dir(wis.dir, sizeof wis.dir))
+    if (wis->on || switched_off() || cache_dir(wis->dir, sizeof wis->dir))
         return;
     char key[MRS_DSP_WISDOM_KEY_SIZE];
     mrs_dsp_wisdom_key(key);
-    if (snprintf(wis.path, sizeof wis.path, "%s/fftw-wisdom-%s", wis.dir, key) >=
-        (int)sizeof wis.path)
+    if (snprintf(wis->path, sizeof wis->path, "%s/fftw-wisdom-%s", wis->dir, key) >=
+        (int)sizeof wis->path)
         return;
-    wis.on = 1;
-    char *text = read_small(wis.path);
+    wis->on = 1;
+    char *text = read_small(wis->path);
     if (text && mrs_dsp_wisdom_import(text, NULL) == MRS_OK)
-        wis.loaded = text;
+        wis->loaded = text;
     else
         mrs_free(text); /* refused: planned anew, and the file replaced at the end */
 }
@@ -147,11 +140,12 @@ static size_t sort_unique(char **e, size_t n)
     return k;
 }
 
-static void wis_write(const char *header, char *const *entry, size_t n, const char *raw)
+static void wis_write(const cli_wisdom *wis, const char *header, char *const *entry, size_t n,
+                      const char *raw)
 {
-    if (mrs_make_dir(wis.dir, NULL))
+    if (mrs_make_dir(wis->dir, NULL))
         return;
-    mrs_atomic_file *af = mrs_atomic_file_create(wis.path, NULL);
+    mrs_atomic_file *af = mrs_atomic_file_create(wis->path, NULL);
     if (!af)
         return;
     FILE *f = mrs_atomic_file_stream(af);
@@ -167,32 +161,32 @@ static void wis_write(const char *header, char *const *entry, size_t n, const ch
     mrs_atomic_file_destroy(af);
 }
 
-void cli_wisdom_save(void)
+void cli_wisdom_save(cli_wisdom *wis)
 {
-    if (!wis.on)
+    if (!wis->on)
         return;
-    wis.on = 0;
+    wis->on = 0;
     char *now = mrs_dsp_wisdom_export(NULL);
     char *raw = now ? mrs_strdup(now) : NULL;
-    const size_t cap = lines(wis.loaded) + lines(now) + 1; /* entries of both at most */
+    const size_t cap = lines(wis->loaded) + lines(now) + 1; /* entries of both at most */
     char **room = mrs_malloc(2 * cap * sizeof *room);
     wis_text old = {NULL, NULL, 0}, cur = {NULL, NULL, 0};
-    const int have_old = wis.loaded && room && wis_split(wis.loaded, &old, room, cap) == 0;
+    const int have_old = wis->loaded && room && wis_split(wis->loaded, &old, room, cap) == 0;
     const int have_cur = now && room && wis_split(now, &cur, room + cap, cap) == 0;
     if (have_cur && have_old && strcmp(old.header, cur.header) == 0) {
         const size_t n_old = sort_unique(old.entry, old.n);
         memmove(room + n_old, cur.entry, cur.n * sizeof *room); /* old, then new */
         const size_t n_all = sort_unique(room, n_old + cur.n);
         if (n_all != n_old)
-            wis_write(cur.header, room, n_all, NULL);
+            wis_write(wis, cur.header, room, n_all, NULL);
     } else if (have_cur) {
-        wis_write(cur.header, cur.entry, sort_unique(cur.entry, cur.n), NULL);
+        wis_write(wis, cur.header, cur.entry, sort_unique(cur.entry, cur.n), NULL);
     } else if (raw) {
-        wis_write(NULL, NULL, 0, raw); /* not the layout expected: as FFTW wrote it */
+        wis_write(wis, NULL, NULL, 0, raw); /* not the layout expected: as FFTW wrote it */
     }
     mrs_free(room);
     mrs_free(raw);
     mrs_free(now);
-    mrs_free(wis.loaded);
-    wis.loaded = NULL;
+    mrs_free(wis->loaded);
+    wis->loaded = NULL;
 }
