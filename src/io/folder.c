@@ -223,8 +223,8 @@ static int sync_entry(const char *p, const struct stat *sb, int flag, struct FTW
     if (flag != FTW_F && flag != FTW_DP)
         return 0;
     int fd = open(p, O_RDONLY | O_CLOEXEC | (flag == FTW_DP ? O_DIRECTORY : 0));
-    if (fd < 0)
-        return -1;
+    if (fd < 0) /* unreadable (a umask without read): it cannot be synced, not a failure */
+        return errno == EACCES || errno == EPERM ? 0 : -1;
     int rc = fsync(fd) != 0 && errno != EINVAL && errno != EROFS ? -1 : 0;
     close(fd);
     return rc;

@@ -357,11 +357,10 @@ static void mat_rd_free(mat_rd *m)
 }
 
 /* Before matio: the path is a readable file, not a folder, and a v5 file
- * is not cut short (matio would read it as a shorter recording). */
-/* The complete-file check, from the file's mapping when there is one:
- * read through stdio, its element walk started the kernel's readahead
- * (8 MiB windows here) into small pages, which then kept the huge-page
- * advice of the mapping from taking effect. */
+ * is not cut short (matio would read it as a shorter recording). Read from
+ * the file's mapping when there is one: through stdio, its element walk
+ * started the kernel's readahead (8 MiB windows here) into small pages,
+ * which then kept the mapping's huge-page advice from taking effect. */
 static mrs_status probe(const char *path, const file_map *fm, mrs_error *err)
 {
     FILE *probe = fm ? fmemopen(fm->p, fm->len, "rb") : NULL;
