@@ -420,6 +420,25 @@ static void test_number_parser_exact(void **state)
         if (rc != MRS_NUM_OK || memcmp(&a, &b, sizeof a) != 0)
             fail_msg("'%s': parsed %.17g (rc %d), strtod %.17g", buf, a, rc, b);
     }
+    /* the eight-digit path (SWAR): every byte value at every place of a long
+     * fraction is read as strtod reads it, or refused where strtod stops
+     * early ('e' starts an exponent there; blanks at the end are trimmed) */
+    for (int pos = 0; pos < 17; pos++)
+        for (int b = 1; b < 256; b++) {
+            char t8[40] = "12.34567890123456789";
+            t8[3 + pos] = (char)b;
+            const size_t len = strlen(t8);
+            double a = 0.0;
+            const int rc = mrs_io_parse_number(t8, len, &a);
+            char *end;
+            const double ref = strtod(t8, &end);
+            const int whole = end == t8 + len;
+            if (b == 'e' || b == 'E' || ((b == ' ' || b == '\t') && pos == 16))
+                continue;
+            if ((rc == MRS_NUM_OK) != whole || (whole && memcmp(&a, &ref, sizeof a) != 0))
+                fail_msg("'%s' (byte %d at %d): rc %d, %.17g; strtod %s %.17g", t8, b, pos, rc,
+                         a, whole ? "reads it as" : "stops early,", ref);
+        }
     double v;
     assert_int_equal(mrs_io_parse_number("9007199254740993", 16, &v), MRS_NUM_OK);
     assert_true(v == 9007199254740992.0); /* ties to even, like strtod */

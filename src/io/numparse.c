@@ -75,6 +75,37 @@ static int fast_convert(uint64_t m, int e, double *out)
     return 0;
 }
 
+/* The value of the eight ASCII digits at p, or UINT64_MAX when one of the
+ * eight bytes is not a digit (SWAR: all eight checked and combined in a few
+ * 64-bit operations). */
+static inline uint64_t eight_digits(const char *p)
+{
+    uint64_t c;
+    memcpy(&c, p, 8);
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_BIG_ENDIAN__
+    c = __builtin_bswap64(c); /* the first digit in the lowest byte */
+#endif
+    const uint64_t low = c - UINT64_C(0x3030303030303030);
+    /* each byte in '0'..'9': its high nibble is 3, and stays 3 when 6 is
+     * added (no byte with high nibble 3 carries into the next) */
+    const uint64_t hi = UINT64_C(0xF0F0F0F0F0F0F0F0), three = UINT64_C(0x3030303030303030);
+    if ((c & hi) != three || ((c + UINT64_C(0x0606060606060606)) & hi) != three)
+        return UINT64_MAX;
+    /* pairs, then quadruples, then the eight (first digit most significant) */
+    uint64_t v = (low * 10 + (low >> 8)) & UINT64_C(0x00FF00FF00FF00FF);
+    v = (v * 100 + (v >> 16)) & UINT64_C(0x0000FFFF0000FFFF);
+    return (v * 10000 + (v >> 32)) & UINT64_C(0xFFFFFFFF);
+}
+
+/* Decimal digits of 1 <= v < 10^8. */
+static inline int digit_count8(uint64_t v)
+{
+    int n = 1;
+    for (uint64_t t = 10; t <= v && n < 8; t *= 10)
+        n++;
+    return n;
+}
+
 int mrs_io_parse_number(const char *s, size_t len, double *out)
 {
     while (len && is_blank(*s)) {
@@ -109,6 +140,20 @@ int mrs_io_parse_number(const char *s, size_t len, double *out)
     }
     if (p < e && *p == '.') {
         p++;
+        /* eight digits at a time while they fit in m (the exact writers'
+         * 17-digit fractions are most of a recording's bytes); the same
+         * m, nd, e10 as the loop below gives digit by digit */
+        uint64_t v8;
+        while (e - p >= 8 && nd + 8 <= 19 && (v8 = eight_digits(p)) != UINT64_MAX) {
+            any = 1;
+            if (m == 0)
+                nd = v8 ? digit_count8(v8) : 0; /* its leading zeros are no digits */
+            else
+                nd += 8;
+            m = m * 100000000u + v8;
+            e10 -= 8;
+            p += 8;
+        }
         while (p < e && *p >= '0' && *p <= '9') {
             int d = *p++ - '0';
             any = 1;
