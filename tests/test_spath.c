@@ -27,6 +27,18 @@
 
 #include "fail_alloc.h"
 
+/* re + i·im exactly, NaN and Inf parts included (C11 lays a complex out as
+ * double[2]; CMPLX is missing from clang's view of glibc's complex.h, and
+ * re + I * im would turn an infinite im into a NaN real part). */
+static double complex cmplx_of(double re, double im)
+{
+    double complex z;
+    double *p = (double *)&z;
+    p[0] = re;
+    p[1] = im;
+    return z;
+}
+
 #define PI 3.14159265358979323846
 
 /* cmocka's assert_float_equal works in float; doubles need their own. */
@@ -150,7 +162,7 @@ static void linear_paths(linpaths *lp)
     assert_status(mrs_linear_model_frf(lm, lp->f, NL, re, im, &err), MRS_OK, &err);
     for (size_t k = 0; k < NL; k++)
         for (int j = 0; j < 2; j++)
-            lp->H[j][k] = CMPLX(re[2 * k + (size_t)j], im[2 * k + (size_t)j]);
+            lp->H[j][k] = cmplx_of(re[2 * k + (size_t)j], im[2 * k + (size_t)j]);
     /* the modes of the force-path model itself: eigenvalues of its A */
     gsl_matrix_view A = gsl_matrix_view_array(lm->A, MRS_NX, MRS_NX);
     gsl_vector_complex *ev = gsl_vector_complex_alloc(MRS_NX);
@@ -1038,10 +1050,10 @@ static void test_bad_data(void **state)
     /* NaN / Inf in H or f: named by bin */
     double complex Hb[NB];
     memcpy(Hb, H, sizeof H);
-    Hb[17] = CMPLX(NAN, 0.0);
+    Hb[17] = cmplx_of(NAN, 0.0);
     assert_status(fit_with(f, Hb, NULL, NULL, NB, &o, &m, &err), MRS_EINVAL, &err);
     assert_non_null(strstr(err.msg, "bin 17"));
-    Hb[17] = CMPLX(1.0, INFINITY);
+    Hb[17] = cmplx_of(1.0, INFINITY);
     assert_status(fit_with(f, Hb, NULL, NULL, NB, &o, &m, &err), MRS_EINVAL, &err);
     assert_non_null(strstr(err.msg, "bin 17"));
     memset(use, 1, sizeof use);
