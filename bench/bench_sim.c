@@ -8,7 +8,7 @@
  *    the 90 s paper protocol at 10 kHz, sample by sample exactly as
  *    mrs_sim_run's recording loop (mrs_sim_output_step: outputs of the
  *    sample, then the step), writing the 20 channels' values into arrays
- *    already in memory. Inputs are made once beforehand. For the fast
+ *    already in memory, laid out as mrs_sim_run's. Inputs are made once beforehand. For the fast
  *    integrator (AB4 + exact hysteresis), the classical RK4 it replaces and
  *    GSL's rkf45 at rtol = atol = 1e-6.
  * 2. mrs_sim_run as a whole (inputs, settling, stepping, sensors, the
@@ -113,6 +113,7 @@ typedef struct inputs {
     size_t n;
     double *f, *cur; /* f_r, f_l; i_fr, i_fl (n each) */
     double *out[20]; /* the recorded channels, faulted in beforehand */
+    char *block;     /* where they lie */
 } inputs;
 
 static int make_inputs(const mrs_params *p, const mrs_sim_config *c, inputs *in)
@@ -122,11 +123,15 @@ static int make_inputs(const mrs_params *p, const mrs_sim_config *c, inputs *in)
     in->n = mrs_sim_config_samples(c);
     in->f = malloc(2 * in->n * sizeof *in->f);
     in->cur = malloc(2 * in->n * sizeof *in->cur);
-    for (int k = 0; k < 20; k++) {
-        in->out[k] = malloc(in->n * sizeof(double));
-        if (in->out[k])
-            memset(in->out[k], 0, in->n * sizeof(double));
-    }
+    /* the channels laid out as mrs_sim_run lays out its recording's (run.c,
+     * make_recording: one block, each channel 192 bytes further into its
+     * page than the one before, so the per-sample stores do not alias) */
+    const size_t stride = (in->n * sizeof(double) + 4095) / 4096 * 4096 + 192;
+    in->block = malloc(20 * stride);
+    if (in->block)
+        memset(in->block, 0, 20 * stride);
+    for (int k = 0; k < 20; k++)
+        in->out[k] = in->block ? (double *)(void *)(in->block + (size_t)k * stride) : NULL;
     double *o2[2] = {in->cur, in->cur + in->n};
     if (!in->f || !in->cur || !in->out[19] ||
         mrs_sim_protocol_frequencies(c, in->f, in->f + in->n, NULL, NULL, &e) != MRS_OK ||
@@ -142,8 +147,7 @@ static void free_inputs(inputs *in)
 {
     free(in->f);
     free(in->cur);
-    for (int k = 0; k < 20; k++)
-        free(in->out[k]);
+    free(in->block);
 }
 
 /* Settling, then the recording loop of mrs_sim_run (run.c: record()) into

@@ -55,6 +55,31 @@ static mrs_recording *run_ok(const mrs_params *p, const mrs_sim_config *c, mrs_s
     return r;
 }
 
+/* The recording's channels, written together at every sample, start at
+ * distinct offsets in their pages (run.c, make_recording): at one offset
+ * their stores alias, 12 % of the stepping. */
+static void test_channel_layout(void **state)
+{
+    (void)state;
+    mrs_params p;
+    mrs_params_default(&p);
+    mrs_sim_config c;
+    short_hold(&c, 0.5, 0.1);
+    c.record_truth = 1;
+    mrs_recording *r = run_ok(&p, &c, NULL);
+    const size_t nc = mrs_recording_channel_count(r);
+    assert_true(nc >= 14);
+    for (size_t a = 0; a < nc; a++)
+        for (size_t b = a + 1; b < nc; b++) {
+            const uintptr_t pa = (uintptr_t)mrs_recording_channel_data_const(r, a);
+            const uintptr_t pb = (uintptr_t)mrs_recording_channel_data_const(r, b);
+            if (pa % 4096 == pb % 4096)
+                fail_msg("channels %zu and %zu start at the same page offset %zu", a, b,
+                         (size_t)(pa % 4096));
+        }
+    mrs_recording_destroy(r);
+}
+
 static void test_fast_vs_rkf45(void **state)
 {
     (void)state;
@@ -1065,6 +1090,7 @@ int main(void)
         cmocka_unit_test(test_bad_config),      cmocka_unit_test(test_settled_state),
         cmocka_unit_test(test_paper_protocol),  cmocka_unit_test(test_external_inputs),
         cmocka_unit_test(test_object_api),      cmocka_unit_test(test_allocation_failure),
+        cmocka_unit_test(test_channel_layout),
         cmocka_unit_test(test_meta_keys),       cmocka_unit_test(test_meta_round_trip),
         cmocka_unit_test(test_meta_groups),     cmocka_unit_test(test_meta_of_simulation),
     };
