@@ -218,19 +218,10 @@ static void stats(const double *x, size_t n, double *mean, double *std)
     *std = sqrt((e0 + e1) / (double)n);
 }
 
-/* The recording with every wanted channel adopted uninitialised (every
- * sample is written later); ch[c] points at channel c's storage, NULL when
- * not recorded. The recording is the only large allocation (memory, not
- * arithmetic, dominates a 10 kHz run). */
-/*
- * The channels in one block the recording holds, each starting 192 bytes
- * (three cache lines) further into its page than the one before: the
- * recording loop writes all of them at every sample, and channels of their
- * own allocation all started at the same offset in their pages, so the
- * stores fought over the same cache sets and 4 KiB-aliased in the store
- * queue (12 % of the stepping: 100 -> 88 ns a sample). Up to 21 channels get
- * distinct offsets (21 x 192 < 4096).
- */
+/* Bytes from one channel's start to the next's in make_recording's block:
+ * whole pages, then 192 bytes (three cache lines) more, so each channel
+ * starts further into its page than the one before (up to 21 channels get
+ * distinct offsets: 21 x 192 < 4096). */
 enum { CH_STAGGER = 192 };
 
 static size_t channel_stride(size_t N)
@@ -239,6 +230,15 @@ static size_t channel_stride(size_t N)
     return (bytes + page - 1) / page * page + CH_STAGGER;
 }
 
+/* The recording with every wanted channel uninitialised (every sample is
+ * written later); ch[c] points at channel c's storage, NULL when not
+ * recorded. The recording is the only large allocation (memory, not
+ * arithmetic, dominates a 10 kHz run). The channels are views into one
+ * block the recording holds, staggered (channel_stride): the recording loop
+ * writes all of them at every sample, and channels allocated one by one all
+ * started at the same offset in their pages, so the stores fought over the
+ * same cache sets and 4 KiB-aliased in the store queue (12 % of the
+ * stepping: 100 -> 88 ns a sample). */
 static mrs_status make_recording(const mrs_sim_config *cfg, size_t N, mrs_recording **out,
                                  double **ch, mrs_error *err)
 {
