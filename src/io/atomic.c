@@ -186,13 +186,8 @@ mrs_status mrs_atomic_file_commit(mrs_atomic_file *af, mrs_error *err)
                              what, strerror(e));
     }
     /* Make the rename durable; failure here is not worth failing the write. */
-    if (dir && !staged) {
-        int dfd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-        if (dfd >= 0) {
-            (void)fsync(dfd);
-            close(dfd);
-        }
-    }
+    if (dir && !staged)
+        mrs_io_sync_dir(dir);
     mrs_free(dir);
     return MRS_OK;
 }

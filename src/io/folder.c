@@ -198,10 +198,16 @@ static int fresh_name(char *buf, size_t cap, const char *path, const char *suffi
  */
 #define MRS_STAGING_MARKER ".mrsusp-staging"
 
+/* DIR/.mrsusp-staging into p; 0, or -1 when the path is too long. */
+static int marker_path(char *p, size_t cap, const char *dir)
+{
+    return snprintf(p, cap, "%s/" MRS_STAGING_MARKER, dir) < (int)cap ? 0 : -1;
+}
+
 static void mark_staging(const char *dir)
 {
     char p[4096];
-    if (snprintf(p, sizeof p, "%s/" MRS_STAGING_MARKER, dir) >= (int)sizeof p)
+    if (marker_path(p, sizeof p, dir))
         return;
     int fd = open(p, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
     if (fd >= 0)
@@ -211,9 +217,7 @@ static void mark_staging(const char *dir)
 int mrs_io_in_staging(const char *dir)
 {
     char p[4096];
-    if (snprintf(p, sizeof p, "%s/" MRS_STAGING_MARKER, dir) >= (int)sizeof p)
-        return 0;
-    return access(p, F_OK) == 0;
+    return marker_path(p, sizeof p, dir) == 0 && access(p, F_OK) == 0;
 }
 
 static int sync_entry(const char *p, const struct stat *sb, int flag, struct FTW *ftw)
@@ -236,7 +240,7 @@ static int sync_tree(const char *path)
     return nftw(path, sync_entry, 16, FTW_DEPTH | FTW_PHYS);
 }
 
-static void sync_dir(const char *path)
+void mrs_io_sync_dir(const char *path)
 {
     int fd = open(path, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
     if (fd >= 0) {
@@ -310,7 +314,7 @@ mrs_status mrs_output_dir_commit(mrs_output_dir *od, mrs_error *err)
         return st;
     }
     char marker[4096];
-    if (snprintf(marker, sizeof marker, "%s/" MRS_STAGING_MARKER, od->tmp) < (int)sizeof marker)
+    if (marker_path(marker, sizeof marker, od->tmp) == 0)
         (void)unlink(marker);
     if (sync_tree(od->tmp) != 0) {
         int e = errno;
@@ -351,7 +355,7 @@ mrs_status mrs_output_dir_commit(mrs_output_dir *od, mrs_error *err)
     od->done = 1;
     char *parent = parent_of(od->final);
     if (parent) { /* the rename durable (not worth failing the results over) */
-        sync_dir(parent);
+        mrs_io_sync_dir(parent);
         mrs_free(parent);
     }
     if (old) {

@@ -66,6 +66,10 @@ mrs_status mrs_io_finish(mrs_recording *rec, const mrs_io_options *o, const doub
  * its commit syncs every file in it, so the files need not sync themselves. */
 int mrs_io_in_staging(const char *dir);
 
+/* fsync of folder @p path (a rename in it made durable); failures ignored:
+ * not worth failing the results that are already written (folder.c). */
+void mrs_io_sync_dir(const char *path);
+
 /* Give a large file's stream a 2 MiB buffer (atomic.c: why); 0 or -1. */
 int mrs_atomic_file_big_buffer(mrs_atomic_file *af);
 

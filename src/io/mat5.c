@@ -104,26 +104,6 @@ static mrs_status element_head(const mrs_mat5_var *v, unsigned char h[HEAD_MAX],
     return MRS_OK;
 }
 
-#ifdef MRS_HAVE_ZLIB
-/* All of [p, p + n) to fd. */
-static int write_all(int fd, const void *p, size_t n)
-{
-    const char *c = p;
-    while (n) {
-        ssize_t w = write(fd, c, n > ((size_t)1 << 30) ? (size_t)1 << 30 : n);
-        if (w < 0 && errno == EINTR)
-            continue;
-        if (w <= 0) {
-            if (w == 0)
-                errno = EIO;
-            return -1;
-        }
-        c += w;
-        n -= (size_t)w;
-    }
-    return 0;
-}
-#endif
 
 /* The 128-byte header: text (no date: the same recording gives the same
  * bytes), subsystem offset (spaces, as matio), version 0x0100, 'IM'. */
@@ -175,6 +155,15 @@ static int writev_all(int fd, struct iovec *iov, size_t cnt)
     }
     return 0;
 }
+
+#ifdef MRS_HAVE_ZLIB
+/* All of [p, p + n) to fd. */
+static int write_all(int fd, const void *p, size_t n)
+{
+    struct iovec v = {(void *)(uintptr_t)p, n};
+    return writev_all(fd, &v, n ? 1 : 0);
+}
+#endif
 
 /*
  * The header and every element in one writev: the kernel then fills the

@@ -845,8 +845,9 @@ mrs_status mrs_mat_read(const char *path, const mrs_io_options *opt, mrs_recordi
     struct stat sb;
     const int have = fd >= 0 && fstat(fd, &sb) == 0;
     file_map *fm = NULL; /* NULL: not mapped, the reads copy */
-    if (have && S_ISREG(sb.st_mode)) {
+    if (have)
         m.file_size = sb.st_size > 0 ? (size_t)sb.st_size : 0;
+    if (have && S_ISREG(sb.st_mode)) {
         int nomem = 0;
         fm = map_file(&m, fd, &nomem);
         if (nomem) {
@@ -863,7 +864,6 @@ mrs_status mrs_mat_read(const char *path, const mrs_io_options *opt, mrs_recordi
     }
     int plain = 0;
     if (have) {
-        m.file_size = sb.st_size > 0 ? (size_t)sb.st_size : 0;
         mrs_mat5_item *items = NULL;
         size_t ni = 0;
         plain = mrs_mat5_scan(fd, sb.st_size, fm ? fm->p : NULL, &items, &ni);
