@@ -383,6 +383,7 @@ static void test_number_parser_exact(void **state)
 {
     (void)state;
     char buf[96];
+    size_t plain_tried[7] = {0}, plain_decided[7] = {0};
     for (int i = 0; i < 1000000; i++) {
         int kind = (int)(rnd() % 7);
         if (kind == 0) { /* short decimals, the fast path */
@@ -419,7 +420,29 @@ static void test_number_parser_exact(void **state)
         int rc = mrs_io_parse_number(buf, strlen(buf), &a);
         if (rc != MRS_NUM_OK || memcmp(&a, &b, sizeof a) != 0)
             fail_msg("'%s': parsed %.17g (rc %d), strtod %.17g", buf, a, rc, b);
+        /* the same number where a cell starts, more of the line after it
+         * (mrs_io_parse_plain): its end and strtod's value, or undecided;
+         * an 'e' without digits is never a number; tail 8: the text ends */
+        static const char *const tails[] = {",", ";", "\t", "\n", "\r\n", " ", "x#",
+                                            "e,", "", "E+;"};
+        const size_t len = strlen(buf), ti = (size_t)(rnd() % 10);
+        char line[128];
+        snprintf(line, sizeof line, "%s%s", buf, tails[ti]);
+        const char *end = mrs_io_parse_plain(line, line + strlen(line), &a);
+        const size_t ends = ti != 7 && ti != 9; /* the number ends where its tail starts */
+        plain_tried[kind] += ends;
+        if (end) {
+            plain_decided[kind] += ends;
+            if (end != line + len || ((ti == 7 || ti == 9) && !strpbrk(buf, "eE")))
+                fail_msg("'%s': mrs_io_parse_plain ends at %td", line, end - line);
+            if (memcmp(&a, &b, sizeof a) != 0)
+                fail_msg("'%s': mrs_io_parse_plain %.17g, strtod %.17g", line, a, b);
+        }
     }
+    /* the plain reader decides short decimals itself, and most 16-19-digit
+     * numbers of a moderate exponent (measured: 80 %; ties go to strtod) */
+    assert_true(plain_tried[0] > 0 && plain_decided[0] == plain_tried[0]);
+    assert_true(plain_decided[5] * 4 >= plain_tried[5] * 3);
     /* the eight-digit path (SWAR): every byte value at every place of a long
      * fraction is read as strtod reads it, or refused where strtod stops
      * early ('e' starts an exponent there; blanks at the end are trimmed) */
@@ -798,34 +821,48 @@ static void same_read(const char *path, const mrs_io_options *a, const mrs_io_op
  * does not vouch for (missing values under each policy, quotes, blank and
  * '#' lines, ragged rows, bad numbers, a changing fs column) at places on
  * both sides of the split, CRLF line ends, decimal commas, trailing blank
- * lines. The clean file has 1 MB of data: the automatic choice splits it. */
+ * lines, a last line without its end, a sample-rate column and a trailing
+ * empty field; numbers the halves read where they start (mrs_io_parse_plain)
+ * ending in something else than a delimiter. The clean file has 1 MB of
+ * data: the automatic choice splits it. */
 static void test_split_equal(void **state)
 {
     (void)state;
     static const char *const odd[] = {
         NULL,          "nan,1,2",      ",1,2",        "\"0.5\",1,2", "",
         "# late",      "1,2",          "1,2,3,4",     "abc,1,2",     "0.5,1e999,2",
-        "0.5, 1 ,2",   "0.5,1,2,",     "inf,1,2"};
-    const size_t nodd = sizeof odd / sizeof odd[0];
+        "0.5, 1 ,2",   "0.5,1,2,",     "inf,1,2",     "0.5\r,1,2",   "0.5x,1,2",
+        "1e5,-2.5e-3,+3", "-.5,+1.,2", "0x10,1,2",    ".,1,2",       "1e,1,2",
+        "1e+,1,2",     "12345678901234567890123,1,2", "0.12345678901234567890123,1,2",
+        "1,2,3\r\r",   "-0,0.,-0.0",   " 1,2,3"};
+    /* dialect 3: columns t, fs, x, y and an empty trailing field */
+    static const char *const odd3[] = {
+        NULL,           "0.5,999,1,2,",  "0.5,,1,2,x",  "0.5, ,1,2, ",  "0.5,1000,1,2",
+        "0.5,1e3,1,2,", "0.5,1000,1,2,,", ",,1,2,",     "0.5,1000x,1,2,", "0.5,,1,2\r,"};
+    const size_t nodd = sizeof odd / sizeof odd[0], nodd3 = sizeof odd3 / sizeof odd3[0];
     char path[128];
     path_in(path, sizeof path, "split.csv");
     size_t cap = 24000 * 64 + 4096;
     char *buf = malloc(cap);
     assert_non_null(buf);
-    for (int dialect = 0; dialect < 3; dialect++) { /* 0: ',' LF, 1: ',' CRLF, 2: ';' decimal comma */
-        for (size_t w = 0; w < nodd; w++) {
+    /* 0: ',' LF, 1: ',' CRLF, 2: ';' decimal comma, 3: fs column, trailing field */
+    for (int dialect = 0; dialect < 4; dialect++) {
+        for (size_t w = 0; w < (dialect == 3 ? nodd3 : nodd); w++) {
             /* the clean file: 1 MB, split automatically; the others small, split by force */
             const size_t rows = w ? 3000 : 24000;
             const size_t places[] = {rows / 4, rows / 2 + 7, rows - 2};
             for (size_t pl = 0; pl < (w ? 3 : 1); pl++) {
                 const char *eol = dialect == 1 ? "\r\n" : "\n";
-                size_t len = (size_t)snprintf(buf, cap, "# fs = 1000%st [s]%cx [m]%cy%s", eol,
-                                              dialect == 2 ? ';' : ',', dialect == 2 ? ';' : ',',
-                                              eol);
+                size_t len =
+                    dialect == 3
+                        ? (size_t)snprintf(buf, cap, "t [s],fs,x [m],y,\n")
+                        : (size_t)snprintf(buf, cap, "# fs = 1000%st [s]%cx [m]%cy%s", eol,
+                                           dialect == 2 ? ';' : ',', dialect == 2 ? ';' : ',',
+                                           eol);
                 for (size_t i = 0; i < rows; i++) {
                     char line[96];
                     if (w && i == places[pl]) {
-                        snprintf(line, sizeof line, "%s", odd[w]);
+                        snprintf(line, sizeof line, "%s", dialect == 3 ? odd3[w] : odd[w]);
                         if (dialect == 2)
                             for (char *c = line; *c; c++)
                                 *c = *c == ',' ? ';' : *c;
@@ -834,6 +871,10 @@ static void test_split_equal(void **state)
                                  (double)i * 0.37, i % 7);
                         for (char *c = strchr(line, ';') + 1; *c; c++)
                             *c = *c == '.' ? ',' : *c;
+                    } else if (dialect == 3) { /* the fs cell filled, then empty or equal */
+                        snprintf(line, sizeof line, "%.17g,%s,%.17g,%zu,", (double)i / 1000.0,
+                                 i == 0 || i % 3 == 1 ? "1000" : "", cos((double)i * 0.01) * 2.9,
+                                 i % 5);
                     } else {
                         snprintf(line, sizeof line, "%.17g,%.17g,%zu", (double)i / 1000.0,
                                  sin((double)i * 0.01) * 3.1, i % 7);
@@ -842,6 +883,8 @@ static void test_split_equal(void **state)
                 }
                 if (w == 0 && dialect == 0)
                     len += (size_t)snprintf(buf + len, cap - len, "\n\n");
+                if (w == 0 && dialect >= 1) /* the last line without its end */
+                    len -= strlen(eol);
                 write_bytes(path, buf, len);
                 for (int policy = 0; policy < 3; policy++) {
                     mrs_io_options a, b;

@@ -48,11 +48,12 @@ typedef struct mrs_io_options {
     /** CSV reader, for the benchmark and tests: 1 = always use the libcsv path,
      *  never the fast path for plain numeric rows. */
     int csv_force_libcsv;
-    /** CSV reader: 0 (default) = the second half of a file with over 1 MB
-     *  of data is parsed on a second core (identical results: at any line
-     *  that is not a plain row of numbers the reader itself goes on from
-     *  there; not with no_map, nor for a stream that is no regular file);
-     *  1 = one thread; 2 = two even for a small file (tests). */
+    /** CSV reader: 0 (default) = a file with over 1 MB of data is mapped
+     *  and its rows parsed in two halves at once, one on each core
+     *  (identical results: at any line that is not a plain row of numbers
+     *  the line reader itself goes on from there; not with no_map, nor for
+     *  a stream that is no regular file); 1 = one thread, line by line;
+     *  2 = halves even for a small file (tests). */
     int csv_threads;
     /** CSV reader: 1 = the file is a table, not a recording (an FRF table,
      *  frf.h): rows are not samples in time, so `# fs =`, an `fs` column and
@@ -92,7 +93,7 @@ typedef struct mrs_io_options {
     /** Readers: 1 = never map the file. 0 (default): a plain uncompressed
      *  MAT v5 file is mapped (copy-on-write) and its double vectors are the
      *  channels where they lie, several times faster than reading; a large
-     *  CSV file is mapped while its second half is parsed (csv_threads). A
+     *  CSV file is mapped while its halves are parsed (csv_threads). A
      *  mapped file that another program truncates meanwhile ends the
      *  process with SIGBUS when a lost page is touched (MAT: as long as the
      *  recording lives; CSV: during the read): set this for files that may

@@ -20,13 +20,11 @@
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
-#include <pthread.h>
 #include <string.h>
-#include <sys/mman.h>
 #include <sys/stat.h>
 
 #include "csv_split.h"
-#include "mat5.h" /* mrs_io_advise_hugepages, mrs_io_populate */
+#include "mat5.h" /* mrs_io_advise_hugepages */
 #include "io_internal.h"
 #include "mrsusp/alloc.h"
 
@@ -130,6 +128,7 @@ typedef struct ctx {
     size_t nch;
     /* data */
     double **data;
+    void *block; /* when set, data[k] are views into it (mrs_csv_columns) */
     size_t n, cap, first_data_line;
     double fs_col;
     size_t fs_col_line;
@@ -240,16 +239,70 @@ static mrs_status fail_ctrl(ctx *c, const char *at)
                                  c->lineno, (size_t)(at - c->line) + 1, ctrl_kind(ch), ch);
 }
 
-/* Exactly @p rows rows of every channel (the split's worker needs arrays that
- * do not move). */
+static mrs_status no_memory(ctx *c, size_t rows)
+{
+    return c->st = mrs_error_set(c->err, MRS_ENOMEM,
+                                 "%s:%zu: out of memory for %zu samples x %zu channels", c->src,
+                                 c->lineno, rows, c->nch);
+}
+
+/* The channels' arrays replaced by one block of @p rows rows each, their
+ * contents dropped (the split's halves write into arrays that do not move;
+ * split_read keeps row 0 aside). */
+static mrs_status to_block(ctx *c, size_t rows)
+{
+    double **cols = mrs_malloc((c->nch ? c->nch : 1) * sizeof *cols);
+    void *block = cols ? mrs_csv_columns(c->nch, rows, cols) : NULL;
+    if (!block) {
+        mrs_free(cols);
+        return no_memory(c, rows);
+    }
+    for (size_t k = 0; k < c->nch; k++) {
+        if (!c->block)
+            mrs_free(c->data[k]);
+        c->data[k] = cols[k];
+    }
+    mrs_free(c->block);
+    mrs_free(cols);
+    c->block = block;
+    c->cap = rows;
+    return MRS_OK;
+}
+
+/* The channels out of their block again, into arrays of their own (a file
+ * that grew under the reader: they must grow). */
+static mrs_status from_block(ctx *c)
+{
+    double **own = mrs_malloc((c->nch ? c->nch : 1) * sizeof *own);
+    size_t k = 0;
+    for (; own && k < c->nch; k++)
+        if (!(own[k] = mrs_malloc(c->cap * sizeof(double))))
+            break;
+    if (!own || k < c->nch) {
+        while (own && k)
+            mrs_free(own[--k]);
+        mrs_free(own);
+        return no_memory(c, c->cap);
+    }
+    for (k = 0; k < c->nch; k++) {
+        memcpy(own[k], c->data[k], c->n * sizeof(double));
+        c->data[k] = own[k];
+    }
+    mrs_free(own);
+    mrs_free(c->block);
+    c->block = NULL;
+    return MRS_OK;
+}
+
+/* Exactly @p rows rows of every channel. */
 static mrs_status reserve_rows(ctx *c, size_t rows)
 {
+    if (c->block && from_block(c))
+        return c->st;
     for (size_t k = 0; k < c->nch; k++) {
         double *nd = mrs_realloc(c->data[k], rows * sizeof(double));
         if (!nd)
-            return c->st = mrs_error_set(c->err, MRS_ENOMEM,
-                                         "%s:%zu: out of memory for %zu samples x %zu channels",
-                                         c->src, c->lineno, rows, c->nch);
+            return no_memory(c, rows);
         c->data[k] = nd;
         mrs_io_advise_hugepages(nd, rows * sizeof(double));
     }
@@ -816,9 +869,10 @@ static void ctx_free(ctx *c)
             mrs_free(c->names[j]);
         if (c->units)
             mrs_free(c->units[j]);
-        if (c->data)
+        if (c->data && !c->block)
             mrs_free(c->data[j]);
     }
+    mrs_free(c->block);
     mrs_free(c->names);
     mrs_free(c->units);
     mrs_free(c->data);
@@ -847,7 +901,17 @@ static mrs_status finish(ctx *c, mrs_recording **out)
     if (!rec)
         return err->code;
     mrs_status st = mrs_recording_set_source(rec, c->src, err);
-    for (size_t k = 0; k < c->nch && !st; k++) {
+    if (c->block) { /* the channels are views into the block it holds */
+        if (!st && !(st = mrs_recording_hold(rec, c->block, mrs_free, err)))
+            c->block = NULL;
+        for (size_t k = 0; k < c->nch; k++) {
+            double *d = c->data[k];
+            c->data[k] = NULL;
+            if (!st && !c->block)
+                st = mrs_recording_view_channel(rec, c->names[k], c->units[k], d, err);
+        }
+    }
+    for (size_t k = 0; k < c->nch && !st && c->data[k]; k++) {
         double *d = c->data[k];
         c->data[k] = NULL;
         if (c->n < c->cap) {
@@ -884,80 +948,115 @@ static int is_blank_line(const char *s, size_t len)
     return 1;
 }
 
-/* ---------------- the second half on a second core (csv_split.h) ---------------- */
+/* ---------------- both halves at once (csv_split.h) ---------------- */
 
 /* Files whose data after the first row is at least this long are split
  * (mrs_io_options.csv_threads 0): below it a thread costs more than it buys. */
 #define SPLIT_MIN_BYTES ((size_t)1 << 20)
 
+/* Whether the data after file offset @p next of a @p size-byte file would
+ * be read in halves (split_read). */
+static int split_wanted(const ctx *c, int fd, size_t size, size_t next)
+{
+    const int threads = c->o.csv_threads;
+    return !(threads == 1 || c->o.no_map || c->o.csv_force_libcsv || c->o.csv_table || fd < 0 ||
+             next >= size || (threads == 0 && size - next < SPLIT_MIN_BYTES));
+}
+
+/* Where the line reader goes on after the halves: file offset resume, and
+ * the second half (when the first stopped short of it) taken when the line
+ * reader gets to mid. */
 typedef struct split {
-    int active;         /* the worker runs or ran (join pending) */
-    char *map;          /* the file, mapped read-only */
-    size_t size, mid;   /* file bytes; offset where the half starts */
-    mrs_csv_half half;
-    pthread_t thread;
+    int tried;      /* split_read ran (it runs once) */
+    int pending;    /* the second half waits for the line reader at mid */
+    size_t mid, resume;
+    mrs_csv_half second;
 } split;
 
-static void *half_main(void *arg)
+/* The second half's rows taken: they follow if every line before was one
+ * row. 1 = the file's end reached (done), else *resume = where to go on. */
+static int take_second(ctx *c, const mrs_csv_half *h, size_t mid, size_t *resume)
 {
-    mrs_csv_half *h = arg;
-    /* the half's pages mapped in one call: touched one by one, the faults
-     * cost as much as the parsing on a virtual machine */
-    mrs_io_populate(h->text, h->len);
-    mrs_csv_half_parse(h);
-    return NULL;
+    c->n += h->rows;
+    c->lineno += h->rows;
+    *resume = mid + h->stop;
+    return h->stop == h->len;
 }
 
 /* After the first data row (its sample-rate cell and decimal mark known):
- * map the file and start the second half from the line nearest its middle
- * of what follows @p next (the file offset of the line after that row).
- * Nothing happens when the file is small, cannot be mapped, or a thread
- * cannot start: the reader then reads on alone. */
-static mrs_status split_start(ctx *c, split *sp, int fd, size_t size, size_t next)
+ * the rest of the file, from @p next (the file offset of the line after that
+ * row), parsed in two halves at once, straight from its mapping. 2: the
+ * line reader goes on from sp->resume, past both halves or from the first
+ * half's first line they did not vouch for (the second half is then taken
+ * when the line reader reaches it); 1: the file's end was reached. 0:
+ * nothing happened (the file is small or cannot be mapped, or the reader
+ * must judge its line counts). -1: error (c->st). */
+static int split_read(ctx *c, split *sp, int fd, size_t size, size_t next)
 {
-    const int threads = c->o.csv_threads;
-    if (threads == 1 || c->o.no_map || c->o.csv_force_libcsv || c->o.csv_table || fd < 0 ||
-        next >= size ||
-        (threads == 0 && size - next < SPLIT_MIN_BYTES))
-        return MRS_OK;
-    char *map = mmap(NULL, size, PROT_READ, MAP_PRIVATE, fd, 0);
-    if (map == MAP_FAILED)
-        return MRS_OK;
-    mrs_io_advise_hugepages(map, size); /* from disk: cached in 2 MiB pages (mat_io.c) */
-    const size_t mid = mrs_csv_next_line(map, size, next + (size - next) / 2);
-    const size_t first = mrs_csv_count_lines(map + next, mid - next);
-    const size_t second = mid < size ? mrs_csv_count_lines(map + mid, size - mid) : 0;
+    memset(sp, 0, sizeof *sp);
+    sp->tried = 1;
+    if (!split_wanted(c, fd, size, next))
+        return 0;
+    mrs_csv_split hs;
+    if (mrs_csv_split_begin(&hs, fd, size, next) != 0)
+        return 0;
+    const size_t first = hs.half[0].cap, second = hs.half[1].cap;
     if (second == 0 || 1 + first + second > c->o.max_samples) { /* the reader judges */
-        munmap(map, size);
-        return MRS_OK;
+        mrs_csv_split_end(&hs);
+        return 0;
     }
-    if (reserve_rows(c, 1 + first + second)) {
-        munmap(map, size);
-        return c->st;
+    /* row 0 put back after the halves: its pages are the first half's to
+     * fault in, on its core (20 channels: 20 fresh 2 MiB pages one by one) */
+    double *row0 = mrs_malloc((c->nch ? c->nch : 1) * sizeof *row0);
+    if (!row0)
+        no_memory(c, 1);
+    for (size_t k = 0; row0 && k < c->nch; k++)
+        row0[k] = c->data[k][0];
+    if (!row0 || to_block(c, 1 + first + second)) {
+        mrs_free(row0);
+        mrs_csv_split_end(&hs);
+        return -1;
     }
-    *sp = (split){.map = map, .size = size, .mid = mid};
-    sp->half = (mrs_csv_half){.text = map + mid, .len = size - mid, .nf = c->nf, .map = c->map,
-                              .fs_field = c->fs_field, .trail_field = c->trail_field,
-                              .fs_col = c->fs_col, .delim = c->delim, .dec = c->dec,
-                              .data = c->data, .row0 = 1 + first, .cap = second};
-    if (pthread_create(&sp->thread, NULL, half_main, &sp->half) != 0) {
-        munmap(map, size);
-        memset(sp, 0, sizeof *sp);
-        return MRS_OK;
+    for (int k = 0; k < 2; k++) {
+        mrs_csv_half *h = &hs.half[k];
+        h->nf = c->nf;
+        h->map = c->map;
+        h->fs_field = c->fs_field;
+        h->trail_field = c->trail_field;
+        h->fs_col = c->fs_col;
+        h->delim = c->delim;
+        h->dec = c->dec;
+        h->data = c->data;
+        h->row0 = k == 0 ? 1 : 1 + first;
     }
-    sp->active = 1;
-    return MRS_OK;
+    mrs_csv_split_parse(&hs);
+    mrs_csv_split_end(&hs);
+    for (size_t k = 0; k < c->nch; k++)
+        c->data[k][0] = row0[k];
+    mrs_free(row0);
+    const mrs_csv_half *h0 = &hs.half[0];
+    c->n += h0->rows;
+    c->lineno += h0->rows;
+    sp->mid = hs.mid;
+    sp->second = hs.half[1];
+    if (h0->stop < h0->len) { /* the line reader judges from there */
+        sp->resume = next + h0->stop;
+        sp->pending = hs.half[1].rows > 0;
+        return 2;
+    }
+    return take_second(c, &sp->second, sp->mid, &sp->resume) ? 1 : 2;
 }
 
-/* The worker done; its mapping gone. */
-static void split_join(split *sp)
+/* The line reader moved to file offset @p at. */
+static mrs_status reader_seek(ctx *c, FILE *f, lreader *r, size_t at)
 {
-    if (sp->active)
-        pthread_join(sp->thread, NULL);
-    if (sp->map)
-        munmap(sp->map, sp->size);
-    sp->active = 0;
-    sp->map = NULL;
+    if (fseek(f, (long)at, SEEK_SET) != 0)
+        return c->st = mrs_error_set(c->err, MRS_EIO, "%s:%zu: cannot seek: %s", c->src,
+                                     c->lineno + 1, strerror(errno));
+    r->beg = r->end = r->scan = 0;
+    r->eof = 0;
+    r->base = at;
+    return MRS_OK;
 }
 
 mrs_status mrs_csv_read_stream(FILE *f, const char *name, const mrs_io_options *opt,
@@ -1019,25 +1118,16 @@ mrs_status mrs_csv_read_stream(FILE *f, const char *name, const mrs_io_options *
         }
         if (rc == 0)
             break;
-        if (sp.active && r.base + (size_t)(line - r.buf) >= sp.mid) {
-            /* the first half read: the second half's rows follow if every
-             * line before was one row (else, and past where it stopped,
-             * this reader goes on with the very same lines) */
-            split_join(&sp);
-            if (!blank_at && c.n == sp.half.row0 && sp.half.rows > 0) {
-                c.n += sp.half.rows;
-                c.lineno += sp.half.rows;
-                if (sp.half.stop == sp.half.len)
+        if (sp.pending && r.base + (size_t)(line - r.buf) >= sp.mid) {
+            /* the first half read line by line from where the halves
+             * stopped: the second half's rows follow if every line before
+             * was one row (else this reader goes on with the same lines) */
+            sp.pending = 0;
+            if (!blank_at && c.n == sp.second.row0) {
+                if (take_second(&c, &sp.second, sp.mid, &sp.resume))
                     break;
-                const size_t resume = sp.mid + sp.half.stop;
-                if (fseek(f, (long)resume, SEEK_SET) != 0) {
-                    c.st = mrs_error_set(err, MRS_EIO, "%s:%zu: cannot seek: %s", c.src,
-                                         c.lineno + 1, strerror(errno));
+                if (reader_seek(&c, f, &r, sp.resume))
                     break;
-                }
-                r.beg = r.end = r.scan = 0;
-                r.eof = 0;
-                r.base = resume;
                 continue;
             }
         }
@@ -1085,10 +1175,13 @@ mrs_status mrs_csv_read_stream(FILE *f, const char *name, const mrs_io_options *
             choose_decimal(&c);
         }
         size_t guess = 0;
-        if (c.n == 0 && size > consumed) /* the rest of the file in lines like this one, +25 % */
+        /* the rest of the file in lines like this one, +25 % (unless the
+         * halves will get a block of their own: arrays that size would
+         * cost milliseconds to free) */
+        if (c.n == 0 && size > consumed && !(at_start && split_wanted(&c, fileno(f), size, consumed)))
             guess = (size - consumed) / (len + 1) / 4 * 5 + 16;
-        if (c.n == c.cap && sp.active) /* (a file changed under the reader) */
-            split_join(&sp);              /* the arrays may move: the half is dropped */
+        if (c.n == c.cap) /* (a file changed under the reader) */
+            sp.pending = 0; /* the arrays move: the second half is dropped */
         if (c.n == c.cap && grow_rows(&c, guess))
             break;
         if (!c.o.csv_force_libcsv && !memchr(line, '"', len)) {
@@ -1103,11 +1196,12 @@ mrs_status mrs_csv_read_stream(FILE *f, const char *name, const mrs_io_options *
         }
         if (c.st)
             break;
-        if (c.n == 1 && !sp.map && header_done && size > 0 && at_start &&
-            split_start(&c, &sp, fileno(f), size, r.base + r.beg))
-            break;
+        if (c.n == 1 && !sp.tried && size > 0 && at_start) {
+            const int rs = split_read(&c, &sp, fileno(f), size, r.base + r.beg);
+            if (rs < 0 || rs == 1 || (rs == 2 && reader_seek(&c, f, &r, sp.resume)))
+                break;
+        }
     }
-    split_join(&sp);
     csv_free(&p);
     mrs_free(r.buf);
     mrs_status st = c.st;

@@ -1,7 +1,7 @@
-/* Private to the io module: the second half of a large CSV file parsed on
- * a second core while the reader goes through the first (issue 11).
+/* Private to the io module: a large CSV file's data rows parsed in two
+ * halves, one on each core, straight from the file's mapping (issue 11).
  *
- * The half only vouches for what the fast path would take as it is: plain
+ * A half only vouches for what the fast path would take as it is: plain
  * rows of exactly nf numeric cells, no quote, no blank or '#' line, no
  * missing value, the sample-rate column empty or equal to the first row's.
  * At the first line that is anything else it stops; the reader then goes on
@@ -11,6 +11,7 @@
 #define MRS_IO_CSV_SPLIT_H
 
 #include <stddef.h>
+#include <sys/types.h>
 
 typedef struct mrs_csv_half {
     /* in: the text [text, text + len) starts at a line start */
@@ -31,6 +32,36 @@ typedef struct mrs_csv_half {
 /* Parse as much of the half as it vouches for (see above); thread-safe for
  * halves writing different rows. */
 void mrs_csv_half_parse(mrs_csv_half *h);
+
+/* The file mapped and cut in two at the line nearest the middle of what
+ * follows offset next (the second data row): half[0] is [next, mid),
+ * half[1] is [mid, size). Each half's text, len and cap (its lines) are
+ * set; the reader fills in the rest and parses both with
+ * mrs_csv_split_parse. */
+typedef struct mrs_csv_split {
+    char *map; /* the file, mapped read-only; NULL: none */
+    size_t size, next, mid;
+    mrs_csv_half half[2];
+} mrs_csv_split;
+
+/* Map @p fd (@p size bytes) and count both halves' lines at once, one on
+ * each core; 0, or -1 when the file cannot be mapped (nothing to end). */
+int mrs_csv_split_begin(mrs_csv_split *sp, int fd, size_t size, size_t next);
+
+/* Both halves parsed at once, one on each core (one after the other when no
+ * thread starts). */
+void mrs_csv_split_parse(mrs_csv_split *sp);
+
+/* The mapping gone (the halves' results stay); NULL-safe, idempotent. */
+void mrs_csv_split_end(mrs_csv_split *sp);
+
+/* Storage for @p nch channels of @p rows samples in one allocation
+ * (mrs_malloc; free the returned block with mrs_free): cols[k] is channel
+ * k, the first at a 2 MiB boundary, the block advised huge. A new process
+ * writing 90 MB of fresh memory faults it in 4 KiB pages otherwise, each
+ * costing microseconds on a virtual machine (bench/README.md). NULL when
+ * out of memory. */
+void *mrs_csv_columns(size_t nch, size_t rows, double **cols);
 
 /* One decimal cell with decimal mark @p dec (',' or '.'): mrs_io_parse_number
  * after the mark is made a point; a point in a decimal-comma cell is

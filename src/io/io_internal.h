@@ -26,6 +26,17 @@ enum {
  */
 int mrs_io_parse_number(const char *s, size_t len, double *out);
 
+/**
+ * The decimal number that starts right at @p p (no blank before it), read
+ * no further than @p e and no further than it goes: the end of it, with its
+ * value in *out, when it is well formed and a fast path converts it (as
+ * mrs_io_parse_number would: the same double). NULL otherwise: then nothing
+ * is decided, and the caller delimits the cell and asks mrs_io_parse_number.
+ * For a reader that walks a line cell by cell without looking for each
+ * delimiter first (csv_split.c).
+ */
+const char *mrs_io_parse_plain(const char *p, const char *e, double *out);
+
 /** @p size − 1 random letters and digits and a NUL into @p out, for temporary
  *  names; @p salt (any address of the caller's) separates concurrent callers. */
 void mrs_io_random_letters(char *out, size_t size, const void *salt);

@@ -106,43 +106,43 @@ static inline int digit_count8(uint64_t v)
     return n;
 }
 
-int mrs_io_parse_number(const char *s, size_t len, double *out)
+/* A decimal number's parts as scanned: m holds its first 19 significant
+ * digits, the value is ±m·10^(e10 + ex) (plus the dropped digits). */
+typedef struct dec_parts {
+    uint64_t m;
+    long e10, ex;
+    int neg, any, dropped;
+} dec_parts;
+
+/* Sign, digits, point and digits from p (not past e): the end of what was
+ * read. The digit-by-digit loops and the eight-at-a-time one give the same
+ * m, nd and e10. */
+static inline const char *scan_mantissa(const char *p, const char *e, dec_parts *d)
 {
-    while (len && is_blank(*s)) {
-        s++;
-        len--;
-    }
-    while (len && is_blank(s[len - 1]))
-        len--;
-    if (!len)
-        return MRS_NUM_EMPTY;
-    const char *p = s, *e = s + len;
-    int neg = 0;
-    if (*p == '+' || *p == '-') {
+    uint64_t m = 0;
+    int nd = 0, any = 0, dropped = 0, neg = 0;
+    long e10 = 0;
+    if (p < e && (*p == '+' || *p == '-')) {
         neg = *p == '-';
         p++;
     }
-    uint64_t m = 0;
-    int nd = 0, any = 0, dropped = 0;
-    long e10 = 0;
     while (p < e && *p >= '0' && *p <= '9') {
-        int d = *p++ - '0';
+        int dg = *p++ - '0';
         any = 1;
-        if (m == 0 && d == 0)
+        if (m == 0 && dg == 0)
             continue;
         if (nd < 19) {
-            m = m * 10 + (uint64_t)d;
+            m = m * 10 + (uint64_t)dg;
             nd++;
         } else {
             e10++;
-            dropped |= d != 0;
+            dropped |= dg != 0;
         }
     }
     if (p < e && *p == '.') {
         p++;
         /* eight digits at a time while they fit in m (the exact writers'
-         * 17-digit fractions are most of a recording's bytes); the same
-         * m, nd, e10 as the loop below gives digit by digit */
+         * 17-digit fractions are most of a recording's bytes) */
         uint64_t v8;
         while (e - p >= 8 && nd + 8 <= 19 && (v8 = eight_digits(p)) != UINT64_MAX) {
             any = 1;
@@ -155,60 +155,98 @@ int mrs_io_parse_number(const char *s, size_t len, double *out)
             p += 8;
         }
         while (p < e && *p >= '0' && *p <= '9') {
-            int d = *p++ - '0';
+            int dg = *p++ - '0';
             any = 1;
-            if (m == 0 && d == 0) {
+            if (m == 0 && dg == 0) {
                 e10--;
                 continue;
             }
             if (nd < 19) {
-                m = m * 10 + (uint64_t)d;
+                m = m * 10 + (uint64_t)dg;
                 nd++;
                 e10--;
             } else {
-                dropped |= d != 0;
+                dropped |= dg != 0;
             }
         }
     }
-    if (!any) {
+    *d = (dec_parts){.m = m, .e10 = e10, .neg = neg, .any = any, .dropped = dropped};
+    return p;
+}
+
+/* An exponent at p ('e' or 'E', sign, digits) into d->ex: the end, or NULL
+ * when the 'e' has no digits; p itself when there is none. */
+static inline const char *scan_exponent(const char *p, const char *e, dec_parts *d)
+{
+    if (p == e || (*p != 'e' && *p != 'E'))
+        return p;
+    p++;
+    int eneg = 0;
+    if (p < e && (*p == '+' || *p == '-')) {
+        eneg = *p == '-';
+        p++;
+    }
+    if (p == e || *p < '0' || *p > '9')
+        return NULL;
+    long ex = 0;
+    while (p < e && *p >= '0' && *p <= '9') {
+        if (ex < 100000)
+            ex = ex * 10 + (*p - '0');
+        p++;
+    }
+    d->ex = eneg ? -ex : ex;
+    return p;
+}
+
+/* The parts' value when the fast conversions decide it: 1, else 0. */
+static inline int convert_parts(const dec_parts *d, double *out)
+{
+    if (d->m == 0) {
+        *out = d->neg ? -0.0 : 0.0;
+        return 1;
+    }
+    const long et = d->e10 + d->ex;
+    double v;
+    if (et >= -27 && et <= 27 && !d->dropped && fast_convert(d->m, (int)et, &v)) {
+        *out = d->neg ? -v : v;
+        return 1;
+    }
+    return 0;
+}
+
+const char *mrs_io_parse_plain(const char *p, const char *e, double *out)
+{
+    dec_parts d;
+    p = scan_mantissa(p, e, &d);
+    if (!d.any || !(p = scan_exponent(p, e, &d)))
+        return NULL;
+    return convert_parts(&d, out) ? p : NULL;
+}
+
+int mrs_io_parse_number(const char *s, size_t len, double *out)
+{
+    while (len && is_blank(*s)) {
+        s++;
+        len--;
+    }
+    while (len && is_blank(s[len - 1]))
+        len--;
+    if (!len)
+        return MRS_NUM_EMPTY;
+    const char *e = s + len;
+    dec_parts d;
+    const char *p = scan_mantissa(s, e, &d);
+    if (!d.any) {
         const char *q = s + (s[0] == '+' || s[0] == '-');
         size_t ql = (size_t)(e - q);
         if (ieq(q, ql, "nan") || ieq(q, ql, "inf") || ieq(q, ql, "infinity"))
             return MRS_NUM_NONFINITE;
         return MRS_NUM_INVALID;
     }
-    long ex = 0;
-    if (p < e && (*p == 'e' || *p == 'E')) {
-        p++;
-        int eneg = 0;
-        if (p < e && (*p == '+' || *p == '-')) {
-            eneg = *p == '-';
-            p++;
-        }
-        if (p == e || *p < '0' || *p > '9')
-            return MRS_NUM_INVALID;
-        while (p < e && *p >= '0' && *p <= '9') {
-            if (ex < 100000)
-                ex = ex * 10 + (*p - '0');
-            p++;
-        }
-        if (eneg)
-            ex = -ex;
-    }
-    if (p != e)
+    if (!(p = scan_exponent(p, e, &d)) || p != e)
         return MRS_NUM_INVALID;
-    if (m == 0) {
-        *out = neg ? -0.0 : 0.0;
+    if (convert_parts(&d, out))
         return MRS_NUM_OK;
-    }
-    long et = e10 + ex;
-    if (et >= -27 && et <= 27 && !dropped) {
-        double v;
-        if (fast_convert(m, (int)et, &v)) {
-            *out = neg ? -v : v;
-            return MRS_NUM_OK;
-        }
-    }
     /* Slow, exact path. The syntax is already validated as decimal. */
     char buf[128];
     if (len >= sizeof buf) {
