@@ -505,6 +505,43 @@ static void canonical(const char *s, char *digits, int *exp10, int *neg)
     *exp10 = (first < 0 ? 0 : point - first - 1) + (*s ? atoi(s + 1) : 0);
 }
 
+/* The writers' layout (io.h: %g-like, fixed for -5 <= e < 17, else
+ * d.ddde±XX) of a sign, significant digits d and the first one's exponent e,
+ * written here one character at a time: the oracle for the formatter's
+ * fixed-size copies. */
+static void layout(char *out, int neg, const char *d, int e)
+{
+    char *p = out;
+    const int q = (int)strlen(d);
+    if (neg)
+        *p++ = '-';
+    if (e >= -5 && e < 17) {
+        if (e >= 0) {
+            for (int i = 0; i <= e; i++)
+                *p++ = i < q ? d[i] : '0';
+            if (q > e + 1)
+                *p++ = '.';
+            for (int i = e + 1; i < q; i++)
+                *p++ = d[i];
+        } else {
+            *p++ = '0';
+            *p++ = '.';
+            for (int i = 0; i < -e - 1; i++)
+                *p++ = '0';
+            for (int i = 0; i < q; i++)
+                *p++ = d[i];
+        }
+        *p = '\0';
+        return;
+    }
+    *p++ = d[0];
+    if (q > 1)
+        *p++ = '.';
+    for (int i = 1; i < q; i++)
+        *p++ = d[i];
+    sprintf(p, "e%c%02d", e < 0 ? '-' : '+', e < 0 ? -e : e);
+}
+
 /* printf's answer: the shortest of its correctly rounded 15, 16, 17 digits
  * that reads back (glibc rounds exactly, ties to even). */
 static void reference(double v, char *ref, size_t cap)
@@ -551,9 +588,11 @@ static double formatter_case(int i)
 static void test_formatter_exact(void **state)
 {
     (void)state;
+    char *buf = malloc(32); /* the documented size, exactly: ASan sees a byte beyond */
+    assert_non_null(buf);
     for (int i = 0; i < 800000; i++) {
         const double v = formatter_case(i);
-        char buf[40], ref[40];
+        char ref[40], want[48];
         int w = mrs_io_format_exact(buf, v);
         assert_int_equal((size_t)w, strlen(buf));
         double back = strtod(buf, NULL);
@@ -567,8 +606,10 @@ static void test_formatter_exact(void **state)
         canonical(ref, d2, &e2, &n2);
         if (strcmp(d1, d2) != 0 || e1 != e2 || n1 != n2)
             fail_msg("%.17g: '%s', printf's shortest exact form is '%s'", v, buf, ref);
+        layout(want, n2, d2, e2); /* and laid out as documented */
+        if (strcmp(buf, want) != 0)
+            fail_msg("%.17g: '%s', laid out as documented '%s'", v, buf, want);
     }
-    char buf[40];
     mrs_io_format_exact(buf, 0.1);
     assert_string_equal(buf, "0.1");
     mrs_io_format_exact(buf, -0.0);
@@ -589,6 +630,13 @@ static void test_formatter_exact(void **state)
     assert_string_equal(buf, "9007199254740992");
     mrs_io_format_exact(buf, 5e-324);
     assert_string_equal(buf, "4.94065645841247e-324"); /* 15 digits read back */
+    mrs_io_format_exact(buf, -1234567890123456.75); /* a point after 16 digits, a sign */
+    assert_string_equal(buf, "-1234567890123456.8");
+    mrs_io_format_exact(buf, -0.00012345678901234567);
+    assert_string_equal(buf, "-0.00012345678901234567");
+    mrs_io_format_exact(buf, -1.2345678901234567e-12);
+    assert_string_equal(buf, "-1.2345678901234567e-12");
+    free(buf);
 }
 
 /* ---------------- round trip ---------------- */

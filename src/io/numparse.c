@@ -405,6 +405,98 @@ static const uint64_t pow10_u64[19] = {1ULL,
                                        100000000000000000ULL,
                                        1000000000000000000ULL};
 
+/* The eight decimal digits of x < 10^8, zero-padded, as ASCII at out:
+ * split into halves of four, pairs and digits in lanes of one 64-bit word
+ * (x/100 as x·10486 >> 20 and y/10 as y·103 >> 10, exact below 10^4 and
+ * 10^2), instead of eight dependent divisions by 10. */
+static inline void put8(char *out, uint32_t x)
+{
+    uint64_t v = (uint64_t)(x / 10000) | ((uint64_t)(x % 10000) << 32);
+    uint64_t h = ((v * 10486) >> 20) & UINT64_C(0x0000007F0000007F);
+    v = h | ((v - h * 100) << 16);
+    h = ((v * 103) >> 10) & UINT64_C(0x000F000F000F000F);
+    v = h | ((v - h * 10) << 8);
+    v += UINT64_C(0x3030303030303030);
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_BIG_ENDIAN__
+    v = __builtin_bswap64(v); /* the first digit at the lowest address */
+#endif
+    memcpy(out, &v, 8);
+}
+
+/* The p-digit form of a·10^k = ip + fp/2^t rounded half to even, in *q,
+ * when it reads back (within [nlo, nhi] over 2^t, the ends included when M
+ * is even); U = 10^(17 - p). Inlined with U a constant: no division. */
+#if defined(__GNUC__)
+__attribute__((always_inline))
+#endif
+static inline int round_to(uint64_t ip, u128 fp, int t, uint64_t U, u128 nlo, u128 nhi, int even,
+                           uint64_t *q)
+{
+    uint64_t r = ip / U;
+    const u128 rem = ((u128)(ip - r * U) << t) + fp; /* over 2^t, < U·2^t */
+    const u128 half = (u128)U << t;                  /* twice rem compares with it */
+    if (2 * rem > half || (2 * rem == half && (r & 1)))
+        r++;
+    const u128 c = ((u128)(r * U)) << t;
+    *q = r;
+    return !(c < nlo || c > nhi || (!even && (c == nlo || c == nhi)));
+}
+
+/* %g's layout of sign, the p digits of q (trailing zeros dropped) and
+ * decimal exponent e, the same text as render(), put together with
+ * fixed-size copies that stay within buf's 32 bytes. */
+static int render_q(char *buf, int neg, uint64_t q, int p, int e)
+{
+    char d[48]; /* q's 24 digits, zero-padded on the left, then '0's */
+    const uint64_t hi = q / 100000000;
+    put8(d, (uint32_t)(hi / 100000000));
+    put8(d + 8, (uint32_t)(hi % 100000000));
+    put8(d + 16, (uint32_t)(q % 100000000));
+    memset(d + 24, '0', 24);
+    const char *D = d + 24 - p;
+    int n = p;
+    while (n > 1 && D[n - 1] == '0')
+        n--;
+    char *w = buf;
+    *w = '-';
+    w += neg;
+    int len;
+    if (e >= 0 && e < 17) { /* D[0..e], then '.' and the rest when there is one */
+        memcpy(w, D, 17);
+        if (n > e + 1) { /* at most 16 - e digits after the point */
+            w[e + 1] = '.';
+            if (neg + e + 18 <= 32)
+                memcpy(w + e + 2, D + e + 1, 16);
+            else
+                memcpy(w + e + 2, D + e + 1, 8);
+            len = n + 1;
+        } else {
+            len = e + 1; /* the copy's zeros pad the integer */
+        }
+    } else if (e < 0 && e >= -5) { /* "0.", -e - 1 zeros, the digits */
+        memcpy(w, "0.000000", 8);
+        memcpy(w + 1 - e, D, 17);
+        len = 1 - e + n;
+    } else { /* d.ddde±XX */
+        w[0] = D[0];
+        len = 1;
+        if (n > 1) {
+            w[1] = '.';
+            memcpy(w + 2, D + 1, 16);
+            len = n + 1;
+        }
+        const int ae = e < 0 ? -e : e;
+        w[len++] = 'e';
+        w[len++] = e < 0 ? '-' : '+';
+        if (ae >= 100)
+            w[len++] = (char)('0' + ae / 100);
+        w[len++] = (char)('0' + ae / 10 % 10);
+        w[len++] = (char)('0' + ae % 10);
+    }
+    w[len] = '\0';
+    return len + neg;
+}
+
 /*
  * The formatter's exact path, in integers (no rounding anywhere), for a
  * normal a = M·2^e > 0 with 1e-12 <= a < 1e17. With k = 16 - floor(log10 a)
@@ -427,8 +519,19 @@ static int format_u128(char *buf, int neg, uint64_t bits)
         return 0; /* subnormal: far outside the range */
     const uint64_t M = frac | (UINT64_C(1) << 52);
     const int e = ef - 1075; /* a = M·2^e */
-    /* floor(log10 a) or one less, from a in [2^(ef-1023), 2^(ef-1022)) */
-    int E = (int)floor((double)(ef - 1023) * 0.30102999566398119521);
+    /* floor(log10 a) or one less, from a in [2^(ef-1023), 2^(ef-1022))
+     * (78913 / 2^18 = log10 2 to 6 digits: exact over the range), then one
+     * more when a >= 10^(E+1) by a comparison (inexact below 1, so only a
+     * first guess: the loop below checks it) */
+    int E = ((ef - 1023) * 78913) >> 18;
+    {
+        double a;
+        memcpy(&a, &bits, sizeof a);
+        const int up = E + 1;
+        if (up >= 0 ? up <= 22 && a >= pow10_exact[up]
+                    : up >= -22 && a * pow10_exact[-up] >= 1.0)
+            E = up;
+    }
     for (int tries = 0; tries < 2; tries++) {
         const int k = 16 - E;
         if (k < 0 || k > 28)
@@ -437,9 +540,9 @@ static int format_u128(char *buf, int neg, uint64_t bits)
         /* numerators over 2^t: value 4M·5^k, bounds (4M ± 2)·5^k, the lower
          * one (4M - 1)·5^k at a power of two (the gap below is half) */
         const u128 f5 = pow5(k);
-        u128 nv = (u128)(4 * M) * f5;
-        u128 nhi = (u128)(4 * M + 2) * f5;
-        u128 nlo = (u128)(4 * M - (frac == 0 && ef > 1 ? 1 : 2)) * f5;
+        u128 nv = k < 28 ? (u128)(4 * M) * pow5_u64[k] : (u128)(4 * M) * pow5_u64[27] * 5;
+        u128 nhi = nv + 2 * f5;
+        u128 nlo = nv - (frac == 0 && ef > 1 ? 1 : 2) * f5;
         int t = 2 - sh;
         if (t < 0) {
             nv <<= -t, nhi <<= -t, nlo <<= -t;
@@ -458,32 +561,22 @@ static int format_u128(char *buf, int neg, uint64_t bits)
             continue;
         }
         const int even = (M & 1) == 0;
-        for (int p = 15; p <= 17; p++) {
-            const uint64_t U = pow10_u64[17 - p];
-            uint64_t q = ip / U;
-            const u128 rem = ((u128)(ip - q * U) << t) + fp; /* over 2^t, < U·2^t */
-            const u128 half = (u128)U << t;                  /* twice rem compares with it */
-            if (2 * rem > half || (2 * rem == half && (q & 1)))
-                q++;
-            const u128 c = ((u128)(q * U)) << t;
-            if (c < nlo || c > nhi || (!even && (c == nlo || c == nhi)))
-                continue; /* p digits round to another double */
-            int ee = E;
-            if (q == pow10_u64[p]) { /* 9.99..→10.0: one digit more, exponent up */
-                q = pow10_u64[p - 1];
-                ee++;
+        uint64_t q;
+        int p = 15;
+        if (!round_to(ip, fp, t, 100, nlo, nhi, even, &q)) {
+            p = 16; /* 15 digits round to another double */
+            if (!round_to(ip, fp, t, 10, nlo, nhi, even, &q)) {
+                p = 17;
+                if (!round_to(ip, fp, t, 1, nlo, nhi, even, &q))
+                    return 0; /* unreachable: 17 digits always read back */
             }
-            char d[20];
-            for (int i = p - 1; i >= 0; i--) {
-                d[i] = (char)('0' + q % 10);
-                q /= 10;
-            }
-            int n = p;
-            while (n > 1 && d[n - 1] == '0')
-                n--;
-            return render(buf, neg, d, n, ee);
         }
-        return 0; /* unreachable: 17 digits always read back */
+        int ee = E;
+        if (q == pow10_u64[p]) { /* 9.99..→10.0: one digit more, exponent up */
+            q = pow10_u64[p - 1];
+            ee++;
+        }
+        return render_q(buf, neg, q, p, ee);
     }
     return 0;
 }
