@@ -23,6 +23,7 @@
 #include <string.h>
 #include <sys/stat.h>
 
+#include "csv_ctx.h"
 #include "csv_split.h"
 #include "mat5.h" /* mrs_io_advise_hugepages */
 #include "io_internal.h"
@@ -103,72 +104,8 @@ static int lr_next(lreader *r, const char *src, size_t lineno, const char **line
     return 1;
 }
 
-/* ---------------- reader state ---------------- */
-
-typedef struct kv {
-    char *key, *value;
-} kv;
-
-typedef struct ctx {
-    const char *src;
-    mrs_io_options o;
-    mrs_error *err;
-    mrs_status st;
-    size_t lineno;
-    const char *line;
-    size_t linelen;
-    /* header */
-    int in_header;
-    char **hf;
-    size_t nhf, caphf;
-    size_t nf;    /* fields per line */
-    long *map;    /* field -> channel, -1 = dropped */
-    long fs_field, trail_field, t_ch;
-    char **names, **units;
-    size_t nch;
-    /* data */
-    double **data;
-    void *block; /* when set, data[k] are views into it (mrs_csv_columns) */
-    size_t n, cap, first_data_line;
-    double fs_col;
-    size_t fs_col_line;
-    size_t fi;
-    int row_ended;
-    /* metadata */
-    kv *md;
-    size_t nmd, capmd;
-    double fs_meta;
-    size_t fs_meta_line;
-    /* dialect */
-    char delim;        /* ',', ';' or '\t' */
-    char dec;          /* '.' or ','; 0 until the first data row decides */
-    const char *tname; /* name of the time column */
-} ctx;
-
-static int is_blank(char c) { return c == ' ' || c == '\t'; }
-
-static void trim(const char **s, size_t *len)
-{
-    while (*len && is_blank(**s)) {
-        (*s)++;
-        (*len)--;
-    }
-    while (*len && is_blank((*s)[*len - 1]))
-        (*len)--;
-}
-
-static char *dupn(const char *s, size_t n)
-{
-    char *d = mrs_malloc(n + 1);
-    if (d) {
-        memcpy(d, s, n);
-        d[n] = '\0';
-    }
-    return d;
-}
-
 /* 1-based byte column where field j starts (quotes respected). */
-static size_t field_col_d(const char *line, size_t len, size_t j, char delim)
+size_t mrs_csv_field_col(const char *line, size_t len, size_t j, char delim)
 {
     size_t f = 0;
     int inq = 0;
@@ -212,7 +149,7 @@ static size_t open_quote_col(const char *line, size_t len)
 }
 
 /* First control byte (other than tab), or NULL. */
-static const char *find_ctrl(const char *s, size_t len)
+const char *mrs_csv_find_ctrl(const char *s, size_t len)
 {
     for (size_t i = 0; i < len; i++) {
         unsigned char ch = (unsigned char)s[i];
@@ -231,7 +168,7 @@ static const char *ctrl_kind(unsigned char ch)
     return ch == 0 ? "embedded NUL" : ch == '\r' ? "carriage return inside a line," : "control";
 }
 
-static mrs_status fail_ctrl(ctx *c, const char *at)
+mrs_status mrs_csv_fail_ctrl(ctx *c, const char *at)
 {
     unsigned char ch = (unsigned char)*at;
     return c->st = mrs_error_set(c->err, MRS_EFORMAT,
@@ -348,8 +285,8 @@ static int is_nan_text(const char *s, size_t len)
 static mrs_status bad_number(ctx *c, size_t j, const char *s, size_t len, size_t col, int rc)
 {
     if (!col)
-        col = field_col_d(c->line, c->linelen, j, c->delim);
-    const char *ctl = find_ctrl(s, len);
+        col = mrs_csv_field_col(c->line, c->linelen, j, c->delim);
+    const char *ctl = mrs_csv_find_ctrl(s, len);
     if (ctl && len && ctl >= s) {
         size_t at = col + (size_t)(ctl - s);
         unsigned char ch = (unsigned char)*ctl;
@@ -403,7 +340,7 @@ static void data_cell(ctx *c, size_t j, const char *s, size_t len, size_t col)
     if (j >= c->nf) {
         c->st = mrs_error_set(c->err, MRS_EFORMAT,
                               "%s:%zu:%zu: ragged row: more than the header's %zu fields",
-                              c->src, c->lineno, col ? col : field_col_d(c->line, c->linelen, j, c->delim),
+                              c->src, c->lineno, col ? col : mrs_csv_field_col(c->line, c->linelen, j, c->delim),
                               c->nf);
         return;
     }
@@ -436,7 +373,7 @@ static void data_cell(ctx *c, size_t j, const char *s, size_t len, size_t col)
                                   "%s:%zu:%zu: a value in the unnamed last column (the header "
                                   "ends with a comma)",
                                   c->src, c->lineno,
-                                  col ? col : field_col_d(c->line, c->linelen, j, c->delim));
+                                  col ? col : mrs_csv_field_col(c->line, c->linelen, j, c->delim));
         return;
     }
     /* the fs column: filled on the first data row, empty (or equal) afterwards */
@@ -450,7 +387,7 @@ static void data_cell(ctx *c, size_t j, const char *s, size_t len, size_t col)
                                   "%s:%zu:%zu: the sample-rate column '%s' is empty on the first "
                                   "data row",
                                   c->src, c->lineno,
-                                  col ? col : field_col_d(c->line, c->linelen, j, c->delim),
+                                  col ? col : mrs_csv_field_col(c->line, c->linelen, j, c->delim),
                                   c->hf[j] ? c->hf[j] : "fs");
         else
             bad_number(c, j, s, len, col, rc);
@@ -460,7 +397,7 @@ static void data_cell(ctx *c, size_t j, const char *s, size_t len, size_t col)
         if (!(v > 0.0)) {
             c->st = mrs_error_set(c->err, MRS_EFORMAT,
                                   "%s:%zu:%zu: sample rate must be positive (got %g)", c->src,
-                                  c->lineno, col ? col : field_col_d(c->line, c->linelen, j, c->delim), v);
+                                  c->lineno, col ? col : mrs_csv_field_col(c->line, c->linelen, j, c->delim), v);
             return;
         }
         c->fs_col = v;
@@ -469,7 +406,7 @@ static void data_cell(ctx *c, size_t j, const char *s, size_t len, size_t col)
         c->st = mrs_error_set(c->err, MRS_EFORMAT,
                               "%s:%zu:%zu: sample-rate column changes (%.17g, was %.17g on line "
                               "%zu)",
-                              c->src, c->lineno, col ? col : field_col_d(c->line, c->linelen, j, c->delim), v,
+                              c->src, c->lineno, col ? col : mrs_csv_field_col(c->line, c->linelen, j, c->delim), v,
                               c->fs_col, c->fs_col_line);
     }
 }
@@ -527,7 +464,7 @@ static void cb_row(int term, void *data)
         data_row_end(c, c->fi);
 }
 
-static mrs_status parse_quoted_line(ctx *c, struct csv_parser *p)
+mrs_status mrs_csv_parse_quoted(ctx *c, struct csv_parser *p)
 {
     c->row_ended = 0;
     c->fi = 0;
@@ -571,285 +508,6 @@ static void fast_line(ctx *c)
         p = q + 1;
     }
     data_row_end(c, j);
-}
-
-/* ---------------- metadata and header ---------------- */
-
-/* The sample-rate keys of `# key = value` lines as tools write them: fs, Fs,
- * FS, sample_rate, SampleRate, "sampling frequency", ... (case, blanks and
- * underscores ignored). */
-static int is_fs_key(const char *k, size_t kl)
-{
-    static const char *const KEYS[] = {"fs", "samplerate", "samplingrate", "samplingfrequency",
-                                       "samplefrequency", "samplingfreq"};
-    char norm[40];
-    size_t n = 0;
-    for (size_t i = 0; i < kl; i++) {
-        char ch = k[i];
-        if (ch == ' ' || ch == '_' || ch == '-')
-            continue;
-        if (n + 1 >= sizeof norm)
-            return 0;
-        norm[n++] = (char)(ch >= 'A' && ch <= 'Z' ? ch + 32 : ch);
-    }
-    norm[n] = '\0';
-    for (size_t i = 0; i < sizeof KEYS / sizeof KEYS[0]; i++)
-        if (strcmp(norm, KEYS[i]) == 0)
-            return 1;
-    return 0;
-}
-
-/* A trailing "Hz" or "kHz" on a sample-rate value: its factor; *len is cut. */
-static double fs_unit(const char *v, size_t *len)
-{
-    size_t n = *len;
-    double mult = 1.0;
-    if (n >= 2 && v[n - 2] == 'H' && v[n - 1] == 'z') {
-        n -= 2;
-        if (n >= 1 && v[n - 1] == 'k') {
-            n--;
-            mult = 1e3;
-        }
-        while (n && is_blank(v[n - 1]))
-            n--;
-    }
-    *len = n;
-    return mult;
-}
-
-/* Count c outside double quotes in line[0..len). */
-static size_t count_unquoted(const char *line, size_t len, char ch)
-{
-    size_t n = 0;
-    int inq = 0;
-    for (size_t i = 0; i < len; i++) {
-        if (line[i] == '"')
-            inq = !inq;
-        else if (!inq && line[i] == ch)
-            n++;
-    }
-    return n;
-}
-
-/* The delimiter: given, or the one of ',', ';', tab the header uses most. */
-static void choose_delimiter(ctx *c)
-{
-    if (c->o.delimiter) {
-        c->delim = c->o.delimiter;
-        return;
-    }
-    size_t nc = count_unquoted(c->line, c->linelen, ',');
-    size_t ns = count_unquoted(c->line, c->linelen, ';');
-    size_t nt = count_unquoted(c->line, c->linelen, '\t');
-    c->delim = ',';
-    if (ns > nc && ns >= nt)
-        c->delim = ';';
-    else if (nt > nc && nt > ns)
-        c->delim = '\t';
-}
-
-/* The decimal mark, decided on the first data row: ',' when the delimiter
- * is not a comma and the row writes a number with a comma and none with a
- * point. */
-static void choose_decimal(ctx *c)
-{
-    if (c->dec)
-        return;
-    if (c->o.decimal) {
-        c->dec = c->o.decimal;
-        return;
-    }
-    c->dec = '.';
-    if (c->delim == ',')
-        return;
-    if (memchr(c->line, ',', c->linelen) && !memchr(c->line, '.', c->linelen))
-        c->dec = ',';
-}
-
-static mrs_status meta_line(ctx *c)
-{
-    const char *s = c->line + 1, *eq;
-    size_t len = c->linelen - 1;
-    const char *ctl = find_ctrl(c->line, c->linelen);
-    if (ctl)
-        return fail_ctrl(c, ctl);
-    eq = memchr(s, '=', len);
-    if (!eq)
-        return MRS_OK; /* a plain comment */
-    const char *k = s, *v = eq + 1;
-    size_t kl = (size_t)(eq - s), vl = len - kl - 1;
-    trim(&k, &kl);
-    trim(&v, &vl);
-    if (!kl)
-        return c->st = mrs_error_set(c->err, MRS_EFORMAT,
-                                     "%s:%zu:%zu: metadata line without a key before '='",
-                                     c->src, c->lineno, (size_t)(eq - c->line) + 1);
-    if (is_fs_key(k, kl) && !c->o.csv_table) {
-        double fs;
-        size_t vn = vl;
-        double mult = fs_unit(v, &vn);
-        int rc = mrs_io_parse_number(v, vn, &fs);
-        fs *= mult;
-        if (rc != MRS_NUM_OK || !(fs > 0.0) || !isfinite(fs))
-            return c->st = mrs_error_set(c->err, MRS_EFORMAT,
-                                         "%s:%zu:%zu: '# fs =' needs a positive number of Hz "
-                                         "(got '%.*s')",
-                                         c->src, c->lineno, (size_t)(v - c->line) + 1,
-                                         (int)(vl > 40 ? 40 : vl), v);
-        if (c->fs_meta > 0.0 && !mrs_io_fs_agree(fs, c->fs_meta, 1e-9))
-            return c->st = mrs_error_set(c->err, MRS_EFORMAT,
-                                         "%s:%zu:%zu: contradictory sample rates: '# fs =' gives "
-                                         "%.17g Hz here, %.17g Hz on line %zu",
-                                         c->src, c->lineno, (size_t)(v - c->line) + 1, fs,
-                                         c->fs_meta, c->fs_meta_line);
-        c->fs_meta = fs;
-        c->fs_meta_line = c->lineno;
-        return MRS_OK; /* the recording's fs, not a metadata entry */
-    }
-    if (c->nmd == c->capmd) {
-        size_t ncap = c->capmd ? 2 * c->capmd : 16;
-        kv *nm = mrs_realloc(c->md, ncap * sizeof *nm);
-        if (!nm)
-            return c->st = mrs_error_set(c->err, MRS_ENOMEM, "%s:%zu: out of memory", c->src,
-                                         c->lineno);
-        c->md = nm;
-        c->capmd = ncap;
-    }
-    char *kd = dupn(k, kl), *vd = dupn(v, vl);
-    if (!kd || !vd) {
-        mrs_free(kd);
-        mrs_free(vd);
-        return c->st = mrs_error_set(c->err, MRS_ENOMEM, "%s:%zu: out of memory", c->src,
-                                     c->lineno);
-    }
-    c->md[c->nmd++] = (kv){kd, vd};
-    return MRS_OK;
-}
-
-static int ieq_fs(const char *s) { return (s[0] == 'f' || s[0] == 'F') && (s[1] == 's' || s[1] == 'S') && !s[2]; }
-
-static mrs_status header_line(ctx *c, struct csv_parser *p)
-{
-    const char *ctl = find_ctrl(c->line, c->linelen);
-    if (ctl)
-        return fail_ctrl(c, ctl);
-    choose_delimiter(c);
-    csv_set_delim(p, (unsigned char)c->delim);
-    c->in_header = 1;
-    if (parse_quoted_line(c, p))
-        return c->st;
-    c->in_header = 0;
-    size_t nf = c->nhf;
-    if (nf > c->o.max_channels + 2)
-        return c->st = mrs_error_set(c->err, MRS_ERANGE,
-                                     "%s:%zu: %zu columns exceed the reader's limit of %zu "
-                                     "channels",
-                                     c->src, c->lineno, nf, c->o.max_channels);
-    c->nf = nf;
-    c->map = mrs_calloc(nf, sizeof *c->map);
-    c->names = mrs_calloc(nf, sizeof *c->names);
-    c->units = mrs_calloc(nf, sizeof *c->units);
-    c->data = mrs_calloc(nf, sizeof *c->data);
-    if (!c->map || !c->names || !c->units || !c->data)
-        return c->st = mrs_error_set(c->err, MRS_ENOMEM, "%s:%zu: out of memory", c->src,
-                                     c->lineno);
-    size_t numeric = 0;
-    for (size_t j = 0; j < nf; j++) {
-        const char *s = c->hf[j];
-        size_t len = strlen(s);
-        double dummy;
-        trim(&s, &len);
-        if (mrs_io_parse_number(s, len, &dummy) == MRS_NUM_OK)
-            numeric++;
-        c->map[j] = -1;
-        if (!len) {
-            if (j + 1 == nf && nf > 1) {
-                c->trail_field = (long)j;
-                continue;
-            }
-            return c->st = mrs_error_set(c->err, MRS_EFORMAT,
-                                         "%s:%zu:%zu: empty channel name in header field %zu",
-                                         c->src, c->lineno, field_col_d(c->line, c->linelen, j, c->delim),
-                                         j + 1);
-        }
-        const char *u = NULL;
-        size_t ul = 0, nl = len;
-        if (s[len - 1] == ']') {
-            const char *lb = NULL;
-            for (size_t i = len - 1; i-- > 0;)
-                if (s[i] == '[') {
-                    lb = s + i;
-                    break;
-                }
-            if (lb) {
-                u = lb + 1;
-                ul = (size_t)(s + len - 1 - u);
-                nl = (size_t)(lb - s);
-                trim(&u, &ul);
-                while (nl && is_blank(s[nl - 1]))
-                    nl--;
-            }
-        }
-        if (!nl)
-            return c->st = mrs_error_set(c->err, MRS_EFORMAT,
-                                         "%s:%zu:%zu: header field %zu has a unit but no name",
-                                         c->src, c->lineno, field_col_d(c->line, c->linelen, j, c->delim),
-                                         j + 1);
-        char *nm = dupn(s, nl);
-        if (!nm)
-            return c->st = mrs_error_set(c->err, MRS_ENOMEM, "%s: out of memory", c->src);
-        if (ieq_fs(nm) && !c->o.csv_table) {
-            if (c->fs_field >= 0) {
-                mrs_free(nm);
-                return c->st = mrs_error_set(c->err, MRS_EFORMAT,
-                                             "%s:%zu:%zu: a second sample-rate column '%s'",
-                                             c->src, c->lineno,
-                                             field_col_d(c->line, c->linelen, j, c->delim), c->hf[j]);
-            }
-            c->fs_field = (long)j;
-            mrs_free(nm);
-            continue;
-        }
-        for (size_t k = 0; k < c->nch; k++) {
-            if (strcmp(c->names[k], nm) == 0) {
-                mrs_free(nm);
-                return c->st = mrs_error_set(c->err, MRS_EFORMAT,
-                                             "%s:%zu:%zu: duplicate channel name '%s' (header "
-                                             "fields %zu and %zu)",
-                                             c->src, c->lineno,
-                                             field_col_d(c->line, c->linelen, j, c->delim), c->names[k],
-                                             (size_t)0 + k + 1, j + 1);
-            }
-        }
-        char *un = dupn(u ? u : "", ul);
-        if (!un) {
-            mrs_free(nm);
-            return c->st = mrs_error_set(c->err, MRS_ENOMEM, "%s: out of memory", c->src);
-        }
-        c->names[c->nch] = nm;
-        c->units[c->nch] = un;
-        if (strcmp(nm, c->tname) == 0 && !c->o.csv_table)
-            c->t_ch = (long)c->nch;
-        c->map[j] = (long)c->nch++;
-    }
-    if (numeric == nf || (c->trail_field >= 0 && numeric + 1 == nf))
-        return c->st = mrs_error_set(c->err, MRS_EFORMAT,
-                                     "%s:%zu:1: the header line holds numbers, not channel "
-                                     "names: the first line (after '#' metadata) must name the "
-                                     "channels",
-                                     c->src, c->lineno);
-    if (c->nch == 0)
-        return c->st = mrs_error_set(c->err, MRS_EFORMAT, "%s:%zu:1: the header names no channel",
-                                     c->src, c->lineno);
-    if (c->o.time_channel && c->t_ch < 0)
-        return c->st = mrs_error_set(c->err, MRS_ENOTFOUND,
-                                     "%s:%zu: no time column '%s' in the header", c->src,
-                                     c->lineno, c->tname);
-    if (c->nch > c->o.max_channels)
-        return c->st = mrs_error_set(c->err, MRS_ERANGE,
-                                     "%s:%zu: %zu channels exceed the reader's limit of %zu",
-                                     c->src, c->lineno, c->nch, c->o.max_channels);
-    return MRS_OK;
 }
 
 /* Line of data sample @p sample. */
@@ -1147,11 +805,11 @@ mrs_status mrs_csv_read_stream(FILE *f, const char *name, const mrs_io_options *
         }
         if (!header_done) {
             if (line[0] == '#') {
-                if (meta_line(&c))
+                if (mrs_csv_meta_line(&c))
                     break;
                 continue;
             }
-            if (header_line(&c, &p))
+            if (mrs_csv_header_line(&c, &p))
                 break;
             header_done = 1;
             continue;
@@ -1172,7 +830,7 @@ mrs_status mrs_csv_read_stream(FILE *f, const char *name, const mrs_io_options *
         }
         if (c.n == 0) {
             c.first_data_line = c.lineno;
-            choose_decimal(&c);
+            mrs_csv_choose_decimal(&c);
         }
         size_t guess = 0;
         /* the rest of the file in lines like this one, +25 % (unless the
@@ -1188,11 +846,11 @@ mrs_status mrs_csv_read_stream(FILE *f, const char *name, const mrs_io_options *
             fast_line(&c);
         } else {
             /* libcsv would end a row at a CR and keep a NUL inside a field */
-            const char *ctl = find_ctrl(line, len);
+            const char *ctl = mrs_csv_find_ctrl(line, len);
             if (ctl)
-                fail_ctrl(&c, ctl);
+                mrs_csv_fail_ctrl(&c, ctl);
             else
-                parse_quoted_line(&c, &p);
+                mrs_csv_parse_quoted(&c, &p);
         }
         if (c.st)
             break;
