@@ -152,6 +152,34 @@ PYEOF
     [ -s "$T/q/$f" ] && ok || bad "missing $f"
   done
   find "$T/q" -name '*.tmp' | grep -q . && bad "temporary files left" || ok
+  # The kept recordings are plain MAT v5 by default (the first element a
+  # miMATRIX, 14; read by mapping), zlib-compressed (miCOMPRESSED, 15) with
+  # --compress, and both hold the same samples.
+  if "$BIN" reproduce --quick --compress --no-fit --no-load-study --no-damper --no-control \
+       --no-render -o "$T/qz" >/dev/null 2>"$T/err_qz"; then
+    $PY - "$T/q/config2/recording.mat" "$T/qz/config2/recording.mat" <<'PYEOF' && ok || bad "recording.mat flavours"
+import struct, sys, zlib
+def first_tag(path):
+    with open(path, "rb") as f:
+        f.seek(128)
+        return struct.unpack("<I", f.read(4))[0]
+plain, packed = sys.argv[1:3]
+assert first_tag(plain) == 14, first_tag(plain)
+assert first_tag(packed) == 15, first_tag(packed)
+try:
+    import numpy as np, scipy.io
+except ImportError:
+    sys.exit(0)
+a, b = scipy.io.loadmat(plain), scipy.io.loadmat(packed)
+# the channels (the metadata records each run's own command line)
+names = [k for k in a if not k.startswith("__") and a[k].dtype.kind == "f"]
+assert len(names) > 10 and all(k in b for k in names), names
+for k in names:
+    assert np.array_equal(a[k], b[k]), k
+PYEOF
+  else
+    bad "reproduce --quick --compress failed: $(cat "$T/err_qz")"
+  fi
   # The single commands in config2/command.txt repeat that step exactly.
   mkdir "$T/eq" && cp "$T/q/config2/params.cfg" "$T/eq/"
   grep -E '^mrsusp (simulate|identify) ' "$T/q/config2/command.txt" >"$T/eq/cmds"

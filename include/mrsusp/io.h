@@ -24,8 +24,8 @@ extern "C" {
 
 /** MAT file flavours for the writer. */
 typedef enum mrs_mat_version {
-    MRS_MAT_V5 = 0,          /**< MATLAB 5, zlib-compressed (default) */
-    MRS_MAT_V5_UNCOMPRESSED, /**< MATLAB 5, uncompressed */
+    MRS_MAT_V5 = 0,          /**< MATLAB 5, zlib-compressed */
+    MRS_MAT_V5_UNCOMPRESSED, /**< MATLAB 5, uncompressed (mrs_io_options_default) */
     MRS_MAT_V73              /**< MATLAB 7.3 (HDF5) */
 } mrs_mat_version;
 

@@ -66,6 +66,10 @@ typedef struct mrs_reproduce_options {
     unsigned long seed;    /**< base seed (1); case k uses seed + k */
     int render;            /**< 1 (default): run gnuplot for PNG/SVG */
     int keep_recordings;   /**< 1 (default): write each case's recording.mat */
+    int compress_recordings; /**< 0 (default): those files plain MAT v5 (144 MB for a
+                                  90 s run, written at disk speed, mapped when read);
+                                  1: zlib-compressed (98 MB, but zlib's 25 MB/s made
+                                  them half of a full run's time) */
     int fit;               /**< 1 (default): run the model fit */
     int load_study;        /**< 1 (default): run the load study */
     int damper;            /**< 1 (default): run the damper figures */

@@ -25,7 +25,10 @@ static const cli_opt ROWS[] = {
      .check = CLI_MIN | CLI_MAX, .lo = 0, .hi = 2147483647.0,
      .help = "base seed (default 1; case k uses N + k)"},
     {.kind = CLI_FLAG, .name = "no-recordings", .offset = RCTX(no_recordings), .ival = 1,
-     .help = "do not keep the recordings (.mat, ~100 MB each in a full run)"},
+     .help = "do not keep the recordings (.mat, 144 MB each in a full run)"},
+    {.kind = CLI_FLAG, .name = "compress", .offset = RCTX(o.compress_recordings), .ival = 1,
+     .help = "zlib-compress the kept recordings: a third smaller (98 MB), but a full run takes "
+             "about 1.7 times as long"},
     {.kind = CLI_FLAG, .name = "no-fit", .offset = RCTX(no_fit), .ival = 1,
      .help = "skip the model fit (Fig. 12)"},
     {.kind = CLI_FLAG, .name = "no-load-study", .offset = RCTX(no_load), .ival = 1,

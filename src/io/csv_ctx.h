@@ -76,6 +76,12 @@ static inline char *dupn(const char *s, size_t n)
 /* 1-based byte column where field j starts (quotes respected). */
 size_t mrs_csv_field_col(const char *line, size_t len, size_t j, char delim);
 
+/* 1-based column where field j of the current line starts. */
+static inline size_t field_col(const ctx *c, size_t j)
+{
+    return mrs_csv_field_col(c->line, c->linelen, j, c->delim);
+}
+
 /* First control byte (other than tab) in s[0..len), or NULL. */
 const char *mrs_csv_find_ctrl(const char *s, size_t len);
 

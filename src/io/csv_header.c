@@ -157,7 +157,10 @@ mrs_status mrs_csv_meta_line(ctx *c)
     return MRS_OK;
 }
 
-static int ieq_fs(const char *s) { return (s[0] == 'f' || s[0] == 'F') && (s[1] == 's' || s[1] == 'S') && !s[2]; }
+static int ieq_fs(const char *s)
+{
+    return (s[0] == 'f' || s[0] == 'F') && (s[1] == 's' || s[1] == 'S') && !s[2];
+}
 
 mrs_status mrs_csv_header_line(ctx *c, struct csv_parser *p)
 {
@@ -200,7 +203,7 @@ mrs_status mrs_csv_header_line(ctx *c, struct csv_parser *p)
             }
             return c->st = mrs_error_set(c->err, MRS_EFORMAT,
                                          "%s:%zu:%zu: empty channel name in header field %zu",
-                                         c->src, c->lineno, mrs_csv_field_col(c->line, c->linelen, j, c->delim),
+                                         c->src, c->lineno, field_col(c, j),
                                          j + 1);
         }
         const char *u = NULL;
@@ -224,7 +227,7 @@ mrs_status mrs_csv_header_line(ctx *c, struct csv_parser *p)
         if (!nl)
             return c->st = mrs_error_set(c->err, MRS_EFORMAT,
                                          "%s:%zu:%zu: header field %zu has a unit but no name",
-                                         c->src, c->lineno, mrs_csv_field_col(c->line, c->linelen, j, c->delim),
+                                         c->src, c->lineno, field_col(c, j),
                                          j + 1);
         char *nm = dupn(s, nl);
         if (!nm)
@@ -235,7 +238,7 @@ mrs_status mrs_csv_header_line(ctx *c, struct csv_parser *p)
                 return c->st = mrs_error_set(c->err, MRS_EFORMAT,
                                              "%s:%zu:%zu: a second sample-rate column '%s'",
                                              c->src, c->lineno,
-                                             mrs_csv_field_col(c->line, c->linelen, j, c->delim), c->hf[j]);
+                                             field_col(c, j), c->hf[j]);
             }
             c->fs_field = (long)j;
             mrs_free(nm);
@@ -248,7 +251,7 @@ mrs_status mrs_csv_header_line(ctx *c, struct csv_parser *p)
                                              "%s:%zu:%zu: duplicate channel name '%s' (header "
                                              "fields %zu and %zu)",
                                              c->src, c->lineno,
-                                             mrs_csv_field_col(c->line, c->linelen, j, c->delim), c->names[k],
+                                             field_col(c, j), c->names[k],
                                              (size_t)0 + k + 1, j + 1);
             }
         }

@@ -285,7 +285,7 @@ static int is_nan_text(const char *s, size_t len)
 static mrs_status bad_number(ctx *c, size_t j, const char *s, size_t len, size_t col, int rc)
 {
     if (!col)
-        col = mrs_csv_field_col(c->line, c->linelen, j, c->delim);
+        col = field_col(c, j);
     const char *ctl = mrs_csv_find_ctrl(s, len);
     if (ctl && len && ctl >= s) {
         size_t at = col + (size_t)(ctl - s);
@@ -340,7 +340,7 @@ static void data_cell(ctx *c, size_t j, const char *s, size_t len, size_t col)
     if (j >= c->nf) {
         c->st = mrs_error_set(c->err, MRS_EFORMAT,
                               "%s:%zu:%zu: ragged row: more than the header's %zu fields",
-                              c->src, c->lineno, col ? col : mrs_csv_field_col(c->line, c->linelen, j, c->delim),
+                              c->src, c->lineno, col ? col : field_col(c, j),
                               c->nf);
         return;
     }
@@ -373,7 +373,7 @@ static void data_cell(ctx *c, size_t j, const char *s, size_t len, size_t col)
                                   "%s:%zu:%zu: a value in the unnamed last column (the header "
                                   "ends with a comma)",
                                   c->src, c->lineno,
-                                  col ? col : mrs_csv_field_col(c->line, c->linelen, j, c->delim));
+                                  col ? col : field_col(c, j));
         return;
     }
     /* the fs column: filled on the first data row, empty (or equal) afterwards */
@@ -387,7 +387,7 @@ static void data_cell(ctx *c, size_t j, const char *s, size_t len, size_t col)
                                   "%s:%zu:%zu: the sample-rate column '%s' is empty on the first "
                                   "data row",
                                   c->src, c->lineno,
-                                  col ? col : mrs_csv_field_col(c->line, c->linelen, j, c->delim),
+                                  col ? col : field_col(c, j),
                                   c->hf[j] ? c->hf[j] : "fs");
         else
             bad_number(c, j, s, len, col, rc);
@@ -397,7 +397,7 @@ static void data_cell(ctx *c, size_t j, const char *s, size_t len, size_t col)
         if (!(v > 0.0)) {
             c->st = mrs_error_set(c->err, MRS_EFORMAT,
                                   "%s:%zu:%zu: sample rate must be positive (got %g)", c->src,
-                                  c->lineno, col ? col : mrs_csv_field_col(c->line, c->linelen, j, c->delim), v);
+                                  c->lineno, col ? col : field_col(c, j), v);
             return;
         }
         c->fs_col = v;
@@ -406,7 +406,7 @@ static void data_cell(ctx *c, size_t j, const char *s, size_t len, size_t col)
         c->st = mrs_error_set(c->err, MRS_EFORMAT,
                               "%s:%zu:%zu: sample-rate column changes (%.17g, was %.17g on line "
                               "%zu)",
-                              c->src, c->lineno, col ? col : mrs_csv_field_col(c->line, c->linelen, j, c->delim), v,
+                              c->src, c->lineno, col ? col : field_col(c, j), v,
                               c->fs_col, c->fs_col_line);
     }
 }
@@ -836,7 +836,8 @@ mrs_status mrs_csv_read_stream(FILE *f, const char *name, const mrs_io_options *
         /* the rest of the file in lines like this one, +25 % (unless the
          * halves will get a block of their own: arrays that size would
          * cost milliseconds to free) */
-        if (c.n == 0 && size > consumed && !(at_start && split_wanted(&c, fileno(f), size, consumed)))
+        if (c.n == 0 && size > consumed &&
+            !(at_start && split_wanted(&c, fileno(f), size, consumed)))
             guess = (size - consumed) / (len + 1) / 4 * 5 + 16;
         if (c.n == c.cap) /* (a file changed under the reader) */
             sp.pending = 0; /* the arrays move: the second half is dropped */

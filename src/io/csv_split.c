@@ -1,4 +1,4 @@
-/* The second half of a large CSV file (csv_split.h). */
+/* A large CSV file parsed in two halves at once (csv_split.h). */
 #include "csv_split.h"
 
 #include <stdint.h>
@@ -179,7 +179,8 @@ void *mrs_csv_columns(size_t nch, size_t rows, double **cols)
     const size_t huge = (size_t)2 << 20;
     /* each channel a whole number of cache lines */
     const size_t per = (rows + 7) / 8 * 8;
-    if (rows > SIZE_MAX / sizeof(double) / 2 || (nch && per > (SIZE_MAX - huge) / sizeof(double) / nch))
+    if (rows > SIZE_MAX / sizeof(double) / 2 ||
+        (nch && per > (SIZE_MAX - huge) / sizeof(double) / nch))
         return NULL;
     const size_t bytes = nch * per * sizeof(double);
     char *block = mrs_malloc(bytes + huge);

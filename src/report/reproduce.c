@@ -430,11 +430,12 @@ static mrs_status run_case(const mrs_params *p, const mrs_reproduce_options *o, 
     return st;
 }
 
-/* DIR/<case>/recording.mat, compressed MAT v5 (a 90 s run at 10 kHz is
- * ~250 MB as CSV, ~95 MB here). Touches neither FFTW nor the result, so it
+/* DIR/<case>/recording.mat, MAT v5: plain (a 90 s run at 10 kHz is 144 MB,
+ * ~250 MB as CSV) or with @p compress zlib-compressed (98 MB, at zlib's
+ * 25 MB/s: 5.8 s of CPU a case). Touches neither FFTW nor the result, so it
  * can run beside the next case's simulation. */
 static mrs_status write_case_recording(const mrs_recording *rec, const char *dir,
-                                       const char *name, mrs_error *err)
+                                       const char *name, int compress, mrs_error *err)
 {
     char path[PATH_CAP];
     mrs_status st = join(path, sizeof path, err, "%s/%s/recording.mat", dir, name);
@@ -442,7 +443,7 @@ static mrs_status write_case_recording(const mrs_recording *rec, const char *dir
         return st;
     mrs_io_options io;
     mrs_io_options_default(&io);
-    io.mat_version = MRS_MAT_V5;
+    io.mat_version = compress ? MRS_MAT_V5 : MRS_MAT_V5_UNCOMPRESSED;
     st = mrs_recording_write(rec, path, &io, err);
     if (st)
         mrs_error_prefix(err, "%s: write recording: ", name);
@@ -491,8 +492,8 @@ static mrs_status run_setup(const mrs_params *p, const mrs_reproduce_options *o,
 }
 
 /* The five cases one after the other; each recording is written to its .mat
- * by an OpenMP task beside the next case (compression and fsync take as long
- * as a simulation). Then Figs. 7, 10, 11. Config 2's recording stays in
+ * by an OpenMP task beside the next case (the write and its fsync, or with
+ * compression zlib, would otherwise wait on the simulations). Then Figs. 7, 10, 11. Config 2's recording stays in
  * memory for the fit (*rec2). */
 static mrs_status run_cases(const mrs_params *p, const mrs_reproduce_options *o,
                             const char *dir, const char *figdir, mrs_reproduce_result *res,
@@ -525,7 +526,8 @@ static mrs_status run_cases(const mrs_params *p, const mrs_reproduce_options *o,
 #pragma omp task firstprivate(k, rk, keep) shared(wst, werr, dir)
 #endif
                 {
-                    wst[k] = write_case_recording(rk, dir, CASE_NAMES[k], &werr[k]);
+                    wst[k] = write_case_recording(rk, dir, CASE_NAMES[k],
+                                                  o->compress_recordings, &werr[k]);
                     if (!keep)
                         mrs_recording_destroy(rk);
                 }
