@@ -177,6 +177,9 @@ assert len(names) > 10 and all(k in b for k in names), names
 for k in names:
     assert np.array_equal(a[k], b[k]), k
 PYEOF
+    grep -q -- '^mrsusp simulate .* --compress -o recording.mat$' "$T/qz/config2/command.txt" \
+      && ok || bad "command.txt's simulate lacks --compress"
+    grep -q -- '--compress' "$T/q/config2/command.txt" && bad "command.txt: --compress by default" || ok
   else
     bad "reproduce --quick --compress failed: $(cat "$T/err_qz")"
   fi

@@ -267,7 +267,7 @@ void repro_fig7_windows(const mrs_sim_config *cfg, double hold_start, double out
  * (simulate + identify give the same files, bit for bit). */
 static mrs_status write_case_info(const char *sub, const mrs_params *p, const mrs_sim_config *cfg,
                                   const mrs_ident_settings *is, const char *command,
-                                  mrs_error *err)
+                                  int compress, mrs_error *err)
 {
     mrs_error err_local;
     err = mrs_error_or(err, &err_local);
@@ -299,11 +299,11 @@ static mrs_status write_case_info(const char *sub, const mrs_params *p, const mr
             "--f-high %.15g --high %.15g --ramp-down %.15g --f-hold %.15g --hold %.15g --stop "
             "%.15g --idle %.15g --settle %.15g --sync-dip %.15g --sync-duration %.15g "
             "--sync-period %.15g --current-mean %.15g --current-std %.15g --current-bandwidth "
-            "%.15g --seed %lu -o recording.mat\n",
+            "%.15g --seed %lu%s -o recording.mat\n",
             cfg->fs, cfg->t_ramp_up, cfg->f_high, cfg->t_high, cfg->t_ramp_down, cfg->f_hold,
             cfg->t_hold, cfg->t_stop, cfg->t_idle, cfg->settle_time, cfg->sync_dip,
             cfg->sync_duration, cfg->sync_period, cfg->current_mean, cfg->current_std,
-            cfg->current_bandwidth, cfg->seed);
+            cfg->current_bandwidth, cfg->seed, compress ? " --compress" : "");
     fprintf(f, "mrsusp identify recording.mat --params params.cfg --window-length %.15g -o ident\n",
             is->window_length);
     st = mrs_atomic_file_commit(af, err);
@@ -410,7 +410,7 @@ static mrs_status run_case(const mrs_params *p, const mrs_reproduce_options *o, 
     repro_ident_settings(o, &is);
     st = repro_analyse_force(rec, &cfg, res, c, forcek, err);
     if (!st)
-        st = write_case_info(sub, p, &cfg, &is, o->command, err);
+        st = write_case_info(sub, p, &cfg, &is, o->command, o->compress_recordings, err);
     if (!st)
         st = mrs_params_to_meta(p, rec, err);
     if (!st && o->command)
