@@ -15,9 +15,13 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <stdatomic.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <cjson/cJSON.h>
+
+#include "mrsusp/core.h"
 
 #include "mrsusp/control.h"
 #include "mrsusp/control_study.h"
@@ -747,6 +751,109 @@ static void test_study_from_frf(void **state)
     rm_rf(dir);
 }
 
+/* The study's runs on both cores give what one core gives, to the bit,
+ * in the same order. */
+static void test_study_parallel_equal(void **state)
+{
+    (void)state;
+    char dir[2][64] = {"/tmp/mrs_test_control_XXXXXX", "/tmp/mrs_test_control_XXXXXX"};
+    char frf[160];
+    mrs_control_study_result *r[2] = {NULL, NULL};
+    for (int k = 0; k < 2; k++) {
+        assert_non_null(mkdtemp(dir[k]));
+        snprintf(frf, sizeof frf, "%s/frf.csv", dir[k]);
+        write_linear_frf(frf);
+        mrs_params p;
+        mrs_params_default(&p);
+        mrs_control_study_options o;
+        study_options(&o, frf);
+        o.controllers = "passive,skyhook,groundhook,fxlms";
+        mrs_set_single_thread(k == 0);
+        mrs_error e;
+        if (mrs_control_study_run(&p, &o, dir[k], &r[k], &e) != MRS_OK)
+            fail_msg("%s", e.msg);
+    }
+    mrs_set_single_thread(0);
+    assert_int_equal(r[0]->n_passive, r[1]->n_passive);
+    assert_int_equal(r[0]->passive_best, r[1]->passive_best);
+    assert_memory_equal(r[0]->passive_rms_wk, r[1]->passive_rms_wk,
+                        r[0]->n_passive * sizeof(double));
+    assert_memory_equal(r[0]->passive_harmonic, r[1]->passive_harmonic,
+                        r[0]->n_passive * sizeof(double));
+    assert_int_equal(r[0]->n_entries, r[1]->n_entries);
+    assert_true(r[0]->n_entries >= 6); /* passive_best, 3 laws, 3 robustness runs */
+    for (size_t k = 0; k < r[0]->n_entries; k++) {
+        const mrs_control_entry *a = &r[0]->entries[k], *b = &r[1]->entries[k];
+        assert_string_equal(a->name, b->name);
+        assert_memory_equal(&a->metrics, &b->metrics, sizeof a->metrics);
+        assert_memory_equal(&a->wk_vs_passive_db, &b->wk_vs_passive_db, sizeof(double));
+        assert_int_equal(a->n_psd, b->n_psd);
+        assert_memory_equal(a->psd, b->psd, a->n_psd * sizeof(double));
+    }
+    assert_true(entry(r[1], "fxlms_loaded")->wk_vs_passive_db ==
+                20.0 * log10(entry(r[1], "fxlms_loaded")->metrics.rms_a_sf_wk /
+                             entry(r[1], "passive_loaded")->metrics.rms_a_sf_wk));
+    for (int k = 0; k < 2; k++) {
+        mrs_control_study_result_free(r[k]);
+        rm_rf(dir[k]);
+    }
+}
+
+/* Progress from the runs on both cores: never two callbacks at once, the
+ * fraction never falling, and a stop asked for during the laws ends the
+ * study with MRS_EINTERRUPTED and nothing leaked (ASan build). */
+typedef struct stop_probe {
+    atomic_int inside, overlaps, calls;
+    double last;
+    int falls;
+} stop_probe;
+
+static int stop_at_laws(const mrs_progress_info *info, void *user)
+{
+    stop_probe *sp = user;
+    if (atomic_fetch_add(&sp->inside, 1) != 0)
+        atomic_fetch_add(&sp->overlaps, 1);
+    atomic_fetch_add(&sp->calls, 1);
+    if (info->fraction < sp->last)
+        sp->falls++;
+    sp->last = info->fraction;
+    /* a long stay where both cores report (a run takes about as long), so
+     * that a second caller would come in meanwhile */
+    if (strstr(info->stage, "passive sweep"))
+        nanosleep(&(struct timespec){0, 100000000}, NULL);
+    const int stop = strstr(info->stage, "laws") != NULL;
+    atomic_fetch_sub(&sp->inside, 1);
+    return stop;
+}
+
+static void test_study_progress_stop(void **state)
+{
+    (void)state;
+    char dir[64] = "/tmp/mrs_test_control_XXXXXX", frf[128];
+    assert_non_null(mkdtemp(dir));
+    snprintf(frf, sizeof frf, "%s/frf.csv", dir);
+    write_linear_frf(frf);
+    mrs_params p;
+    mrs_params_default(&p);
+    mrs_control_study_options o;
+    study_options(&o, frf);
+    o.controllers = "passive,skyhook,groundhook,add,fxlms";
+    o.passive_step = 0.2; /* 8 passive runs: both cores report */
+    stop_probe sp;
+    memset(&sp, 0, sizeof sp);
+    o.progress.fn = stop_at_laws;
+    o.progress.user = &sp;
+    mrs_control_study_result *r = NULL;
+    mrs_error e;
+    assert_int_equal(mrs_control_study_run(&p, &o, dir, &r, &e), MRS_EINTERRUPTED);
+    assert_null(r);
+    assert_non_null(strstr(e.msg, "interrupted"));
+    assert_true(atomic_load(&sp.calls) > 8);
+    assert_int_equal(atomic_load(&sp.overlaps), 0);
+    assert_int_equal(sp.falls, 0);
+    rm_rf(dir);
+}
+
 static void test_study_bad_input(void **state)
 {
     (void)state;
@@ -809,6 +916,8 @@ int main(void)
         cmocka_unit_test(test_allocation_failures),
         cmocka_unit_test(test_step_allocates_nothing),
         cmocka_unit_test(test_study_from_frf),
+        cmocka_unit_test(test_study_parallel_equal),
+        cmocka_unit_test(test_study_progress_stop),
         cmocka_unit_test(test_study_bad_input),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

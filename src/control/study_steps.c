@@ -1,14 +1,92 @@
 /* The steps of the control study (control_study.h). */
 #include <complex.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdbool.h>
 #include <stdio.h>
 #include <string.h>
 
 #include "control_study_internal.h"
 #include "mrsusp/alloc.h"
+#include "mrsusp/core.h"
 #include "mrsusp/dsp.h"
 #include "mrsusp/welch.h"
+
+/* ---- runs on both cores ------------------------------------------------------------ */
+
+/* n independent runs run(ctx, k, err), k = 0 .. n-1, handed out one at a
+ * time to both cores (mrs_run2). Progress is reported after each run under
+ * a lock, so the fraction only grows and the callback is never entered
+ * twice at once; a stop it asks for ends the runs not yet begun. Why: the
+ * study's 20-odd closed-loop runs took one core while the other idled
+ * (mrsusp control 6.4 s wall, 5.8 s CPU). */
+typedef mrs_status (*ctl_run_fn)(void *ctx, size_t k, mrs_error *err);
+
+typedef struct par_runs {
+    ctl_run_fn run;
+    void *ctx;
+    size_t n;
+    const mrs_progress *progress;
+    double base, span;
+    const char *stage;
+    pthread_mutex_t lock;
+    size_t next, done;
+    int stop;
+    mrs_status *st; /* per run; -1: not begun */
+    mrs_error *err;
+} par_runs;
+
+static void par_worker(void *arg)
+{
+    par_runs *j = arg;
+    for (;;) {
+        pthread_mutex_lock(&j->lock);
+        const size_t k = j->stop ? j->n : j->next++;
+        pthread_mutex_unlock(&j->lock);
+        if (k >= j->n)
+            return;
+        j->st[k] = j->run(j->ctx, k, &j->err[k]);
+        pthread_mutex_lock(&j->lock);
+        j->done++;
+        if (mrs_progress_report(j->progress, j->base + j->span * (double)j->done / (double)j->n,
+                                j->stage))
+            j->stop = 1;
+        pthread_mutex_unlock(&j->lock);
+    }
+}
+
+/* The runs (above); the first failure in k's order is returned, a stop
+ * asked for as MRS_EINTERRUPTED. */
+static mrs_status par_runs_exec(ctl_run_fn run, void *ctx, size_t n, const mrs_progress *progress,
+                                double base, double span, const char *stage, mrs_error *err)
+{
+    par_runs j = {.run = run, .ctx = ctx, .n = n, .progress = progress, .base = base,
+                  .span = span, .stage = stage};
+    j.st = mrs_malloc((n ? n : 1) * sizeof *j.st);
+    j.err = mrs_calloc(n ? n : 1, sizeof *j.err);
+    if (!j.st || !j.err || pthread_mutex_init(&j.lock, NULL) != 0) {
+        mrs_free(j.st);
+        mrs_free(j.err);
+        return mrs_error_set(err, MRS_ENOMEM, "%s: out of memory", stage);
+    }
+    for (size_t k = 0; k < n; k++)
+        j.st[k] = (mrs_status)-1;
+    mrs_run2(par_worker, &j, par_worker, &j);
+    pthread_mutex_destroy(&j.lock);
+    mrs_status st = MRS_OK;
+    for (size_t k = 0; k < n && !st; k++) {
+        if (j.st[k] == (mrs_status)-1)
+            st = mrs_error_set(err, MRS_EINTERRUPTED, "%s: interrupted", stage);
+        else if (j.st[k]) {
+            st = j.st[k];
+            if (err)
+                *err = j.err[k];
+        }
+    }
+    mrs_free(j.st);
+    mrs_free(j.err);
+    return st;
+}
 
 /* ---- 1. the paths ----------------------------------------------------------------- */
 
@@ -266,27 +344,23 @@ static void weight_check(mrs_control_entry *e)
     e->weights_bounded = isfinite(worst) && worst <= 1.5 * half + 1e-9;
 }
 
-/* Run @p type on @p plant with @p cc into a new entry @p name (its recording
- * written when @p save). */
-static mrs_status run_entry(ctl_study *s, const char *name, const mrs_controller_type *type,
-                            const mrs_controller_config *cc, const mrs_params *plant, int save,
-                            double wk_ref, double frac0, double frac1, mrs_error *err)
+/* Run @p type on @p plant with @p cc into entry @p e named @p name (its
+ * recording written when @p save), reporting to @p progress (NULL: none).
+ * Touches nothing of the study but *e and DIR/name/: runs in parallel on
+ * different entries. On error *e is left empty. */
+static mrs_status fill_entry(ctl_study *s, mrs_control_entry *e, const char *name,
+                             const mrs_controller_type *type, const mrs_controller_config *cc,
+                             const mrs_params *plant, int save, double wk_ref,
+                             const mrs_progress *progress, mrs_error *err)
 {
-    mrs_control_study_result *r = s->r;
-    if (r->n_entries >= MRS_CONTROL_STUDY_MAX_ENTRIES)
-        return mrs_error_set(err, MRS_EINVAL, "control study: too many runs");
     mrs_control_loop_options lo = s->lo;
     lo.record = 1;
-    char stage[64];
-    snprintf(stage, sizeof stage, "control: %s", name);
-    mrs_progress_part part;
-    lo.progress = *mrs_progress_part_init(&part, &s->o->progress, frac0, frac1 - frac0, stage);
+    lo.progress = progress ? *progress : (mrs_progress){NULL, NULL};
+    memset(e, 0, sizeof *e);
     mrs_control_run_result run;
     mrs_status st = mrs_control_run(plant, &s->o->scenario, type, cc, &lo, &run, err);
     if (st)
         return mrs_error_prefix(err, "%s: ", name);
-    mrs_control_entry *e = &r->entries[r->n_entries];
-    memset(e, 0, sizeof *e);
     snprintf(e->name, sizeof e->name, "%s", name);
     snprintf(e->type, sizeof e->type, "%s", mrs_controller_type_name(type));
     e->plant_m_s = plant->m_s;
@@ -315,51 +389,129 @@ static mrs_status run_entry(ctl_study *s, const char *name, const mrs_controller
     if (!st && save)
         st = write_recording(s, run.rec, name, plant, err);
     mrs_control_run_result_free(&run);
-    if (st) {
+    if (st)
         ctl_entry_free(e);
+    return st;
+}
+
+/* fill_entry into the study's next entry, with its share of the progress. */
+static mrs_status run_entry(ctl_study *s, const char *name, const mrs_controller_type *type,
+                            const mrs_controller_config *cc, const mrs_params *plant, int save,
+                            double wk_ref, double frac0, double frac1, mrs_error *err)
+{
+    mrs_control_study_result *r = s->r;
+    if (r->n_entries >= MRS_CONTROL_STUDY_MAX_ENTRIES)
+        return mrs_error_set(err, MRS_EINVAL, "control study: too many runs");
+    char stage[64];
+    snprintf(stage, sizeof stage, "control: %s", name);
+    mrs_progress_part part;
+    const mrs_progress *pr =
+        mrs_progress_part_init(&part, &s->o->progress, frac0, frac1 - frac0, stage);
+    mrs_status st = fill_entry(s, &r->entries[r->n_entries], name, type, cc, plant, save, wk_ref,
+                               pr, err);
+    if (!st)
+        r->n_entries++;
+    return st;
+}
+
+/* Entries run on both cores: spec k into entry slot0 + k. */
+typedef struct entry_spec {
+    const char *name;
+    const mrs_controller_type *type;
+    mrs_controller_config cc;
+    const mrs_params *plant;
+    double wk_ref;
+} entry_spec;
+
+typedef struct entries_job {
+    ctl_study *s;
+    entry_spec spec[8];
+    size_t n, slot0;
+} entries_job;
+
+static mrs_status entry_run(void *ctx, size_t k, mrs_error *err)
+{
+    const entries_job *j = ctx;
+    const entry_spec *e = &j->spec[k];
+    return fill_entry(j->s, &j->s->r->entries[j->slot0 + k], e->name, e->type, &e->cc, e->plant, 1,
+                      e->wk_ref, NULL, err);
+}
+
+/* The entries of @p j (slot0 set here), run on both cores and appended in
+ * their order; progress from @p frac0 over @p span. */
+static mrs_status run_entries(entries_job *j, double frac0, double span, const char *stage,
+                              mrs_error *err)
+{
+    ctl_study *s = j->s;
+    j->slot0 = s->r->n_entries;
+    if (!j->n)
+        return MRS_OK;
+    if (j->slot0 + j->n > MRS_CONTROL_STUDY_MAX_ENTRIES)
+        return mrs_error_set(err, MRS_EINVAL, "control study: too many runs");
+    mrs_status st = par_runs_exec(entry_run, j, j->n, &s->o->progress, frac0, span, stage, err);
+    if (st) { /* the entries that were filled go with the ones that were not */
+        for (size_t k = 0; k < j->n; k++)
+            ctl_entry_free(&s->r->entries[j->slot0 + k]);
         return st;
     }
-    r->n_entries++;
+    s->r->n_entries += j->n;
     return MRS_OK;
 }
 
-/* The passive sweep i_min .. i_max; the best (lowest Wk RMS) rerun as an entry
- * with its recording. */
+/* One current of the passive sweep: run k into the result's arrays. */
+typedef struct sweep_job {
+    ctl_study *s;
+    mrs_controller_config cc;
+    mrs_control_loop_options lo;
+} sweep_job;
+
+static mrs_status sweep_run(void *ctx, size_t k, mrs_error *err)
+{
+    const sweep_job *j = ctx;
+    mrs_control_study_result *r = j->s->r;
+    mrs_controller_config cc = j->cc;
+    cc.i_passive = r->passive_current[k];
+    mrs_control_run_result run;
+    mrs_status st =
+        mrs_control_run(j->s->p, &j->s->o->scenario, mrs_controller_passive, &cc, &j->lo, &run, err);
+    if (st)
+        return mrs_error_prefix(err, "passive at %g A: ", cc.i_passive);
+    r->passive_rms[k] = run.metrics.rms_a_sf;
+    r->passive_rms_wk[k] = run.metrics.rms_a_sf_wk;
+    r->passive_harmonic[k] = run.metrics.harmonic_a_sf;
+    mrs_control_run_result_free(&run);
+    return MRS_OK;
+}
+
+/* The passive sweep i_min .. i_max on both cores; the best (lowest Wk RMS)
+ * rerun as an entry with its recording. */
 static mrs_status passive_sweep(ctl_study *s, mrs_error *err)
 {
     mrs_control_study_result *r = s->r;
-    mrs_controller_config cc = s->cc;
-    mrs_control_loop_options lo = s->lo;
-    lo.record = 0;
-    size_t best = 0;
+    sweep_job j = {.s = s, .cc = s->cc, .lo = s->lo};
+    j.lo.record = 0;
+    j.lo.progress.fn = NULL; /* reported run by run (par_runs_exec) */
     /* i_min + k·step, k = 0, 1, ... up to i_max (each current computed, not
      * summed, and rounded to 1e-12 A, so 0.3 is 0.3 and not 0.30000000000000004) */
-    size_t n = (size_t)floor((cc.i_max - cc.i_min) / s->o->passive_step + 1e-9) + 1;
+    size_t n = (size_t)floor((j.cc.i_max - j.cc.i_min) / s->o->passive_step + 1e-9) + 1;
     if (n > MRS_CONTROL_STUDY_MAX_PASSIVE)
         n = MRS_CONTROL_STUDY_MAX_PASSIVE;
     for (size_t k = 0; k < n; k++) {
-        const double i = cc.i_min + (double)k * s->o->passive_step;
-        cc.i_passive = fmin(round(i * 1e12) / 1e12, cc.i_max);
-        mrs_progress_part part;
-        lo.progress = *mrs_progress_part_init(&part, &s->o->progress,
-                                              0.1 + 0.4 * (double)k / (double)n,
-                                              0.4 / (double)n, "control: passive sweep");
-        mrs_control_run_result run;
-        mrs_status st = mrs_control_run(s->p, &s->o->scenario, mrs_controller_passive, &cc, &lo,
-                                        &run, err);
-        if (st)
-            return mrs_error_prefix(err, "passive at %g A: ", cc.i_passive);
-        r->passive_current[k] = cc.i_passive;
-        r->passive_rms[k] = run.metrics.rms_a_sf;
-        r->passive_rms_wk[k] = run.metrics.rms_a_sf_wk;
-        r->passive_harmonic[k] = run.metrics.harmonic_a_sf;
-        mrs_control_run_result_free(&run);
+        const double i = j.cc.i_min + (double)k * s->o->passive_step;
+        r->passive_current[k] = fmin(round(i * 1e12) / 1e12, j.cc.i_max);
+    }
+    mrs_status st = par_runs_exec(sweep_run, &j, n, &s->o->progress, 0.1, 0.4,
+                                  "control: passive sweep", err);
+    if (st)
+        return st;
+    size_t best = 0;
+    for (size_t k = 0; k < n; k++)
         if (r->passive_rms_wk[k] < r->passive_rms_wk[best])
             best = k;
-        r->n_passive++;
-    }
+    r->n_passive = n;
     r->passive_best = best;
     s->passive_wk_at_min = r->passive_rms_wk[0];
+    mrs_controller_config cc = s->cc;
     cc.i_passive = r->passive_current[best];
     return run_entry(s, "passive_best", mrs_controller_passive, &cc, s->p, 1,
                      s->passive_wk_at_min, 0.5, 0.55, err);
@@ -381,17 +533,17 @@ mrs_status ctl_study_laws(ctl_study *s, ctl_wanted_fn wanted, mrs_error *err)
             s->passive_wk_at_min = run.metrics.rms_a_sf_wk;
         mrs_control_run_result_free(&run);
     }
+    if (st)
+        return st;
     const int narrowband = isfinite(s->r->f0_hz);
     static const char *const LAWS[] = {"skyhook_onoff", "skyhook", "groundhook", "add", "fxlms",
                                        "fxlms_broadband"};
-    for (size_t k = 0; k < 6 && !st; k++) {
-        if (!wanted(s->o, LAWS[k]) || (!narrowband && !strcmp(LAWS[k], "fxlms")))
-            continue;
-        st = run_entry(s, LAWS[k], mrs_controller_lookup(LAWS[k]), &s->cc, s->p, 1,
-                       s->passive_wk_at_min, 0.55 + 0.05 * (double)k, 0.6 + 0.05 * (double)k,
-                       err);
-    }
-    return st;
+    entries_job j = {.s = s};
+    for (size_t k = 0; k < 6; k++)
+        if (wanted(s->o, LAWS[k]) && (narrowband || strcmp(LAWS[k], "fxlms")))
+            j.spec[j.n++] = (entry_spec){LAWS[k], mrs_controller_lookup(LAWS[k]), s->cc, s->p,
+                                         s->passive_wk_at_min};
+    return run_entries(&j, 0.55, 0.3, "control: laws", err);
 }
 
 /* ---- 4. robustness -------------------------------------------------------------------- */
@@ -471,24 +623,30 @@ mrs_status ctl_study_robustness(ctl_study *s, ctl_wanted_fn wanted, mrs_error *e
     const int have_loaded = s->o->loaded_mass > 0.0;
     if (have_loaded)
         loaded_params(s->p, s->o->loaded_mass, &loaded);
+    /* the loaded car's passive run, its FxLMS (compared with that run once
+     * both are done) and the delayed model, at once */
+    entries_job j = {.s = s};
     if (fx && have_loaded) {
         mrs_controller_config cc = s->cc;
         cc.i_passive = cc.i_min;
-        st = run_entry(s, "passive_loaded", mrs_controller_passive, &cc, &loaded, 1, 0.0, 0.85,
-                       0.88, err);
-        if (!st) {
-            s->loaded_wk_at_min = s->r->entries[s->r->n_entries - 1].metrics.rms_a_sf_wk;
-            s->r->entries[s->r->n_entries - 1].wk_vs_passive_db = 0.0;
-            st = run_entry(s, "fxlms_loaded", mrs_controller_fxlms, &s->cc, &loaded, 1,
-                           s->loaded_wk_at_min, 0.88, 0.91, err);
-        }
+        j.spec[j.n++] = (entry_spec){"passive_loaded", mrs_controller_passive, cc, &loaded, 0.0};
+        j.spec[j.n++] = (entry_spec){"fxlms_loaded", mrs_controller_fxlms, s->cc, &loaded, 0.0};
     }
-    if (!st && fx) {
+    if (fx) {
         mrs_controller_config cc = s->cc;
         cc.path[0].delay += s->r->delayed_samples;
         cc.path[1].delay += s->r->delayed_samples;
-        st = run_entry(s, "fxlms_delayed", mrs_controller_fxlms, &cc, s->p, 1,
-                       s->passive_wk_at_min, 0.91, 0.94, err);
+        j.spec[j.n++] = (entry_spec){"fxlms_delayed", mrs_controller_fxlms, cc, s->p,
+                                     s->passive_wk_at_min};
+    }
+    st = run_entries(&j, 0.85, 0.09, "control: robustness", err);
+    if (!st && fx && have_loaded) {
+        mrs_control_entry *pl = &s->r->entries[j.slot0], *fl = pl + 1;
+        s->loaded_wk_at_min = pl->metrics.rms_a_sf_wk;
+        pl->wk_vs_passive_db = 0.0;
+        fl->wk_vs_passive_db = s->loaded_wk_at_min > 0.0
+                                   ? 20.0 * log10(fl->metrics.rms_a_sf_wk / s->loaded_wk_at_min)
+                                   : NAN;
     }
     if (!st && fx && s->o->linear_duration > 0.0)
         st = linear_car(s, have_loaded ? &loaded : NULL, err);
