@@ -801,27 +801,30 @@ static void test_study_parallel_equal(void **state)
 
 /* Progress from the runs on both cores: never two callbacks at once, the
  * fraction never falling, and a stop asked for during the laws ends the
- * study with MRS_EINTERRUPTED and nothing leaked (ASan build). */
+ * study with MRS_EINTERRUPTED and nothing leaked (ASan build); a stop asked
+ * for in the first sweep run ends that run where it is. */
 typedef struct stop_probe {
     atomic_int inside, overlaps, calls;
     double last;
     int falls;
+    const char *stop_stage;
 } stop_probe;
 
-static int stop_at_laws(const mrs_progress_info *info, void *user)
+static int stop_at(const mrs_progress_info *info, void *user)
 {
     stop_probe *sp = user;
     if (atomic_fetch_add(&sp->inside, 1) != 0)
         atomic_fetch_add(&sp->overlaps, 1);
     atomic_fetch_add(&sp->calls, 1);
+    const int grew = info->fraction > sp->last;
     if (info->fraction < sp->last)
         sp->falls++;
     sp->last = info->fraction;
-    /* a long stay where both cores report (a run takes about as long), so
-     * that a second caller would come in meanwhile */
-    if (strstr(info->stage, "passive sweep"))
+    /* a long stay where a sweep run has just ended (a run takes about as
+     * long), so that the other core's report would come in meanwhile */
+    if (grew && strstr(info->stage, "passive sweep"))
         nanosleep(&(struct timespec){0, 100000000}, NULL);
-    const int stop = strstr(info->stage, "laws") != NULL;
+    const int stop = strstr(info->stage, sp->stop_stage) != NULL;
     atomic_fetch_sub(&sp->inside, 1);
     return stop;
 }
@@ -841,7 +844,8 @@ static void test_study_progress_stop(void **state)
     o.passive_step = 0.2; /* 8 passive runs: both cores report */
     stop_probe sp;
     memset(&sp, 0, sizeof sp);
-    o.progress.fn = stop_at_laws;
+    sp.stop_stage = "laws";
+    o.progress.fn = stop_at;
     o.progress.user = &sp;
     mrs_control_study_result *r = NULL;
     mrs_error e;
@@ -851,6 +855,12 @@ static void test_study_progress_stop(void **state)
     assert_true(atomic_load(&sp.calls) > 8);
     assert_int_equal(atomic_load(&sp.overlaps), 0);
     assert_int_equal(sp.falls, 0);
+    memset(&sp, 0, sizeof sp);
+    sp.stop_stage = "passive sweep";
+    assert_int_equal(mrs_control_study_run(&p, &o, dir, &r, &e), MRS_EINTERRUPTED);
+    assert_null(r);
+    if (!strstr(e.msg, "interrupted at t ="))
+        fail_msg("the stop was not seen inside the run: '%s'", e.msg);
     rm_rf(dir);
 }
 

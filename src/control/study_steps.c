@@ -2,6 +2,7 @@
 #include <complex.h>
 #include <math.h>
 #include <pthread.h>
+#include <stdatomic.h>
 #include <stdbool.h>
 #include <stdio.h>
 #include <string.h>
@@ -14,13 +15,15 @@
 
 /* ---- runs on both cores ------------------------------------------------------------ */
 
-/* n independent runs run(ctx, k, err), k = 0 .. n-1, handed out one at a
- * time to both cores (mrs_run2). Progress is reported after each run under
- * a lock, so the fraction only grows and the callback is never entered
- * twice at once; a stop it asks for ends the runs not yet begun. Why: the
- * study's 20-odd closed-loop runs took one core while the other idled
- * (mrsusp control 6.4 s wall, 5.8 s CPU). */
-typedef mrs_status (*ctl_run_fn)(void *ctx, size_t k, mrs_error *err);
+/* n independent runs run(ctx, k, poll, err), k = 0 .. n-1, handed out one
+ * at a time to both cores (mrs_run2). Progress is reported after each run
+ * under a lock, so the fraction only grows and the callback is never
+ * entered twice at once; inside a run, poll (its progress) asks the caller
+ * too when the lock is free, so a stop is seen within the run, and a stop
+ * also ends the runs not yet begun. Why: the study's 20-odd closed-loop
+ * runs took one core while the other idled (mrsusp control 6.4 s wall, 5.8 s
+ * CPU). */
+typedef mrs_status (*ctl_run_fn)(void *ctx, size_t k, const mrs_progress *poll, mrs_error *err);
 
 typedef struct par_runs {
     ctl_run_fn run;
@@ -31,26 +34,47 @@ typedef struct par_runs {
     const char *stage;
     pthread_mutex_t lock;
     size_t next, done;
-    int stop;
+    atomic_int stop;
     mrs_status *st; /* per run; -1: not begun */
     mrs_error *err;
 } par_runs;
 
+/* Under j->lock: the caller told where the runs are; 1 when it asks to stop. */
+static void par_report(par_runs *j)
+{
+    if (!atomic_load(&j->stop) &&
+        mrs_progress_report(j->progress, j->base + j->span * (double)j->done / (double)j->n,
+                            j->stage))
+        atomic_store(&j->stop, 1);
+}
+
+/* A run's own progress: the caller asked only when the other core is not
+ * asking it already (the fraction stays at the runs done). */
+static int par_poll(const mrs_progress_info *info, void *user)
+{
+    par_runs *j = user;
+    (void)info;
+    if (pthread_mutex_trylock(&j->lock) == 0) {
+        par_report(j);
+        pthread_mutex_unlock(&j->lock);
+    }
+    return atomic_load(&j->stop);
+}
+
 static void par_worker(void *arg)
 {
     par_runs *j = arg;
+    const mrs_progress poll = {par_poll, j};
     for (;;) {
         pthread_mutex_lock(&j->lock);
-        const size_t k = j->stop ? j->n : j->next++;
+        const size_t k = atomic_load(&j->stop) ? j->n : j->next++;
         pthread_mutex_unlock(&j->lock);
         if (k >= j->n)
             return;
-        j->st[k] = j->run(j->ctx, k, &j->err[k]);
+        j->st[k] = j->run(j->ctx, k, j->progress && j->progress->fn ? &poll : NULL, &j->err[k]);
         pthread_mutex_lock(&j->lock);
         j->done++;
-        if (mrs_progress_report(j->progress, j->base + j->span * (double)j->done / (double)j->n,
-                                j->stage))
-            j->stop = 1;
+        par_report(j);
         pthread_mutex_unlock(&j->lock);
     }
 }
@@ -62,6 +86,7 @@ static mrs_status par_runs_exec(ctl_run_fn run, void *ctx, size_t n, const mrs_p
 {
     par_runs j = {.run = run, .ctx = ctx, .n = n, .progress = progress, .base = base,
                   .span = span, .stage = stage};
+    atomic_init(&j.stop, 0);
     j.st = mrs_malloc((n ? n : 1) * sizeof *j.st);
     j.err = mrs_calloc(n ? n : 1, sizeof *j.err);
     if (!j.st || !j.err || pthread_mutex_init(&j.lock, NULL) != 0) {
@@ -429,12 +454,12 @@ typedef struct entries_job {
     size_t n, slot0;
 } entries_job;
 
-static mrs_status entry_run(void *ctx, size_t k, mrs_error *err)
+static mrs_status entry_run(void *ctx, size_t k, const mrs_progress *poll, mrs_error *err)
 {
     const entries_job *j = ctx;
     const entry_spec *e = &j->spec[k];
     return fill_entry(j->s, &j->s->r->entries[j->slot0 + k], e->name, e->type, &e->cc, e->plant, 1,
-                      e->wk_ref, NULL, err);
+                      e->wk_ref, poll, err);
 }
 
 /* The entries of @p j (slot0 set here), run on both cores and appended in
@@ -465,15 +490,17 @@ typedef struct sweep_job {
     mrs_control_loop_options lo;
 } sweep_job;
 
-static mrs_status sweep_run(void *ctx, size_t k, mrs_error *err)
+static mrs_status sweep_run(void *ctx, size_t k, const mrs_progress *poll, mrs_error *err)
 {
     const sweep_job *j = ctx;
     mrs_control_study_result *r = j->s->r;
     mrs_controller_config cc = j->cc;
     cc.i_passive = r->passive_current[k];
+    mrs_control_loop_options lo = j->lo;
+    lo.progress = poll ? *poll : (mrs_progress){NULL, NULL};
     mrs_control_run_result run;
     mrs_status st =
-        mrs_control_run(j->s->p, &j->s->o->scenario, mrs_controller_passive, &cc, &j->lo, &run, err);
+        mrs_control_run(j->s->p, &j->s->o->scenario, mrs_controller_passive, &cc, &lo, &run, err);
     if (st)
         return mrs_error_prefix(err, "passive at %g A: ", cc.i_passive);
     r->passive_rms[k] = run.metrics.rms_a_sf;
@@ -490,7 +517,7 @@ static mrs_status passive_sweep(ctl_study *s, mrs_error *err)
     mrs_control_study_result *r = s->r;
     sweep_job j = {.s = s, .cc = s->cc, .lo = s->lo};
     j.lo.record = 0;
-    j.lo.progress.fn = NULL; /* reported run by run (par_runs_exec) */
+    j.lo.progress.fn = NULL; /* par_runs_exec's, run by run */
     /* i_min + k·step, k = 0, 1, ... up to i_max (each current computed, not
      * summed, and rounded to 1e-12 A, so 0.3 is 0.3 and not 0.30000000000000004) */
     size_t n = (size_t)floor((j.cc.i_max - j.cc.i_min) / s->o->passive_step + 1e-9) + 1;
