@@ -658,17 +658,25 @@ static void study_options(mrs_control_study_options *o, const char *frf)
     o->linear_duration = 20.0;
 }
 
+/* A study's set-up: a fresh folder dir (64 bytes, "/tmp/...XXXXXX") with
+ * the linearised car's FRF in frf (128 bytes), the default parameters and
+ * the short options above. */
+static void study_setup(char *dir, char *frf, mrs_params *p, mrs_control_study_options *o)
+{
+    assert_non_null(mkdtemp(dir));
+    snprintf(frf, 128, "%.63s/frf.csv", dir);
+    write_linear_frf(frf);
+    mrs_params_default(p);
+    study_options(o, frf);
+}
+
 static void test_study_from_frf(void **state)
 {
     (void)state;
     char dir[64] = "/tmp/mrs_test_control_XXXXXX", frf[128], path[160];
-    assert_non_null(mkdtemp(dir));
-    snprintf(frf, sizeof frf, "%s/frf.csv", dir);
-    write_linear_frf(frf);
     mrs_params p;
-    mrs_params_default(&p);
     mrs_control_study_options o;
-    study_options(&o, frf);
+    study_setup(dir, frf, &p, &o);
     mrs_control_study_result *r = NULL;
     mrs_error e;
     if (mrs_control_study_run(&p, &o, dir, &r, &e) != MRS_OK)
@@ -757,16 +765,12 @@ static void test_study_parallel_equal(void **state)
 {
     (void)state;
     char dir[2][64] = {"/tmp/mrs_test_control_XXXXXX", "/tmp/mrs_test_control_XXXXXX"};
-    char frf[160];
+    char frf[2][128];
     mrs_control_study_result *r[2] = {NULL, NULL};
     for (int k = 0; k < 2; k++) {
-        assert_non_null(mkdtemp(dir[k]));
-        snprintf(frf, sizeof frf, "%s/frf.csv", dir[k]);
-        write_linear_frf(frf);
         mrs_params p;
-        mrs_params_default(&p);
         mrs_control_study_options o;
-        study_options(&o, frf);
+        study_setup(dir[k], frf[k], &p, &o);
         o.controllers = "passive,skyhook,groundhook,fxlms";
         mrs_set_single_thread(k == 0);
         mrs_error e;
@@ -833,13 +837,9 @@ static void test_study_progress_stop(void **state)
 {
     (void)state;
     char dir[64] = "/tmp/mrs_test_control_XXXXXX", frf[128];
-    assert_non_null(mkdtemp(dir));
-    snprintf(frf, sizeof frf, "%s/frf.csv", dir);
-    write_linear_frf(frf);
     mrs_params p;
-    mrs_params_default(&p);
     mrs_control_study_options o;
-    study_options(&o, frf);
+    study_setup(dir, frf, &p, &o);
     o.controllers = "passive,skyhook,groundhook,add,fxlms";
     o.passive_step = 0.2; /* 8 passive runs: both cores report */
     stop_probe sp;
