@@ -46,7 +46,8 @@ int mrs_all_finite(const double *x, size_t n);
  *  a and b must share nothing they write. No thread outlives the call. */
 void mrs_run2(void (*a)(void *), void *arg_a, void (*b)(void *), void *arg_b);
 /** on != 0: the library's two-part work (identify's stages, the readers and
- *  writers) stays on the calling thread, with results equal to the bit;
+ *  writers, the control study's runs) stays on the calling thread, with
+ *  results equal to the bit;
  *  for programs that must not start threads, and for tests. Process-wide,
  *  thread-safe; the CSV reader's split is mrs_io_options.csv_threads. */
 void mrs_set_single_thread(int on);
