@@ -419,26 +419,6 @@ static mrs_status fill_entry(ctl_study *s, mrs_control_entry *e, const char *nam
     return st;
 }
 
-/* fill_entry into the study's next entry, with its share of the progress. */
-static mrs_status run_entry(ctl_study *s, const char *name, const mrs_controller_type *type,
-                            const mrs_controller_config *cc, const mrs_params *plant, int save,
-                            double wk_ref, double frac0, double frac1, mrs_error *err)
-{
-    mrs_control_study_result *r = s->r;
-    if (r->n_entries >= MRS_CONTROL_STUDY_MAX_ENTRIES)
-        return mrs_error_set(err, MRS_EINVAL, "control study: too many runs");
-    char stage[64];
-    snprintf(stage, sizeof stage, "control: %s", name);
-    mrs_progress_part part;
-    const mrs_progress *pr =
-        mrs_progress_part_init(&part, &s->o->progress, frac0, frac1 - frac0, stage);
-    mrs_status st = fill_entry(s, &r->entries[r->n_entries], name, type, cc, plant, save, wk_ref,
-                               pr, err);
-    if (!st)
-        r->n_entries++;
-    return st;
-}
-
 /* Entries run on both cores: spec k into entry slot0 + k. */
 typedef struct entry_spec {
     const char *name;
@@ -516,8 +496,7 @@ static mrs_status passive_sweep(ctl_study *s, mrs_error *err)
 {
     mrs_control_study_result *r = s->r;
     sweep_job j = {.s = s, .cc = s->cc, .lo = s->lo};
-    j.lo.record = 0;
-    j.lo.progress.fn = NULL; /* par_runs_exec's, run by run */
+    j.lo.record = 0; /* sweep_run gives each run par_runs_exec's poll */
     /* i_min + k·step, k = 0, 1, ... up to i_max (each current computed, not
      * summed, and rounded to 1e-12 A, so 0.3 is 0.3 and not 0.30000000000000004) */
     size_t n = (size_t)floor((j.cc.i_max - j.cc.i_min) / s->o->passive_step + 1e-9) + 1;
@@ -538,10 +517,11 @@ static mrs_status passive_sweep(ctl_study *s, mrs_error *err)
     r->n_passive = n;
     r->passive_best = best;
     s->passive_wk_at_min = r->passive_rms_wk[0];
-    mrs_controller_config cc = s->cc;
-    cc.i_passive = r->passive_current[best];
-    return run_entry(s, "passive_best", mrs_controller_passive, &cc, s->p, 1,
-                     s->passive_wk_at_min, 0.5, 0.55, err);
+    entries_job e = {.s = s, .n = 1};
+    e.spec[0] = (entry_spec){"passive_best", mrs_controller_passive, s->cc, s->p,
+                             s->passive_wk_at_min};
+    e.spec[0].cc.i_passive = r->passive_current[best];
+    return run_entries(&e, 0.5, 0.05, "control: passive_best", err);
 }
 
 mrs_status ctl_study_laws(ctl_study *s, ctl_wanted_fn wanted, mrs_error *err)

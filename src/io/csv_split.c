@@ -152,7 +152,7 @@ int mrs_csv_split_begin(mrs_csv_split *sp, int fd, size_t size, size_t next)
         return -1;
     mrs_io_advise_hugepages(map, size); /* from disk: cached in 2 MiB pages (mat_io.c) */
     const size_t mid = mrs_csv_next_line(map, size, next + (size - next) / 2);
-    *sp = (mrs_csv_split){.map = map, .size = size, .next = next, .mid = mid};
+    *sp = (mrs_csv_split){.map = map, .size = size, .mid = mid};
     sp->half[0] = (mrs_csv_half){.text = map + next, .len = mid - next};
     sp->half[1] = (mrs_csv_half){.text = map + mid, .len = size - mid};
     mrs_run2(count_half, &sp->half[0], count_half, &sp->half[1]);

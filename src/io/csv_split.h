@@ -40,7 +40,7 @@ void mrs_csv_half_parse(mrs_csv_half *h);
  * mrs_csv_split_parse. */
 typedef struct mrs_csv_split {
     char *map; /* the file, mapped read-only; NULL: none */
-    size_t size, next, mid;
+    size_t size, mid; /* the file's bytes; where half[1] starts */
     mrs_csv_half half[2];
 } mrs_csv_split;
 

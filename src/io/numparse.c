@@ -276,47 +276,78 @@ int mrs_io_parse_number(const char *s, size_t len, double *out)
 
 /* ---------------- exact shortest formatting ---------------- */
 
-/* Render sign, digits d[0..q-1] (no trailing zeros) and decimal exponent e
- * (value = d.ddd x 10^e) like %g: fixed for -5 <= e < 17, else d.ddde+XX. */
-static int render(char *buf, int neg, const char *d, int q, int e)
+/* The eight decimal digits of x < 10^8, zero-padded, as ASCII at out:
+ * split into halves of four, pairs and digits in lanes of one 64-bit word
+ * (x/100 as x·10486 >> 20 and y/10 as y·103 >> 10, exact below 10^4 and
+ * 10^2), instead of eight dependent divisions by 10. */
+static inline void put8(char *out, uint32_t x)
 {
-    char *p = buf;
-    if (neg)
-        *p++ = '-';
-    if (e >= -5 && e < 17) {
-        if (e >= 0) {
-            for (int i = 0; i <= e; i++)
-                *p++ = i < q ? d[i] : '0';
-            if (q > e + 1) {
-                *p++ = '.';
-                for (int i = e + 1; i < q; i++)
-                    *p++ = d[i];
-            }
+    uint64_t v = (uint64_t)(x / 10000) | ((uint64_t)(x % 10000) << 32);
+    uint64_t h = ((v * 10486) >> 20) & UINT64_C(0x0000007F0000007F);
+    v = h | ((v - h * 100) << 16);
+    h = ((v * 103) >> 10) & UINT64_C(0x000F000F000F000F);
+    v = h | ((v - h * 10) << 8);
+    v += UINT64_C(0x3030303030303030);
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_BIG_ENDIAN__
+    v = __builtin_bswap64(v); /* the first digit at the lowest address */
+#endif
+    memcpy(out, &v, 8);
+}
+
+/* %g's layout of sign, the p <= 17 digits of q (trailing zeros dropped)
+ * and decimal exponent e (value = d.ddd x 10^e): fixed for -5 <= e < 17,
+ * else d.ddde±XX; put together with fixed-size copies that stay within
+ * buf's 32 bytes. */
+static int render_q(char *buf, int neg, uint64_t q, int p, int e)
+{
+    char d[48]; /* q's 24 digits, zero-padded on the left, then '0's */
+    const uint64_t hi = q / 100000000;
+    put8(d, (uint32_t)(hi / 100000000));
+    put8(d + 8, (uint32_t)(hi % 100000000));
+    put8(d + 16, (uint32_t)(q % 100000000));
+    memset(d + 24, '0', 24);
+    const char *D = d + 24 - p;
+    int n = p;
+    while (n > 1 && D[n - 1] == '0')
+        n--;
+    char *w = buf;
+    *w = '-';
+    w += neg;
+    int len;
+    if (e >= 0 && e < 17) { /* D[0..e], then '.' and the rest when there is one */
+        memcpy(w, D, 17);
+        if (n > e + 1) { /* at most 16 - e digits after the point */
+            w[e + 1] = '.';
+            if (neg + e + 18 <= 32)
+                memcpy(w + e + 2, D + e + 1, 16);
+            else
+                memcpy(w + e + 2, D + e + 1, 8);
+            len = n + 1;
         } else {
-            *p++ = '0';
-            *p++ = '.';
-            for (int i = 0; i < -e - 1; i++)
-                *p++ = '0';
-            for (int i = 0; i < q; i++)
-                *p++ = d[i];
+            len = e + 1; /* the copy's zeros pad the integer */
         }
-    } else {
-        *p++ = d[0];
-        if (q > 1) {
-            *p++ = '.';
-            for (int i = 1; i < q; i++)
-                *p++ = d[i];
+    } else if (e < 0 && e >= -5) { /* "0.", -e - 1 zeros, the digits */
+        memcpy(w, "0.000000", 8);
+        memcpy(w + 1 - e, D, 17);
+        len = 1 - e + n;
+    } else { /* d.ddde±XX */
+        w[0] = D[0];
+        len = 1;
+        if (n > 1) {
+            w[1] = '.';
+            memcpy(w + 2, D + 1, 16);
+            len = n + 1;
         }
-        int ae = e < 0 ? -e : e;
-        *p++ = 'e';
-        *p++ = e < 0 ? '-' : '+';
+        const int ae = e < 0 ? -e : e;
+        w[len++] = 'e';
+        w[len++] = e < 0 ? '-' : '+';
         if (ae >= 100)
-            *p++ = (char)('0' + ae / 100);
-        *p++ = (char)('0' + ae / 10 % 10);
-        *p++ = (char)('0' + ae % 10);
+            w[len++] = (char)('0' + ae / 100);
+        w[len++] = (char)('0' + ae / 10 % 10);
+        w[len++] = (char)('0' + ae % 10);
     }
-    *p = '\0';
-    return (int)(p - buf);
+    w[len] = '\0';
+    return len + neg;
 }
 
 /* Slow path: the shortest of printf's correctly rounded 15/16/17 digits that
@@ -329,14 +360,10 @@ static int format_printf(char *buf, double v)
         snprintf(t, sizeof t, "%.*e", prec - 1, v);
         int neg = t[0] == '-';
         const char *q = t + neg;
-        char d[18];
-        d[0] = q[0];
-        memcpy(d + 1, q + 2, (size_t)prec - 1);
-        int e = atoi(q + prec + 2);
-        int n = prec;
-        while (n > 1 && d[n - 1] == '0')
-            n--;
-        w = render(buf, neg, d, n, e);
+        uint64_t digits = (uint64_t)(q[0] - '0'); /* d.ddd…e±XX: the prec digits */
+        for (int i = 0; i < prec - 1; i++)
+            digits = digits * 10 + (uint64_t)(q[2 + i] - '0');
+        w = render_q(buf, neg, digits, prec, atoi(q + prec + 2));
         double back;
         if (prec == 17 || (mrs_io_parse_number(buf, (size_t)w, &back) == MRS_NUM_OK && back == v))
             return w;
@@ -405,24 +432,6 @@ static const uint64_t pow10_u64[19] = {1ULL,
                                        100000000000000000ULL,
                                        1000000000000000000ULL};
 
-/* The eight decimal digits of x < 10^8, zero-padded, as ASCII at out:
- * split into halves of four, pairs and digits in lanes of one 64-bit word
- * (x/100 as x·10486 >> 20 and y/10 as y·103 >> 10, exact below 10^4 and
- * 10^2), instead of eight dependent divisions by 10. */
-static inline void put8(char *out, uint32_t x)
-{
-    uint64_t v = (uint64_t)(x / 10000) | ((uint64_t)(x % 10000) << 32);
-    uint64_t h = ((v * 10486) >> 20) & UINT64_C(0x0000007F0000007F);
-    v = h | ((v - h * 100) << 16);
-    h = ((v * 103) >> 10) & UINT64_C(0x000F000F000F000F);
-    v = h | ((v - h * 10) << 8);
-    v += UINT64_C(0x3030303030303030);
-#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_BIG_ENDIAN__
-    v = __builtin_bswap64(v); /* the first digit at the lowest address */
-#endif
-    memcpy(out, &v, 8);
-}
-
 /* The p-digit form of a·10^k = ip + fp/2^t rounded half to even, in *q,
  * when it reads back (within [nlo, nhi] over 2^t, the ends included when M
  * is even); U = 10^(17 - p). Inlined with U a constant: no division. */
@@ -440,61 +449,6 @@ static inline int round_to(uint64_t ip, u128 fp, int t, uint64_t U, u128 nlo, u1
     const u128 c = ((u128)(r * U)) << t;
     *q = r;
     return !(c < nlo || c > nhi || (!even && (c == nlo || c == nhi)));
-}
-
-/* %g's layout of sign, the p digits of q (trailing zeros dropped) and
- * decimal exponent e, the same text as render(), put together with
- * fixed-size copies that stay within buf's 32 bytes. */
-static int render_q(char *buf, int neg, uint64_t q, int p, int e)
-{
-    char d[48]; /* q's 24 digits, zero-padded on the left, then '0's */
-    const uint64_t hi = q / 100000000;
-    put8(d, (uint32_t)(hi / 100000000));
-    put8(d + 8, (uint32_t)(hi % 100000000));
-    put8(d + 16, (uint32_t)(q % 100000000));
-    memset(d + 24, '0', 24);
-    const char *D = d + 24 - p;
-    int n = p;
-    while (n > 1 && D[n - 1] == '0')
-        n--;
-    char *w = buf;
-    *w = '-';
-    w += neg;
-    int len;
-    if (e >= 0 && e < 17) { /* D[0..e], then '.' and the rest when there is one */
-        memcpy(w, D, 17);
-        if (n > e + 1) { /* at most 16 - e digits after the point */
-            w[e + 1] = '.';
-            if (neg + e + 18 <= 32)
-                memcpy(w + e + 2, D + e + 1, 16);
-            else
-                memcpy(w + e + 2, D + e + 1, 8);
-            len = n + 1;
-        } else {
-            len = e + 1; /* the copy's zeros pad the integer */
-        }
-    } else if (e < 0 && e >= -5) { /* "0.", -e - 1 zeros, the digits */
-        memcpy(w, "0.000000", 8);
-        memcpy(w + 1 - e, D, 17);
-        len = 1 - e + n;
-    } else { /* d.ddde±XX */
-        w[0] = D[0];
-        len = 1;
-        if (n > 1) {
-            w[1] = '.';
-            memcpy(w + 2, D + 1, 16);
-            len = n + 1;
-        }
-        const int ae = e < 0 ? -e : e;
-        w[len++] = 'e';
-        w[len++] = e < 0 ? '-' : '+';
-        if (ae >= 100)
-            w[len++] = (char)('0' + ae / 100);
-        w[len++] = (char)('0' + ae / 10 % 10);
-        w[len++] = (char)('0' + ae % 10);
-    }
-    w[len] = '\0';
-    return len + neg;
 }
 
 /*
