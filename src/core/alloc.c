@@ -1,8 +1,17 @@
+/* MADV_HUGEPAGE is a Linux extension outside POSIX. */
+#if defined(__linux__) && !defined(_DEFAULT_SOURCE)
+#define _DEFAULT_SOURCE 1
+#endif
 #include "mrsusp/alloc.h"
+#include "alloc_internal.h"
 
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 
 /* The one piece of process-wide state in the library, by design (see alloc.h):
  * written once at start-up, read-only afterwards. */
@@ -52,4 +61,18 @@ char *mrs_strdup(const char *s)
     if (d)
         memcpy(d, s, n);
     return d;
+}
+
+void mrs_advise_hugepages(void *p, size_t bytes)
+{
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+    const uintptr_t huge = (uintptr_t)2 << 20;
+    const uintptr_t a = ((uintptr_t)p + huge - 1) & ~(huge - 1);
+    const uintptr_t b = ((uintptr_t)p + bytes) & ~(huge - 1);
+    if (p && b > a)
+        (void)madvise((void *)a, (size_t)(b - a), MADV_HUGEPAGE);
+#else
+    (void)p;
+    (void)bytes;
+#endif
 }

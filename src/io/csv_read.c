@@ -25,7 +25,7 @@
 
 #include "csv_ctx.h"
 #include "csv_split.h"
-#include "mat5.h" /* mrs_io_advise_hugepages */
+#include "core/alloc_internal.h"
 #include "io_internal.h"
 #include "mrsusp/alloc.h"
 
@@ -241,7 +241,7 @@ static mrs_status reserve_rows(ctx *c, size_t rows)
         if (!nd)
             return no_memory(c, rows);
         c->data[k] = nd;
-        mrs_io_advise_hugepages(nd, rows * sizeof(double));
+        mrs_advise_hugepages(nd, rows * sizeof(double));
     }
     c->cap = rows;
     return MRS_OK;

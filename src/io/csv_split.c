@@ -6,7 +6,8 @@
 #include <sys/mman.h>
 
 #include "io_internal.h"
-#include "mat5.h" /* mrs_io_advise_hugepages, mrs_io_populate */
+#include "core/alloc_internal.h"
+#include "mat5.h" /* mrs_io_populate */
 #include "mrsusp/alloc.h"
 #include "mrsusp/core.h"
 
@@ -150,7 +151,7 @@ int mrs_csv_split_begin(mrs_csv_split *sp, int fd, size_t size, size_t next)
     char *map = size ? mmap(NULL, size, PROT_READ, MAP_PRIVATE, fd, 0) : MAP_FAILED;
     if (map == MAP_FAILED)
         return -1;
-    mrs_io_advise_hugepages(map, size); /* from disk: cached in 2 MiB pages (mat_io.c) */
+    mrs_advise_hugepages(map, size); /* from disk: cached in 2 MiB pages (mat_io.c) */
     const size_t mid = mrs_csv_next_line(map, size, next + (size - next) / 2);
     *sp = (mrs_csv_split){.map = map, .size = size, .mid = mid};
     sp->half[0] = (mrs_csv_half){.text = map + next, .len = mid - next};
@@ -187,7 +188,7 @@ void *mrs_csv_columns(size_t nch, size_t rows, double **cols)
     if (!block)
         return NULL;
     char *at = (char *)(((uintptr_t)block + huge - 1) & ~(uintptr_t)(huge - 1));
-    mrs_io_advise_hugepages(at, bytes + huge - (size_t)(at - block));
+    mrs_advise_hugepages(at, bytes + huge - (size_t)(at - block));
     for (size_t k = 0; k < nch; k++)
         cols[k] = (double *)(void *)(at + k * per * sizeof(double));
     return block;

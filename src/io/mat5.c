@@ -9,7 +9,7 @@
  * data padded to 8 bytes; compressed, the same element zlib-compressed into
  * an miCOMPRESSED element, not padded.
  */
-/* MADV_HUGEPAGE is a Linux extension outside POSIX. */
+/* MADV_POPULATE_READ is a Linux extension outside POSIX. */
 #if defined(__linux__) && !defined(_DEFAULT_SOURCE)
 #define _DEFAULT_SOURCE 1
 #endif
@@ -342,20 +342,6 @@ mrs_status mrs_mat5_write(const char *file, const char *path, const mrs_mat5_var
 }
 
 /* ---------------- reader ---------------- */
-
-void mrs_io_advise_hugepages(void *p, size_t bytes)
-{
-#if defined(__linux__) && defined(MADV_HUGEPAGE)
-    const uintptr_t huge = (uintptr_t)2 << 20;
-    const uintptr_t a = ((uintptr_t)p + huge - 1) & ~(huge - 1);
-    const uintptr_t b = ((uintptr_t)p + bytes) & ~(huge - 1);
-    if (p && b > a)
-        (void)madvise((void *)a, (size_t)(b - a), MADV_HUGEPAGE);
-#else
-    (void)p;
-    (void)bytes;
-#endif
-}
 
 void mrs_io_populate(const void *p, size_t bytes)
 {

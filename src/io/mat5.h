@@ -76,12 +76,6 @@ typedef struct mrs_mat5_item {
  */
 int mrs_mat5_scan(int fd, off_t size, const void *map, mrs_mat5_item **items, size_t *n);
 
-/* Transparent huge pages for the 2 MiB-aligned interior of a large fresh
- * buffer about to be filled (Linux; advice only): a channel read into 4 KiB
- * pages costs a page fault per 4 KiB, which on a virtual machine costs more
- * than the copy. */
-void mrs_io_advise_hugepages(void *p, size_t bytes);
-
 /* Map the pages of [p, p + bytes) of a file mapping in one call (Linux
  * MADV_POPULATE_READ; advice only, nothing elsewhere): a page at a time,
  * as touching them would, costs a fault per few pages. */

@@ -20,6 +20,7 @@
 #include <unistd.h>
 
 #include "io_internal.h"
+#include "core/alloc_internal.h"
 #include "mat5.h"
 #include "matio_lazy.h"
 #include "par2.h"
@@ -665,7 +666,7 @@ static file_map *map_file(const mat_rd *m, int fd, int *nomem)
     }
     /* a file not in the page cache yet is read ahead in 2 MiB pages, which
      * this and every later process then map whole (mat5.c, write_plain) */
-    mrs_io_advise_hugepages(fm->p, fm->len);
+    mrs_advise_hugepages(fm->p, fm->len);
     return fm;
 }
 
@@ -714,7 +715,7 @@ static mrs_status read_direct(mat_rd *m, int fd, file_map *fm, const mrs_mat5_it
             stop = k;
             break;
         }
-        mrs_io_advise_hugepages(d[k], it[k].nbytes);
+        mrs_advise_hugepages(d[k], it[k].nbytes);
     }
     const size_t ns = st ? 0 : stop;
     preads pr = {fd, it, d, view, rc, bad, ns, fm};

@@ -8,6 +8,7 @@
 #include <gsl/gsl_rng.h>
 
 #include "mrsusp/alloc.h"
+#include "core/alloc_internal.h"
 #include "sim_internal.h"
 #include "sim_rng.h"
 
@@ -267,8 +268,8 @@ mrs_status mrs_sim_random_currents(double *const out[], unsigned count, size_t n
     double *x = fftw_malloc(n * sizeof *x);
     fftw_complex *X = fftw_malloc(nc * sizeof *X);
     fftw_plan fwd = NULL, inv = NULL;
-    mrs_sim_advise_hugepages(x, n * sizeof *x);
-    mrs_sim_advise_hugepages(X, nc * sizeof *X);
+    mrs_advise_hugepages(x, n * sizeof *x);
+    mrs_advise_hugepages(X, nc * sizeof *X);
     if (rng && x && X && n <= (size_t)0x7fffffff) {
         /* planned once for all channels (planning costs as much as executing) */
         fwd = fftw_plan_dft_r2c_1d((int)n, x, X, FFTW_ESTIMATE);

@@ -1,17 +1,9 @@
-/* MADV_HUGEPAGE is a Linux extension outside POSIX. */
-#if defined(__linux__) && !defined(_DEFAULT_SOURCE)
-#define _DEFAULT_SOURCE 1
-#endif
 /* The whole simulated experiment (SPEC §3.7 settling, §4 protocol and
  * sensors, §11 channel names) into an mrs_recording. */
 #include <math.h>
 #include <stdio.h>
-#include <string.h>
-
-#if defined(__linux__)
 #include <stdint.h>
-#include <sys/mman.h>
-#endif
+#include <string.h>
 
 #include <gsl/gsl_randist.h>
 #include <gsl/gsl_rng.h>
@@ -19,6 +11,7 @@
 #include "mrsusp/alloc.h"
 #include "mrsusp/core.h"
 #include "mrsusp/bouc_wen.h"
+#include "core/alloc_internal.h"
 #include "lead_in.h"
 #include "sim_internal.h"
 #include "sim_rng.h"
@@ -181,27 +174,6 @@ static int channel_wanted(const mrs_sim_config *c, int ch)
     return 1;
 }
 
-/*
- * Ask for transparent huge pages on the 2 MiB-aligned interior of a large
- * fresh buffer (Linux only; advice, so failure is harmless and ignored).
- * A 10 kHz, 90 s run records 20 channels of 7.2 MB: with 4 KiB pages that is
- * 35 000 first-touch page faults, which on a virtual machine cost more than
- * the whole integration; with 2 MiB pages most of them disappear.
- */
-void mrs_sim_advise_hugepages(void *p, size_t bytes)
-{
-#if defined(__linux__) && defined(MADV_HUGEPAGE)
-    const uintptr_t huge = (uintptr_t)2 << 20;
-    const uintptr_t a = ((uintptr_t)p + huge - 1) & ~(huge - 1);
-    const uintptr_t b = ((uintptr_t)p + bytes) & ~(huge - 1);
-    if (p && b > a)
-        (void)madvise((void *)a, (size_t)(b - a), MADV_HUGEPAGE);
-#else
-    (void)p;
-    (void)bytes;
-#endif
-}
-
 /* Mean and std of x[0..n). */
 static void stats(const double *x, size_t n, double *mean, double *std)
 {
@@ -261,7 +233,7 @@ static mrs_status make_recording(const mrs_sim_config *cfg, size_t N, mrs_record
         mrs_free(block);
         return st;
     }
-    mrs_sim_advise_hugepages(block, nw * stride);
+    mrs_advise_hugepages(block, nw * stride);
     size_t k = 0;
     for (int c = 0; c < CH_COUNT && st == MRS_OK; c++) {
         if (!channel_wanted(cfg, c))

@@ -164,9 +164,6 @@ unsigned mrs_sim_fixed_substeps(const mrs_sim_config *cfg);
  * not finite". */
 mrs_status mrs_sim_nonfinite_error(mrs_error *err, double t, int k);
 
-/* Transparent huge pages for a large fresh buffer (Linux; advice only). */
-void mrs_sim_advise_hugepages(void *p, size_t bytes);
-
 /* First non-finite component of X, or -1. */
 int mrs_sim_first_nonfinite(const double *X, size_t n);
 
