@@ -55,8 +55,8 @@ install(FILES ${PROJECT_BINARY_DIR}/mrsusp-config.cmake
               ${PROJECT_BINARY_DIR}/mrsusp-config-version.cmake
         DESTINATION ${MRS_CMAKE_DIR})
 
-# pkg-config: `pkg-config --cflags --libs mrsusp` (shared), `--static` for
-# the archive. The prefix is the .pc file's own place, so it holds wherever
+# pkg-config: `pkg-config --cflags --libs mrsusp` (shared), `mrsusp-static`
+# for the archive (named by its path: -lmrsusp would find the .so). The prefix is the .pc file's own place, so it holds wherever
 # the tree is installed.
 set(MRS_PC_DIR ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 file(RELATIVE_PATH MRS_PC_TO_PREFIX /prefix/${MRS_PC_DIR} /prefix)
@@ -79,9 +79,38 @@ if(MPI_C_FOUND AND TARGET mrs_sweep)
   endforeach()
 endif()
 configure_file(${PROJECT_SOURCE_DIR}/cmake/mrsusp.pc.in ${PROJECT_BINARY_DIR}/mrsusp.pc @ONLY)
-install(FILES ${PROJECT_BINARY_DIR}/mrsusp.pc DESTINATION ${MRS_PC_DIR})
+configure_file(${PROJECT_SOURCE_DIR}/cmake/mrsusp-static.pc.in
+               ${PROJECT_BINARY_DIR}/mrsusp-static.pc @ONLY)
+install(FILES ${PROJECT_BINARY_DIR}/mrsusp.pc ${PROJECT_BINARY_DIR}/mrsusp-static.pc
+        DESTINATION ${MRS_PC_DIR})
 
 # The README's examples: from a simulation to a plot in Python and in Octave.
 install(FILES ${PROJECT_SOURCE_DIR}/python/examples/plot_paths.py
               ${PROJECT_SOURCE_DIR}/octave/examples/plot_paths.m
         DESTINATION ${CMAKE_INSTALL_DOCDIR}/examples)
+# The sweep study files `mrsusp sweep --help` points to.
+install(FILES ${PROJECT_SOURCE_DIR}/examples/sweep/controller.cfg
+              ${PROJECT_SOURCE_DIR}/examples/sweep/load.cfg
+              ${PROJECT_SOURCE_DIR}/examples/sweep/quick.cfg
+              ${PROJECT_SOURCE_DIR}/examples/sweep/seeds.cfg
+              ${PROJECT_SOURCE_DIR}/examples/sweep/slurm.sh
+        DESTINATION ${CMAKE_INSTALL_DOCDIR}/examples/sweep)
+
+# A shared library installed where the loader looks (/usr/local/lib, ...) is
+# found by programs only once the loader's cache knows it: ldconfig, run as
+# Debian's packages run it, for a real install (no DESTDIR) by root into one
+# of those folders. Any other prefix needs the run path or LD_LIBRARY_PATH
+# (README).
+set(MRS_INSTALL_LIBDIR ${CMAKE_INSTALL_LIBDIR})
+install(CODE "set(MRS_INSTALL_LIBDIR \"${MRS_INSTALL_LIBDIR}\")")
+install(CODE [[
+  set(_dir "${CMAKE_INSTALL_PREFIX}/${MRS_INSTALL_LIBDIR}")
+  find_program(_ldconfig ldconfig PATHS /sbin /usr/sbin NO_DEFAULT_PATH)
+  execute_process(COMMAND id -u OUTPUT_VARIABLE _uid OUTPUT_STRIP_TRAILING_WHITESPACE
+                  ERROR_QUIET)
+  if("$ENV{DESTDIR}" STREQUAL "" AND _ldconfig AND _uid STREQUAL "0" AND
+     _dir MATCHES "^/(usr/(local/)?)?lib(/[a-z0-9_]+-linux-gnu[a-z0-9_]*)?/?$")
+    message(STATUS "Running ldconfig for ${_dir}")
+    execute_process(COMMAND ${_ldconfig} RESULT_VARIABLE _rc)
+  endif()
+]])

@@ -34,7 +34,7 @@ LIBDIR=${LIBDIR#./}
 # --- layout --------------------------------------------------------------------------
 check "the CLI runs from the prefix" test -n "$VERSION"
 for f in include/mrsusp.h include/mrsusp/ident.h include/mrsusp/version.h "$LIBDIR/libmrsusp.a" \
-  "$LIBDIR/pkgconfig/mrsusp.pc" "$LIBDIR/cmake/mrsusp/mrsusp-config.cmake" \
+  "$LIBDIR/pkgconfig/mrsusp.pc" "$LIBDIR/pkgconfig/mrsusp-static.pc" "$LIBDIR/cmake/mrsusp/mrsusp-config.cmake" \
   "$LIBDIR/cmake/mrsusp/mrsusp-config-version.cmake" share/man/man1/mrsusp.1 \
   share/man/man1/mrsusp-identify.1 share/bash-completion/completions/mrsusp; do
   check "installed: $f" test -f "$P/$f"
@@ -63,6 +63,14 @@ for h in "$P"/include/mrsusp/*.h; do
     cc -std=c11 -Wall -Wextra -Wpedantic -Wstrict-prototypes -Werror -fsyntax-only -I"$P/include" -x c -'
   check "mrsusp.h includes $n" grep -q "#include \"mrsusp/$n\"" "$P/include/mrsusp.h"
 done
+# version.h alone gives both run-time functions it documents (an undeclared
+# mrs_version() was taken as int and the pointer cut in half)
+version_only() {
+  printf '#include <stdio.h>\n#include <string.h>\n#include <mrsusp/version.h>\nint main(void) { printf("%%s %%ld\\n", mrs_version(), mrs_version_number()); return strcmp(mrs_version(), MRS_VERSION_STRING) != 0 || mrs_version_number() != MRS_VERSION_NUMBER; }\n' |
+    cc -std=c11 -Wall -Wextra -Wpedantic -Werror -I"$P/include" -x c - -o "$T/c_version" \
+      -L"$P/$LIBDIR" -lmrsusp -Wl,-rpath,"$P/$LIBDIR" && "$T/c_version"
+}
+check "version.h alone: mrs_version() and mrs_version_number()" version_only
 
 # --- the reference: the installed CLI on the same run ------------------------------------
 if "$P/bin/mrsusp" simulate --protocol hold --hold 12 --settle 2 --fs 2000 --seed 3 -o "$T/rec.mat" 2>"$T/err" &&
@@ -94,6 +102,13 @@ run_consumer() { # NAME BINARY
 check "pkg-config consumer: the CLI's numbers" run_consumer pkg-config "$T/c_pc"
 check "pkg-config consumer uses the installed libmrsusp.so.$MAJOR" \
   eval 'ldd "$T/c_pc" | grep -q "libmrsusp.so.$MAJOR => $P/$LIBDIR/"'
+pc_static_build() {
+  cc -std=c11 -Wall -Wextra -Wpedantic -Werror "$SRC/tests/install_consumer/consumer.c" -o "$T/c_pc_static" \
+    $(pkg-config --cflags --libs mrsusp-static) 2>"$T/err" || { cat "$T/err" >&2; return 1; }
+}
+check "consumer built with pkg-config mrsusp-static" pc_static_build
+check "pkg-config static consumer: the CLI's numbers" run_consumer pkg-config-static "$T/c_pc_static"
+check "pkg-config static consumer needs no libmrsusp.so" eval '! ldd "$T/c_pc_static" | grep -q libmrsusp'
 
 # --- consumers 2 and 3: find_package(mrsusp), shared and static ------------------------------------
 cmake_build() { # DIR [cmake options]

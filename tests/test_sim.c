@@ -689,6 +689,20 @@ static void test_bad_config(void **state)
     mrs_sim_config_default(&c);
     c.sync_dip = 20.0;
     expect_bad(&c, "sync_dip");
+    /* too long, also beyond what mrs_sim_config_samples counts (4e9): "too
+     * long", never "0 samples ... at least 2" */
+    const double holds[3] = {3e5, 1e6, 1e300};
+    for (int k = 0; k < 3; k++) {
+        mrs_sim_config_default(&c);
+        c.protocol = MRS_PROTOCOL_HOLD;
+        c.t_hold = holds[k];
+        expect_bad(&c, "run too long");
+    }
+    mrs_sim_config_default(&c);
+    c.protocol = MRS_PROTOCOL_HOLD;
+    c.t_hold_ramp = 0.0;
+    c.t_hold = 1e-4; /* one sample */
+    expect_bad(&c, "at least 2 samples");
     mrs_sim_config_default(&c);
     double f[4] = {1, 2, 3, 4};
     c.ext_f_exc[0] = f;

@@ -13,6 +13,8 @@
 
 #include <stddef.h>
 
+#include "mrsusp/version.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -94,8 +96,8 @@ mrs_error *mrs_error_or(mrs_error *err, mrs_error *local);
  */
 void mrs_library_init(void);
 
-/** The library version string, e.g. "0.1.0". */
-const char *mrs_version(void);
+/* mrs_version() and mrs_version_number() are declared in version.h
+ * (included above). */
 
 #ifdef __cplusplus
 }

@@ -29,8 +29,11 @@
 extern "C" {
 #endif
 
-/** The version of the library linked at run time, as MRS_VERSION_NUMBER
- *  (mrs_version(), status.h, gives it as a string). */
+/** The version of the library linked at run time, "MAJOR.MINOR.PATCH"
+ *  (e.g. "0.1.0"; compare MRS_VERSION_STRING, the headers' version). */
+const char *mrs_version(void);
+
+/** The version of the library linked at run time, as MRS_VERSION_NUMBER. */
 long mrs_version_number(void);
 
 #ifdef __cplusplus

@@ -78,7 +78,8 @@ const cli_command CLI_SWEEP = {
         "varied key) and, for identify studies whose cases differ only in their\n"
         "seeds, DIR/frf_band.csv and its figure: per frequency the mean and the\n"
         "5-95 % band of |H| and arg H. The study file's keys are in the README and\n"
-        "in include/mrsusp/sweep.h; examples in examples/sweep/.\n",
+        "in mrsusp/sweep.h; examples in share/doc/mrsusp/examples/sweep/ where mrsusp\n"
+        "is installed (examples/sweep/ in its source tree).\n",
     .sections = SECTIONS,
     .ctx_size = sizeof(sweep_ctx),
     .init = init,

@@ -49,13 +49,17 @@ static double protocol_times(const mrs_sim_config *c, double *hold0, double *hol
     return *hold1 + c->t_stop + c->t_idle;
 }
 
-size_t mrs_sim_config_samples(const mrs_sim_config *c)
+double mrs_sim_config_samples_real(const mrs_sim_config *c)
 {
     if (has_ext(c))
-        return c->ext_n;
+        return (double)c->ext_n;
     double h0, h1;
-    double T = protocol_times(c, &h0, &h1);
-    double n = T * c->fs;
+    return protocol_times(c, &h0, &h1) * c->fs;
+}
+
+size_t mrs_sim_config_samples(const mrs_sim_config *c)
+{
+    const double n = mrs_sim_config_samples_real(c);
     if (!(n >= 0.0) || n > 4e9)
         return 0;
     return (size_t)llround(n);

@@ -195,6 +195,14 @@ mrs_status mrs_sim_config_validate(const mrs_sim_config *c, const mrs_params *p,
         return mrs_error_set(err, MRS_EINVAL, "ext_n: %zu given without any external input array",
                              c->ext_n);
     }
+    /* the count before rounding: a run too long to count in size_t is
+     * reported as too long, not as 0 samples */
+    const double nr = mrs_sim_config_samples_real(c);
+    if (nr > 2147483648.0)
+        return mrs_error_set(err, MRS_EINVAL,
+                             "duration: %.4g s at %g Hz is %.4g samples: run too long (at most "
+                             "2^31 samples)",
+                             nr / c->fs, c->fs, nr);
     size_t n = mrs_sim_config_samples(c);
     CHECK(n >= 2, "duration", "%zu samples: the run must be at least 2 samples long", n);
     CHECK(n <= (size_t)1 << 31, "duration", "%zu samples: run too long", n);

@@ -160,6 +160,11 @@ double mrs_sim_hyst_bound(const mrs_params *p);
  * ceil(1/(fs·fast_max_step))), at most 10^6. */
 unsigned mrs_sim_fixed_substeps(const mrs_sim_config *cfg);
 
+/* The recorded samples before rounding (protocol duration x fs, or ext_n):
+ * mrs_sim_config_samples gives 0 beyond 4e9, which validation must not
+ * take for a run too short. */
+double mrs_sim_config_samples_real(const mrs_sim_config *cfg);
+
 /* MRS_ENUMERIC "integration failed at t = ...: state component NAME (X[k]) is
  * not finite". */
 mrs_status mrs_sim_nonfinite_error(mrs_error *err, double t, int k);
