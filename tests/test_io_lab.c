@@ -322,6 +322,32 @@ static void test_units_to_si(void **state)
                 "missing channel 'F_sa_rl'");
 }
 
+/* Units in parentheses, braces and ISO 80000's "name / unit", and Latin-1
+ * exports: read as units when mrsusp knows them (the values converted),
+ * otherwise left in the name ("Force (right)"). Before, "F_sa_fr (kN)" was
+ * a name, and mapped to F_sa_fr its kN passed for N. */
+static void test_unit_spellings(void **state)
+{
+    (void)state;
+    const char *text = "# fs = 10\nF_sa_fr (kN),F_sa_fl / kN,a_sf {g},z_sa_fr ( mm ),"
+                       "Force (right),Gain (x),d [\xb5m],b / m/s\xb2,q/kN\n"
+                       "1.5,2,1,4,5,6,7,8,9\n";
+    mrs_recording *r = read_ok("paren.csv", text, NULL);
+    assert_true(chan(r, "F_sa_fr")[0] == 1500.0);
+    assert_true(chan(r, "F_sa_fl")[0] == 2000.0);
+    assert_true(chan(r, "a_sf")[0] == 9.80665);
+    assert_true(fabs(chan(r, "z_sa_fr")[0] - 0.004) < 1e-15);
+    assert_true(chan(r, "Force (right)")[0] == 5.0); /* not a unit: the name */
+    assert_true(chan(r, "Gain (x)")[0] == 6.0);
+    assert_true(fabs(chan(r, "d")[0] - 7e-6) < 1e-18);
+    assert_true(chan(r, "b")[0] == 8.0);
+    assert_string_equal(mrs_recording_channel_unit(r, 7), "m/s^2");
+    assert_true(chan(r, "q/kN")[0] == 9.0); /* no blanks around the slash: a name */
+    assert_string_equal(mrs_recording_meta(r, "unit_conversion_F_sa_fr"), "kN -> N x 1000");
+    assert_string_equal(mrs_recording_meta(r, "unit_conversion_d"), "\xc2\xb5m -> m x 9.9999999999999995e-07");
+    mrs_recording_destroy(r);
+}
+
 static void test_unknown_units_refused_where_used(void **state)
 {
     (void)state;
@@ -371,7 +397,7 @@ int main(void)
         cmocka_unit_test(test_gap_named_at_its_line),
         cmocka_unit_test(test_missing_samples),
         cmocka_unit_test(test_units_to_si),
-        cmocka_unit_test(test_unknown_units_refused_where_used),
+        cmocka_unit_test(test_unit_spellings), cmocka_unit_test(test_unknown_units_refused_where_used),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -131,8 +131,9 @@ mrs_status mrs_recording_write(const mrs_recording *rec, const char *path,
 /**
  * CSV (SPEC §11). Layout read and written:
  *   `# key = value` metadata lines (before the header; `#` lines without `=`
- *   are comments), a header of channel names, optionally `name [unit]` and
- *   quoted, then one numeric row per sample. Accepted quirks: UTF-8 BOM, CRLF,
+ *   are comments), a header of channel names, optionally `name [unit]`
+ *   (also `name (unit)`, `name {unit}`, `name / unit` for a unit mrsusp
+ *   converts; Latin-1 µ and ² too) and quoted, then one numeric row per sample. Accepted quirks: UTF-8 BOM, CRLF,
  *   quoted header/cells, a trailing comma on every line (empty last column),
  *   a sample-rate column `fs`/`Fs` filled on the first data row only (becomes
  *   the recording's fs and is dropped), blank lines at the end.

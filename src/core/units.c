@@ -32,11 +32,20 @@ static const unit_def UNITS[] = {
     {"A", "A", 1.0},          {"mA", "A", 1e-3},
     {"s", "s", 1.0},          {"ms", "s", 1e-3},
     {"Hz", "Hz", 1.0},        {"kHz", "Hz", 1e3},
-    {"m/s", "m/s", 1.0},      {"mm/s", "m/s", 1e-3},
+    {"m/s", "m/s", 1.0},      {"mm/s", "m/s", 1e-3},   {"m/s/s", "m/s^2", 1.0},
 };
 #define NUNITS (sizeof UNITS / sizeof UNITS[0])
 
-mrs_status mrs_unit_to_si(const char *unit, double *scale, const char **si)
+/* Latin-1 exports (Windows DAQ software) write µ and ² as single bytes; in
+ * UTF-8 such a byte is never a character of its own, so they cannot clash.
+ * Each stands for its UTF-8 spelling above (which the records then show). */
+static const struct {
+    const char *latin1, *utf8;
+} LATIN1[] = {{"\xb5m", "\xc2\xb5m"}, {"m/s\xb2", "m/s\xc2\xb2"}};
+
+/* The unit's definition (blanks around it ignored), or NULL; *none set when
+ * the unit is empty or "-" (dimensionless). */
+static const unit_def *unit_lookup(const char *unit, int *none)
 {
     if (!unit)
         unit = "";
@@ -46,19 +55,30 @@ mrs_status mrs_unit_to_si(const char *unit, double *scale, const char **si)
     size_t n = strlen(unit);
     while (n && (unit[n - 1] == ' ' || unit[n - 1] == '\t'))
         n--;
-    if (n == 0 || (n == 1 && unit[0] == '-')) {
+    *none = n == 0 || (n == 1 && unit[0] == '-');
+    for (size_t i = 0; i < NUNITS && !*none; i++)
+        if (strlen(UNITS[i].spelling) == n && strncmp(UNITS[i].spelling, unit, n) == 0)
+            return &UNITS[i];
+    for (size_t i = 0; i < sizeof LATIN1 / sizeof LATIN1[0] && !*none; i++)
+        if (strlen(LATIN1[i].latin1) == n && strncmp(LATIN1[i].latin1, unit, n) == 0)
+            return unit_lookup(LATIN1[i].utf8, none);
+    return NULL;
+}
+
+mrs_status mrs_unit_to_si(const char *unit, double *scale, const char **si)
+{
+    int none = 0;
+    const unit_def *d = unit_lookup(unit, &none);
+    if (none) {
         *scale = 1.0;
         *si = "";
         return MRS_OK;
     }
-    for (size_t i = 0; i < NUNITS; i++) {
-        if (strlen(UNITS[i].spelling) == n && strncmp(UNITS[i].spelling, unit, n) == 0) {
-            *scale = UNITS[i].scale;
-            *si = UNITS[i].si;
-            return MRS_OK;
-        }
-    }
-    return MRS_ENOTFOUND;
+    if (!d)
+        return MRS_ENOTFOUND;
+    *scale = d->scale;
+    *si = d->si;
+    return MRS_OK;
 }
 
 const char *mrs_channel_si_unit(const char *name)
@@ -99,7 +119,9 @@ mrs_status mrs_recording_units_to_si(mrs_recording *rec, mrs_error *err)
         if (strcmp(u, si) == 0)
             continue;
         char from[64], key[160], val[160];
-        snprintf(from, sizeof from, "%s", u);
+        int none = 0;
+        const unit_def *d = unit_lookup(u, &none);
+        snprintf(from, sizeof from, "%s", d ? d->spelling : u);
         if (scale != 1.0) {
             double *x = mrs_recording_channel_data(rec, k);
             for (size_t i = 0; i < n; i++)

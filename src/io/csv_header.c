@@ -157,6 +157,68 @@ mrs_status mrs_csv_meta_line(ctx *c)
     return MRS_OK;
 }
 
+/* A unit mrsusp converts (mrs_unit_to_si), given as s[0..n). */
+static int known_unit(const char *s, size_t n)
+{
+    char buf[32];
+    double scale;
+    const char *si;
+    if (n == 0 || n >= sizeof buf)
+        return 0;
+    memcpy(buf, s, n);
+    buf[n] = '\0';
+    return mrs_unit_to_si(buf, &scale, &si) == MRS_OK;
+}
+
+/*
+ * The unit a header field s[0..len) gives after its name, if any: *u, *ul
+ * the unit (trimmed), *nl the name's length. "name [unit]" takes any unit
+ * (an unknown one is refused where the channel is used); "name (unit)",
+ * "name {unit}" and ISO 80000's "name / unit" only a unit mrsusp converts,
+ * since a parenthesis or a slash may belong to a name ("Force (right)").
+ * Read as part of the name, "F_sa_fr (kN)" mapped to F_sa_fr gave kN taken
+ * for N.
+ */
+static void header_unit(const char *s, size_t len, const char **u, size_t *ul, size_t *nl)
+{
+    static const char close[] = "])}", open[] = "[({";
+    const char *c = len ? strchr(close, s[len - 1]) : NULL;
+    if (c && *c) {
+        const char want = open[c - close];
+        for (size_t i = len - 1; i-- > 0;) {
+            if (s[i] != want)
+                continue;
+            const char *v = s + i + 1;
+            size_t vl = len - 1 - (i + 1);
+            trim(&v, &vl);
+            if (want == '[' || known_unit(v, vl)) {
+                *u = v;
+                *ul = vl;
+                *nl = i;
+                while (*nl && is_blank(s[*nl - 1]))
+                    (*nl)--;
+            }
+            return;
+        }
+        return;
+    }
+    for (size_t i = 1; i + 2 < len; i++) { /* the first " / " */
+        if (!(is_blank(s[i - 1]) && s[i] == '/' && is_blank(s[i + 1])))
+            continue;
+        const char *v = s + i + 1;
+        size_t vl = len - (i + 1);
+        trim(&v, &vl);
+        if (known_unit(v, vl)) {
+            *u = v;
+            *ul = vl;
+            *nl = i - 1;
+            while (*nl && is_blank(s[*nl - 1]))
+                (*nl)--;
+        }
+        return;
+    }
+}
+
 static int ieq_fs(const char *s)
 {
     return (s[0] == 'f' || s[0] == 'F') && (s[1] == 's' || s[1] == 'S') && !s[2];
@@ -208,22 +270,7 @@ mrs_status mrs_csv_header_line(ctx *c, struct csv_parser *p)
         }
         const char *u = NULL;
         size_t ul = 0, nl = len;
-        if (s[len - 1] == ']') {
-            const char *lb = NULL;
-            for (size_t i = len - 1; i-- > 0;)
-                if (s[i] == '[') {
-                    lb = s + i;
-                    break;
-                }
-            if (lb) {
-                u = lb + 1;
-                ul = (size_t)(s + len - 1 - u);
-                nl = (size_t)(lb - s);
-                trim(&u, &ul);
-                while (nl && is_blank(s[nl - 1]))
-                    nl--;
-            }
-        }
+        header_unit(s, len, &u, &ul, &nl);
         if (!nl)
             return c->st = mrs_error_set(c->err, MRS_EFORMAT,
                                          "%s:%zu:%zu: header field %zu has a unit but no name",
