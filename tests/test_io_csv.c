@@ -726,6 +726,14 @@ static void test_round_trip(void **state)
     }
     assert_true(differ);
     mrs_recording_destroy(b);
+    /* the time column stays exact at any digits (at 2, t = 0.0101 s was
+     * written 0.01 after 0.01: not increasing, the file unreadable) */
+    o.significant_digits = 2;
+    assert_int_equal(mrs_recording_write(a, path, &o, &e), MRS_OK);
+    assert_int_equal(mrs_recording_read(path, NULL, &b, &e), MRS_OK);
+    assert_memory_equal(mrs_recording_get(a, "t"), mrs_recording_get(b, "t"), 2000 * sizeof(double));
+    assert_true(mrs_recording_get(a, "i_fr")[7] != mrs_recording_get(b, "i_fr")[7]);
+    mrs_recording_destroy(b);
     o.significant_digits = 18;
     assert_int_equal(mrs_recording_write(a, path, &o, &e), MRS_EINVAL);
     assert_int_equal(mrs_recording_rename(a, "weird", "Fs", &e), MRS_OK);

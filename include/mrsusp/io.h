@@ -34,7 +34,9 @@ typedef struct mrs_io_options {
     /** Sample rate given by the caller (`--fs`) [Hz]; 0 = not given. If the file
      *  also states one (metadata, fs column/variable, t column) they must agree. */
     double fs;
-    /** CSV writer: significant digits, 0 = round-trip exact (17), else 1..17. */
+    /** CSV writer: significant digits, 0 = round-trip exact (17), else 1..17.
+     *  A time column `t` is always written exactly (rounded, its samples
+     *  repeat or drift and the file no longer reads back). */
     int significant_digits;
     /** MAT reader: split a 2-D matrix into channels NAME_1..NAME_k (one per
      *  row or column: the longer dimension is time). 0 = refuse matrices. */

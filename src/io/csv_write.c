@@ -46,8 +46,8 @@ enum { BLOCK_ROWS = 4096, CELL_MAX = 26 }; /* a number (<= 24), its comma or lin
 /* Rows [r0, r1) of the channels d[0..nch) into buf (room for CELL_MAX per
  * cell); returns the bytes, or sets *bad (row * nch + channel) at the first
  * non-finite value and returns what precedes it. */
-static size_t format_rows(const double *const *d, size_t nch, size_t r0, size_t r1, int digits,
-                          char *buf, size_t *bad)
+static size_t format_rows(const double *const *d, size_t nch, size_t r0, size_t r1,
+                          const int *digits, char *buf, size_t *bad)
 {
     char *p = buf;
     for (size_t i = r0; i < r1; i++) {
@@ -59,7 +59,7 @@ static size_t format_rows(const double *const *d, size_t nch, size_t r0, size_t 
             }
             if (k)
                 *p++ = ',';
-            p += fmt_num(p, CELL_MAX, v, digits);
+            p += fmt_num(p, CELL_MAX, v, digits[k]);
         }
         *p++ = '\n';
     }
@@ -70,7 +70,7 @@ static size_t format_rows(const double *const *d, size_t nch, size_t r0, size_t 
 typedef struct blocks {
     const double *const *d;
     size_t nch, n;
-    int digits;
+    const int *digits;
     char *buf;
     size_t cap, b0;
     size_t len[2], bad[2];
@@ -98,14 +98,20 @@ static mrs_status write_rows(const mrs_recording *rec, FILE *f, const char *src,
     /* + 64: mrs_io_format_exact may use a few bytes beyond its number */
     const size_t cap = (size_t)BLOCK_ROWS * nch * CELL_MAX + 64;
     const double **d = mrs_malloc(nch * sizeof *d);
+    int *dg = mrs_malloc(nch * sizeof *dg);
     char *buf = mrs_malloc(2 * cap);
-    if (!d || !buf) {
+    if (!d || !dg || !buf) {
         mrs_free(d);
+        mrs_free(dg);
         mrs_free(buf);
         return mrs_error_set(err, MRS_ENOMEM, "%s: out of memory", src);
     }
-    for (size_t k = 0; k < nch; k++)
+    /* The time column exact whatever the digits: rounded to 6, t = 100.0001 s
+     * at 10 kHz became 100 after 100, and the file could not be read back. */
+    for (size_t k = 0; k < nch; k++) {
         d[k] = mrs_recording_channel_data_const(rec, k);
+        dg[k] = strcmp(mrs_recording_channel_name(rec, k), "t") == 0 ? 0 : digits;
+    }
     const size_t nblocks = (n + BLOCK_ROWS - 1) / BLOCK_ROWS;
     size_t bad = SIZE_MAX;
     int stop = 0;
@@ -114,7 +120,7 @@ static mrs_status write_rows(const mrs_recording *rec, FILE *f, const char *src,
         if (stop)
             break;
         const int nb = b0 + 1 < nblocks ? 2 : 1;
-        blocks job = {d, nch, n, digits, buf, cap, b0, {0, 0}, {SIZE_MAX, SIZE_MAX}};
+        blocks job = {d, nch, n, dg, buf, cap, b0, {0, 0}, {SIZE_MAX, SIZE_MAX}};
         if (nb == 2)
             mrs_io_run2(format_part, &job);
         else
@@ -125,6 +131,7 @@ static mrs_status write_rows(const mrs_recording *rec, FILE *f, const char *src,
         }
     }
     mrs_free(d);
+    mrs_free(dg);
     mrs_free(buf);
     if (stop)
         return mrs_error_set(err, MRS_EINTERRUPTED, "%s: interrupted while writing", src);
