@@ -54,6 +54,30 @@ mkdir -p "$T/mine" && echo "my notes" >"$T/mine/notes.txt"
 expect_fail "a folder of other files is refused" 1 "did not write" -- "$BIN" "${ID[@]}" -o "$T/mine"
 expect_fail "... also with --force" 1 "did not write" -- "$BIN" "${ID[@]}" --force -o "$T/mine"
 check "the user's files are untouched" eval 'test "$(ls "$T/mine")" = notes.txt && grep -q "my notes" "$T/mine/notes.txt"'
+# --force replaces only what mrsusp wrote: a command.txt of the user's own is
+# no licence, nor is a result folder the user added files to
+mkdir -p "$T/proj/data" && echo "user" >"$T/proj/command.txt" && echo "thesis" >"$T/proj/thesis.tex" &&
+  echo "1,2" >"$T/proj/data/measure.csv"
+expect_fail "a user's folder with a command.txt is refused with --force" 1 "no list of the files" -- \
+  "$BIN" "${ID[@]}" --no-figures --force -o "$T/proj"
+check "... and left as it was" eval 'test "$(cd "$T/proj" && find . | sort | tr "\n" " ")" = ". ./command.txt ./data ./data/measure.csv ./thesis.tex "'
+check "results into a new folder" "$BIN" "${ID[@]}" --no-figures -o "$T/added"
+check "... list what the folder holds" grep -qx "f frf.csv" "$T/added/.mrsusp-files"
+echo "my notes" >"$T/added/notes.txt"
+expect_fail "a result folder with the user's notes is refused with --force" 1 "holds 'notes.txt', which mrsusp did not write" -- \
+  "$BIN" "${ID[@]}" --no-figures --force -o "$T/added"
+check "... the notes and the results kept" eval 'test -s "$T/added/notes.txt" && test -s "$T/added/frf.csv"'
+rm "$T/added/notes.txt" && mkdir "$T/added/sub"
+expect_fail "... a folder of the user's too" 1 "holds 'sub'" -- "$BIN" "${ID[@]}" --no-figures --force -o "$T/added"
+rmdir "$T/added/sub"
+check "without them --force replaces the results" "$BIN" "${ID[@]}" --no-figures --force -o "$T/added"
+# an input inside the folder --force would replace (spath of identify's own
+# frf.csv into the same folder): refused before anything runs, kept
+expect_fail "an input in the folder --force replaces is refused" 1 "lies in the output folder" -- \
+  "$BIN" spath "$T/added/frf.csv" --force -o "$T/added"
+expect_fail "... given as --opt=value too" 1 "lies in the output folder" -- \
+  "$BIN" load-study --params="$T/added/params.cfg" --linear-only --force -o "$T/added"
+check "... and the input kept" test -s "$T/added/frf.csv"
 mkdir -p "$T/empty"
 check "an empty folder is fine" "$BIN" "${ID[@]}" --no-figures -o "$T/empty"
 check "... and holds the results" test -s "$T/empty/frf.csv"

@@ -498,8 +498,14 @@ static void test_output_dir_staging(void **state)
         assert_int_equal(mrs_output_dir_commit(od, &err), MRS_OK);
         mrs_output_dir_destroy(od);
         int ntmp = 0;
-        assert_int_equal(count_entries(final, &ntmp), 3);
+        assert_int_equal(count_entries(final, &ntmp), 4); /* and the list of them */
         assert_int_equal(ntmp, 0);
+        snprintf(p, sizeof p, "%s/.mrsusp-files", final);
+        const char *list = slurp(p);
+        assert_non_null(strstr(list, "\nf bode.png\n"));
+        assert_non_null(strstr(list, "\nf command.txt\n"));
+        assert_non_null(strstr(list, "\nf frf.csv\n"));
+        assert_null(strstr(list, "staging"));
         snprintf(p, sizeof p, "%s/.mrsusp-staging", final);
         assert_int_equal(access(p, F_OK), -1);
         snprintf(p, sizeof p, "%s/frf.csv", final);
@@ -507,6 +513,31 @@ static void test_output_dir_staging(void **state)
         snprintf(want, sizeof want, "frf.csv %d\n", round);
         assert_string_equal(slurp(p), want);
     }
+    /* a file the user put beside the results: never replaced, named */
+    snprintf(p, sizeof p, "%s/notes.txt", final);
+    FILE *f = fopen(p, "w");
+    assert_non_null(f);
+    fputs("mine", f);
+    fclose(f);
+    assert_null(mrs_output_dir_create(final, 1, &err));
+    assert_int_equal(err.code, MRS_EEXIST);
+    assert_non_null(strstr(err.msg, "holds 'notes.txt', which mrsusp did not write"));
+    assert_string_equal(slurp(p), "mine");
+    unlink(p);
+    /* a list that says less than the folder holds: the same */
+    snprintf(p, sizeof p, "%s/.mrsusp-files", final);
+    f = fopen(p, "w");
+    assert_non_null(f);
+    fputs("f command.txt\nf frf.csv\n", f);
+    fclose(f);
+    assert_null(mrs_output_dir_create(final, 1, &err));
+    assert_non_null(strstr(err.msg, "holds 'bode.png'"));
+    /* no list at all (an older mrsusp, or a command.txt of the user's own) */
+    unlink(p);
+    assert_null(mrs_output_dir_create(final, 1, &err));
+    assert_non_null(strstr(err.msg, "no list of the files mrsusp wrote"));
+    snprintf(p, sizeof p, "%s/frf.csv", final);
+    assert_int_equal(access(p, F_OK), 0);
     int ntmp = 0;
     count_entries(g_dir, &ntmp);
     assert_int_equal(ntmp, 0); /* no temporary folder left beside it */

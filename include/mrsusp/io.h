@@ -232,8 +232,10 @@ mrs_status mrs_make_dir(const char *path, mrs_error *err);
  *
  * An existing @p path: an empty folder is replaced; a folder that mrsusp
  * wrote (it holds `command.txt`) is replaced only when @p replace is non-zero
- * (`--force`), its old contents then removed after the new ones are in place;
- * anything else is refused (MRS_EEXIST naming the folder), so a user's own
+ * (`--force`) and it holds nothing but what its list `.mrsusp-files` (written
+ * at every commit) names, its old contents then removed after the new ones
+ * are in place; anything else is refused (MRS_EEXIST naming the folder and
+ * the first file not on the list, or the missing list), so a user's own
  * files are never deleted. Parents of @p path are created.
  */
 typedef struct mrs_output_dir mrs_output_dir;

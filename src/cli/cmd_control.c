@@ -192,7 +192,7 @@ static int run(control_ctx *x, int argc, char **argv)
     if (cli_model_params(&x->mo, &p, &err))
         return cli_fail(cmd, &err);
     mrs_output_dir *od = NULL;
-    int rc = cli_output_open(cmd, &x->out, &od);
+    int rc = cli_output_open(cmd, &x->out, &od, argc, argv);
     if (rc)
         return rc;
     x->o.progress.fn = cli_progress;

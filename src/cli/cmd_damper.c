@@ -111,7 +111,7 @@ static int loops_run(void *ctx, const cli_parsed *P, int argc, char **argv)
             return cli_usage_error(cmd, "--case %zu: current %g A outside the model's range "
                                    "[0, %g] A", k + 1, x->cases[k].current_a, p.i_max);
     mrs_output_dir *od = NULL;
-    int rc = cli_output_open(cmd, &x->out, &od);
+    int rc = cli_output_open(cmd, &x->out, &od, argc, argv);
     if (rc)
         return rc;
     char *cl = cli_command_line(argc, argv);

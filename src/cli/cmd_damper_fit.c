@@ -157,7 +157,7 @@ int cli_damper_fit_run(void *ctx, const cli_parsed *P, int argc, char **argv)
     int rc = prepare(cmd, x, files, nfiles, &in, &err);
     mrs_output_dir *od = NULL;
     if (!rc)
-        rc = cli_output_open(cmd, &x->out, &od);
+        rc = cli_output_open(cmd, &x->out, &od, argc, argv);
     if (!rc) {
         char *cl = cli_command_line(argc, argv);
         const mrs_output_options oo = cli_output_writer_options(&x->out, cl);

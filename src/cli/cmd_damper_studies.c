@@ -94,7 +94,7 @@ int cli_damper_modulation_run(void *ctx, const cli_parsed *P, int argc, char **a
     if (cli_model_params(&x->mo, &p, &err))
         return cli_fail(cmd, &err);
     mrs_output_dir *od = NULL;
-    int rc = cli_output_open(cmd, &x->out, &od);
+    int rc = cli_output_open(cmd, &x->out, &od, argc, argv);
     if (rc)
         return rc;
     mrs_damper_mod_result r;
@@ -183,7 +183,7 @@ int cli_damper_benchmark_run(void *ctx, const cli_parsed *P, int argc, char **ar
     mrs_params p;
     mrs_params_default(&p);
     mrs_output_dir *od = NULL;
-    int rc = cli_output_open(cmd, &x->out, &od);
+    int rc = cli_output_open(cmd, &x->out, &od, argc, argv);
     if (rc)
         return rc;
     mrs_bw_benchmark_result ms, sw;

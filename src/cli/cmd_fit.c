@@ -103,7 +103,7 @@ static int run(fit_ctx *x, const cli_parsed *P, int argc, char **argv)
         rc = cli_settings_error(P, &meta, check, &in, &err);
     mrs_output_dir *od = NULL;
     if (!rc)
-        rc = cli_output_open(cmd, &x->out, &od);
+        rc = cli_output_open(cmd, &x->out, &od, argc, argv);
     if (!rc)
         rc = fit_and_write(x, &in, od, argc, argv);
     if (!rc)

@@ -109,7 +109,7 @@ static int run(identify_ctx *x, const cli_parsed *P, int argc, char **argv)
         return rc;
     }
     mrs_output_dir *od = NULL;
-    rc = cli_output_open(cmd, &x->out, &od);
+    rc = cli_output_open(cmd, &x->out, &od, argc, argv);
     if (rc) {
         mrs_recording_destroy(rec);
         return rc;

@@ -155,7 +155,7 @@ static int run(load_study_ctx *x, const cli_parsed *P, int argc, char **argv)
     if (check(x, &p, &err))
         return cli_settings_error(P, NULL, check, &p, &err);
     mrs_output_dir *od = NULL;
-    int rc = cli_output_open(cmd, &x->out, &od);
+    int rc = cli_output_open(cmd, &x->out, &od, argc, argv);
     if (rc)
         return rc;
     mrs_progress cb = {cli_progress, (void *)"load-study"};

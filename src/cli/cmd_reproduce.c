@@ -116,7 +116,7 @@ static int run(reproduce_ctx *x, int argc, char **argv)
     x->o.control = !x->no_control;
     x->o.render = 0; /* drawn all at once at the end, in parallel */
     mrs_output_dir *od = NULL;
-    int rc = cli_output_open(cmd, &x->out, &od);
+    int rc = cli_output_open(cmd, &x->out, &od, argc, argv);
     if (rc)
         return rc;
     char *cl = cli_command_line(argc, argv);

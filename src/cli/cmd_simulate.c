@@ -47,7 +47,7 @@ _Static_assert(sizeof(mrs_mat_version) == sizeof(int), "--mat73 stores an int");
 static const cli_opt RECORDING_ROWS[] = {
     {.kind = CLI_INT, .name = "digits", .offset = CTX(io.significant_digits), .arg = "N",
      .check = CLI_MIN | CLI_MAX, .lo = 1, .hi = 17,
-     .help = "CSV: significant digits (default: 17, exact)"},
+     .help = "CSV: significant digits of the channels (default: 17, exact; the time column t is always exact)"},
     {.kind = CLI_FLAG, .name = "compress", .offset = CTX(compress), .ival = 1,
      .help = "MAT: compress the v5 file with zlib (a third of the size, several times the "
              "time; default: uncompressed, which MATLAB and scipy read as well)"},
@@ -167,7 +167,7 @@ static int run_replay(simulate_ctx *x, int argc, char **argv)
     cli_output out = x->of;
     out.dir = x->out;
     mrs_output_dir *od = NULL;
-    int rc = cli_output_open(cmd, &out, &od);
+    int rc = cli_output_open(cmd, &out, &od, argc, argv);
     if (rc) {
         mrs_recording_destroy(rec);
         return rc;

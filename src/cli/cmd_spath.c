@@ -212,7 +212,7 @@ static int run(spath_ctx *x, const cli_parsed *P, int argc, char **argv)
     if (st)
         rc = cli_fail(cmd, &err);
     else
-        rc = cli_output_open(cmd, &x->out, &od);
+        rc = cli_output_open(cmd, &x->out, &od, argc, argv);
     if (!rc) {
         char *cl = cli_command_line(argc, argv);
         const mrs_output_options oo = cli_output_writer_options(&x->out, cl);

@@ -279,7 +279,11 @@ void cli_output_default(cli_output *o);
 
 /* Refuse or prepare @p o->dir: a temporary folder beside it (see
  * mrs_output_dir). 0, or the exit code after the one-line message. */
-int cli_output_open(const char *cmd, const cli_output *o, mrs_output_dir **od);
+/* ... and before that, with --force, refuses a file the command line
+ * (argc, argv) names inside the folder the commit would replace: it would be
+ * deleted with the old results. */
+int cli_output_open(const char *cmd, const cli_output *o, mrs_output_dir **od, int argc,
+                    char **argv);
 /* The writers' options: figures as asked, never drawn by the writers (the
  * CLI draws them all at the end, in parallel). */
 mrs_output_options cli_output_writer_options(const cli_output *o, const char *command);

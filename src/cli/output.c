@@ -1,16 +1,77 @@
 /* Result folders of the CLI: written into a temporary folder, the figures
  * drawn there after the numbers (in parallel), then moved into place at
  * once (io.h's mrs_output_dir); any failure or interrupt removes it. */
+/* realpath: glibc declares it for the XSI extension or by default. */
+#if !defined(_DEFAULT_SOURCE)
+#define _DEFAULT_SOURCE 1
+#endif
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "mrsusp/plot.h"
 #include "options.h"
 
-int cli_output_open(const char *cmd, const cli_output *o, mrs_output_dir **od)
+/* Non-zero when path @p a resolves to something inside folder @p dir
+ * (resolved, @p dl bytes), not the folder itself. */
+static int inside(const char *a, const char *dir, size_t dl)
+{
+    char *r = a[0] ? realpath(a, NULL) : NULL;
+    const int in = r && strncmp(r, dir, dl) == 0 && r[dl] == '/';
+    free(r); /* realpath's own allocation */
+    return in;
+}
+
+/* The first argument (an operand, an option's value, or an item of a
+ * comma-separated list) naming a file inside @p dir, or NULL; into @p buf. */
+static const char *input_inside(const char *dir, int argc, char **argv, char *buf, size_t cap)
+{
+    char *d = realpath(dir, NULL);
+    if (!d)
+        return NULL; /* no folder yet: nothing to replace */
+    const size_t dl = strlen(d);
+    const char *found = NULL;
+    for (int i = 1; i < argc && !found; i++) {
+        const char *a = argv[i];
+        const char *eq = a[0] == '-' && a[1] == '-' ? strchr(a, '=') : NULL;
+        if (eq)
+            a = eq + 1;
+        else if (a[0] == '-')
+            continue; /* an option's name */
+        if (inside(a, d, dl)) {
+            snprintf(buf, cap, "%s", a);
+            found = buf;
+        }
+        for (const char *p = a; !found && strchr(p, ',');) {
+            const char *c = strchr(p, ',');
+            snprintf(buf, cap, "%.*s", (int)(c - p), p);
+            if (inside(buf, d, dl))
+                found = buf;
+            p = c + 1;
+            if (!found && !strchr(p, ',') && inside(p, d, dl)) {
+                snprintf(buf, cap, "%s", p);
+                found = buf;
+            }
+        }
+    }
+    free(d);
+    return found;
+}
+
+int cli_output_open(const char *cmd, const cli_output *o, mrs_output_dir **od, int argc,
+                    char **argv)
 {
     mrs_error e;
     mrs_error_clear(&e);
+    char in[4096];
+    *od = NULL;
+    if (o->force && o->dir && input_inside(o->dir, argc, argv, in, sizeof in)) {
+        mrs_error_set(&e, MRS_EEXIST,
+                      "'%s' lies in the output folder '%s', which --force would replace with "
+                      "it: copy it elsewhere first, or give another folder",
+                      in, o->dir);
+        return cli_fail(cmd, &e);
+    }
     *od = mrs_output_dir_create(o->dir, o->force, &e);
     if (*od)
         return 0;

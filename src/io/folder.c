@@ -20,6 +20,14 @@
  * folder without it was not written by mrsusp and is never replaced. */
 #define MRS_OUTPUT_MARKER "command.txt"
 
+/* The list of what the folder held when mrsusp committed it, one relative
+ * path a line ("f NAME" or "d NAME"): --force replaces a folder only when it
+ * holds nothing else. command.txt alone was no proof: a user's project
+ * folder with a command.txt, or notes added to an earlier result folder,
+ * were deleted by --force. */
+#define MRS_OUTPUT_LIST ".mrsusp-files"
+#define MRS_STAGING_MARKER_NAME ".mrsusp-staging"
+
 void mrs_output_options_default(mrs_output_options *o)
 {
     o->figures = 1;
@@ -94,6 +102,146 @@ static int dir_nonempty(const char *path)
     return any;
 }
 
+/* ---- the folder's list of files ---- */
+
+/* Calls fn(ctx, "f NAME" or "d NAME") for every entry under root (NAME
+ * relative to it, symbolic links not followed: "o NAME"), parents before
+ * their contents; the list and the staging marker are not entries. Stops at
+ * the first non-zero return, which it returns; -1 when a folder cannot be
+ * read or a path is too long. */
+typedef int (*entry_fn)(void *ctx, const char *line);
+
+static int walk_tree(const char *root, char *rel, size_t rel_len, size_t cap, entry_fn fn,
+                     void *ctx)
+{
+    char path[4096];
+    if (snprintf(path, sizeof path, "%s%s%s", root, rel_len ? "/" : "", rel) >= (int)sizeof path)
+        return -1;
+    DIR *d = opendir(path);
+    if (!d)
+        return -1;
+    int rc = 0;
+    struct dirent *e;
+    while (!rc && (e = readdir(d)) != NULL) {
+        const char *nm = e->d_name;
+        if (!strcmp(nm, ".") || !strcmp(nm, "..") ||
+            (!rel_len && (!strcmp(nm, MRS_OUTPUT_LIST) || !strcmp(nm, MRS_STAGING_MARKER_NAME))))
+            continue;
+        const size_t nl = strlen(nm);
+        if (rel_len + 1 + nl + 3 > cap) {
+            rc = -1;
+            break;
+        }
+        size_t at = rel_len;
+        if (at)
+            rel[at++] = '/';
+        memcpy(rel + at, nm, nl + 1);
+        char full[4096], line[4200];
+        struct stat sb;
+        if (snprintf(full, sizeof full, "%s/%s", root, rel) >= (int)sizeof full ||
+            lstat(full, &sb) != 0) {
+            rc = -1;
+        } else {
+            const char kind = S_ISDIR(sb.st_mode) ? 'd' : S_ISREG(sb.st_mode) ? 'f' : 'o';
+            snprintf(line, sizeof line, "%c %s", kind, rel);
+            rc = strchr(rel, '\n') ? -1 : fn(ctx, line);
+            if (!rc && kind == 'd')
+                rc = walk_tree(root, rel, at + nl, cap, fn, ctx);
+        }
+        rel[rel_len] = '\0';
+    }
+    closedir(d);
+    return rc;
+}
+
+static int list_line(void *ctx, const char *line)
+{
+    return fprintf((FILE *)ctx, "%s\n", line) < 0 ? -1 : 0;
+}
+
+/* DIR/.mrsusp-files listing everything under DIR; 0 or -1 (errno). */
+static int write_list(const char *dir)
+{
+    char p[4096], rel[4096] = "";
+    if (snprintf(p, sizeof p, "%s/" MRS_OUTPUT_LIST, dir) >= (int)sizeof p) {
+        errno = ENAMETOOLONG;
+        return -1;
+    }
+    FILE *f = fopen(p, "we");
+    if (!f)
+        return -1;
+    fputs("# written by mrsusp: what this folder held when it was committed; --force\n"
+          "# replaces the folder only when it holds nothing else\n",
+          f);
+    errno = 0;
+    int rc = walk_tree(dir, rel, 0, sizeof rel, list_line, f);
+    int e = errno ? errno : EIO;
+    if (fclose(f) != 0 || rc != 0) {
+        errno = e;
+        return -1;
+    }
+    return 0;
+}
+
+typedef struct listed {
+    const char *list; /* the list's text, every line framed by "\n" */
+    char first[512];  /* the first entry not on it */
+} listed;
+
+static int check_line(void *ctx, const char *line)
+{
+    listed *l = ctx;
+    char framed[4200];
+    snprintf(framed, sizeof framed, "\n%s\n", line);
+    if (strstr(l->list, framed))
+        return 0;
+    snprintf(l->first, sizeof l->first, "%s", line + 2);
+    return 1;
+}
+
+/* 1 when everything under dir is on its list, 0 when not (*first names the
+ * first entry that is not), -1 when there is no list or it cannot be read. */
+static int only_listed(const char *dir, char *first, size_t cap)
+{
+    char p[4096], rel[4096] = "";
+    if (snprintf(p, sizeof p, "%s/" MRS_OUTPUT_LIST, dir) >= (int)sizeof p)
+        return -1;
+    FILE *f = fopen(p, "re");
+    if (!f)
+        return -1;
+    size_t len = 1, size = 4096;
+    char *list = mrs_malloc(size);
+    int ok = list != NULL;
+    if (ok)
+        list[0] = '\n';
+    for (size_t got; ok && (got = fread(list + len, 1, size - len - 1, f)) > 0;) {
+        len += got;
+        if (size - len < 2) {
+            char *grown = size < ((size_t)1 << 26) ? mrs_realloc(list, 2 * size) : NULL;
+            ok = grown != NULL;
+            if (ok) {
+                list = grown;
+                size *= 2;
+            }
+        }
+    }
+    ok = ok && !ferror(f);
+    fclose(f);
+    if (!ok) {
+        mrs_free(list);
+        return -1;
+    }
+    list[len] = '\0';
+    listed l = {.list = list};
+    int rc = walk_tree(dir, rel, 0, sizeof rel, check_line, &l);
+    mrs_free(list);
+    if (rc == 1) {
+        snprintf(first, cap, "%s", l.first);
+        return 0;
+    }
+    return rc == 0 ? 1 : -1;
+}
+
 static int rm_entry(const char *p, const struct stat *sb, int flag, struct FTW *ftw)
 {
     (void)sb;
@@ -150,6 +298,21 @@ static mrs_status check_final(const char *final, int replace, int *exists, mrs_e
                              "output folder '%s' already holds results; give a new folder, or "
                              "--force to replace them",
                              final);
+    char first[512];
+    int only = only_listed(final, first, sizeof first);
+    if (only < 0)
+        return mrs_error_set(err, MRS_EEXIST,
+                             "output folder '%s' has no list of the files mrsusp wrote in it "
+                             "(" MRS_OUTPUT_LIST "; older versions kept none), so --force cannot "
+                             "tell them from yours; remove the folder yourself, or give a new "
+                             "one",
+                             final);
+    if (!only)
+        return mrs_error_set(err, MRS_EEXIST,
+                             "output folder '%s' holds '%s', which mrsusp did not write there; "
+                             "--force replaces only a folder of mrsusp's results: move it away, "
+                             "or give a new folder",
+                             final, first);
     *exists = 1;
     return MRS_OK;
 }
@@ -196,7 +359,7 @@ static int fresh_name(char *buf, size_t cap, const char *path, const char *suffi
  * fsyncs). The marker, an empty file, says "staging" and is removed before
  * the rename.
  */
-#define MRS_STAGING_MARKER ".mrsusp-staging"
+#define MRS_STAGING_MARKER MRS_STAGING_MARKER_NAME
 
 /* DIR/.mrsusp-staging into p; 0, or -1 when the path is too long. */
 static int marker_path(char *p, size_t cap, const char *dir)
@@ -316,6 +479,12 @@ mrs_status mrs_output_dir_commit(mrs_output_dir *od, mrs_error *err)
     char marker[4096];
     if (marker_path(marker, sizeof marker, od->tmp) == 0)
         (void)unlink(marker);
+    if (write_list(od->tmp) != 0) {
+        int e = errno;
+        mrs_output_dir_abort(od);
+        return mrs_error_set(err, MRS_EIO, "%s: writing the list of its files failed: %s",
+                             od->final, strerror(e));
+    }
     if (sync_tree(od->tmp) != 0) {
         int e = errno;
         mrs_output_dir_abort(od);
