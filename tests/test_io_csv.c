@@ -219,6 +219,15 @@ static void test_quirks_single(void **state)
             if (!d || d[q[i].idx] != q[i].val)
                 fail_msg("quirk '%s': channel %s[%zu] = %g", q[i].what, q[i].ch, q[i].idx,
                          d ? d[q[i].idx] : NAN);
+            /* only a file without its final line end gets the note of a cut */
+            const char *note = mrs_recording_meta(r, MRS_READ_NOTE_PREFIX "last_line");
+            const char *text = q[i].text;
+            const size_t tl = q[i].len ? q[i].len : strlen(text);
+            if ((text[tl - 1] != '\n') != (note != NULL))
+                fail_msg("quirk '%s': note of a cut last line: %s", q[i].what,
+                         note ? note : "(none)");
+            if (note && !strstr(note, "line 4, the last, has no line end"))
+                fail_msg("quirk '%s': %s", q[i].what, note);
             mrs_recording_destroy(r);
         }
     }

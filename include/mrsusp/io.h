@@ -30,6 +30,14 @@ typedef enum mrs_mat_version {
 } mrs_mat_version;
 
 /** Reader/writer options. Initialise with mrs_io_options_default(); NULL means defaults. */
+/**
+ * Metadata keys that start with this are a reader's notes on the file: what
+ * it accepted, but a user should know (a last line without its line end, a
+ * variable skipped, integer counts without a scale). The value is one
+ * sentence; the CLI prints each note as a warning naming the file.
+ */
+#define MRS_READ_NOTE_PREFIX "read_note_"
+
 typedef struct mrs_io_options {
     /** Sample rate given by the caller (`--fs`) [Hz]; 0 = not given. If the file
      *  also states one (metadata, fs column/variable, t column) they must agree. */

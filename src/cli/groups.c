@@ -605,6 +605,11 @@ void cli_recording_notes(const char *cmd, const mrs_recording *rec)
     if (n_conv)
         cli_warn(cmd, "converted %zu channel(s) to SI units (%s; --keep-units keeps them)",
                  n_conv, conv);
+    const size_t np = strlen(MRS_READ_NOTE_PREFIX);
+    const char *src = mrs_recording_source(rec) ? mrs_recording_source(rec) : "recording";
+    for (size_t k = 0; k < mrs_recording_meta_count(rec); k++)
+        if (strncmp(mrs_recording_meta_key(rec, k), MRS_READ_NOTE_PREFIX, np) == 0)
+            cli_warn(cmd, "%s: %s", src, mrs_recording_meta_value(rec, k));
     const char *ds = mrs_recording_meta(rec, "missing_dropped_start");
     const char *de = mrs_recording_meta(rec, "missing_dropped_end");
     const char *ip = mrs_recording_meta(rec, "missing_interpolated");

@@ -40,6 +40,7 @@ typedef struct ctx {
     size_t fs_col_line;
     size_t fi;
     int row_ended;
+    size_t cut_line; /* the last line, when the file ends without its line end */
     /* metadata */
     kv *md;
     size_t nmd, capmd;

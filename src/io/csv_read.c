@@ -22,6 +22,7 @@
 #include <stdio.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include "csv_ctx.h"
 #include "csv_split.h"
@@ -581,6 +582,14 @@ static mrs_status finish(ctx *c, mrs_recording **out)
     }
     for (size_t k = 0; k < c->nmd && !st; k++)
         st = mrs_recording_set_meta(rec, c->md[k].key, c->md[k].value, err);
+    if (!st && c->cut_line) {
+        char note[200];
+        snprintf(note, sizeof note,
+                 "line %zu, the last, has no line end: if the file was cut short, that row is "
+                 "incomplete",
+                 c->cut_line);
+        st = mrs_recording_set_meta(rec, MRS_READ_NOTE_PREFIX "last_line", note, err);
+    }
     char n0[64], n1[64];
     snprintf(n0, sizeof n0, "'# fs =' (line %zu)", c->fs_meta_line);
     snprintf(n1, sizeof n1, "the fs column (line %zu)", c->fs_col_line);
@@ -863,6 +872,14 @@ mrs_status mrs_csv_read_stream(FILE *f, const char *name, const mrs_io_options *
     }
     csv_free(&p);
     mrs_free(r.buf);
+    /* A file cut short (a copy or a recording interrupted) ends inside its
+     * last row, which then reads as numbers that are wrong (3.0677e-01 cut
+     * to 3.0677e-0 is ten times too large): without its line end the last
+     * line is suspect, which the recording notes. */
+    unsigned char last = '\n';
+    if (!c.st && size > 0 && c.n > 0 && pread(fileno(f), &last, 1, (off_t)size - 1) == 1 &&
+        last != '\n')
+        c.cut_line = c.lineno;
     mrs_status st = c.st;
     if (!st)
         st = finish(&c, out);
