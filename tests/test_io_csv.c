@@ -951,10 +951,12 @@ static void test_split_equal(void **state)
                 if (w == 0 && dialect >= 1) /* the last line without its end */
                     len -= strlen(eol);
                 write_bytes(path, buf, len);
-                for (int policy = 0; policy < 3; policy++) {
+                for (int policy = 0; policy < 4; policy++) {
                     mrs_io_options a, b;
                     mrs_io_options_default(&a);
-                    a.missing = (mrs_missing_policy)policy;
+                    a.missing = (mrs_missing_policy)(policy % 3);
+                    if (policy == 3) /* column x not wanted: read past in the halves too */
+                        a.channels = "y";
                     b = a;
                     a.csv_threads = 1;
                     b.csv_threads = w ? 2 : 0;

@@ -348,6 +348,38 @@ static void test_unit_spellings(void **state)
     mrs_recording_destroy(r);
 }
 
+/* Columns a command does not want (o.channels) are read past whatever they
+ * hold (a comment column with words, an empty cell of an unused channel
+ * refused the whole file); the time column stays; a missing wanted channel
+ * is named with the skipped ones listed. Without a wanted channel in the
+ * header, everything is read (and judged) as before. */
+static void test_unwanted_columns(void **state)
+{
+    (void)state;
+    const char *text = "t,Comment,F_sa_fr,i_rr,a_sf\n0,start,1,,2\n0.5,,3,0.1,4\n"
+                       "1,end of run,5,,6\n";
+    mrs_io_options o;
+    mrs_io_options_default(&o);
+    o.channels = "F_sa_fr,a_sf,f_exc_r";
+    mrs_recording *r = read_ok("comment.csv", text, &o);
+    assert_int_equal(mrs_recording_channel_count(r), 3);
+    assert_true(chan(r, "F_sa_fr")[2] == 5.0);
+    assert_true(chan(r, "a_sf")[1] == 4.0);
+    assert_true(mrs_recording_fs(r) == 2.0); /* from the time column, kept */
+    assert_string_equal(mrs_recording_meta(r, MRS_META_SKIPPED), "Comment,i_rr");
+    mrs_error e;
+    assert_int_equal(mrs_recording_require(r, "z_sa_fr", NULL, &e), MRS_ENOTFOUND);
+    assert_non_null(strstr(e.msg, "channels present: t, F_sa_fr, a_sf; not read: Comment,i_rr"));
+    mrs_recording_destroy(r);
+    /* a wanted column is judged as ever */
+    o.channels = "Comment";
+    expect_fail("comment.csv", text, &o, MRS_EFORMAT, "'start'");
+    /* no wanted channel in the header: all read, all judged */
+    o.channels = "x_none";
+    expect_fail("comment.csv", text, &o, MRS_EFORMAT, "'start'");
+    expect_fail("comment.csv", text, NULL, MRS_EFORMAT, "'start'");
+}
+
 static void test_unknown_units_refused_where_used(void **state)
 {
     (void)state;
@@ -397,7 +429,7 @@ int main(void)
         cmocka_unit_test(test_gap_named_at_its_line),
         cmocka_unit_test(test_missing_samples),
         cmocka_unit_test(test_units_to_si),
-        cmocka_unit_test(test_unit_spellings), cmocka_unit_test(test_unknown_units_refused_where_used),
+        cmocka_unit_test(test_unit_spellings), cmocka_unit_test(test_unwanted_columns), cmocka_unit_test(test_unknown_units_refused_where_used),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -92,13 +92,15 @@ typedef struct mrs_io_options {
     /** Readers: 1 keeps the file's units; 0 (default) converts every known unit
      *  to SI (mrs_recording_units_to_si()) and records each conversion. */
     int keep_units;
-    /** MAT reader: the channels wanted, "A,B,..." (names as in the file). In
+    /** Readers: the channels wanted, "A,B,..." (names as in the file). In
      *  a plain uncompressed v5 file (read directly) vectors of other names
      *  are skipped unread; the sample-rate, units and metadata variables,
      *  the time channel and matrices are always read, and so is everything
-     *  when none of the wanted vectors is there. Other files (compressed,
-     *  v7.3, ...) and CSV files are read whole. NULL (default): every
-     *  variable. */
+     *  when none of the wanted vectors is there. CSV: columns of other names
+     *  (not the time column) are read past whatever they hold, when the
+     *  header has a wanted one. The names skipped are in the metadata
+     *  (MRS_META_SKIPPED). Other MAT files (compressed, v7.3, ...) are read
+     *  whole. NULL (default): every channel. */
     const char *channels;
     /** Readers: 1 = never map the file. 0 (default): a plain uncompressed
      *  MAT v5 file is mapped (copy-on-write) and its double vectors are the

@@ -18,6 +18,11 @@
 extern "C" {
 #endif
 
+/** Metadata key a reader sets when it skipped channels of the file unread
+ *  (mrs_io_options.channels): their names, comma-separated.
+ *  mrs_recording_require() lists them beside the channels present. */
+#define MRS_META_SKIPPED "read_skipped_channels"
+
 typedef struct mrs_recording mrs_recording;
 
 /** New empty recording of @p n samples per channel at @p fs [Hz] (> 0, finite).

@@ -216,9 +216,12 @@ mrs_status mrs_recording_require(const mrs_recording *r, const char *name, const
     }
     if (used >= sizeof list)
         strcpy(list + sizeof list - 5, "...");
-    return mrs_error_set(err, MRS_ENOTFOUND, "%s%smissing channel '%s' (channels present: %s)",
+    const char *skipped = mrs_recording_meta(r, MRS_META_SKIPPED);
+    return mrs_error_set(err, MRS_ENOTFOUND,
+                         "%s%smissing channel '%s' (channels present: %s%s%.200s)",
                          r->source ? r->source : "", r->source ? ": " : "", name,
-                         r->nch ? list : "none");
+                         r->nch ? list : "none", skipped ? "; not read: " : "",
+                         skipped ? skipped : "");
 }
 
 mrs_status mrs_recording_rename(mrs_recording *r, const char *from, const char *to,

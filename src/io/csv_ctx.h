@@ -10,6 +10,7 @@
 #include "mrsusp/alloc.h"
 #include "mrsusp/io.h"
 #include "mrsusp/status.h"
+#include "csv_split.h"
 
 typedef struct kv {
     char *key, *value;
@@ -28,7 +29,7 @@ typedef struct ctx {
     char **hf;
     size_t nhf, caphf;
     size_t nf;    /* fields per line */
-    long *map;    /* field -> channel, -1 = dropped */
+    long *map;    /* field -> channel, -1 = dropped, CSV_SKIP = not wanted */
     long fs_field, trail_field, t_ch;
     char **names, **units;
     size_t nch;

@@ -97,6 +97,29 @@ void mrs_csv_choose_decimal(ctx *c)
         c->dec = ',';
 }
 
+/* Metadata entry k = v (copied) for the recording. */
+static mrs_status add_meta(ctx *c, const char *k, size_t kl, const char *v, size_t vl)
+{
+    if (c->nmd == c->capmd) {
+        size_t ncap = c->capmd ? 2 * c->capmd : 16;
+        kv *nm = mrs_realloc(c->md, ncap * sizeof *nm);
+        if (!nm)
+            return c->st = mrs_error_set(c->err, MRS_ENOMEM, "%s:%zu: out of memory", c->src,
+                                         c->lineno);
+        c->md = nm;
+        c->capmd = ncap;
+    }
+    char *kd = dupn(k, kl), *vd = dupn(v, vl);
+    if (!kd || !vd) {
+        mrs_free(kd);
+        mrs_free(vd);
+        return c->st = mrs_error_set(c->err, MRS_ENOMEM, "%s:%zu: out of memory", c->src,
+                                     c->lineno);
+    }
+    c->md[c->nmd++] = (kv){kd, vd};
+    return MRS_OK;
+}
+
 mrs_status mrs_csv_meta_line(ctx *c)
 {
     const char *s = c->line + 1, *eq;
@@ -137,24 +160,7 @@ mrs_status mrs_csv_meta_line(ctx *c)
         c->fs_meta_line = c->lineno;
         return MRS_OK; /* the recording's fs, not a metadata entry */
     }
-    if (c->nmd == c->capmd) {
-        size_t ncap = c->capmd ? 2 * c->capmd : 16;
-        kv *nm = mrs_realloc(c->md, ncap * sizeof *nm);
-        if (!nm)
-            return c->st = mrs_error_set(c->err, MRS_ENOMEM, "%s:%zu: out of memory", c->src,
-                                         c->lineno);
-        c->md = nm;
-        c->capmd = ncap;
-    }
-    char *kd = dupn(k, kl), *vd = dupn(v, vl);
-    if (!kd || !vd) {
-        mrs_free(kd);
-        mrs_free(vd);
-        return c->st = mrs_error_set(c->err, MRS_ENOMEM, "%s:%zu: out of memory", c->src,
-                                     c->lineno);
-    }
-    c->md[c->nmd++] = (kv){kd, vd};
-    return MRS_OK;
+    return add_meta(c, k, kl, v, vl);
 }
 
 /* A unit mrsusp converts (mrs_unit_to_si), given as s[0..n). */
@@ -217,6 +223,77 @@ static void header_unit(const char *s, size_t len, const char **u, size_t *ul, s
         }
         return;
     }
+}
+
+/* Non-zero when @p name is an item of the comma-separated @p list. */
+static int listed(const char *list, const char *name)
+{
+    const size_t n = strlen(name);
+    for (const char *p = list; *p;) {
+        const char *e = strchr(p, ',');
+        const size_t len = e ? (size_t)(e - p) : strlen(p);
+        if (len == n && strncmp(p, name, n) == 0)
+            return 1;
+        if (!e)
+            break;
+        p = e + 1;
+    }
+    return 0;
+}
+
+/*
+ * Columns the caller does not want (o.channels) read past, whatever they
+ * hold: a comment column with words, or an empty cell of an unused channel,
+ * refused whole files. As the MAT reader: only when the header has at least
+ * one wanted channel (else all are read). The time column always stays. The
+ * names skipped go to the metadata (MRS_META_SKIPPED), so that a message
+ * about a missing channel still lists them. Non-zero on an error (set).
+ */
+static int skip_unwanted(ctx *c)
+{
+    const char *list = c->o.channels;
+    if (!list || !list[0] || c->o.csv_table)
+        return 0;
+    int any = 0;
+    for (size_t k = 0; k < c->nch && !any; k++)
+        any = (long)k != c->t_ch && listed(list, c->names[k]);
+    if (!any)
+        return 0;
+    size_t kept = 0, sl = 0;
+    for (size_t k = 0; k < c->nch; k++)
+        sl += strlen(c->names[k]) + 1;
+    char *skipped = mrs_malloc(sl + 1);
+    if (!skipped) {
+        c->st = mrs_error_set(c->err, MRS_ENOMEM, "%s: out of memory", c->src);
+        return 1;
+    }
+    sl = 0;
+    for (size_t j = 0; j < c->nf; j++) {
+        const long k = c->map[j];
+        if (k < 0)
+            continue;
+        if ((long)k == c->t_ch || listed(list, c->names[k])) {
+            if (k == c->t_ch)
+                c->t_ch = (long)kept;
+            c->names[kept] = c->names[k];
+            c->units[kept] = c->units[k];
+            c->map[j] = (long)kept++;
+        } else {
+            sl += (size_t)sprintf(skipped + sl, "%s%s", sl ? "," : "", c->names[k]);
+            mrs_free(c->names[k]);
+            mrs_free(c->units[k]);
+            c->map[j] = CSV_SKIP;
+        }
+    }
+    for (size_t k = kept; k < c->nch; k++)
+        c->names[k] = c->units[k] = NULL;
+    c->nch = kept;
+    if (sl && add_meta(c, MRS_META_SKIPPED, strlen(MRS_META_SKIPPED), skipped, sl)) {
+        mrs_free(skipped);
+        return 1;
+    }
+    mrs_free(skipped);
+    return 0;
 }
 
 static int ieq_fs(const char *s)
@@ -313,6 +390,8 @@ mrs_status mrs_csv_header_line(ctx *c, struct csv_parser *p)
             c->t_ch = (long)c->nch;
         c->map[j] = (long)c->nch++;
     }
+    if (c->nch && skip_unwanted(c))
+        return c->st;
     if (numeric == nf || (c->trail_field >= 0 && numeric + 1 == nf))
         return c->st = mrs_error_set(c->err, MRS_EFORMAT,
                                      "%s:%zu:1: the header line holds numbers, not channel "

@@ -346,6 +346,8 @@ static void data_cell(ctx *c, size_t j, const char *s, size_t len, size_t col)
         return;
     }
     long k = c->map[j];
+    if (k == CSV_SKIP)
+        return;
     if (k >= 0) {
         double v;
         int rc = parse_cell(c, s, len, &v);

@@ -73,6 +73,8 @@ static int plain_cell(const mrs_csv_half *h, size_t j, const char *p, const char
         h->data[k][row] = v;
         return 1;
     }
+    if (k == CSV_SKIP)
+        return 1;
     if (blank_only(p, len))
         return 1; /* the trailing field, or the sample-rate column left empty */
     return (long)j != h->trail_field && mrs_csv_parse_cell(p, len, h->dec, &v) == MRS_NUM_OK &&

@@ -13,12 +13,16 @@
 #include <stddef.h>
 #include <sys/types.h>
 
+/* A column the caller does not want (mrs_io_options.channels): read past,
+ * whatever it holds (a comment column, an empty cell of an unused channel). */
+#define CSV_SKIP (-2L)
+
 typedef struct mrs_csv_half {
     /* in: the text [text, text + len) starts at a line start */
     const char *text;
     size_t len;
     size_t nf;                   /* fields per line (the header's) */
-    const long *map;             /* field -> channel, -1: not a channel */
+    const long *map;             /* field -> channel, -1: not a channel, CSV_SKIP */
     long fs_field, trail_field;  /* the sample-rate and trailing empty fields, or -1 */
     double fs_col;               /* the sample-rate column's value on the first row */
     char delim, dec;             /* field delimiter and decimal mark */
