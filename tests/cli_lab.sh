@@ -196,6 +196,25 @@ check "SIGINT during simulate: stopped promptly (${ms} ms; under 3 s even under 
 check "SIGINT during simulate: one line naming the interrupt" \
   eval 'test "$(wc -l <"$T/int.err")" -eq 1 && grep -qi interrupt "$T/int.err"'
 expect_absent "SIGINT during simulate: no file" "$T/int.csv"
+# SIGHUP (the terminal closed) as SIGINT: killed by it, the run left its
+# temporary file; under nohup (SIGHUP ignored at start) the run goes on
+"$BIN" simulate --protocol hold --hold 300 --settle 0.5 -o "$T/hup.mat" 2>"$T/int.err" &
+pid=$!
+sleep 0.8
+kill -HUP "$pid"
+wait "$pid"
+rc=$?
+check "SIGHUP during simulate: exit 130" test "$rc" -eq 130
+expect_absent "SIGHUP during simulate: no file" "$T/hup.mat"
+no_tmp "SIGHUP during simulate: no temporary file" "$T"
+nohup "$BIN" simulate --protocol hold --hold 12 --settle 0.5 --fs 2000 -o "$T/nohup.mat" >/dev/null 2>"$T/int.err" &
+pid=$!
+sleep 0.2
+kill -HUP "$pid" 2>/dev/null
+wait "$pid"
+rc=$?
+check "SIGHUP under nohup: the run goes on (exit $rc)" test "$rc" -eq 0
+check "SIGHUP under nohup: the file written" test -s "$T/nohup.mat"
 # ... while identify reads and processes, and in the middle of reproduce:
 # 130, nothing of the result folder left.
 for at in 0.05 0.3; do

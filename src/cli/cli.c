@@ -19,7 +19,7 @@ static int isalnum_ascii(char c)
     return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9');
 }
 
-/* Signals received so far (SIGINT, SIGTERM); the handler only counts. */
+/* Signals received so far (SIGINT, SIGTERM, SIGHUP); the handler only counts. */
 static volatile sig_atomic_t g_interrupted = 0;
 
 static void on_signal(int sig)
@@ -37,6 +37,12 @@ void cli_install_signals(void)
     sigemptyset(&sa.sa_mask);
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
+    /* SIGHUP too (the terminal closed): killed by it, a run left its
+     * temporary files behind. Ignored when mrsusp started (nohup), it stays
+     * ignored. */
+    struct sigaction old;
+    if (sigaction(SIGHUP, NULL, &old) != 0 || old.sa_handler != SIG_IGN)
+        sigaction(SIGHUP, &sa, NULL);
 }
 
 int cli_interrupted(void) { return g_interrupted != 0; }
