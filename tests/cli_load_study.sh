@@ -145,4 +145,11 @@ expect_absent "SIGINT: no output folder" "$T/int"
 no_tmp "SIGINT: no temporary folder" "$T"
 check "SIGINT: one line naming the interrupt" eval 'test "$(wc -l < "$T/int.err")" -eq 1 && grep -qi interrupt "$T/int.err"'
 
+# A window too short for the band: the identification's warning on stderr
+# (the verdicts rest on 2 bins; it was only in the summary.json)
+"$BIN" load-study --protocol hold --hold 2.5 --mass 460 --no-figures -o "$T/short" 2>"$T/short.err"
+check "a short window: exit 0" test $? -eq 0
+check "a short window: the identification's warning for each mass" \
+  eval 'test "$(grep -c "warning: m_s = .* kg: Welch segments" "$T/short.err")" -eq 2'
+
 summary "cli_load_study"

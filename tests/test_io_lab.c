@@ -380,6 +380,44 @@ static void test_unwanted_columns(void **state)
     expect_fail("comment.csv", text, NULL, MRS_EFORMAT, "'start'");
 }
 
+/* A time column printed with too few digits, or drifting against the stated
+ * rate: refused with a hint when the file states fs; with ignore_time
+ * (--map t=none) read at the stated rate, the column kept as a channel. */
+static void test_ignore_time(void **state)
+{
+    (void)state;
+    const char *rounded = "# fs = 10000\nt,a\n100,1\n100,2\n100.0002,3\n100.0003,4\n";
+    expect_fail("rounded.csv", rounded, NULL, MRS_EFORMAT,
+                "--map t=none reads it with that rate");
+    mrs_io_options o;
+    mrs_io_options_default(&o);
+    o.ignore_time = 1;
+    mrs_recording *r = read_ok("rounded.csv", rounded, &o);
+    assert_true(mrs_recording_fs(r) == 10000.0);
+    assert_int_equal(mrs_recording_length(r), 4);
+    assert_true(chan(r, "t")[1] == 100.0); /* kept as it was written */
+    assert_true(mrs_recording_t0(r) == 0.0);
+    mrs_recording_destroy(r);
+    /* the rate must be stated somewhere */
+    expect_fail("nofs.csv", "t,a\n0,1\n0.1,2\n", &o, MRS_ENOTFOUND, "--map t=none");
+    o.fs = 10.0;
+    r = read_ok("nofs.csv", "t,a\n0,1\n0.1,2\n", &o);
+    assert_true(mrs_recording_fs(r) == 10.0);
+    mrs_recording_destroy(r);
+    /* two stated rates that disagree: no such hint (t=none would not help) */
+    mrs_io_options_default(&o);
+    o.fs = 5000.0;
+    mrs_error e;
+    assert_int_equal(read_text("twofs.csv", "# fs = 10000\na\n1\n2\n", &o, &r, &e),
+                     MRS_EFORMAT);
+    assert_null(strstr(e.msg, "t=none"));
+    /* the map's t=none is no pair */
+    mrs_channel_map *m = mrs_channel_map_create(&e);
+    assert_int_equal(mrs_channel_map_parse(m, "t=none,F_sa_fr=F", &e), MRS_OK);
+    assert_int_equal(mrs_channel_map_count(m), 1);
+    mrs_channel_map_destroy(m);
+}
+
 static void test_unknown_units_refused_where_used(void **state)
 {
     (void)state;
@@ -429,7 +467,7 @@ int main(void)
         cmocka_unit_test(test_gap_named_at_its_line),
         cmocka_unit_test(test_missing_samples),
         cmocka_unit_test(test_units_to_si),
-        cmocka_unit_test(test_unit_spellings), cmocka_unit_test(test_unwanted_columns), cmocka_unit_test(test_unknown_units_refused_where_used),
+        cmocka_unit_test(test_unit_spellings), cmocka_unit_test(test_unwanted_columns), cmocka_unit_test(test_ignore_time), cmocka_unit_test(test_unknown_units_refused_where_used),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

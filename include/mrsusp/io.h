@@ -116,6 +116,15 @@ typedef struct mrs_io_options {
      *  file (CSV: every 2 x 4096 rows; MAT through matio: every variable;
      *  the direct MAT writer: before and after its single pass). */
     mrs_progress progress;
+    /** Readers: 1 = take no column as the time base (`--map t=none`): the
+     *  sample rate must come from the file (`# fs =`, an fs column or
+     *  variable) or from @ref fs, and a time column stays an ordinary
+     *  channel, unchecked; t0 = 0. For files whose time stamps are printed
+     *  with too few digits, or come from a clock that drifts against the
+     *  sample clock, while the rate they state is right. 0 (default): a
+     *  time column is checked and gives the rate (see the CSV and MAT
+     *  notes below). */
+    int ignore_time;
 } mrs_io_options;
 
 void mrs_io_options_default(mrs_io_options *opt);
@@ -313,7 +322,9 @@ typedef struct mrs_channel_map mrs_channel_map;
 
 mrs_channel_map *mrs_channel_map_create(mrs_error *err);
 void mrs_channel_map_destroy(mrs_channel_map *map);
-/** Add the pairs of a `to=from[,to=from...]` string. */
+/** Add the pairs of a `to=from[,to=from...]` string. `t=none` is not a pair:
+ *  it says the file has no time column to use (mrs_io_options.ignore_time,
+ *  which the caller sets). */
 mrs_status mrs_channel_map_parse(mrs_channel_map *map, const char *spec, mrs_error *err);
 /** Add the pairs of a file: lines `to = from`, `#` comments, blank lines. */
 mrs_status mrs_channel_map_load(mrs_channel_map *map, const char *path, mrs_error *err);

@@ -133,6 +133,10 @@ static void warn_experiment(const mrs_load_study_result *res)
 {
     for (size_t c = 0; res->has_experiment && c <= res->n_masses; c++) {
         const mrs_load_paths *pa = c == 0 ? &res->exp_unloaded : &res->exp_loaded[c - 1];
+        /* the identification's own warnings (a window too short for the
+         * band, ...): the verdicts rest on it */
+        for (size_t k = 0; pa->ident && k < pa->ident->n_warnings; k++)
+            cli_warn("load-study", "m_s = %g kg: %s", pa->m_s, pa->ident->warnings[k]);
         for (size_t k = 0; k < MRS_SENS_COUNT; k++)
             if (pa->sim_report.clipped[k])
                 cli_warn("load-study",

@@ -233,6 +233,15 @@ static int run(spath_ctx *x, const cli_parsed *P, int argc, char **argv)
             st = mrs_frf_write(t, path, &err);
         rc = st ? cli_output_fail(cmd, od, &err)
                 : cli_output_close(cmd, &x->out, od, argc, argv, &p, 0);
+        /* a verdict only in spath.json went unseen: say it here */
+        for (size_t i = 0; !rc && i < F->n; i++)
+            if (!F->models[i].criterion_met)
+                cli_warn(cmd, "path %s: no model meets the order criterion (phase error below "
+                         "%g deg, magnitude error below %g dB): the one kept has %.1f deg, "
+                         "%.1f dB (--n-max, --kind fir or a narrower --band may help)",
+                         F->models[i].name, x->so.max_phase_error_deg,
+                         x->so.max_magnitude_error_db, F->models[i].max_phase_error_deg,
+                         F->models[i].max_magnitude_error_db);
         if (!rc)
             for (size_t i = 0; i < F->n; i++)
                 if (!F->models[i].fxlms_condition_met)

@@ -309,7 +309,7 @@ const cli_opt CLI_RECORDING[] = {
     {.kind = CLI_REPEAT, .name = "map", .offset = REC(maps), .offset2 = REC(n_maps), .max = 64,
      .arg = "TO=FROM[,...]",
      .help = "rename file channels onto the names above (repeatable); t=NAME names the time "
-             "column"},
+             "column, t=none uses none (the file's stated fs, or --fs, gives the rate)"},
     {.kind = CLI_STRING, .name = "map-file", .offset = REC(map_file), .arg = "FILE",
      .help = "the same from a file of 'TO = FROM' lines"},
     {.kind = CLI_DOUBLE, .name = "fs", .offset = REC(io.fs), .arg = "HZ", .check = CLI_MIN,
@@ -570,6 +570,10 @@ mrs_status cli_recording_read(const cli_recording *r, const char *path, mrs_reco
         io.time_channel = time_source(r->maps[k], tbuf, sizeof tbuf);
     if (!io.time_channel && r->map_file)
         io.time_channel = time_source_file(r->map_file, tbuf, sizeof tbuf);
+    if (io.time_channel && !strcmp(io.time_channel, "none")) { /* --map t=none */
+        io.time_channel = NULL;
+        io.ignore_time = 1;
+    }
     mrs_recording *rec = NULL;
     st = mrs_recording_read(path, &io, &rec, err);
     mrs_channel_map *map = NULL;

@@ -216,8 +216,9 @@ mrs_status mrs_recording_check_unit(const mrs_recording *rec, const char *name, 
                              src ? src : "", src ? ": " : "", name, u, shown(si), want);
     if (scale != 1.0)
         return mrs_error_set(err, MRS_EFORMAT,
-                             "%s%schannel '%s' is still in '%s': convert the recording to SI "
-                             "first (mrs_recording_units_to_si)",
+                             "%s%schannel '%s' is still in '%s': read it without --keep-units "
+                             "(keep_units), or convert it to SI first "
+                             "(mrs_recording_units_to_si())",
                              src ? src : "", src ? ": " : "", name, u);
     return MRS_OK;
 }

@@ -74,6 +74,11 @@ static mrs_status add_item(mrs_channel_map *m, const char *s, size_t n, const ch
     else if (strchr(from, '='))
         st = mrs_error_set(err, MRS_EINVAL, "%s: more than one '=' in '%.*s'", where,
                            (int)(n > 60 ? 60 : n), s);
+    if (!st && !strcmp(to, "t") && !strcmp(from, "none")) { /* no time column: the reader's */
+        mrs_free(to);
+        mrs_free(from);
+        return MRS_OK;
+    }
     for (size_t k = 0; k < m->n && !st; k++) {
         if (strcmp(m->p[k].to, to) == 0)
             st = mrs_error_set(err, MRS_EINVAL, "%s: '%s' is mapped twice (from '%s' and '%s')",

@@ -243,6 +243,23 @@ static int all_finite(const mrs_recording *rec)
     return 1;
 }
 
+/* After a time column the reader could not use while the file (or --fs)
+ * states a rate: say how to read the file with that rate. */
+static mrs_status hint_ignore_time(mrs_status st, mrs_error *err, const double *given, size_t ng)
+{
+    double fs = 0.0;
+    for (size_t k = 0; k < ng && !(fs > 0.0); k++)
+        fs = given[k];
+    if (st == MRS_EFORMAT && fs > 0.0 && err && strstr(err->msg, "time column")) {
+        const size_t n = strlen(err->msg);
+        snprintf(err->msg + n, sizeof err->msg - n,
+                 "; the file states fs = %.17g Hz: --map t=none reads it with that rate and "
+                 "leaves the time column unused",
+                 fs);
+    }
+    return st;
+}
+
 mrs_status mrs_io_finish(mrs_recording *rec, const mrs_io_options *o, const double *given,
                          const char *const *names, size_t ng, mrs_io_where_fn where, void *wctx,
                          int finite_known, mrs_error *err)
@@ -261,11 +278,38 @@ mrs_status mrs_io_finish(mrs_recording *rec, const mrs_io_options *o, const doub
     memset(&mr, 0, sizeof mr);
     double fs_t = 0.0, fs = 0.0;
     size_t n = mrs_recording_length(rec);
+    if (!st && o->ignore_time) { /* the stated rate, no time axis (--map t=none) */
+        int stated = 0;
+        for (size_t k = 0; k < ng; k++)
+            stated |= given[k] > 0.0;
+        if (!stated)
+            return mrs_error_set(err, MRS_ENOTFOUND,
+                                 "%s: no sample rate: the time column is not used (--map t=none), "
+                                 "and the file states no fs; give it with --fs",
+                                 src);
+        if (o->missing != MRS_MISSING_REFUSE) {
+            mrs_error ignore;
+            if (mrs_io_choose_fs(src, given, names, ng, 0.0, n, &fs, &ignore) == MRS_OK)
+                (void)mrs_recording_set_fs(rec, fs, NULL);
+            st = mrs_recording_fill_missing(rec, o->missing, &mr, err);
+            n = mrs_recording_length(rec);
+        }
+        if (!st)
+            st = mrs_io_choose_fs(src, given, names, ng, 0.0, n, &fs, err);
+        if (!st)
+            st = mrs_recording_set_fs(rec, fs, err);
+        if (!st && o->missing == MRS_MISSING_REFUSE && !finite_known && !all_finite(rec))
+            st = mrs_recording_check_finite(rec, err);
+        if (!st)
+            mrs_recording_set_t0(rec, (double)mr.dropped_start / fs);
+        return st;
+    }
     if (!st && o->missing == MRS_MISSING_REFUSE) {
         /* The rate first, so the message of a NaN gives its right time. */
         st = time_column(rec, tname, o->time_channel != NULL, where, wctx, 0, &fs_t, err);
         if (!st)
             st = mrs_io_choose_fs(src, given, names, ng, fs_t, n, &fs, err);
+        st = hint_ignore_time(st, err, given, ng);
         if (!st)
             st = mrs_recording_set_fs(rec, fs, err);
         if (!st && !finite_known && !all_finite(rec))
@@ -291,6 +335,7 @@ mrs_status mrs_io_finish(mrs_recording *rec, const mrs_io_options *o, const doub
                          &fs_t, err);
     if (!st)
         st = mrs_io_choose_fs(src, given, names, ng, fs_t, n, &fs, err);
+    st = hint_ignore_time(st, err, given, ng);
     if (!st)
         st = mrs_recording_set_fs(rec, fs, err);
     if (!st && mrs_recording_find(rec, tname) < 0)

@@ -386,7 +386,7 @@ mrs_status mrs_csv_header_line(ctx *c, struct csv_parser *p)
         }
         c->names[c->nch] = nm;
         c->units[c->nch] = un;
-        if (strcmp(nm, c->tname) == 0 && !c->o.csv_table)
+        if (strcmp(nm, c->tname) == 0 && !c->o.csv_table && !c->o.ignore_time)
             c->t_ch = (long)c->nch;
         c->map[j] = (long)c->nch++;
     }
@@ -401,7 +401,7 @@ mrs_status mrs_csv_header_line(ctx *c, struct csv_parser *p)
     if (c->nch == 0)
         return c->st = mrs_error_set(c->err, MRS_EFORMAT, "%s:%zu:1: the header names no channel",
                                      c->src, c->lineno);
-    if (c->o.time_channel && c->t_ch < 0)
+    if (c->o.time_channel && c->t_ch < 0 && !c->o.ignore_time)
         return c->st = mrs_error_set(c->err, MRS_ENOTFOUND,
                                      "%s:%zu: no time column '%s' in the header", c->src,
                                      c->lineno, c->tname);
