@@ -196,6 +196,9 @@ static void test_quirks_single(void **state)
         {"big exponent", "# fs = 1\na\n1.7976931348623157e308\n", 0, 0, 1, 1, 1, "a", 0,
          1.7976931348623157e308},
         {"leading dot", "# fs = 1\na\n-.5\n", 0, 0, 1, 1, 1, "a", 0, -0.5},
+        /* Excel's first line naming the delimiter (here ';' with decimal commas) */
+        {"Excel sep=", "sep=;\r\n# fs = 10\r\na;b\r\n1,5;2\r\n3;4,25\r\n", 0, 0, 2, 2, 10, "b",
+         1, 4.25},
     };
     char path[128];
     path_in(path, sizeof path, "quirk.csv");
@@ -249,6 +252,10 @@ static void test_malformed(void **state)
     (void)state;
     static const bad b[] = {
         {"", 0, MRS_EFORMAT, ":0: empty file", 0, 0},
+        {"\xff\xfet\0,\0a\0\n\0", 10, MRS_EFORMAT, ":1:1: UTF-16 text", 0, 0},
+        {"sep=|\na|b\n1|2\n", 0, MRS_EFORMAT, ":1:5: 'sep=' names the delimiter '|'", 0, 0},
+        {"# fs = 10\nt a b\n0 1.5 2\n", 0, MRS_EFORMAT, ":3:1: not a number: '0 1.5 2' in channel 't a b' (columns separated by spaces?", 0, 0},
+        {"# fs = 10\na\tb\n1,5,2\t3\n", 0, MRS_EFORMAT, ":3:1: not a number: '1,5,2' in channel 'a' (fields separated by ','?", 0, 0},
         {"# fs = 1\n# only = metadata\n", 0, MRS_EFORMAT, ":2: empty file: no header", 0, 0},
         {"a,b\n", 0, MRS_EFORMAT, ":1: no data rows", 0, 0},
         {"# fs = 1\na,b\n\n\n", 0, MRS_EFORMAT, ":4: no data rows", 0, 0},

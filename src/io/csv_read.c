@@ -283,6 +283,28 @@ static int is_nan_text(const char *s, size_t len)
     return len == 3 && (s[0] | 32) == 'n' && (s[1] | 32) == 'a' && (s[2] | 32) == 'n';
 }
 
+/* What a cell that is no number may say about the file's dialect. */
+static const char *number_hint(const ctx *c, const char *t, size_t n)
+{
+    size_t commas = 0, semis = 0, gaps = 0;
+    for (size_t i = 0; i < n; i++) {
+        commas += t[i] == ',';
+        semis += t[i] == ';';
+        /* a blank between two digits: numbers separated by spaces */
+        gaps += i > 0 && i + 1 < n && (t[i] == ' ') && t[i - 1] >= '0' && t[i - 1] <= '9' &&
+                ((t[i + 1] >= '0' && t[i + 1] <= '9') || t[i + 1] == '-' || t[i + 1] == '.');
+    }
+    if (c->delim != ',' && commas >= 2)
+        return " (fields separated by ','? give --delimiter , or leave --delimiter out)";
+    if (c->delim != ';' && semis >= 1)
+        return " (fields separated by ';'? give --delimiter ';' or leave --delimiter out)";
+    if (gaps)
+        return " (columns separated by spaces? mrsusp reads ',', ';' or tab-delimited files)";
+    if (c->dec != ',' && commas == 1)
+        return " (a decimal comma? give --decimal ,)";
+    return "";
+}
+
 static mrs_status bad_number(ctx *c, size_t j, const char *s, size_t len, size_t col, int rc)
 {
     if (!col)
@@ -321,9 +343,7 @@ static mrs_status bad_number(ctx *c, size_t j, const char *s, size_t len, size_t
         return c->st = mrs_error_set(c->err, MRS_EFORMAT,
                                      "%s:%zu:%zu: not a number: '%.*s' in channel '%s'%s", c->src,
                                      c->lineno, col, show, t, chan_name(c, j),
-                                     c->dec != ',' && memchr(t, ',', (size_t)show)
-                                         ? " (a decimal comma? give --decimal ,)"
-                                         : "");
+                                     number_hint(c, t, (size_t)show));
     }
 }
 
@@ -806,6 +826,35 @@ mrs_status mrs_csv_read_stream(FILE *f, const char *name, const mrs_io_options *
             (unsigned char)line[1] == 0xBB && (unsigned char)line[2] == 0xBF) {
             line += 3; /* UTF-8 byte order mark */
             len -= 3;
+        }
+        if (c.lineno == 1 && len >= 2 &&
+            (((unsigned char)line[0] == 0xFF && (unsigned char)line[1] == 0xFE) ||
+             ((unsigned char)line[0] == 0xFE && (unsigned char)line[1] == 0xFF))) {
+            c.st = mrs_error_set(err, MRS_EFORMAT,
+                                 "%s:1:1: UTF-16 text (a spreadsheet's \"Unicode text\" "
+                                 "export): save it as CSV in UTF-8 instead",
+                                 c.src);
+            break;
+        }
+        /* Excel's first line "sep=;" names the delimiter */
+        if (!header_done && c.nmd == 0 && len >= 5 && len <= 6 && !strncmp(line, "sep=", 4) &&
+            (len == 5 || line[5] == '\r') && !c.o.csv_table) {
+            const char d = line[4];
+            if (d != ',' && d != ';' && d != '\t') {
+                c.st = mrs_error_set(err, MRS_EFORMAT,
+                                     "%s:%zu:5: 'sep=' names the delimiter '%c'; mrsusp reads "
+                                     "',', ';' or a tab",
+                                     c.src, c.lineno, d);
+                break;
+            }
+            if (c.o.delimiter && c.o.delimiter != d) {
+                c.st = mrs_error_set(err, MRS_EINVAL,
+                                     "%s:%zu: the file says sep=%c, --delimiter says '%c'", c.src,
+                                     c.lineno, d, c.o.delimiter);
+                break;
+            }
+            c.o.delimiter = d;
+            continue;
         }
         c.line = line;
         c.linelen = len;
