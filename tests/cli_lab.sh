@@ -253,4 +253,11 @@ for c in "control:2" "damper:0.3"; do
   expect_absent "SIGINT during $name: no folder" "$T/int_$name"
 done
 no_tmp "no temporary file left" "$T"
+# A simulated recording whose LVDT clipped (config 4: the body sits low):
+# identify says so too, not only simulate
+"$BIN" simulate --protocol hold --hold 20 --config 4 --seed 3 -o "$T/cfg4.mat" 2>/dev/null
+"$BIN" identify "$T/cfg4.mat" --window-length 15 --no-figures -o "$T/cfg4" 2>"$T/err"
+check "identify of a clipped recording: exit 0" test $? -eq 0
+check "identify of a clipped recording: the clipping named" \
+  grep -q "samples of sensor channel z_sa_fl were clipped" "$T/err"
 summary cli_lab

@@ -614,6 +614,17 @@ void cli_recording_notes(const char *cmd, const mrs_recording *rec)
     for (size_t k = 0; k < mrs_recording_meta_count(rec); k++)
         if (strncmp(mrs_recording_meta_key(rec, k), MRS_READ_NOTE_PREFIX, np) == 0)
             cli_warn(cmd, "%s: %s", src, mrs_recording_meta_value(rec, k));
+    /* a simulated recording says which sensors clipped (simulate warned then;
+     * whoever identifies it later should hear it too) */
+    for (size_t s = 0; s < MRS_SENS_COUNT; s++) {
+        char key[64];
+        snprintf(key, sizeof key, "clipped_%s", mrs_sim_sensor_name(s));
+        const char *v = mrs_recording_meta(rec, key);
+        if (v && strcmp(v, "0") != 0)
+            cli_warn(cmd, "%s: %s samples of sensor channel %s were clipped at its range in "
+                     "the simulation",
+                     src, v, mrs_sim_sensor_name(s));
+    }
     const char *ds = mrs_recording_meta(rec, "missing_dropped_start");
     const char *de = mrs_recording_meta(rec, "missing_dropped_end");
     const char *ip = mrs_recording_meta(rec, "missing_interpolated");
