@@ -206,4 +206,18 @@ print('frf band vs numpy: worst relative |H| difference %.2e' % worst)
 EOF
 ok "seed sweep: frf_band.csv agrees with numpy"
 
+# ---- a rerun without figures takes the old ones away --------------------------------
+"$MRS" sweep "$T/seeds.cfg" -o "$T/seeds" --jobs 2 --force --no-figures > /dev/null 2> "$T/seeds.err" \
+  || fail "seed sweep rerun: $(cat "$T/seeds.err")"
+[ ! -e "$T/seeds/figures" ] || fail "--no-figures left the earlier figures: $(ls "$T/seeds/figures")"
+[ -f "$T/seeds/frf_band.csv" ] || fail "the rerun lost frf_band.csv"
+ok "a rerun with --no-figures leaves no figures of the earlier run"
+
+# ---- a folder a sweep locked but never wrote study.cfg into (a full disk) -----------
+mkdir -p "$T/half/cases" && : > "$T/half/.lock"
+"$MRS" sweep "$T/grid.cfg" -o "$T/half" --jobs 2 --no-figures > /dev/null 2> "$T/half.err" \
+  || fail "a sweep's half-made folder refused: $(cat "$T/half.err")"
+[ -f "$T/half/results.csv" ] || fail "the half-made folder: no results.csv"
+ok "a folder a failed sweep left (.lock, cases/) runs again"
+
 exit $fails

@@ -250,7 +250,9 @@ int sw_pool_next_done(sw_pool *p, double timeout_s, size_t *i, mrs_sweep_outcome
 
 /* ---- the result folder ------------------------------------------------------------- */
 
-/* DIR is new, empty, or a sweep's (it holds study.cfg). */
+/* DIR is new, empty, or a sweep's (it holds study.cfg, or the .lock a sweep
+ * takes before it writes study.cfg: a run that failed there, on a full disk,
+ * must be able to run again). */
 static mrs_status check_folder(const char *dir, mrs_error *err)
 {
     DIR *d = opendir(dir);
@@ -263,7 +265,7 @@ static mrs_status check_folder(const char *dir, mrs_error *err)
         if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, ".."))
             continue;
         any = 1;
-        ours |= strcmp(e->d_name, "study.cfg") == 0;
+        ours |= strcmp(e->d_name, "study.cfg") == 0 || strcmp(e->d_name, ".lock") == 0;
     }
     closedir(d);
     if (any && !ours)

@@ -8,6 +8,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <dirent.h>
+#include <unistd.h>
 
 #include "mrsusp/alloc.h"
 #include "mrsusp/frf.h"
@@ -645,6 +647,34 @@ static mrs_status band_group(const mrs_sweep *s, const char *dir, const char *fi
 
 /* ---- all of it ------------------------------------------------------------------------- */
 
+static int has_suffix(const char *s, const char *end)
+{
+    const size_t n = strlen(s), m = strlen(end);
+    return n >= m && strcmp(s + n - m, end) == 0;
+}
+
+/* The figures of an earlier run of this folder, when this run draws none
+ * (--no-figures, or the study not finished): beside the new results.csv
+ * they showed the old numbers. Only the figures' own files go (data,
+ * scripts, images); the folder too when that empties it. */
+static void clear_figures(const char *fig_dir)
+{
+    DIR *d = opendir(fig_dir);
+    if (!d)
+        return;
+    for (struct dirent *e; (e = readdir(d)) != NULL;) {
+        const char *nm = e->d_name;
+        if (!has_suffix(nm, ".csv") && !has_suffix(nm, ".gp") && !has_suffix(nm, ".png") &&
+            !has_suffix(nm, ".svg"))
+            continue;
+        char p[4096 + 256];
+        snprintf(p, sizeof p, "%s/%s", fig_dir, nm);
+        (void)unlink(p);
+    }
+    closedir(d);
+    (void)rmdir(fig_dir);
+}
+
 mrs_status sw_write_results(const mrs_sweep *s, const char *dir, const mrs_sweep_outcome *out,
                             const mrs_sweep_options *o, const mrs_sweep_report *rep,
                             int finished, size_t *band_groups, mrs_error *err)
@@ -662,6 +692,8 @@ mrs_status sw_write_results(const mrs_sweep *s, const char *dir, const mrs_sweep
     int figures = finished && o->output.figures;
     if (!st)
         st = mrs_path_join(fig_dir, sizeof fig_dir, dir, "figures", err);
+    if (!st && !figures)
+        clear_figures(fig_dir);
     if (!st && figures)
         st = mrs_make_dir(fig_dir, err);
     if (!st && figures)
