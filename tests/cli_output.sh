@@ -40,6 +40,12 @@ expect_fail "an ambiguous prefix is unknown" 2 "unknown option '--hol'" -- "$BIN
 expect_fail "a unique prefix is unknown too" 2 "unknown option '--fs-t'" -- "$BIN" "${ID[@]}" --fs-t 500 -o "$T/x"
 expect_fail "a value is required" 2 "needs a value" -- "$BIN" "${ID[@]}" -o "$T/x" --nperseg
 expect_absent "nothing after refused options" "$T/x"
+expect_fail "--compress with a CSV output" 2 "--compress is for MAT files" -- "$BIN" simulate --compress -o "$T/c.csv"
+expect_fail "--mat73 with a CSV output" 2 "--mat73 is for MAT files" -- "$BIN" simulate --mat73 -o "$T/c.csv"
+expect_fail "--digits with a MAT output" 2 "--digits is for CSV files" -- "$BIN" simulate --digits 6 -o "$T/c.mat"
+expect_absent "nothing after options for the other format" "$T/c.csv"
+expect_fail "help of an unknown command" 2 "unknown command 'foo'" -- "$BIN" help foo
+check "help of a command is its --help" eval '"$BIN" help identify | grep -q -- "--window-length"'
 check "the whole name with = works" "$BIN" "${ID[@]}" --window-length=10 --no-figures -o "$T/eq"
 
 # --- result folders ---------------------------------------------------------------

@@ -211,6 +211,14 @@ static int run(simulate_ctx *x, const cli_parsed *P, int argc, char **argv)
         return cli_usage_error(cmd, "-o %s: the output must end in .csv or .mat", x->out);
     if (x->compress && x->io.mat_version == MRS_MAT_V73)
         return cli_usage_error(cmd, "--compress is for v5 files; v7.3 (--mat73) is HDF5");
+    /* an option for the other format would be ignored without a word */
+    const int csv = strcasecmp(ext, ".csv") == 0;
+    if (csv && (x->compress || x->io.mat_version == MRS_MAT_V73))
+        return cli_usage_error(cmd, "%s is for MAT files; -o %s is CSV",
+                               x->compress ? "--compress" : "--mat73", x->out);
+    if (!csv && x->io.significant_digits)
+        return cli_usage_error(cmd, "--digits is for CSV files; -o %s is MAT (exact doubles)",
+                               x->out);
     if (x->compress)
         x->io.mat_version = MRS_MAT_V5;
     mrs_error err = {0};

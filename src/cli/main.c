@@ -165,6 +165,8 @@ int main(int argc, char **argv)
                     char *hargv[] = {argv[2], (char *)"--help", NULL};
                     return COMMANDS[i].run(2, hargv);
                 }
+            fprintf(stderr, "mrsusp: unknown command '%s' (see 'mrsusp --help')\n", argv[2]);
+            return CLI_EXIT_USAGE;
         }
         usage(stdout);
         return CLI_EXIT_OK;
