@@ -44,6 +44,9 @@ expect_fail "--compress with a CSV output" 2 "--compress is for MAT files" -- "$
 expect_fail "--mat73 with a CSV output" 2 "--mat73 is for MAT files" -- "$BIN" simulate --mat73 -o "$T/c.csv"
 expect_fail "--digits with a MAT output" 2 "--digits is for CSV files" -- "$BIN" simulate --digits 6 -o "$T/c.mat"
 expect_absent "nothing after options for the other format" "$T/c.csv"
+# a refused setting names the option given, not the library's field
+expect_fail "--cond-max named, not h1.cond_max" 2 "--cond-max 0.5: condition-number limit" -- "$BIN" "${ID[@]}" --cond-max 0.5 -o "$T/x"
+expect_fail "--band named, not band_lo, band_hi" 2 "--band 30,20: bad peak-search band" -- "$BIN" "${ID[@]}" --band 30,20 -o "$T/x"
 expect_fail "help of an unknown command" 2 "unknown command 'foo'" -- "$BIN" help foo
 check "help of a command is its --help" eval '"$BIN" help identify | grep -q -- "--window-length"'
 check "the whole name with = works" "$BIN" "${ID[@]}" --window-length=10 --no-figures -o "$T/eq"

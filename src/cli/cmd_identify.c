@@ -88,9 +88,17 @@ const cli_command CLI_IDENTIFY = {
     .missing_operand = "missing the recording file",
 };
 
-/* The pipeline checks its settings when it runs (mrs_identify: MRS_EINVAL
- * naming the setting); a validate function of ident.h joins here as the
- * cli_settings_error() check once there is one. */
+/* The settings on their own (cli_settings_error's check): a message that
+ * names a library field (fs_target, h1.cond_max, band_lo) then names the
+ * options given that cause it. */
+static mrs_status check_settings(void *ctx, void *user, mrs_error *err)
+{
+    (void)user;
+    return mrs_ident_settings_validate(&((identify_ctx *)ctx)->s, err);
+}
+
+/* The pipeline checks what depends on the recording when it runs
+ * (mrs_identify: MRS_EINVAL naming the setting). */
 static int run(identify_ctx *x, const cli_parsed *P, int argc, char **argv)
 {
     const char *cmd = "identify";
@@ -98,6 +106,8 @@ static int run(identify_ctx *x, const cli_parsed *P, int argc, char **argv)
     mrs_params p;
     if (cli_model_params(&x->mo, &p, &err))
         return cli_fail(cmd, &err);
+    if (check_settings(x, NULL, &err))
+        return cli_settings_error(P, NULL, check_settings, NULL, &err);
     mrs_recording *rec = NULL;
     cli_recording_know_ident(&x->rec, &x->s);
     cli_recording_need_ident(&x->rec, &x->s);

@@ -606,15 +606,24 @@ int cli_was_given(const cli_parsed *p, size_t skip, const char *name)
 
 /* ---- refusals of the library, as usage errors naming the option ----------- */
 
+static int key_start(char c) { return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_'; }
+
+/* The message after its leading library key: "fs_target: ", "h1.cond_max: ",
+ * "band_lo, band_hi: " (the option the user gave is named instead). */
 const char *cli_strip_key(const char *msg)
 {
     const char *c = msg;
-    if (!((*c >= 'a' && *c <= 'z') || (*c >= 'A' && *c <= 'Z') || *c == '_'))
-        return msg;
-    while ((*c >= 'a' && *c <= 'z') || (*c >= 'A' && *c <= 'Z') || (*c >= '0' && *c <= '9') ||
-           *c == '_')
-        c++;
-    return (c[0] == ':' && c[1] == ' ') ? c + 2 : msg;
+    for (;;) {
+        if (!key_start(*c))
+            return msg;
+        while (key_start(*c) || (*c >= '0' && *c <= '9') || (*c == '.' && key_start(c[1])))
+            c++;
+        if (c[0] == ':' && c[1] == ' ')
+            return c + 2;
+        if (c[0] != ',' || c[1] != ' ')
+            return msg;
+        c += 2; /* the next key of a list */
+    }
 }
 
 int cli_settings_error(const cli_parsed *p, const void *init_user, cli_check_fn check,
