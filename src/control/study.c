@@ -91,6 +91,17 @@ static mrs_status validate(const mrs_params *p, const mrs_control_study_options 
     st = ctl_scenario_validate(&o->scenario, err);
     if (st)
         return st;
+    /* the loop's windows against the scenario here, before the
+     * identification runs (found by the first loop, it cost the whole
+     * identification's time) */
+    if (!(o->loop.running_window > 0.0 && o->loop.running_window < o->scenario.duration))
+        return mrs_error_set(err, MRS_EINVAL,
+                             "duration: %g s must exceed the running RMS window of %g s",
+                             o->scenario.duration, o->loop.running_window);
+    if (!(o->loop.eval_start < o->scenario.duration))
+        return mrs_error_set(err, MRS_EINVAL,
+                             "duration: %g s must exceed the start of the evaluation, %g s",
+                             o->scenario.duration, o->loop.eval_start);
     mrs_controller_config cc = o->controller;
     cc.fs = o->spath.fs; /* the laws run at the models' rate */
     st = mrs_controller_config_validate(&cc, err);
