@@ -161,6 +161,7 @@ static void test_file_errors(void **state)
         {"bw_c = [1.0, 2.0];\n", MRS_EFORMAT, "'bw_c' takes 4"},
         {"\n\nm_s = -5.0;\n", MRS_ERANGE, "'m_s'"},
         {"grp = { a = 1; };\n", MRS_ENOTFOUND, "'grp'"},
+        {"\xef\xbb\xbfm_s = 300.0;\nc_us = 250;\n", MRS_OK, ""}, /* a BOM (Windows editors) */
         {"c_us = 250;\n", MRS_OK, ""},
     };
     for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {

@@ -597,7 +597,10 @@ mrs_status mrs_params_load(mrs_params *p, const char *path, mrs_error *err)
     }
     config_t cfg;
     config_init(&cfg);
-    int ok = config_read_string(&cfg, text);
+    /* a UTF-8 byte order mark (Windows editors write one) is no syntax */
+    const int bom = len >= 3 && (unsigned char)text[0] == 0xEF &&
+                    (unsigned char)text[1] == 0xBB && (unsigned char)text[2] == 0xBF;
+    int ok = config_read_string(&cfg, text + (bom ? 3 : 0));
     mrs_free(text);
     if (ok != CONFIG_TRUE) {
         mrs_status st = mrs_error_set(err, MRS_EFORMAT, "%s:%d: %s", path,

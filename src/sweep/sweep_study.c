@@ -830,7 +830,10 @@ mrs_sweep *mrs_sweep_load(const char *path, mrs_error *err)
     if (!st) {
         config_t cfg;
         config_init(&cfg);
-        if (config_read_string(&cfg, s->text) != CONFIG_TRUE) {
+        /* a UTF-8 byte order mark (Windows editors write one) is no syntax */
+        const int bom = s->text_len >= 3 && (unsigned char)s->text[0] == 0xEF &&
+                        (unsigned char)s->text[1] == 0xBB && (unsigned char)s->text[2] == 0xBF;
+        if (config_read_string(&cfg, s->text + (bom ? 3 : 0)) != CONFIG_TRUE) {
             st = mrs_error_set(err, MRS_EFORMAT, "%s:%d: %s", path, config_error_line(&cfg),
                                config_error_text(&cfg) ? config_error_text(&cfg)
                                                        : "syntax error");
