@@ -109,6 +109,7 @@ expect_absent "unknown controller: no folder" "$T/bad1"
 expect_fail "mu out of range" 2 "mu = 5 outside (0, 1]" -- "$BIN" control -o "$T/bad2" --mu 5
 # refused before the identification runs (it was found after 1.4 s of it,
 # naming running_window, which has no option)
+expect_fail "an empty controller list" 2 "names no controller" -- "$BIN" control -o "$T/bad_none" --controllers ""
 expect_fail "a duration within the running RMS window" 2 "must exceed the running RMS window of 4 s" -- \
   timeout 1 "$BIN" control -o "$T/bad_dur" --duration 4
 expect_fail "record rate not a divisor" 2 "record_fs: 3000 Hz" -- \

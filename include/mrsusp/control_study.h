@@ -70,7 +70,8 @@ typedef struct mrs_control_study_options {
     mrs_control_loop_options loop; /**< mrs_control_loop_options_default(); record is
                                         forced on (the recordings are written) */
     const char *controllers;       /**< comma-separated types to run (control.h names); NULL
-                                        (default): all that apply to the scenario */
+                                        (default): all that apply to the scenario; a list
+                                        naming none is MRS_EINVAL */
     double passive_step;           /**< passive sweep step [A], in (0, 1.4]; 0.1 */
     /* 4. robustness */
     double loaded_mass;            /**< body mass of the loaded car [kg] (I_sp, I_sr scaled),

@@ -107,8 +107,13 @@ static mrs_status validate(const mrs_params *p, const mrs_control_study_options 
     st = mrs_controller_config_validate(&cc, err);
     if (st)
         return st;
-    /* the controller names */
+    /* the controller names: a list that names none would run nothing */
     const char *s = o->controllers;
+    if (s && !s[strspn(s, ", ")])
+        return mrs_error_set(err, MRS_EINVAL,
+                             "controllers: '%s' names no controller (leave it out to run them "
+                             "all)",
+                             s);
     while (s && *s) {
         const char *e = strchr(s, ',');
         const size_t len = e ? (size_t)(e - s) : strlen(s);
