@@ -2,7 +2,7 @@
  * script re-running on its own, escaping of hostile labels, gnuplot missing
  * or failing, unwritable folders, NaN/log skipping, allocation failures, and
  * drawing a folder's figures in parallel (same bytes as one at a time,
- * failures, cancelling). */
+ * failures, cancelling, no partial image kept, the time limit). */
 #define _GNU_SOURCE /* mkdtemp, setenv, posix_spawn_file_actions_addchdir_np */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -22,6 +22,7 @@
 #include <sys/stat.h>
 #include <signal.h>
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "mrsusp/alloc.h"
@@ -851,6 +852,317 @@ static void test_render_dir_gnuplot_missing_or_failing(void **state)
     remove_dir(dir);
 }
 
+/* ------------------------------------- fake gnuplots, complete images */
+
+/* Put a fake "gnuplot" first on PATH: @p body is its shell script after the
+ * "#!/bin/sh" line. It is run as `gnuplot -e "out_png='..'; out_svg='..'"
+ * NAME.gp`, so `eval "$2"` sets out_png and out_svg, $3 is the script, and
+ * `real "$@"` runs the real gnuplot. Returns the PATH to restore. */
+static char *fake_gnuplot_begin(const char *bin, const char *body)
+{
+    const char *old = getenv("PATH");
+    char *saved = strdup(old ? old : "/usr/bin:/bin");
+    size_t n = strlen(body) + strlen(saved) + 200;
+    char *text = malloc(n);
+    snprintf(text, n, "#!/bin/sh\nreal() { PATH='%s' gnuplot \"$@\"; }\n%s", saved, body);
+    write_script_file(path_in(bin, "gnuplot"), text);
+    free(text);
+    char *path = malloc(strlen(bin) + strlen(saved) + 2);
+    sprintf(path, "%s:%s", bin, saved);
+    assert_int_equal(setenv("PATH", path, 1), 0);
+    free(path);
+    return saved;
+}
+
+static void fake_gnuplot_end(char *saved)
+{
+    assert_int_equal(setenv("PATH", saved, 1), 0);
+    free(saved);
+}
+
+static uint32_t be32(const unsigned char *b)
+{
+    return (uint32_t)b[0] << 24 | (uint32_t)b[1] << 16 | (uint32_t)b[2] << 8 | b[3];
+}
+
+/* A PNG whose chunks (length, type, data, CRC) follow each other from the
+ * signature to an IEND chunk that ends exactly at the end of the file. */
+static int png_complete(const char *path)
+{
+    size_t n;
+    unsigned char *b = (unsigned char *)read_all(path, &n);
+    static const unsigned char sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+    int ok = n >= 8 && memcmp(b, sig, 8) == 0, iend = 0;
+    for (size_t at = 8; ok && !iend;) {
+        if (n - at < 12) {
+            ok = 0;
+            break;
+        }
+        uint32_t len = be32(b + at);
+        iend = memcmp(b + at + 4, "IEND", 4) == 0;
+        if (len > n - at - 12)
+            ok = 0;
+        at += 12 + (size_t)len;
+        if (iend && at != n)
+            ok = 0;
+    }
+    free(b);
+    return ok && iend;
+}
+
+/* Both images of figure @p stem (path without extension) there and complete. */
+static int figure_drawn(const char *dir, const char *stem)
+{
+    char png[4096], svg[4096];
+    snprintf(png, sizeof png, "%s/%s.png", dir, stem);
+    snprintf(svg, sizeof svg, "%s/%s.svg", dir, stem);
+    struct stat sb;
+    return stat(png, &sb) == 0 && stat(svg, &sb) == 0 && png_complete(png) && svg_is_xml(svg);
+}
+
+/* Neither image of figure @p stem is there. */
+static int figure_absent(const char *dir, const char *stem)
+{
+    char png[4096], svg[4096];
+    snprintf(png, sizeof png, "%s/%s.png", dir, stem);
+    snprintf(svg, sizeof svg, "%s/%s.svg", dir, stem);
+    struct stat sb;
+    return stat(png, &sb) != 0 && stat(svg, &sb) != 0;
+}
+
+/* Process @p pid no longer runs: gone, or dead and waiting to be reaped by
+ * its parent (an orphan's zombie, which init reaps). Waits up to 2 s. */
+static int process_gone(int pid)
+{
+    for (int i = 0; i < 100; i++) {
+        if (kill(pid, 0) != 0 && errno == ESRCH)
+            return 1;
+        char path[64], st[512] = "";
+        snprintf(path, sizeof path, "/proc/%d/stat", pid);
+        FILE *f = fopen(path, "r");
+        if (f) {
+            size_t n = fread(st, 1, sizeof st - 1, f);
+            st[n] = '\0';
+            fclose(f);
+            const char *rp = strrchr(st, ')'); /* "pid (comm) S ..." */
+            if (rp && rp[1] == ' ' && rp[2] == 'Z')
+                return 1;
+        }
+        usleep(20000);
+    }
+    return 0;
+}
+
+/* Every pid listed in @p file is gone; returns how many there were. */
+static int all_gone(const char *file)
+{
+    FILE *f = fopen(file, "r");
+    int n = 0, pid;
+    while (f && fscanf(f, "%d", &pid) == 1) {
+        n++;
+        if (!process_gone(pid))
+            fail_msg("process %d (a fake gnuplot or its child) is still running", pid);
+    }
+    if (f)
+        fclose(f);
+    return n;
+}
+
+/* The test process has no child left, running or zombie. */
+static void assert_no_children(void)
+{
+    errno = 0;
+    assert_int_equal(waitpid(-1, NULL, WNOHANG), -1);
+    assert_int_equal(errno, ECHILD);
+}
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* A gnuplot that dies half way through: sub/c.gp writes the start of a PNG
+ * and an SVG into its outputs and under the final names, then exits 1 (as a
+ * gnuplot that hits a write error does). None of c's images may stay, an
+ * image of c from before included; a and b are drawn. */
+static void test_render_dir_failure_leaves_no_image(void **state)
+{
+    (void)state;
+    char *dir = make_dir(), *bin = make_dir();
+    three_figures(dir, false);
+    write_script_file(path_in(dir, "sub/c.svg"), "<svg>an old image</svg>\n");
+    char *saved = fake_gnuplot_begin(
+        bin, "case \"$3\" in c.gp)\n"
+             "  eval \"$2\"\n"
+             "  printf '\\211PNG\\r\\n\\032\\n\\0\\0\\0\\rIHDR' > \"$out_png\"\n"
+             "  printf '<svg><g>' > \"$out_svg\"\n"
+             "  printf 'half' > c.png\n"
+             "  echo '\"c.gp\" line 9: write error: No space left on device' >&2\n"
+             "  exit 1;;\n"
+             "esac\n"
+             "real \"$@\"\n");
+    mrs_plot_render_options o;
+    mrs_plot_render_options_default(&o);
+    o.jobs = 2;
+    mrs_plot_render_report rep;
+    mrs_error e;
+    mrs_status st = mrs_plot_render_dir(dir, &o, &rep, &e);
+    fake_gnuplot_end(saved);
+    assert_int_equal(st, MRS_EIO);
+    assert_int_equal(rep.scripts, 3);
+    assert_int_equal(rep.failed, 1);
+    assert_int_equal(rep.rendered, 2);
+    assert_non_null(strstr(e.msg, "sub/c.gp: "));
+    assert_non_null(strstr(e.msg, "exit status 1"));
+    assert_non_null(strstr(e.msg, "line 9: write error"));
+    assert_true(figure_absent(dir, "sub/c"));
+    assert_true(figure_drawn(dir, "a"));
+    assert_true(figure_drawn(dir, "b"));
+    assert_true(file_exists(dir, "sub/c.csv") && file_exists(dir, "sub/c.gp"));
+    assert_int_equal(count_tree(dir, ".tmp"), 0);
+    remove_dir(bin);
+    remove_dir(dir);
+}
+
+/* A gnuplot that exits 0 although its image was cut short (a full disk:
+ * gnuplot does not report the failed writes). Each of a PNG without its
+ * IEND chunk, an SVG without its closing tag and a file that is no PNG at
+ * all is caught, and that figure has no image; the others are drawn. */
+static void test_render_dir_unfinished_image_exit_0(void **state)
+{
+    (void)state;
+    char *dir = make_dir(), *bin = make_dir();
+    three_figures(dir, false);
+    static const struct {
+        const char *body, *script, *expect;
+    } cases[] = {
+        {"case \"$3\" in a.gp) eval \"$2\"; real \"$@\" || exit; truncate -s 4096 \"$out_png\";;\n"
+         "*) real \"$@\";; esac\n",
+         "a.gp: ", "IEND"},
+        {"case \"$3\" in b.gp) eval \"$2\"; real \"$@\" || exit; truncate -s 3000 \"$out_svg\";;\n"
+         "*) real \"$@\";; esac\n",
+         "b.gp: ", "</svg>"},
+        {"case \"$3\" in c.gp) eval \"$2\"; real \"$@\" || exit; echo 'not an image' > \"$out_png\";;\n"
+         "*) real \"$@\";; esac\n",
+         "sub/c.gp: ", "no PNG image"},
+    };
+    static const char *const stems[3] = {"a", "b", "sub/c"};
+    for (int k = 0; k < 3; k++) {
+        char *saved = fake_gnuplot_begin(bin, cases[k].body);
+        mrs_plot_render_options o;
+        mrs_plot_render_options_default(&o);
+        mrs_plot_render_report rep;
+        mrs_error e;
+        mrs_status st = mrs_plot_render_dir(dir, &o, &rep, &e);
+        fake_gnuplot_end(saved);
+        if (st != MRS_EIO || rep.failed != 1 || rep.rendered != 2)
+            fail_msg("case %d: status %d, %zu failed, %zu drawn: %s", k, st, rep.failed,
+                     rep.rendered, e.msg);
+        if (strncmp(e.msg, cases[k].script, strlen(cases[k].script)) != 0 ||
+            !strstr(e.msg, cases[k].expect) || !strstr(e.msg, "unfinished") != (k == 2))
+            fail_msg("case %d: message '%s'", k, e.msg);
+        for (int j = 0; j < 3; j++)
+            if (j == k ? !figure_absent(dir, stems[j]) : !figure_drawn(dir, stems[j]))
+                fail_msg("case %d: figure %s %s", k, stems[j],
+                         j == k ? "has an image" : "is not drawn");
+        assert_int_equal(count_tree(dir, ".tmp"), 0);
+    }
+    remove_dir(bin);
+    remove_dir(dir);
+}
+
+/* mrs_plot_write() moves a figure's images only together and only complete:
+ * an earlier image stays as it was when the new PNG is cut short, or when
+ * the PNG is fine but the SVG is empty. */
+static void test_write_unfinished_image_keeps_old(void **state)
+{
+    (void)state;
+    char *dir = make_dir(), *bin = make_dir();
+    mrs_plot *p = small_plot();
+    mrs_error e;
+    write_script_file(path_in(dir, "fig.png"), "old");
+    static const char *const bodies[2] = {
+        "eval \"$2\"; real \"$@\" || exit; truncate -s 100 \"$out_png\"\n",
+        "eval \"$2\"; real \"$@\" || exit; : > \"$out_svg\"\n",
+    };
+    static const char *const expect[2] = {"IEND", "empty"};
+    for (int k = 0; k < 2; k++) {
+        char *saved = fake_gnuplot_begin(bin, bodies[k]);
+        mrs_status st = mrs_plot_write(p, dir, "fig", &e);
+        fake_gnuplot_end(saved);
+        assert_int_equal(st, MRS_EIO);
+        if (!strstr(e.msg, expect[k]))
+            fail_msg("case %d: message '%s'", k, e.msg);
+        char *png = read_all(path_in(dir, "fig.png"), NULL);
+        assert_string_equal(png, "old");
+        free(png);
+        assert_false(file_exists(dir, "fig.svg"));
+        assert_int_equal(count_names(dir, ".tmp."), 0);
+    }
+    /* The real gnuplot draws it. */
+    assert_int_equal(mrs_plot_write(p, dir, "fig", &e), MRS_OK);
+    assert_true(figure_drawn(dir, "fig"));
+    mrs_plot_destroy(p);
+    remove_dir(bin);
+    remove_dir(dir);
+}
+
+/* A gnuplot that never returns (here a wrapper waiting for a child of its
+ * own, after writing the start of an image) is killed at the time limit with
+ * its child, reaped, and its figure has no image; the others are drawn. */
+static void test_render_dir_timeout(void **state)
+{
+    (void)state;
+    char *dir = make_dir(), *bin = make_dir();
+    three_figures(dir, false);
+    char body[8192];
+    snprintf(body, sizeof body,
+             "case \"$3\" in c.gp)\n"
+             "  eval \"$2\"; printf '\\211PNG' > \"$out_png\"; printf 'x' > c.png\n"
+             "  echo $$ >> '%s/pids'; sleep 30 & echo $! >> '%s/pids'; wait; exit 0;;\n"
+             "esac\n"
+             "real \"$@\"\n",
+             bin, bin);
+    mrs_plot_render_options o;
+    mrs_plot_render_options_default(&o);
+    assert_int_equal(o.timeout_s, MRS_PLOT_RENDER_TIMEOUT_DEFAULT);
+    assert_int_equal(MRS_PLOT_RENDER_TIMEOUT_DEFAULT, 60);
+    o.timeout_s = 1;
+    o.jobs = 3;
+    mrs_plot_render_report rep;
+    mrs_error e;
+    char *saved = fake_gnuplot_begin(bin, body);
+    double t0 = now_s();
+    mrs_status st = mrs_plot_render_dir(dir, &o, &rep, &e);
+    double took = now_s() - t0;
+    fake_gnuplot_end(saved);
+    print_message("a 1 s time limit returned after %.2f s: %s\n", took, e.msg);
+    assert_int_equal(st, MRS_EIO);
+    assert_true(took >= 0.9 && took < 8.0);
+    assert_int_equal(rep.failed, 1);
+    assert_int_equal(rep.rendered, 2);
+    assert_true(strncmp(e.msg, "sub/c.gp: ", 10) == 0);
+    assert_non_null(strstr(e.msg, "timed out after 1 s"));
+    assert_true(figure_absent(dir, "sub/c"));
+    assert_true(figure_drawn(dir, "a") && figure_drawn(dir, "b"));
+    assert_int_equal(count_tree(dir, ".tmp"), 0);
+    assert_int_equal(all_gone(path_in(bin, "pids")), 2);
+    assert_no_children();
+
+    /* The limit is checked: 0 (none) .. one day. */
+    o.timeout_s = MRS_PLOT_RENDER_TIMEOUT_MAX + 1;
+    assert_int_equal(mrs_plot_render_dir(dir, &o, &rep, &e), MRS_EINVAL);
+    assert_non_null(strstr(e.msg, "time limit"));
+    assert_non_null(strstr(e.msg, "86401"));
+    o.timeout_s = 0; /* none: real figures are drawn as before */
+    assert_int_equal(mrs_plot_render_dir(dir, &o, &rep, &e), MRS_OK);
+    assert_int_equal(rep.rendered, 3);
+    remove_dir(bin);
+    remove_dir(dir);
+}
+
 /* Stop after a few polls, once the fake gnuplots have started. */
 static int stop_soon(void *user)
 {
@@ -864,7 +1176,10 @@ static void test_render_dir_cancel_kills_gnuplot(void **state)
     char *dir = make_dir(), *bin = make_dir();
     three_figures(dir, false);
     char fake[8192];
-    snprintf(fake, sizeof fake, "#!/bin/sh\necho $$ >> '%s/pids'\nexec sleep 60\n", bin);
+    /* A wrapper that starts a child of its own: the whole process group must go. */
+    snprintf(fake, sizeof fake,
+             "#!/bin/sh\necho $$ >> '%s/pids'\nsleep 60 &\necho $! >> '%s/pids'\nwait\n", bin,
+             bin);
     write_script_file(path_in(bin, "slowplot"), fake);
     mrs_plot_render_options o;
     mrs_plot_render_options_default(&o);
@@ -879,17 +1194,12 @@ static void test_render_dir_cancel_kills_gnuplot(void **state)
     assert_int_equal(rep.rendered, 0);
     assert_int_equal(count_tree(dir, ".png"), 0);
     assert_int_equal(count_tree(dir, ".tmp"), 0);
-    /* Every gnuplot started is gone (killed and reaped, not left running). */
-    FILE *f = fopen(path_in(bin, "pids"), "r");
-    int n = 0, pid;
-    while (f && fscanf(f, "%d", &pid) == 1) {
-        n++;
-        assert_int_equal(kill(pid, 0), -1);
-        assert_int_equal(errno, ESRCH);
-    }
-    if (f)
-        fclose(f);
-    print_message("cancelled with %d fake gnuplot(s) started\n", n);
+    /* Every gnuplot started, and what it started, is gone (killed and
+     * reaped, not left running), and no child of ours is left. */
+    int n = all_gone(path_in(bin, "pids"));
+    assert_true(n >= 2);
+    assert_no_children();
+    print_message("cancelled with %d fake gnuplot process(es) started\n", n);
     remove_dir(bin);
     remove_dir(dir);
 }
@@ -941,6 +1251,10 @@ int main(void)
         cmocka_unit_test(test_render_dir_same_as_write),
         cmocka_unit_test(test_render_dir_gnuplot_missing_or_failing),
         cmocka_unit_test(test_render_dir_cancel_kills_gnuplot),
+        cmocka_unit_test(test_render_dir_failure_leaves_no_image),
+        cmocka_unit_test(test_render_dir_unfinished_image_exit_0),
+        cmocka_unit_test(test_write_unfinished_image_keeps_old),
+        cmocka_unit_test(test_render_dir_timeout),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -22,9 +22,14 @@
  *    and `out_svg` may be preset with `gnuplot -e` to change the file names;
  *  - basename.png (pngcairo if gnuplot has it, else png) and basename.svg,
  *    rendered by running gnuplot as a subprocess (no shell; its output is
- *    captured, never printed), unless rendering is turned off.
+ *    captured, never printed; it leads its own process group), unless
+ *    rendering is turned off.
  * Every file is written atomically (temporary file in DIR, then rename), so
- * a failure never leaves a partial output or a temporary file behind.
+ * a failure never leaves a partial output or a temporary file behind. The
+ * images are moved into place only together and only when gnuplot exited 0
+ * within its time limit and both are complete: the PNG from its signature
+ * to its IEND chunk, the SVG ending with `</svg>` (gnuplot exits 0 even when
+ * a full disk cut an image short).
  *
  * Figures can also be drawn later, many at a time: write them with rendering
  * off (mrs_plot_set_render(plot, false)), then mrs_plot_render_dir() runs
@@ -172,16 +177,25 @@ mrs_status mrs_plot_set_gnuplot(mrs_plot *plot, const char *program, mrs_error *
  * @param dir existing, writable directory.
  * @param basename file name stem without folder: non-empty, no '/', no
  *                 control characters.
+ * gnuplot gets ::MRS_PLOT_RENDER_TIMEOUT_DEFAULT seconds, as with
+ * mrs_plot_render_dir()'s default; past that it is killed.
  * @return MRS_OK; MRS_EINVAL (no panels, bad name, log axis with a range end
  *         ≤ 0); MRS_EIO (a file could not be written — the message names the
  *         file and the reason —, gnuplot not found, or gnuplot failed — the
- *         message quotes gnuplot's first error line; the CSV and script are
- *         then present, and no PNG/SVG was replaced); MRS_ENOMEM.
+ *         message quotes gnuplot's first error line, or says it "timed out
+ *         after N s", or that an image is empty or unfinished; the CSV and
+ *         script are then present, and no PNG/SVG was replaced); MRS_ENOMEM.
  */
 mrs_status mrs_plot_write(mrs_plot *plot, const char *dir, const char *basename,
                           mrs_error *err);
 
 /* ---- Drawing the figures of a folder, in parallel ---- */
+
+/** Default time limit of one figure script in mrs_plot_render_dir() and
+ *  mrs_plot_write() [s]: real figures take well under a second. */
+#define MRS_PLOT_RENDER_TIMEOUT_DEFAULT 60u
+/** Largest time limit mrs_plot_render_options::timeout_s accepts [s] (one day). */
+#define MRS_PLOT_RENDER_TIMEOUT_MAX 86400u
 
 /** Options of mrs_plot_render_dir(); mrs_plot_render_options_default() gives
  *  the defaults. */
@@ -193,10 +207,19 @@ typedef struct mrs_plot_render_options {
      *  "gnuplot" looked up in PATH. */
     const char *gnuplot;
     /** Polled about every 20 ms while gnuplot runs (NULL: never): non-zero
-     *  stops the run — every gnuplot still running is killed (SIGKILL) and
-     *  reaped, and its temporary images are removed. */
+     *  stops the run — every gnuplot still running is killed (SIGKILL to its
+     *  process group) and reaped, and its temporary images are removed.
+     *  gnuplot runs in its own process group, so a Ctrl-C at the terminal
+     *  reaches only the caller: a caller that must stop on it passes a
+     *  callback that reports the signal. */
     int (*cancel)(void *user);
     void *cancel_user; /**< passed to @p cancel */
+    /** Time limit of each figure script in seconds of real (monotonic) time
+     *  from its start, 0..::MRS_PLOT_RENDER_TIMEOUT_MAX (else MRS_EINVAL);
+     *  0: none; default ::MRS_PLOT_RENDER_TIMEOUT_DEFAULT (60 s). A gnuplot
+     *  still running then is killed (SIGKILL to its process group) and
+     *  reaped, and the figure counts as failed ("timed out after N s"). */
+    unsigned timeout_s;
 } mrs_plot_render_options;
 
 /** Fill @p o with the defaults above. NULL-safe. */
@@ -206,7 +229,8 @@ void mrs_plot_render_options_default(mrs_plot_render_options *o);
 typedef struct mrs_plot_render_report {
     size_t scripts;  /**< figure scripts found */
     size_t rendered; /**< drawn: PNG and SVG moved into place */
-    size_t failed;   /**< not drawn (gnuplot missing, failing, or drawing nothing) */
+    size_t failed;   /**< not drawn (gnuplot missing, failing, timed out, or
+                          leaving an empty or unfinished image) */
 } mrs_plot_render_report;
 
 /**
@@ -216,20 +240,27 @@ typedef struct mrs_plot_render_report {
  * ("# Figure written by mrsusp ..."); other .gp files are left alone. Each
  * runs as `gnuplot -e "out_png=...; out_svg=..." NAME.gp` inside its folder,
  * into temporary files renamed onto NAME.png and NAME.svg when gnuplot exits
- * 0 and wrote both — the same as mrs_plot_write() with rendering on — with
- * up to @p opt->jobs processes at a time. A figure that fails does not stop
- * the others.
+ * 0 within @p opt->timeout_s and both are complete images — the same as
+ * mrs_plot_write() with rendering on — with up to @p opt->jobs processes at
+ * a time. A figure that fails does not stop the others. A figure whose
+ * gnuplot ran and failed (non-zero exit or signal, time limit, an image
+ * empty or unfinished) has no image afterwards: its temporary images, and
+ * any NAME.png and NAME.svg (written by gnuplot itself under those names, or
+ * left from before), are removed, so no partial or stale image stays beside
+ * its data; when gnuplot could not be started the folder is left as it
+ * was.
  *
  * @param opt NULL: defaults.
  * @param rep may be NULL; filled also on failure.
  * @return MRS_OK (also when there is no script); MRS_EIO when some figure
  *         was not drawn — the message is that of the first failing script in
  *         name order, "sub/NAME.gp: <reason>" (gnuplot not found, its exit
- *         status and first error line, an empty image), relative to @p dir;
+ *         status and first error line, "timed out after N s", an empty or
+ *         unfinished image), relative to @p dir;
  *         the figures drawn stay, no temporary file is left; MRS_EINTERRUPTED
- *         when @p opt->cancel asked to stop (checked once more at the end, as
- *         a Ctrl-C kills gnuplot too); MRS_EIO when @p dir cannot be read;
- *         MRS_EINVAL, MRS_ENOMEM.
+ *         when @p opt->cancel asked to stop (checked once more at the end);
+ *         MRS_EIO when @p dir cannot be read; MRS_EINVAL (also @p
+ *         opt->timeout_s out of range), MRS_ENOMEM.
  */
 mrs_status mrs_plot_render_dir(const char *dir, const mrs_plot_render_options *opt,
                                mrs_plot_render_report *rep, mrs_error *err);

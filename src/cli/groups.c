@@ -12,6 +12,7 @@
 #include <string.h>
 
 #include "mrsusp/ident.h"
+#include "mrsusp/plot.h"
 #include "mrsusp/sim.h"
 #include "options.h"
 
@@ -661,19 +662,24 @@ const cli_opt CLI_OUTPUT[] = {
      .help = "write figure data and scripts, do not run gnuplot"},
     {.kind = CLI_FLAG, .name = "force", .offset = OUT(force), .ival = 1,
      .help = "replace DIR when it holds the results of an earlier run"},
+    {.kind = CLI_UINT, .name = "render-timeout", .offset = OUT(render_timeout), .arg = "S",
+     .check = CLI_MAX, .hi = MRS_PLOT_RENDER_TIMEOUT_MAX,
+     .help = "stop gnuplot after S seconds on one figure (default 60; 0: no limit)"},
     {0}};
 
 const char CLI_OUTPUT_NOTE[] =
     "DIR appears only when everything is written: a failed or interrupted run leaves "
     "nothing. An existing DIR is replaced only with --force, and only if mrsusp wrote it; an "
     "empty folder is fine. Figures (.png, .svg) are drawn after the numbers by gnuplot, "
-    "several at a time, from their data (.csv) and scripts (.gp); when gnuplot is missing or "
-    "fails, the numbers, data and scripts are kept, one warning names --no-render, and the "
-    "exit status stays 0.";
+    "several at a time, from their data (.csv) and scripts (.gp); when gnuplot is missing, "
+    "fails, leaves an image unfinished or takes longer than --render-timeout on a figure (it "
+    "is then killed), the numbers, data and scripts are kept, a figure not drawn has no "
+    "image, one warning names --no-render, and the exit status stays 0.";
 
 void cli_output_default(cli_output *o)
 {
     memset(o, 0, sizeof *o);
     mrs_output_options_default(&o->oo);
     o->render = 1;
+    o->render_timeout = MRS_PLOT_RENDER_TIMEOUT_DEFAULT;
 }

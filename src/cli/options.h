@@ -268,6 +268,7 @@ typedef struct cli_output {
     mrs_output_options oo; /* oo.figures from --no-figures */
     int render;            /* 0: --no-render */
     int force;             /* --force */
+    unsigned render_timeout; /* --render-timeout [s] per figure, 0: none */
 } cli_output;
 extern const cli_opt CLI_OUTPUT[];
 /* The note of the output section: how figures are drawn and what a gnuplot

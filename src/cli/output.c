@@ -124,10 +124,12 @@ static int stop_drawing(void *user)
 
 /* Draw the figures of the temporary folder. 0 (drawn, or @p warning set to
  * the one line to print once the folder is in place) or MRS_EINTERRUPTED. */
-static mrs_status draw(const mrs_output_dir *od, unsigned seen, char *warning, size_t cap)
+static mrs_status draw(const mrs_output_dir *od, unsigned seen, unsigned timeout_s,
+                       char *warning, size_t cap)
 {
     mrs_plot_render_options ro;
     mrs_plot_render_options_default(&ro);
+    ro.timeout_s = timeout_s;
     ro.cancel = stop_drawing;
     ro.cancel_user = &seen;
     mrs_plot_render_report rep;
@@ -162,7 +164,7 @@ int cli_output_close_after(const char *cmd, const cli_output *o, mrs_output_dir 
     char warning[2 * MRS_ERROR_MSG_SIZE] = "";
     mrs_status st = MRS_OK;
     if (o->oo.figures && o->render)
-        st = draw(od, interrupts_seen, warning, sizeof warning);
+        st = draw(od, interrupts_seen, o->render_timeout, warning, sizeof warning);
     if (st == MRS_OK && after && cli_interrupt_count() <= interrupts_seen &&
         after(user, mrs_output_dir_path(od), &e) != MRS_OK)
         return cli_output_fail(cmd, od, &e);

@@ -893,13 +893,12 @@ static mrs_status render(const mrs_plot *plot, const char *dir, const char *gp_n
     mrs_status st = mrs_path_join(label, sizeof label, dir, gp_name, err);
     plotp_render r;
     if (st == MRS_OK)
-        st = mrs_plotp_render_start(&r, dir, gp_name, label, plot->gnuplot, err);
+        st = mrs_plotp_render_start(&r, dir, gp_name, label, plot->gnuplot,
+                                    MRS_PLOT_RENDER_TIMEOUT_DEFAULT, 0, err);
     if (st != MRS_OK && st != MRS_EIO)
         return st;
     if (st == MRS_OK) {
-        while (r.proc.fd >= 0)
-            mrs_plotp_read(&r.proc);
-        (void)mrs_plotp_reap(&r.proc, 1);
+        mrs_plotp_render_wait(&r);
         st = mrs_plotp_render_finish(&r, err);
     }
     if (st == MRS_EIO) {

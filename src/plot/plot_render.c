@@ -2,7 +2,9 @@
  * of a folder tree, several gnuplot processes at a time
  * (mrs_plot_render_dir). Each figure's PNG and SVG are written by gnuplot
  * into temporary files beside their final names and renamed only when it
- * succeeded, so an image is either the new one or left as it was. */
+ * succeeded within its time limit and both are complete images (gnuplot
+ * exits 0 even when a full disk cut its output short), so a figure is
+ * either both new images or none. */
 #define _GNU_SOURCE /* realpath, posix types */
 #include <dirent.h>
 #include <errno.h>
@@ -12,6 +14,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "mrsusp/alloc.h"
@@ -21,8 +24,6 @@
 /* Deepest folder level searched for scripts, and the most processes. */
 #define RENDER_MAX_DEPTH 16
 #define RENDER_MAX_JOBS 64u
-/* How often a run checks the cancel callback while gnuplot works [ms]. */
-#define RENDER_POLL_MS 20
 
 /* "<base><ext>" in a new string, base without its last @p strip bytes. */
 static char *name_with(const char *base, size_t strip, const char *ext)
@@ -98,14 +99,27 @@ static void render_free(plotp_render *r)
     r->assign = r->label = NULL;
 }
 
+/* Seconds on the monotonic clock (the time limit must not follow changes of
+ * the wall clock). */
+static double monotonic_s(void)
+{
+    struct timespec ts;
+    if (clock_gettime(CLOCK_MONOTONIC, &ts) != 0)
+        return 0.0;
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
 mrs_status mrs_plotp_render_start(plotp_render *r, const char *dir, const char *gp_name,
-                                  const char *label, const char *prog, mrs_error *err)
+                                  const char *label, const char *prog, unsigned timeout_s,
+                                  int drop_old, mrs_error *err)
 {
     mrs_error err_local;
     err = mrs_error_or(err, &err_local);
     memset(r, 0, sizeof *r);
     r->proc.pid = -1;
     r->proc.fd = -1;
+    r->timeout_s = timeout_s;
+    r->drop_old = drop_old;
     size_t ng = strlen(gp_name);
     if (ng < 4 || strcmp(gp_name + ng - 3, ".gp") != 0)
         return mrs_error_set(err, MRS_EINVAL, "%s: not a gnuplot script name (*.gp)", label);
@@ -131,6 +145,7 @@ mrs_status mrs_plotp_render_start(plotp_render *r, const char *dir, const char *
         mrs_error e;
         mrs_error_clear(&e);
         st = mrs_plotp_spawn(&r->proc, argv, dir, &e);
+        r->t_start = monotonic_s();
         if (st != MRS_OK)
             mrs_error_set(err, st, "%s: %s", label, e.msg);
     }
@@ -139,28 +154,121 @@ mrs_status mrs_plotp_render_start(plotp_render *r, const char *dir, const char *
     return st;
 }
 
-/* Move a figure gnuplot wrote into the temporary file of @p af into place:
- * an empty file (gnuplot exited 0 but drew nothing) is refused. */
-static mrs_status commit_image(const plotp_render *r, mrs_atomic_file *af, mrs_error *err)
+int mrs_plotp_render_done(plotp_render *r)
 {
-    struct stat sb;
-    if (stat(mrs_atomic_file_temp_path(af), &sb) == 0 && sb.st_size == 0)
+    if (r->timed_out || (r->proc.fd < 0 && mrs_plotp_reap(&r->proc, 0)))
+        return 1;
+    if (r->timeout_s && monotonic_s() - r->t_start >= (double)r->timeout_s) {
+        mrs_plotp_kill(&r->proc);
+        r->timed_out = 1;
+        return 1;
+    }
+    return 0;
+}
+
+void mrs_plotp_render_wait(plotp_render *r)
+{
+    while (!mrs_plotp_render_done(r)) {
+        /* After end of file (fd -1) poll() only sleeps until the next check. */
+        struct pollfd pfd = {.fd = r->proc.fd, .events = POLLIN, .revents = 0};
+        if (poll(&pfd, 1, MRS_PLOTP_POLL_MS) > 0 && pfd.revents)
+            mrs_plotp_read(&r->proc);
+    }
+}
+
+/* What a complete image ends with: a PNG with its IEND chunk (length 0,
+ * type, CRC), an SVG with the closing tag of its root element. */
+static const unsigned char png_signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+static const unsigned char png_iend[12] = {0, 0, 0, 0, 'I', 'E', 'N', 'D', 0xae, 0x42, 0x60, 0x82};
+
+/* The temporary file of @p af holds a complete image (PNG when @p png, else
+ * SVG): refused when empty or cut short, as a full disk leaves it. */
+static mrs_status check_image(const plotp_render *r, const mrs_atomic_file *af, int png,
+                              mrs_error *err)
+{
+    const char *name = base_name(mrs_atomic_file_path(af));
+    FILE *f = fopen(mrs_atomic_file_temp_path(af), "rb");
+    if (!f) {
+        int e = errno;
+        return mrs_error_set(err, MRS_EIO, "%s: cannot read the image gnuplot wrote for '%s': %s",
+                             r->label, name, strerror(e));
+    }
+    unsigned char head[8], tail[64];
+    size_t nh = fread(head, 1, sizeof head, f), nt = 0, want = 0;
+    long size = -1;
+    if (fseek(f, 0, SEEK_END) == 0)
+        size = ftell(f);
+    if (size > 0) {
+        want = (unsigned long)size < sizeof tail ? (size_t)size : sizeof tail;
+        if (fseek(f, size - (long)want, SEEK_SET) == 0)
+            nt = fread(tail, 1, want, f);
+    }
+    fclose(f);
+    if (size == 0)
         return mrs_error_set(err, MRS_EIO, "%s: gnuplot produced an empty file for '%s'",
-                             r->label, base_name(mrs_atomic_file_path(af)));
-    return mrs_atomic_file_commit(af, err);
+                             r->label, name);
+    if (size < 0 || nt != want)
+        return mrs_error_set(err, MRS_EIO, "%s: cannot read the image gnuplot wrote for '%s'",
+                             r->label, name);
+    if (png) {
+        if (nh < sizeof png_signature || memcmp(head, png_signature, sizeof png_signature) != 0)
+            return mrs_error_set(err, MRS_EIO, "%s: gnuplot wrote no PNG image to '%s'",
+                                 r->label, name);
+        if (nt < sizeof png_iend + sizeof png_signature ||
+            memcmp(tail + nt - sizeof png_iend, png_iend, sizeof png_iend) != 0)
+            return mrs_error_set(err, MRS_EIO,
+                                 "%s: gnuplot left '%s' unfinished (%ld bytes, no IEND chunk "
+                                 "at the end; is the disk full?)",
+                                 r->label, name, size);
+        return MRS_OK;
+    }
+    while (nt > 0 && (tail[nt - 1] == '\n' || tail[nt - 1] == '\r' || tail[nt - 1] == ' ' ||
+                      tail[nt - 1] == '\t'))
+        nt--;
+    static const char close_tag[] = "</svg>";
+    const size_t nc = sizeof close_tag - 1;
+    if (nt < nc || memcmp(tail + nt - nc, close_tag, nc) != 0)
+        return mrs_error_set(err, MRS_EIO,
+                             "%s: gnuplot left '%s' unfinished (%ld bytes, it does not end "
+                             "with </svg>; is the disk full?)",
+                             r->label, name, size);
+    return MRS_OK;
 }
 
 mrs_status mrs_plotp_render_finish(plotp_render *r, mrs_error *err)
 {
     mrs_error e;
     mrs_error_clear(&e);
-    mrs_status st = mrs_plotp_result(&r->proc, r->prog, &e);
-    if (st != MRS_OK)
-        mrs_error_set(err, st, "%s: %s", r->label, e.msg);
+    mrs_status st;
+    if (r->timed_out) {
+        st = mrs_error_set(err, MRS_EIO, "%s: %s timed out after %u s and was killed", r->label,
+                           r->prog, r->timeout_s);
+    } else {
+        st = mrs_plotp_result(&r->proc, r->prog, &e);
+        if (st != MRS_OK)
+            mrs_error_set(err, st, "%s: %s", r->label, e.msg);
+    }
+    /* Both images are checked before either moves, so a figure is never
+     * half drawn. */
     if (st == MRS_OK)
-        st = commit_image(r, r->png, err);
+        st = check_image(r, r->png, 1, err);
     if (st == MRS_OK)
-        st = commit_image(r, r->svg, err);
+        st = check_image(r, r->svg, 0, err);
+    int png_placed = 0;
+    if (st == MRS_OK) {
+        st = mrs_atomic_file_commit(r->png, err);
+        png_placed = st == MRS_OK;
+    }
+    if (st == MRS_OK)
+        st = mrs_atomic_file_commit(r->svg, err);
+    if (st != MRS_OK && (png_placed || r->drop_old)) {
+        /* No image of a figure that failed: neither a new PNG without its
+         * SVG, nor (render_dir) what gnuplot or an earlier run left under the
+         * final names. */
+        (void)unlink(mrs_atomic_file_path(r->png));
+        if (r->drop_old)
+            (void)unlink(mrs_atomic_file_path(r->svg));
+    }
     render_free(r);
     return st;
 }
@@ -270,6 +378,7 @@ void mrs_plot_render_options_default(mrs_plot_render_options *o)
     o->gnuplot = NULL;
     o->cancel = NULL;
     o->cancel_user = NULL;
+    o->timeout_s = MRS_PLOT_RENDER_TIMEOUT_DEFAULT;
 }
 
 static unsigned default_jobs(void)
@@ -297,6 +406,7 @@ typedef struct render_run {
     size_t failed, rendered;
     size_t first_failed; /* lowest index of a failed script (its message in first) */
     mrs_error first;
+    unsigned char *ran_failed; /* per script: gnuplot ran and failed */
 } render_run;
 
 static void note_failure(render_run *run, size_t script, const mrs_error *e)
@@ -326,7 +436,8 @@ static void start_next(render_run *run, const mrs_plot_render_options *o, render
         snprintf(dir, sizeof dir, "%s", run->root);
     }
     if (st == MRS_OK)
-        st = mrs_plotp_render_start(&slot->r, dir, sl ? sl + 1 : rel, rel, o->gnuplot, &e);
+        st = mrs_plotp_render_start(&slot->r, dir, sl ? sl + 1 : rel, rel, o->gnuplot,
+                                    o->timeout_s, 1, &e);
     if (st != MRS_OK) {
         note_failure(run, k, &e);
         return;
@@ -340,16 +451,17 @@ static void finish_slot(render_run *run, render_slot *slot)
 {
     mrs_error e;
     mrs_error_clear(&e);
-    if (mrs_plotp_render_finish(&slot->r, &e) != MRS_OK)
+    if (mrs_plotp_render_finish(&slot->r, &e) != MRS_OK) {
         note_failure(run, slot->script, &e);
-    else
+        run->ran_failed[slot->script] = 1;
+    } else
         run->rendered++;
     slot->busy = 0;
     run->running--;
 }
 
-/* Wait up to RENDER_POLL_MS for output of the running figures, drain it, and
- * finish those whose gnuplot has exited. */
+/* Wait up to MRS_PLOTP_POLL_MS for output of the running figures, drain it,
+ * and finish those whose gnuplot has exited or ran out of time. */
 static void service(render_run *run)
 {
     struct pollfd pfd[RENDER_MAX_JOBS];
@@ -362,14 +474,34 @@ static void service(render_run *run)
             pfd[n].revents = 0;
             idx[n++] = s;
         }
-    int rc = poll(pfd, n, RENDER_POLL_MS);
+    int rc = poll(pfd, n, MRS_PLOTP_POLL_MS);
     for (nfds_t i = 0; rc > 0 && i < n; i++)
         if (pfd[i].revents)
             mrs_plotp_read(&run->slots[idx[i]].r.proc);
     for (unsigned s = 0; s < run->nslots; s++) {
         render_slot *slot = &run->slots[s];
-        if (slot->busy && slot->r.proc.fd < 0 && mrs_plotp_reap(&slot->r.proc, 0))
+        if (slot->busy && mrs_plotp_render_done(&slot->r))
             finish_slot(run, slot);
+    }
+}
+
+/* Remove NAME.png and NAME.svg of every figure whose gnuplot ran and failed,
+ * once all are done: another gnuplot of the run (one that ignores out_png
+ * and out_svg) may have written them after that figure finished. */
+static void drop_failed_images(const render_run *run)
+{
+    for (size_t k = 0; k < run->scripts.n; k++) {
+        char path[PATH_MAX];
+        if (!run->ran_failed[k] ||
+            mrs_path_join(path, sizeof path, run->root, run->scripts.rel[k], NULL) != MRS_OK)
+            continue;
+        size_t n = strlen(path); /* ends in ".gp"; ".png" takes one byte more */
+        if (n + 2 > sizeof path)
+            continue;
+        memcpy(path + n - 2, "png", 4);
+        (void)unlink(path);
+        memcpy(path + n - 2, "svg", 4);
+        (void)unlink(path);
     }
 }
 
@@ -401,6 +533,10 @@ mrs_status mrs_plot_render_dir(const char *dir, const mrs_plot_render_options *o
         memset(rep, 0, sizeof *rep);
     if (!dir || !dir[0])
         return mrs_error_set(err, MRS_EINVAL, "plot: empty folder to render");
+    if (o.timeout_s > MRS_PLOT_RENDER_TIMEOUT_MAX)
+        return mrs_error_set(err, MRS_EINVAL,
+                             "plot: time limit per figure %u s out of range 0..%u (0 = none)",
+                             o.timeout_s, MRS_PLOT_RENDER_TIMEOUT_MAX);
     render_run run;
     memset(&run, 0, sizeof run);
     run.root = dir;
@@ -411,7 +547,8 @@ mrs_status mrs_plot_render_dir(const char *dir, const mrs_plot_render_options *o
     if (st == MRS_OK && run.scripts.n) {
         run.nslots = run.scripts.n < jobs ? (unsigned)run.scripts.n : jobs;
         run.slots = mrs_calloc(run.nslots, sizeof *run.slots);
-        if (!run.slots)
+        run.ran_failed = mrs_calloc(run.scripts.n, 1);
+        if (!run.slots || !run.ran_failed)
             st = mrs_error_set(err, MRS_ENOMEM, "out of memory to run gnuplot");
     }
     while (st == MRS_OK && (run.next < run.scripts.n || run.running)) {
@@ -426,7 +563,8 @@ mrs_status mrs_plot_render_dir(const char *dir, const mrs_plot_render_options *o
         if (run.running)
             service(&run);
     }
-    /* A Ctrl-C reaches gnuplot too: figures it killed are not failures. */
+    /* A cancel that came while the last figures finished: those a signal
+     * killed are not failures. */
     if (st == MRS_OK && cancelled(&o))
         st = mrs_error_set(err, MRS_EINTERRUPTED, "drawing the figures was interrupted");
     if (rep) {
@@ -436,6 +574,9 @@ mrs_status mrs_plot_render_dir(const char *dir, const mrs_plot_render_options *o
     }
     if (st == MRS_OK && run.failed)
         st = mrs_error_set(err, MRS_EIO, "%s", run.first.msg);
+    if (run.ran_failed)
+        drop_failed_images(&run);
+    mrs_free(run.ran_failed);
     mrs_free(run.slots);
     script_list_free(&run.scripts);
     return st;

@@ -1,7 +1,8 @@
 /* Running gnuplot as a subprocess: posix_spawnp (no shell, fine under ASan,
  * unlike fork in a large address space), stdin from /dev/null so it can never
  * wait for a terminal, stdout+stderr into a pipe that we drain, so nothing
- * reaches the caller's terminal. The pieces (spawn, read, reap, kill) serve
+ * reaches the caller's terminal, in a process group of its own that a kill
+ * takes down whole. The pieces (spawn, read, reap, kill) serve
  * both one figure at a time and many in parallel (plot_render.c). */
 #define _GNU_SOURCE /* posix_spawn_file_actions_addchdir_np (glibc >= 2.29) */
 #include <errno.h>
@@ -107,9 +108,23 @@ mrs_status mrs_plotp_spawn(plotp_proc *pr, char *const argv[], const char *dir, 
         rc = posix_spawn_file_actions_adddup2(&fa, fds[1], 2);
     if (rc == 0 && dir)
         rc = posix_spawn_file_actions_addchdir_np(&fa, dir);
+    /* Its own process group, so a time limit or a cancel kills whatever it
+     * started too (a wrapper script's children): nothing is left running. */
+    posix_spawnattr_t at;
+    int have_at = 0;
+    if (rc == 0) {
+        rc = posix_spawnattr_init(&at);
+        have_at = rc == 0;
+    }
+    if (rc == 0)
+        rc = posix_spawnattr_setflags(&at, POSIX_SPAWN_SETPGROUP);
+    if (rc == 0)
+        rc = posix_spawnattr_setpgroup(&at, 0);
     pid_t pid = -1;
     if (rc == 0)
-        rc = posix_spawnp(&pid, argv[0], &fa, NULL, argv, environ);
+        rc = posix_spawnp(&pid, argv[0], &fa, &at, argv, environ);
+    if (have_at)
+        posix_spawnattr_destroy(&at);
     posix_spawn_file_actions_destroy(&fa);
     close(fds[1]);
     if (rc != 0) {
@@ -162,8 +177,12 @@ int mrs_plotp_reap(plotp_proc *pr, int block)
 
 void mrs_plotp_kill(plotp_proc *pr)
 {
-    if (pr->pid > 0)
+    /* Only while it is not reaped: until then its pid (= the group's id)
+     * cannot be reused. */
+    if (pr->pid > 0) {
+        (void)kill(-pr->pid, SIGKILL);
         (void)kill(pr->pid, SIGKILL);
+    }
     if (pr->fd >= 0) {
         close(pr->fd);
         pr->fd = -1;
