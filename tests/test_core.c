@@ -91,6 +91,19 @@ static void test_recording_channels(void **state)
     w[1] = NAN;
     assert_int_equal(mrs_recording_check_finite(r, &e), MRS_EFORMAT);
     assert_non_null(strstr(e.msg, "sample 1"));
+    /* the earliest sample is named, whichever channel holds it (a MAT file
+     * named the first channel's first NaN, a CSV the first row's) */
+    double y[3] = {4, 5, INFINITY};
+    assert_int_equal(mrs_recording_add_channel(r, "b", "", y, NULL, &e), MRS_OK);
+    w[1] = 2.0;
+    w[2] = NAN;
+    mrs_recording_channel_data(r, 1)[1] = -INFINITY;
+    assert_int_equal(mrs_recording_check_finite(r, &e), MRS_EFORMAT);
+    assert_non_null(strstr(e.msg, "channel 'b' has a non-finite value (-inf) at sample 1"));
+    mrs_recording_channel_data(r, 1)[1] = 5.0;
+    assert_int_equal(mrs_recording_check_finite(r, &e), MRS_EFORMAT); /* a tie: the first */
+    assert_non_null(strstr(e.msg, "channel 'a_sf' has a non-finite value (nan) at sample 2"));
+    mrs_recording_remove(r, "b");
     mrs_recording_set_meta(r, "fs", "10", &e);
     mrs_recording_set_meta(r, "fs", "20", &e);
     assert_int_equal(mrs_recording_meta_count(r), 1);

@@ -43,11 +43,22 @@ static void test_f16_mat_vs_csv(void **state)
     const char *mat = "../shared/data/f16-gvt/F16Data_FullMSine_Level1.mat";
     mrs_recording *r = NULL;
     mrs_error e;
-    /* Acceleration is a 3x73728 matrix: refused unless splitting is asked for */
-    assert_int_equal(mrs_recording_read(mat, NULL, &r, &e), MRS_EFORMAT);
-    assert_non_null(strstr(e.msg, "variable 'Acceleration' is a 3x73728 matrix, not a vector"));
+    /* Acceleration is a 3x73728 matrix: without splitting it is skipped
+     * (and named in the note), and refused when asked for */
     mrs_io_options o;
     mrs_io_options_default(&o);
+    r = read_ok(mat, &o);
+    assert_int_equal(mrs_recording_channel_count(r), 2);
+    const char *note = mrs_recording_meta(r, MRS_READ_NOTE_PREFIX "skipped");
+    assert_non_null(note);
+    assert_non_null(strstr(note, "'Acceleration' is a 3x73728 matrix, not a vector "
+                                 "(--split-matrix makes it channels"));
+    mrs_recording_destroy(r);
+    o.channels = "Force,Acceleration";
+    assert_int_equal(mrs_recording_read(mat, &o, &r, &e), MRS_EFORMAT);
+    assert_non_null(strstr(e.msg, "channel 'Acceleration' cannot be read: variable "
+                                  "'Acceleration' is a 3x73728 matrix, not a vector"));
+    o.channels = NULL;
     o.split_matrix = 1;
     r = read_ok(mat, &o);
     mrs_recording *c = read_ok("../shared/data/f16-gvt/F16Data_FullMSine_Level1.csv", NULL);
@@ -724,6 +735,488 @@ static void test_fork_after_io(void **state)
     unlink(p2);
 }
 
+/* ---------------- lab files (the reader's audit) ---------------- */
+
+static void fix_path(char *buf, size_t size, const char *name)
+{
+    snprintf(buf, size, "tests/fixtures/mat_lab/%s", name);
+}
+
+static void write_vars_c(const char *path, matvar_t **v, size_t n, enum matio_compression comp)
+{
+    mat_t *m = Mat_CreateVer(path, NULL, MAT_FT_MAT5);
+    assert_non_null(m);
+    for (size_t k = 0; k < n; k++) {
+        assert_non_null(v[k]);
+        assert_int_equal(Mat_VarWrite(m, v[k], comp), 0);
+        Mat_VarFree(v[k]);
+    }
+    Mat_Close(m);
+}
+
+static matvar_t *text_var(const char *name, const char *s)
+{
+    size_t dims[2] = {1, strlen(s)};
+    return Mat_VarCreate(name, MAT_C_CHAR, MAT_T_UTF8, 2, dims, (void *)(uintptr_t)s, 0);
+}
+
+/* A reader's note (MRS_READ_NOTE_PREFIX + @p what), or NULL. */
+static const char *note_of(const mrs_recording *r, const char *what)
+{
+    char key[64];
+    snprintf(key, sizeof key, "%s%s", MRS_READ_NOTE_PREFIX, what);
+    return mrs_recording_meta(r, key);
+}
+
+/* Channel @p name of the file at @p path as matio reads it (doubles). */
+static double *matio_doubles(const char *path, const char *name, size_t *n)
+{
+    mat_t *m = Mat_Open(path, MAT_ACC_RDONLY);
+    assert_non_null(m);
+    matvar_t *v = Mat_VarRead(m, name);
+    assert_non_null(v);
+    assert_int_equal(v->class_type, MAT_C_DOUBLE);
+    *n = v->dims[0] * v->dims[1];
+    double *d = malloc(*n * sizeof *d);
+    assert_non_null(d);
+    memcpy(d, v->data, *n * sizeof *d);
+    Mat_VarFree(v);
+    Mat_Close(m);
+    return d;
+}
+
+/* t, x (n samples), fs and the extras of a lab file: a scalar, a text, a
+ * short vector, a 3x3 matrix. */
+static void make_extras_file(const char *path, enum matio_compression comp, size_t n)
+{
+    double t[64], x[64], temp = 23.5, gains[3] = {1, 2, 3}, fs = 100;
+    double calib[9] = {1, 2, 3, 4, 5, 6, 7, 8, 9};
+    assert_true(n <= 64);
+    for (size_t i = 0; i < n; i++) {
+        t[i] = (double)i / 100.0;
+        x[i] = sin(0.3 * (double)i);
+    }
+    matvar_t *v[7] = {vec("t", n, 1, t),           vec("x", n, 1, x),
+                      vec("fs", 1, 1, &fs),        vec("temperature", 1, 1, &temp),
+                      text_var("comment", "run 3"), vec("gains", 1, 3, gains),
+                      vec("calib", 3, 3, calib)};
+    write_vars_c(path, v, 7, comp);
+}
+
+/* D1: the same variables give the same recording and the same note whether
+ * the file is plain (the direct reader) or compressed (matio): what cannot
+ * be a channel is skipped and named; asked for, it is refused naming the
+ * variable and why, in both. */
+static void test_extras_both_paths(void **state)
+{
+    (void)state;
+    char p[2][128];
+    path_in(p[0], sizeof p[0], "extras_plain.mat");
+    path_in(p[1], sizeof p[1], "extras_z.mat");
+    make_extras_file(p[0], MAT_COMPRESSION_NONE, 40);
+    make_extras_file(p[1], MAT_COMPRESSION_ZLIB, 40);
+    mrs_recording *r[2];
+    for (int k = 0; k < 2; k++) {
+        r[k] = read_ok(p[k], NULL);
+        if (k == 0) /* the plain file took the direct reader's path */
+            assert_int_equal(is_mapped(p[0]) != 0, 1);
+        assert_int_equal(mrs_recording_channel_count(r[k]), 2);
+        assert_string_equal(mrs_recording_channel_name(r[k], 0), "t");
+        assert_string_equal(mrs_recording_channel_name(r[k], 1), "x");
+        assert_int_equal(mrs_recording_length(r[k]), 40);
+        assert_true(mrs_recording_fs(r[k]) == 100.0);
+    }
+    assert_memory_equal(mrs_recording_get(r[0], "x"), mrs_recording_get(r[1], "x"),
+                        40 * sizeof(double));
+    const char *n0 = note_of(r[0], "skipped"), *n1 = note_of(r[1], "skipped");
+    assert_non_null(n0);
+    assert_non_null(n1);
+    assert_string_equal(n0, n1);
+    assert_string_equal(n0, "skipped 4 variables that are not channels: 'temperature' is a "
+                            "scalar; 'comment' is a char array; 'gains' has 3 samples, the "
+                            "channels 40; 'calib' is a 3x3 matrix, not a vector (--split-matrix "
+                            "makes it channels calib_1, calib_2, ...)");
+    mrs_recording_destroy(r[0]);
+    mrs_recording_destroy(r[1]);
+    static const struct {
+        const char *ask, *frag;
+    } refused[] = {
+        {"x,temperature", "channel 'temperature' cannot be read: variable 'temperature' is a "
+                          "scalar; channels are real numeric vectors of the recording's length"},
+        {"comment", "channel 'comment' cannot be read: variable 'comment' is a char array"},
+        {"x,gains", "channel 'gains' cannot be read: variable 'gains' has 3 samples, the "
+                    "channels 40"},
+        {"calib_2", "channel 'calib_2' cannot be read: variable 'calib' is a 3x3 matrix, not a "
+                    "vector (--split-matrix"},
+    };
+    mrs_io_options o;
+    mrs_io_options_default(&o);
+    for (int k = 0; k < 2; k++) {
+        for (size_t j = 0; j < sizeof refused / sizeof refused[0]; j++) {
+            o.channels = refused[j].ask;
+            expect_fail(p[k], &o, MRS_EFORMAT, refused[j].frag);
+        }
+        o.channels = "x";
+        mrs_recording *b = read_ok(p[k], &o);
+        assert_int_equal(mrs_recording_channel_count(b), 2);
+        assert_non_null(note_of(b, "skipped"));
+        mrs_recording_destroy(b);
+        /* split: calib's 3 samples are not the channels' 40 */
+        o.channels = NULL;
+        o.split_matrix = 1;
+        b = read_ok(p[k], &o);
+        assert_non_null(strstr(note_of(b, "skipped"),
+                               "'calib' is a 3x3 matrix of 3 samples, the channels 40"));
+        mrs_recording_destroy(b);
+        o.split_matrix = 0;
+    }
+    /* only extras: no channel, and the message says what the first one is */
+    double temp = 23.5;
+    matvar_t *w[2] = {vec("temperature", 1, 1, &temp), text_var("comment", "run 3")};
+    write_vars_c(p[0], w, 2, MAT_COMPRESSION_NONE);
+    expect_fail(p[0], NULL, MRS_EFORMAT,
+                "no channel: the file holds no numeric vector; variable 'temperature' is a "
+                "scalar (nor are the other variables channels)");
+    unlink(p[0]);
+    unlink(p[1]);
+}
+
+/* D1 with files as scipy and Octave write them (tests/fixtures/mat_lab,
+ * gen_mat_lab.py): compressed with every kind of extra, a struct, a cell,
+ * a 3x3 matrix, Octave's -v7 with a text. The channels are matio's own
+ * read of the same variables, bit for bit. */
+static void test_lab_extras(void **state)
+{
+    (void)state;
+    static const struct {
+        const char *file, *note, *ask, *refusal;
+        size_t nch;
+    } c[] = {
+        {"lab_extras_z.mat",
+         "skipped 6 variables that are not channels: 'temperature' is a scalar; 'comment' is a "
+         "char array; 'gains' has 3 samples, the channels 300; 'info' is a struct array; "
+         "'calib' is a 3x3 matrix, not a vector (--split-matrix makes it channels calib_1, "
+         "calib_2, ...); 'names' is a cell array",
+         "F_sa_fr,info", "channel 'info' cannot be read: variable 'info' is a struct array", 3},
+        {"lab_info.mat", "skipped 1 variable that is not a channel: 'info' is a struct array",
+         "info", "channel 'info' cannot be read: variable 'info' is a struct array", 3},
+        {"lab_names.mat", "skipped 1 variable that is not a channel: 'names' is a cell array",
+         "names", "channel 'names' cannot be read: variable 'names' is a cell array", 3},
+        {"lab_calib.mat",
+         "skipped 1 variable that is not a channel: 'calib' is a 3x3 matrix, not a vector "
+         "(--split-matrix makes it channels calib_1, calib_2, ...)",
+         "calib", "channel 'calib' cannot be read: variable 'calib' is a 3x3 matrix", 3},
+        {"octave_v7.mat", "skipped 1 variable that is not a channel: 'comment' is a char array",
+         "comment", "channel 'comment' cannot be read: variable 'comment' is a char array", 2},
+    };
+    mrs_io_options o;
+    mrs_io_options_default(&o);
+    for (size_t k = 0; k < sizeof c / sizeof c[0]; k++) {
+        char p[128];
+        fix_path(p, sizeof p, c[k].file);
+        mrs_recording *r = read_ok(p, NULL);
+        assert_int_equal(mrs_recording_channel_count(r), c[k].nch);
+        assert_int_equal(mrs_recording_length(r), 300);
+        assert_true(mrs_recording_fs(r) == 1000.0);
+        const char *note = note_of(r, "skipped");
+        if (!note || strcmp(note, c[k].note) != 0)
+            fail_msg("%s: note '%s', want '%s'", p, note ? note : "(none)", c[k].note);
+        size_t n;
+        double *ref = matio_doubles(p, "F_sa_fr", &n);
+        assert_int_equal(n, 300);
+        assert_memory_equal(mrs_recording_get(r, "F_sa_fr"), ref, n * sizeof(double));
+        free(ref);
+        mrs_recording_destroy(r);
+        o.channels = c[k].ask;
+        expect_fail(p, &o, MRS_EFORMAT, c[k].refusal);
+        o.channels = NULL;
+    }
+}
+
+/* The channels' length: the most common one (each variable once), a tie
+ * decided by the time vector, else refused; with io.channels, among the
+ * vectors asked for (and t). The same in both paths. */
+static void test_channel_length_rule(void **state)
+{
+    (void)state;
+    double a[16], fs = 100;
+    for (size_t i = 0; i < 16; i++)
+        a[i] = (double)i / 100.0;
+    char p[128];
+    path_in(p, sizeof p, "len.mat");
+    const enum matio_compression comps[2] = {MAT_COMPRESSION_NONE, MAT_COMPRESSION_ZLIB};
+    mrs_io_options o;
+    mrs_io_options_default(&o);
+    for (int k = 0; k < 2; k++) {
+        /* t and x (10) against g1, g2 (3): a tie, decided by t */
+        matvar_t *v1[5] = {vec("g1", 1, 3, a), vec("t", 10, 1, a), vec("g2", 3, 1, a),
+                           vec("x", 10, 1, a), vec("fs", 1, 1, &fs)};
+        write_vars_c(p, v1, 5, comps[k]);
+        mrs_recording *r = read_ok(p, NULL);
+        assert_int_equal(mrs_recording_length(r), 10);
+        assert_int_equal(mrs_recording_channel_count(r), 2);
+        assert_non_null(strstr(note_of(r, "skipped"), "'g1' has 3 samples, the channels 10; "
+                                                      "'g2' has 3 samples, the channels 10"));
+        mrs_recording_destroy(r);
+        /* no t: the most common */
+        matvar_t *v2[4] = {vec("g", 1, 3, a), vec("x", 10, 1, a), vec("y", 10, 1, a),
+                           vec("fs", 1, 1, &fs)};
+        write_vars_c(p, v2, 4, comps[k]);
+        r = read_ok(p, NULL);
+        assert_int_equal(mrs_recording_length(r), 10);
+        assert_int_equal(mrs_recording_channel_count(r), 2);
+        mrs_recording_destroy(r);
+        /* a tie without t: refused, naming one of each length */
+        matvar_t *v3[3] = {vec("a", 1, 8, a), vec("b", 5, 1, a), vec("fs", 1, 1, &fs)};
+        write_vars_c(p, v3, 3, comps[k]);
+        expect_fail(p, NULL, MRS_EFORMAT,
+                    "vectors of different lengths: 'a' has 8 samples, 'b' has 5, as many "
+                    "variables of each length");
+        /* three calibration vectors outnumber the one signal, unless it is asked for */
+        matvar_t *v4[5] = {vec("x", 12, 1, a), vec("c1", 4, 1, a), vec("c2", 4, 1, a),
+                           vec("c3", 4, 1, a), vec("fs", 1, 1, &fs)};
+        write_vars_c(p, v4, 5, comps[k]);
+        r = read_ok(p, NULL);
+        assert_int_equal(mrs_recording_length(r), 4);
+        assert_non_null(strstr(note_of(r, "skipped"), "'x' has 12 samples, the channels 4"));
+        mrs_recording_destroy(r);
+        o.channels = "x";
+        r = read_ok(p, &o);
+        assert_int_equal(mrs_recording_length(r), 12);
+        assert_int_equal(mrs_recording_channel_count(r), 1);
+        assert_string_equal(mrs_recording_channel_name(r, 0), "x");
+        mrs_recording_destroy(r);
+        o.channels = NULL;
+    }
+    unlink(p);
+}
+
+/* D3: integer DAQ channels. NAME_scale and NAME_offset scale channel NAME
+ * (value = counts · scale + offset, recorded as mat_scale_NAME); one
+ * without a scale is read as counts, its unit 'counts' (which a command
+ * needing a physical unit refuses, unless --units says what it is) and
+ * noted; single and logical channels are read as they are, no note. */
+static void test_int_counts_and_scale(void **state)
+{
+    (void)state;
+    char p[128];
+    fix_path(p, sizeof p, "lab_int16.mat");
+    mrs_recording *r = read_ok(p, NULL);
+    assert_int_equal(mrs_recording_channel_count(r), 5);
+    mat_t *m = Mat_Open(p, MAT_ACC_RDONLY);
+    assert_non_null(m);
+    matvar_t *f = Mat_VarRead(m, "F_sa_fr"), *z = Mat_VarRead(m, "z_sa_fr");
+    matvar_t *a = Mat_VarRead(m, "a_sf");
+    assert_true(f && z && a);
+    assert_int_equal(f->class_type, MAT_C_INT16);
+    assert_int_equal(a->class_type, MAT_C_SINGLE);
+    const double *F = mrs_recording_get(r, "F_sa_fr"), *Z = mrs_recording_get(r, "z_sa_fr");
+    const double *A = mrs_recording_get(r, "a_sf"), *T = mrs_recording_get(r, "trig");
+    assert_true(F && Z && A && T);
+    size_t ntrig = 0;
+    for (size_t i = 0; i < 300; i++) {
+        const double want = (double)((const int16_t *)f->data)[i] * 0.01 + -2.5;
+        if (F[i] != want) /* one multiply and one add, as the reader does */
+            fail_msg("F_sa_fr[%zu] = %.17g, want %.17g", i, F[i], want);
+        assert_true(Z[i] == (double)((const int16_t *)z->data)[i]);
+        assert_true(A[i] == (double)((const float *)a->data)[i]);
+        assert_true(T[i] == 0.0 || T[i] == 1.0);
+        ntrig += T[i] == 1.0;
+    }
+    assert_int_equal(ntrig, 6);
+    Mat_VarFree(f);
+    Mat_VarFree(z);
+    Mat_VarFree(a);
+    Mat_Close(m);
+    assert_string_equal(mrs_recording_meta(r, "mat_scale_F_sa_fr"),
+                        "int16 x 0.01 + -2.5 (variables F_sa_fr_scale, F_sa_fr_offset)");
+    const long kz = mrs_recording_find(r, "z_sa_fr"), kf = mrs_recording_find(r, "F_sa_fr");
+    assert_string_equal(mrs_recording_channel_unit(r, (size_t)kz), "counts");
+    assert_string_equal(mrs_recording_channel_unit(r, (size_t)kf), "");
+    assert_string_equal(mrs_recording_channel_unit(r, (size_t)mrs_recording_find(r, "trig")), "");
+    const char *note = note_of(r, "counts");
+    assert_non_null(note);
+    assert_non_null(strstr(note, "channel 'z_sa_fr' (int16) holds integers and the file has no "
+                                 "scale variable (NAME_scale) for it: read as raw counts"));
+    assert_null(strstr(note, "F_sa_fr"));
+    assert_null(strstr(note, "trig"));
+    assert_null(note_of(r, "skipped")); /* the scales are used, not skipped */
+    mrs_error e;
+    assert_int_equal(mrs_recording_check_unit(r, "z_sa_fr", &e), MRS_EFORMAT);
+    assert_non_null(strstr(e.msg, "channel 'z_sa_fr' is in 'counts'"));
+    assert_int_equal(mrs_recording_check_unit(r, "F_sa_fr", &e), MRS_OK);
+    mrs_recording_destroy(r);
+    /* --units says what the counts are */
+    mrs_io_options o;
+    mrs_io_options_default(&o);
+    o.units = "z_sa_fr=mm";
+    r = read_ok(p, &o);
+    assert_int_equal(mrs_recording_check_unit(r, "z_sa_fr", &e), MRS_OK);
+    assert_true(mrs_recording_get(r, "z_sa_fr")[0] == 3.0); /* 3000 mm */
+    mrs_recording_destroy(r);
+
+    /* a plain double file (the direct reader, mapped): the scale applies to
+     * the recording's copy, never the file; an orphan scale is skipped; a
+     * scale of 0 or an offset of NaN is refused, unless its channel is not
+     * read */
+    double x[8] = {1, 2, 3, 4, 5, 6, 7, 8}, two = 2, one = 1, three = 3, zero = 0, nan = NAN;
+    double fs = 10;
+    path_in(p, sizeof p, "scaled.mat");
+    matvar_t *v[6] = {vec("x", 8, 1, x),  vec("x_scale", 1, 1, &two), vec("x_offset", 1, 1, &one),
+                      vec("y", 8, 1, x),  vec("orphan_scale", 1, 1, &three),
+                      vec("fs", 1, 1, &fs)};
+    write_vars_c(p, v, 6, MAT_COMPRESSION_NONE);
+    const uint64_t h0 = file_hash(p);
+    r = read_ok(p, NULL);
+    assert_int_equal(is_mapped(p) != 0, 1);
+    for (size_t i = 0; i < 8; i++) {
+        assert_true(mrs_recording_get(r, "x")[i] == 2 * x[i] + 1);
+        assert_true(mrs_recording_get(r, "y")[i] == x[i]);
+    }
+    assert_string_equal(mrs_recording_meta(r, "mat_scale_x"),
+                        "double x 2 + 1 (variables x_scale, x_offset)");
+    assert_string_equal(note_of(r, "skipped"),
+                        "skipped 1 variable that is not a channel: 'orphan_scale' is a scalar, "
+                        "and no channel 'orphan' to scale");
+    assert_null(note_of(r, "counts"));
+    mrs_recording_destroy(r);
+    assert_true(file_hash(p) == h0);
+    matvar_t *w[4] = {vec("x", 8, 1, x), vec("x_scale", 1, 1, &zero), vec("y", 8, 1, x),
+                      vec("fs", 1, 1, &fs)};
+    write_vars_c(p, w, 4, MAT_COMPRESSION_NONE);
+    expect_fail(p, NULL, MRS_EFORMAT,
+                "variable 'x_scale' = 0 cannot scale channel 'x' (a finite, non-zero number");
+    o.units = NULL;
+    o.channels = "y"; /* x is not read: its scale is not used */
+    r = read_ok(p, &o);
+    assert_int_equal(mrs_recording_channel_count(r), 1);
+    assert_null(note_of(r, "skipped"));
+    mrs_recording_destroy(r);
+    o.channels = NULL;
+    matvar_t *u[3] = {vec("x", 8, 1, x), vec("x_offset", 1, 1, &nan), vec("fs", 1, 1, &fs)};
+    write_vars_c(p, u, 3, MAT_COMPRESSION_ZLIB);
+    expect_fail(p, NULL, MRS_EFORMAT, "variable 'x_offset' = nan cannot offset channel 'x'");
+    unlink(p);
+}
+
+/* D7: Octave's own formats, and HDF5 without the MAT 7.3 header, are named
+ * for what they are, with what to do; not "bad or truncated header". */
+static void test_octave_formats(void **state)
+{
+    (void)state;
+    static const struct {
+        const char *file, *what;
+    } c[] = {
+        {"octave_text.mat", "an Octave text file (save -text), not a MAT file"},
+        {"octave_binary.mat", "an Octave binary file (save -binary), not a MAT file"},
+        {"octave_hdf5.mat", "an HDF5 file without the MAT 7.3 header (as Octave's save -hdf5 "
+                            "writes), not a MAT file"},
+        {"octave_zip.mat", "a gzip-compressed file (as Octave's save -zip writes)"},
+    };
+    for (size_t k = 0; k < sizeof c / sizeof c[0]; k++) {
+        char p[128];
+        fix_path(p, sizeof p, c[k].file);
+        expect_fail(p, NULL, MRS_EUNSUPPORTED, c[k].what);
+        expect_fail(p, NULL, MRS_EUNSUPPORTED, "save -v7 (or -mat7-binary)");
+    }
+    /* the header test is on the first bytes only: an Octave binary file
+     * with a big-endian tag too */
+    char p[128];
+    path_in(p, sizeof p, "octave_be.mat");
+    FILE *fo = fopen(p, "wb");
+    assert_non_null(fo);
+    fputs("Octave-1-B\0\0\0", fo);
+    fclose(fo);
+    expect_fail(p, NULL, MRS_EUNSUPPORTED, "an Octave binary file (save -binary)");
+    unlink(p);
+}
+
+/* A missing channel's message names every channel of the file: the
+ * vectors the direct reader leaves unread (io.channels) are listed in
+ * MRS_META_SKIPPED, which mrs_recording_require() adds; notes of an earlier
+ * read that a written recording carries in its metadata are not this
+ * file's, and dropped. */
+static void test_unread_channels_and_old_notes(void **state)
+{
+    (void)state;
+    double x[6] = {0, 0.1, 0.2, 0.3, 0.4, 0.5}, fs = 10;
+    char p[128];
+    path_in(p, sizeof p, "fc.mat");
+    matvar_t *v[5] = {vec("t", 6, 1, x), vec("a", 6, 1, x), vec("b", 6, 1, x),
+                      vec("c", 6, 1, x), vec("fs", 1, 1, &fs)};
+    write_vars_c(p, v, 5, MAT_COMPRESSION_NONE);
+    mrs_io_options o;
+    mrs_io_options_default(&o);
+    o.channels = "a,zz";
+    mrs_recording *r = read_ok(p, &o);
+    assert_int_equal(mrs_recording_channel_count(r), 2); /* t, a */
+    assert_string_equal(mrs_recording_meta(r, MRS_META_SKIPPED), "b,c");
+    mrs_error e;
+    assert_int_equal(mrs_recording_require(r, "zz", NULL, &e), MRS_ENOTFOUND);
+    assert_non_null(strstr(e.msg, "missing channel 'zz' (channels present: t, a; not read: b,c)"));
+    mrs_recording_destroy(r);
+    r = read_ok(p, NULL); /* everything read: nothing to add */
+    assert_null(mrs_recording_meta(r, MRS_META_SKIPPED));
+    assert_int_equal(mrs_recording_set_meta(r, MRS_READ_NOTE_PREFIX "skipped", "old", &e), MRS_OK);
+    assert_int_equal(mrs_recording_set_meta(r, MRS_META_SKIPPED, "old", &e), MRS_OK);
+    assert_int_equal(mrs_recording_set_meta(r, "seed", "1", &e), MRS_OK);
+    assert_int_equal(mrs_recording_write(r, p, NULL, &e), MRS_OK);
+    mrs_recording_destroy(r);
+    r = read_ok(p, NULL);
+    assert_null(note_of(r, "skipped"));
+    assert_null(mrs_recording_meta(r, MRS_META_SKIPPED));
+    assert_string_equal(mrs_recording_meta(r, "seed"), "1");
+    mrs_recording_destroy(r);
+    unlink(p);
+}
+
+/* Every allocation of the new steps (the variables' judgement, scales,
+ * notes) failing in turn: MRS_ENOMEM, never another error or a leak (the
+ * ASan build checks those), through both paths. */
+static void test_alloc_failures_lab(void **state)
+{
+    (void)state;
+    char p[3][128];
+    path_in(p[0], sizeof p[0], "af_plain.mat");
+    make_extras_file(p[0], MAT_COMPRESSION_NONE, 40);
+    {
+        double x[8] = {1, 2, 3, 4, 5, 6, 7, 8}, two = 2, three = 3, fs = 10;
+        matvar_t *v[5] = {vec("x", 8, 1, x), vec("x_scale", 1, 1, &two), vec("y", 8, 1, x),
+                          vec("orphan_scale", 1, 1, &three), vec("fs", 1, 1, &fs)};
+        path_in(p[1], sizeof p[1], "af_scaled.mat");
+        write_vars_c(p[1], v, 5, MAT_COMPRESSION_NONE);
+    }
+    fix_path(p[2], sizeof p[2], "lab_int16.mat");
+    mrs_io_options o;
+    mrs_io_options_default(&o);
+    for (int f = 0; f < 3; f++) {
+        for (int w = 0; w < 2; w++) {
+            o.channels = w ? "x,y,F_sa_fr" : NULL;
+            long failures = 0;
+            for (long n = 0;; n++) {
+                fail_alloc_begin(n, FAIL_ONCE);
+                mrs_recording *r = NULL;
+                mrs_error e;
+                mrs_status st = mrs_recording_read(p[f], &o, &r, &e);
+                int reached = fail_alloc_end();
+                if (st != MRS_OK) {
+                    if (st != MRS_ENOMEM)
+                        fail_msg("%s allocation %ld: code %d '%s'", p[f], n, st, e.msg);
+                    failures++;
+                }
+                mrs_recording_destroy(r);
+                if (!reached) {
+                    assert_int_equal(st, MRS_OK);
+                    break;
+                }
+            }
+            assert_true(failures >= 5);
+        }
+    }
+    unlink(p[0]);
+    unlink(p[1]);
+}
+
 static int setup(void **state)
 {
     (void)state;
@@ -749,6 +1242,10 @@ int main(void)
         cmocka_unit_test(test_matio_lazy),
         cmocka_unit_test(test_truncated),      cmocka_unit_test(test_alloc_failures),
         cmocka_unit_test(test_direct_v5_layout), cmocka_unit_test(test_fork_after_io),
+        cmocka_unit_test(test_extras_both_paths), cmocka_unit_test(test_lab_extras),
+        cmocka_unit_test(test_channel_length_rule), cmocka_unit_test(test_int_counts_and_scale),
+        cmocka_unit_test(test_octave_formats), cmocka_unit_test(test_unread_channels_and_old_notes),
+        cmocka_unit_test(test_alloc_failures_lab),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -47,7 +47,8 @@ typedef struct mrs_io_options {
      *  repeat or drift and the file no longer reads back). */
     int significant_digits;
     /** MAT reader: split a 2-D matrix into channels NAME_1..NAME_k (one per
-     *  row or column: the longer dimension is time). 0 = refuse matrices. */
+     *  row or column: the longer dimension is time). 0 = matrices are skipped
+     *  (noted; refused when asked for). */
     int split_matrix;
     /** MAT writer flavour. */
     mrs_mat_version mat_version;
@@ -94,9 +95,10 @@ typedef struct mrs_io_options {
     int keep_units;
     /** Readers: the channels wanted, "A,B,..." (names as in the file). In
      *  a plain uncompressed v5 file (read directly) vectors of other names
-     *  are skipped unread; the sample-rate, units and metadata variables,
-     *  the time channel and matrices are always read, and so is everything
-     *  when none of the wanted vectors is there. CSV: columns of other names
+     *  are skipped unread; the sample-rate, units, metadata,
+     *  NAME_scale/NAME_offset variables, the time channel and (with
+     *  split_matrix) matrices are always read, and so is everything when
+     *  none of the wanted vectors is there. CSV: columns of other names
      *  (not the time column) are read past whatever they hold, when the
      *  header has a wanted one. The names skipped are in the metadata
      *  (MRS_META_SKIPPED). Other MAT files (compressed, v7.3, ...) are read
@@ -178,10 +180,26 @@ mrs_status mrs_csv_write_stream(const mrs_recording *rec, FILE *f, const char *n
                                 const mrs_io_options *opt, mrs_error *err);
 
 /**
- * MAT. Reader: every real numeric vector (any class, converted to double) is
- * a channel; a scalar `fs` or `Fs` is the sample rate; `metadata` and `units`
- * (char row vectors of `key = value` / `channel = unit` lines, as written by
- * mrs_mat_write) are applied. Everything else is refused with its name.
+ * MAT. Reader: every real numeric vector (any class, converted to double) of
+ * the channels' length is a channel (with split_matrix, the rows or columns
+ * of a matrix too); a scalar `fs` or `Fs` is the sample rate; `metadata` and
+ * `units` (char row vectors of `key = value` / `channel = unit` lines, as
+ * written by mrs_mat_write) are applied. The channels' length is the most
+ * common length among the candidate vectors, each variable counting once
+ * (only the wanted ones and the time vector when @ref mrs_io_options
+ * channels names some in the file); a tie is broken by the time vector,
+ * else refused. Anything else (other scalars and texts, structs, cells,
+ * sparse, complex, empty or N-D arrays, matrices without split_matrix,
+ * vectors of another length) is skipped unread, listed with why in the note
+ * `read_note_skipped` (MRS_READ_NOTE_PREFIX), and refused when asked for
+ * (channels, time_channel), naming the variable. A scalar `NAME_scale`
+ * multiplies and `NAME_offset` adds to channel NAME (a DAQ's integer
+ * counts; recorded as metadata `mat_scale_NAME`); an integer channel without
+ * a scale is read as counts, in the unit `counts` unless `units` gives one
+ * (note `read_note_counts`), so a command that needs a physical unit refuses
+ * it until --units names one. Octave's text, binary, zip and plain HDF5
+ * files are MRS_EUNSUPPORTED, named. Notes and MRS_META_SKIPPED found in a
+ * file's own metadata (an earlier read) are dropped.
  * Writer: one double column vector per channel, scalar double `fs`, and the
  * two texts above (UTF-8 bytes; `units` lists every channel, in order, which
  * also keeps the channel order through v7.3 files). Channel

@@ -320,18 +320,25 @@ const char *mrs_recording_source(const mrs_recording *r) { return r->source; }
 
 mrs_status mrs_recording_check_finite(const mrs_recording *r, mrs_error *err)
 {
+    /* the earliest non-finite sample (ties: the first channel), as a CSV
+     * reader meets it row by row: each channel scanned only up to the
+     * earliest found so far */
+    size_t at = r->n, ch = 0;
     for (size_t k = 0; k < r->nch; k++) {
         const double *d = r->ch[k].data;
-        for (size_t i = 0; i < r->n; i++) {
-            if (!isfinite(d[i]))
-                return mrs_error_set(err, MRS_EFORMAT,
-                                     "%s%schannel '%s' has a non-finite value (%g) at sample %zu "
-                                     "(t = %.6g s)",
-                                     r->source ? r->source : "", r->source ? ": " : "",
-                                     r->ch[k].name, d[i], i, r->t0 + (double)i / r->fs);
-        }
+        for (size_t i = 0; i < at; i++)
+            if (!isfinite(d[i])) {
+                at = i;
+                ch = k;
+                break;
+            }
     }
-    return MRS_OK;
+    if (at == r->n)
+        return MRS_OK;
+    return mrs_error_set(err, MRS_EFORMAT,
+                         "%s%schannel '%s' has a non-finite value (%g) at sample %zu (t = %.6g s)",
+                         r->source ? r->source : "", r->source ? ": " : "", r->ch[ch].name,
+                         r->ch[ch].data[at], at, r->t0 + (double)at / r->fs);
 }
 
 double mrs_recording_t0(const mrs_recording *r) { return r ? r->t0 : 0.0; }
