@@ -28,7 +28,33 @@ void mrs_mex_fail(const mrs_error *err)
     mexErrMsgIdAndTxt(status_id(err->code), "%s", msg);
 }
 
+void mrs_mex_names(const mb_call *c, mrs_error *err)
+{
+    mb_error_names(c, "o", err);
+}
+
 /* ---- values as option arguments ---------------------------------------------- */
+
+/* "1x2 double", "2x3 cell": what a value is, for messages. */
+static void describe(const mxArray *v, char *buf, size_t cap)
+{
+    const mwSize nd = mxGetNumberOfDimensions(v);
+    const mwSize *d = mxGetDimensions(v);
+    size_t k = 0;
+    buf[0] = '\0';
+    for (mwSize i = 0; i < nd && k + 24 < cap; i++)
+        k += (size_t)snprintf(buf + k, cap - k, "%s%lu", i ? "x" : "", (unsigned long)d[i]);
+    snprintf(buf + k, cap - k, " %s", mxGetClassName(v));
+}
+
+/* One value: a char row, a real number, true or false (not a cell, a
+ * struct, a vector or a matrix). */
+static int is_one_value(const mxArray *v)
+{
+    if (mxIsChar(v))
+        return mxGetM(v) <= 1;
+    return (mxIsLogical(v) || (mxIsDouble(v) && !mxIsComplex(v))) && mxGetNumberOfElements(v) == 1;
+}
 
 /* Element @p i of a numeric or logical array as text (every digit). */
 static void number_text(const mxArray *v, size_t i, char *buf, size_t cap)
@@ -41,15 +67,15 @@ static void number_text(const mxArray *v, size_t i, char *buf, size_t cap)
 static char *one_text(const mxArray *v, mrs_error *err)
 {
     if (mxIsChar(v)) {
-        char *s = mxArrayToString(v);
+        char *s = mxGetM(v) <= 1 ? mxArrayToString(v) : NULL;
         return s ? s : (mrs_error_set(err, MRS_EINVAL, "a char row"), NULL);
     }
     if (mxIsCell(v)) {
         size_t n = mxGetNumberOfElements(v), cap = 1;
         for (size_t i = 0; i < n; i++) {
             const mxArray *e = mxGetCell(v, (mwIndex)i);
-            if (!e || !mxIsChar(e))
-                return mrs_error_set(err, MRS_EINVAL, "a cell array of char"), NULL;
+            if (!e || !mxIsChar(e) || mxGetM(e) > 1)
+                return mrs_error_set(err, MRS_EINVAL, "a cell array of char rows"), NULL;
             cap += mxGetNumberOfElements(e) + 1;
         }
         char *s = mxCalloc(cap, 1);
@@ -83,11 +109,18 @@ static int give(mb_call *c, const char *name, const char *arg, mrs_error *err)
  * or a numeric vector each element. */
 static int give_each(mb_call *c, const char *name, const mxArray *v, mrs_error *err)
 {
+    if (mxIsStruct(v) && mxGetNumberOfElements(v) != 1) {
+        char what[64];
+        describe(v, what, sizeof what);
+        return mrs_error_set(err, MRS_EINVAL,
+                             "%s: one struct of KEY = value fields, not a %s array", name, what),
+               -1;
+    }
     if (mxIsStruct(v)) {
         for (int f = 0; f < mxGetNumberOfFields(v); f++) {
             char *val = one_text(mxGetFieldByNumber(v, 0, f), err);
             if (!val)
-                return -1;
+                return mrs_error_prefix(err, "%s: %s: ", name, mxGetFieldNameByNumber(v, f)), -1;
             const char *key = mxGetFieldNameByNumber(v, f);
             char *kv = mxCalloc(strlen(key) + strlen(val) + 2, 1);
             sprintf(kv, "%s=%s", key, val);
@@ -115,7 +148,9 @@ static int give_each(mb_call *c, const char *name, const mxArray *v, mrs_error *
         else
             return mrs_error_set(err, MRS_EINVAL, "%s: values of a kind it cannot take", name),
                    -1;
-        int rc = (mxIsCell(v) && !s) ? -1 : give(c, name, s ? s : num, err);
+        if (mxIsCell(v) && !s)
+            return mrs_error_prefix(err, "%s: ", name), -1;
+        int rc = give(c, name, s ? s : num, err);
         mxFree(s);
         if (rc)
             return -1;
@@ -136,9 +171,15 @@ static int give_value(mb_call *c, const char *name, const mxArray *v, mrs_error 
                    ? give(c, name, NULL, err)
                    : 0;
     case MB_REPEATED: return give_each(c, name, v, err);
-    case MB_VALUE:
-        if (mxIsCell(v) || (!mxIsChar(v) && mxGetNumberOfElements(v) > 1))
-            return give_each(c, name, v, err);
+    case MB_VALUE: /* one value: the CLI would take a vector's last element */
+        if (!is_one_value(v)) {
+            char what[64];
+            describe(v, what, sizeof what);
+            return mrs_error_set(err, MRS_EINVAL,
+                                 "%s: takes one value (a number or a char row), not a %s", name,
+                                 what),
+                   -1;
+        }
         /* fall through */
     case MB_JOINED: {
         char *s = one_text(v, err);
@@ -159,13 +200,15 @@ static int read_extra(mb_call *c, const char *name, const mxArray *v, mrs_error 
     if (!r)
         return mrs_error_set(err, MRS_EINVAL, "%s: not an option here", name), -1;
     if (strcmp(name, "split_matrix") == 0 || strcmp(name, "keep_units") == 0) {
+        if (!(mxIsLogical(v) || mxIsDouble(v)) || mxGetNumberOfElements(v) != 1)
+            return mrs_error_set(err, MRS_EINVAL, "%s: a flag takes true or false", name), -1;
         int t = (mxIsLogical(v) ? mxGetLogicals(v)[0] : mxGetScalar(v) != 0.0) ? 1 : 0;
         *(name[0] == 's' ? &r->io.split_matrix : &r->io.keep_units) = t;
         return 0;
     }
     char *s = one_text(v, err);
     if (!s)
-        return -1;
+        return mrs_error_prefix(err, "%s: ", name), -1;
     char *kept = mrs_strdup(s);
     mxFree(s);
     if (!kept || mb_keep(c, kept))
@@ -192,6 +235,12 @@ static int each_option(mb_call *c, int nrhs, const mxArray *prhs[], int first,
 {
     if (nrhs - first == 1 && mxIsStruct(prhs[first])) {
         const mxArray *s = prhs[first];
+        if (mxGetNumberOfElements(s) != 1) {
+            char what[64];
+            describe(s, what, sizeof what);
+            return mrs_error_set(err, MRS_EINVAL, "options: one struct, not a %s array", what),
+                   -1;
+        }
         for (int f = 0; f < mxGetNumberOfFields(s); f++) {
             const char *name = mxGetFieldNameByNumber(s, f);
             const mxArray *v = mxGetFieldByNumber(s, 0, f);
@@ -299,9 +348,17 @@ static int add_channel(mrs_recording **rec, const mxArray *s, const char *field,
                        double fs, mrs_error *err)
 {
     const mxArray *v = mxGetField(s, 0, field);
-    if (!v || !mxIsDouble(v) || mxIsComplex(v) ||
-        (mxGetM(v) != 1 && mxGetN(v) != 1))
-        return mrs_error_set(err, MRS_EINVAL, "channel '%s': a real vector of doubles", name), -1;
+    if (!v)
+        return mrs_error_set(err, MRS_EINVAL, "channel '%s': names has it, the struct not", name),
+               -1;
+    if (!mxIsDouble(v) || mxIsComplex(v) || mxGetNumberOfDimensions(v) != 2 ||
+        (mxGetM(v) != 1 && mxGetN(v) != 1)) {
+        char what[64];
+        describe(v, what, sizeof what);
+        return mrs_error_set(err, MRS_EINVAL, "channel '%s': a real vector of doubles, not a %s%s",
+                             name, mxIsComplex(v) ? "complex " : "", what),
+               -1;
+    }
     size_t n = mxGetNumberOfElements(v);
     if (!*rec && !(*rec = mrs_recording_create(fs, n, err)))
         return -1;
@@ -317,14 +374,37 @@ static int add_channel(mrs_recording **rec, const mxArray *s, const char *field,
     return mrs_recording_add_channel(*rec, name, unit, mxGetPr(v), NULL, err) ? -1 : 0;
 }
 
-mrs_recording *mrs_mex_to_recording(const mxArray *s, mrs_error *err)
+mrs_recording *mrs_mex_to_recording(const mxArray *s, const mb_call *c, mrs_error *err)
 {
-    const mxArray *fs = mxIsStruct(s) ? mxGetField(s, 0, "fs") : NULL;
-    if (!fs || !mxIsDouble(fs) || mxGetNumberOfElements(fs) != 1)
+    char what[64];
+    if (!mxIsStruct(s)) {
+        describe(s, what, sizeof what);
         return mrs_error_set(err, MRS_EINVAL,
-                             "a recording: a struct of channel vectors with the field fs, or "
-                             "a file name"),
+                             "a recording: a struct of channel vectors with the field fs, or a "
+                             "file name, not a %s",
+                             what),
                NULL;
+    }
+    if (mxGetNumberOfElements(s) != 1) {
+        describe(s, what, sizeof what);
+        return mrs_error_set(err, MRS_EINVAL, "a recording: one struct, not a %s array", what),
+               NULL;
+    }
+    const mxArray *fsv = mxGetField(s, 0, "fs");
+    double own_fs = 0.0; /* none (no field, or empty): the option fs */
+    if (fsv && !mxIsEmpty(fsv)) {
+        if (!mxIsDouble(fsv) || mxIsComplex(fsv) || mxGetNumberOfElements(fsv) != 1) {
+            describe(fsv, what, sizeof what);
+            return mrs_error_set(err, MRS_EINVAL,
+                                 "recording: fs is the sample rate [Hz], one number, not a %s",
+                                 what),
+                   NULL;
+        }
+        own_fs = mxGetScalar(fsv);
+    }
+    double fs = 0.0;
+    if (mb_recording_fs(c, own_fs, &fs, err))
+        return NULL;
     mrs_recording *rec = NULL;
     const mxArray *names = mxGetField(s, 0, "names");
     int rc = 0;
@@ -333,7 +413,7 @@ mrs_recording *mrs_mex_to_recording(const mxArray *s, mrs_error *err)
             char name[256], f[64];
             mxGetString(mxGetCell(names, (mwIndex)i), name, sizeof name);
             field_name(name, f, sizeof f, 1);
-            rc = add_channel(&rec, s, f, name, mxGetScalar(fs), err);
+            rc = add_channel(&rec, s, f, name, fs, err);
         }
     } else {
         for (int i = 0; !rc && i < mxGetNumberOfFields(s); i++) {
@@ -342,7 +422,7 @@ mrs_recording *mrs_mex_to_recording(const mxArray *s, mrs_error *err)
             for (size_t j = 0; RESERVED[j]; j++)
                 reserved |= strcmp(f, RESERVED[j]) == 0;
             if (!reserved)
-                rc = add_channel(&rec, s, f, f, mxGetScalar(fs), err);
+                rc = add_channel(&rec, s, f, f, fs, err);
         }
     }
     const mxArray *meta = mxGetField(s, 0, "metadata");

@@ -20,8 +20,12 @@
 #include "bind.h"
 
 /* Raise an error "mrsusp:<status>" with the message (after freeing what the
- * caller holds: it does not return). */
+ * caller holds: it does not return). Before mb_end(), the caller names the
+ * options in it as Octave's users write them: mrs_mex_names(). */
 void mrs_mex_fail(const mrs_error *err);
+/* @p err's message with "--window-length" as "window_length" and "-o" as
+ * "o" (mb_names()), for the options of @p c. */
+void mrs_mex_names(const mb_call *c, mrs_error *err);
 
 /* Options from prhs[first..nrhs): name/value pairs, or one struct of them,
  * into the call; then applied. Names in @p extra (NULL-terminated) are the
@@ -32,9 +36,11 @@ int mrs_mex_options(mb_call *c, int nrhs, const mxArray *prhs[], int first,
 
 /* The recording as a struct (the recording is destroyed). */
 mxArray *mrs_mex_from_recording(mrs_recording *rec);
-/* A recording from such a struct (each channel copied once); NULL with
- * @p err set. */
-mrs_recording *mrs_mex_to_recording(const mxArray *s, mrs_error *err);
+/* A recording from such a struct (each channel copied once): one struct,
+ * real vectors of doubles; its fs, or when it has none (no field fs, or
+ * empty) the option fs of @p c (mb_recording_fs()). NULL with @p err set,
+ * naming the channel or fs. */
+mrs_recording *mrs_mex_to_recording(const mxArray *s, const mb_call *c, mrs_error *err);
 
 /* The reader's own options (beside the CLI's --fs, --map, --map-file). */
 extern const char *const MRS_MEX_READ_EXTRAS[];

@@ -1,19 +1,7 @@
 /* res = mrsusp_identify(rec_or_path, name, value, ...)
  *
- * Identify the paths of a recording (a struct as mrsusp_read returns, or a
- * file name): the options of `mrsusp identify` (inputs, output or outputs,
- * window_length, f0, nperseg, ..., and 'o' for a result folder as -o DIR)
- * as name/value pairs or one struct; for a file also mrsusp_read's own
- * options. Returns a struct:
- *   f_hz          nf x 1 frequencies [Hz]
- *   H             nf x p x m complex: H(k, o, b) from input b to output o
- *   coherence     nf x p multiple coherence of each output
- *   valid, removed  nf x 1 logical (well-conditioned; in a removed band)
- *   cond          nf x 1 condition number of the input spectral matrix
- *   psd_inputs, psd_outputs   nf x m, nf x p (after harmonic removal)
- *   inputs, outputs, input_units, output_units   cell arrays ('' unknown)
- *   fs, window ([start length] s), f0_hz, removed_bands_hz (nb x 2)
- *   summary       summary.json as a struct (jsondecode), the CLI's numbers */
+ * Its usage, options and result are documented once, in mrsusp_identify.m
+ * beside this file, installed beside the MEX file (`help mrsusp_identify`). */
 #include <string.h>
 
 #include "mrs_mex.h"
@@ -135,12 +123,14 @@ void mexFunction(int nlhs, mxArray *plhs[], int nrhs, const mxArray *prhs[])
     int rc = mb_start(&c, &CLI_IDENTIFY, &e) ? -1 : 0;
     if (!rc)
         rc = mrs_mex_options(&c, nrhs, prhs, 1, path ? MRS_MEX_READ_EXTRAS : NULL, &e);
-    if (!rc && !path && !(rec = mrs_mex_to_recording(prhs[0], &e)))
+    if (!rc && !path && !(rec = mrs_mex_to_recording(prhs[0], &c, &e)))
         rc = -1;
     if (!rc && rec)
         rc = mb_map(&c, rec, &e) ? -1 : 0;
     if (!rc)
         rc = mb_identify(&c, path, rec, &read, &res, &f, &e) ? -1 : 0;
+    if (rc)
+        mrs_mex_names(&c, &e);
     mb_end(&c);
     mrs_recording_destroy(rec);
     mrs_recording_destroy(read);

@@ -1,13 +1,7 @@
 /* rec = mrsusp_read(path, name, value, ...)
  *
- * Read a recording (CSV, MAT v5/v7.3) as `mrsusp identify` reads it. Options
- * (name/value pairs or one struct): fs (when the file states none), map
- * (struct TO -> FROM, or 'TO=FROM' text; renames channels), map_file, and the
- * reader's own split_matrix (MAT: a matrix NAME becomes NAME_1..NAME_k),
- * missing ('refuse', 'drop', 'interpolate'), units ('CH=UNIT,...'),
- * keep_units. Returns the recording as a struct (mrs_mex.h): one field per
- * channel, fs, units, metadata, names, source. Errors: "mrsusp:<status>"
- * with the library's message (file, line and column, channel at fault). */
+ * Its usage, options and result are documented once, in mrsusp_read.m
+ * beside this file, installed beside the MEX file (`help mrsusp_read`). */
 #include "mrs_mex.h"
 
 void mexFunction(int nlhs, mxArray *plhs[], int nrhs, const mxArray *prhs[])
@@ -27,6 +21,8 @@ void mexFunction(int nlhs, mxArray *plhs[], int nrhs, const mxArray *prhs[])
         rc = mrs_mex_options(&c, nrhs, prhs, 1, MRS_MEX_READ_EXTRAS, &e);
     if (!rc)
         rc = mb_read(&c, path, &rec, &e) ? -1 : 0;
+    if (rc)
+        mrs_mex_names(&c, &e);
     mb_end(&c);
     mxFree(path);
     if (rc)

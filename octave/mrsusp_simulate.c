@@ -1,12 +1,7 @@
 /* rec = mrsusp_simulate(name, value, ...)
  *
- * Simulate the identification experiment: the options of `mrsusp simulate`
- * (see `mrsusp simulate --help`), as name/value pairs or one struct, with '_'
- * or '-' (mrsusp_simulate('protocol', 'hold', 'hold', 12, 'f_hold', 12,
- * 'seed', 3)); 'set' takes a struct of parameter overrides
- * (struct('m_s', 460)) and 'params' a parameter file. The CLI's option
- * tables read them: the same values, ranges and messages. Returns the
- * recording as a struct (mrs_mex.h), as mrsusp_read does. */
+ * Its usage, options and result are documented once, in mrsusp_simulate.m
+ * beside this file, installed beside the MEX file (`help mrsusp_simulate`). */
 #include "mrs_mex.h"
 
 void mexFunction(int nlhs, mxArray *plhs[], int nrhs, const mxArray *prhs[])
@@ -25,6 +20,8 @@ void mexFunction(int nlhs, mxArray *plhs[], int nrhs, const mxArray *prhs[])
               -1);
     if (!rc)
         rc = mb_simulate(&c, NULL, &rec, &rep, &e) ? -1 : 0;
+    if (rc)
+        mrs_mex_names(&c, &e);
     mb_end(&c);
     if (rc)
         mrs_mex_fail(&e);

@@ -9,6 +9,7 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -65,6 +66,41 @@ static void test_options(void **state)
     assert_non_null(strstr(e.msg, "--fs"));
     mb_end(&c);
     mb_end(NULL);
+}
+
+/* Messages with the options named as the front ends' users write them, the
+ * rate of a recording in memory, and the forms of values. */
+static void test_names_and_rate(void **state)
+{
+    (void)state;
+    mb_call c;
+    mrs_error e;
+    char out[128];
+    start(&c, &CLI_IDENTIFY);
+    mb_names(&c, "out", "--window-length: x", out, sizeof out);
+    assert_string_equal(out, "window_length: x");
+    mb_names(&c, "out", "bad (see 'mrsusp identify --help')", out, sizeof out);
+    assert_string_equal(out, "bad (see 'mrsusp identify --help')"); /* a command, kept */
+    mb_names(&c, "o", "-o DIR: exists (use --force)", out, sizeof out);
+    assert_string_equal(out, "o DIR: exists (use force)");
+    mb_names(&c, "out", "--window-length: a long message", out, 8);
+    assert_int_equal(strlen(out), 7); /* truncated, terminated */
+    double fs = 0.0;
+    assert_int_equal(mb_recording_fs(&c, 0.0, &fs, &e), MRS_EINVAL); /* no rate at all */
+    assert_non_null(strstr(e.msg, "fs"));
+    assert_int_equal(mb_recording_fs(&c, 250.0, &fs, &e), MRS_OK);
+    assert_true(fs == 250.0);
+    give(&c, "fs", "500");
+    assert_int_equal(mb_apply(&c, NULL, &e), MRS_OK);
+    assert_int_equal(mb_recording_fs(&c, NAN, &fs, &e), MRS_OK); /* the option's */
+    assert_true(fs == 500.0);
+    assert_int_equal(mb_recording_fs(&c, 250.0, &fs, &e), MRS_EINVAL); /* they disagree */
+    assert_non_null(strstr(e.msg, "fs: 500 Hz"));
+    mb_end(&c);
+    start(&c, &CLI_FIT);
+    assert_int_equal(mb_form_of(mb_find(&c, "exclude")), MB_REPEATED);
+    assert_int_equal(mb_form_of(mb_find(&c, "window_length")), MB_VALUE);
+    mb_end(&c);
 }
 
 /* simulate through the call equals the library called directly. */
@@ -214,6 +250,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_options),
+        cmocka_unit_test(test_names_and_rate),
         cmocka_unit_test(test_simulate),
         cmocka_unit_test(test_identify),
         cmocka_unit_test(test_load_study),

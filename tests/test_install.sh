@@ -155,6 +155,11 @@ if [ -n "${MRS_OCTAVE_DIR:-}" ] && command -v octave-cli >/dev/null; then
       { cat "$T/oct.log" >&2; return 1; }
   }
   check "octave: mrsusp_read from the prefix" oct_read
+  oct_help() { # help reads the .m beside the MEX file
+    (cd "$T" && octave-cli --norc --no-gui --eval "addpath('$P/$MRS_OCTAVE_DIR'); s = evalc('help mrsusp_identify'); assert(~isempty(strfind(s, 'mrsusp_identify(')))" >"$T/oct_help.log" 2>&1) ||
+      { cat "$T/oct_help.log" >&2; return 1; }
+  }
+  check "octave: help mrsusp_identify from the prefix" oct_help
   oct_example() {
     (cd "$T" && octave-cli --norc --no-gui --eval "addpath('$P/$MRS_OCTAVE_DIR'); addpath('$P/share/doc/mrsusp/examples'); plot_paths" >"$T/oct_ex.log" 2>&1)
     test -s "$T/paths_octave.png" && grep -q "peak of |H|" "$T/oct_ex.log" || { cat "$T/oct_ex.log" >&2; return 1; }

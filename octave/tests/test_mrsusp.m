@@ -41,6 +41,24 @@ function c = col(names, data, name)
   c = data(:, j);
 end
 
+% fn() raises an error with identifier id and a message holding every parts{i}.
+function expect_error(fn, id, parts, what)
+  try
+    fn();
+  catch err
+    ok = strcmp(err.identifier, id);
+    for i = 1:numel(parts)
+      ok = ok && ~isempty(strfind(err.message, parts{i}));
+    end
+    if ~ok
+      printf('  got %s: %s\n', err.identifier, err.message);
+    end
+    check(ok, what);
+    return;
+  end
+  check(false, [what ' (no error)']);
+end
+
 addpath(getenv('MRSUSP_MEX'));
 tmp = tempname();
 mkdir(tmp);
@@ -135,5 +153,77 @@ try
 catch err
   check(~isempty(strfind(err.message, 'missing.csv')), 'a missing file is named');
 end
+
+% --- help: the M-file beside each MEX file documents it; calls go to the MEX file -----------
+for fn = {'mrsusp_identify', 'mrsusp_read', 'mrsusp_simulate'}
+  f = fn{1};
+  try
+    txt = evalc(['help ' f]);
+  catch err
+    txt = err.message;
+  end
+  check(~isempty(strfind(txt, [f '('])) && ~isempty(strfind(txt, 'mrsusp:<status>')) && ...
+        isempty(strfind(txt, 'not documented')), ['help ' f ': its usage']);
+  check(exist(f) == 3, [f ' calls the MEX file, not its help M-file']);
+end
+
+% --- a recording in memory: one struct, real vectors, fs (or the option fs) -----------------
+plain = rmfield(sim, {'fs', 'units', 'names', 'source'});
+with_fs = mrsusp_identify(setfield(plain, 'fs', 2000), 'window_length', 10);
+check(isequal(mrsusp_identify(plain, 'fs', 2000, 'window_length', 10).H, with_fs.H), ...
+      'a struct without fs takes the option fs');
+expect_error(@() mrsusp_identify(plain, 'window_length', 10), 'mrsusp:EINVAL', ...
+             {'no sample rate', 'fs'}, 'no fs at all: named');
+expect_error(@() mrsusp_identify(sim, 'fs', 1000, 'window_length', 10), 'mrsusp:EINVAL', ...
+             {'fs: 1000 Hz', '2000 Hz'}, 'an fs option against the recording''s fs: refused');
+expect_error(@() mrsusp_identify([sim sim], 'window_length', 10), 'mrsusp:EINVAL', ...
+             {'one struct', '1x2 struct'}, 'a struct array as the recording: refused');
+bad = sim;
+bad.a_sf = [bad.a_sf bad.a_sf];
+expect_error(@() mrsusp_identify(bad, 'window_length', 10), 'mrsusp:EINVAL', ...
+             {'channel ''a_sf''', 'real vector', '24000x2'}, 'a matrix channel: named');
+bad = sim;
+bad.a_sf = complex(bad.a_sf, 1);
+expect_error(@() mrsusp_identify(bad, 'window_length', 10), 'mrsusp:EINVAL', ...
+             {'channel ''a_sf''', 'complex'}, 'a complex channel: refused, named');
+bad = sim;
+bad.fs = [2000 2000];
+expect_error(@() mrsusp_identify(bad, 'window_length', 10), 'mrsusp:EINVAL', ...
+             {'fs', 'one number', '1x2'}, 'a vector fs: refused');
+
+% --- one value for an option of one value; lists where the option takes them ----------------
+expect_error(@() mrsusp_identify(rec_file, 'window_length', [5 8]), 'mrsusp:EINVAL', ...
+             {'window_length: takes one value', '1x2 double'}, 'window_length [5 8]: refused');
+expect_error(@() mrsusp_identify(rec_file, 'f0', {'none'}), 'mrsusp:EINVAL', ...
+             {'f0: takes one value', 'cell'}, 'f0 {''none''}: refused');
+expect_error(@() mrsusp_simulate(struct('hold', {12, 13})), 'mrsusp:EINVAL', ...
+             {'one struct', '1x2 struct'}, 'a struct array of options: refused');
+expect_error(@() mrsusp_simulate('hold', 12, 'set', struct('m_s', {460, 470})), 'mrsusp:EINVAL', ...
+             {'set', '1x2 struct'}, 'set: a struct array refused');
+expect_error(@() mrsusp_read(rec_file, 'split_matrix', [1 1]), 'mrsusp:EINVAL', ...
+             {'split_matrix', 'true or false'}, 'split_matrix [1 1]: refused');
+lists = mrsusp_identify(rec_file, 'window_length', 10, 'band', [2 20], ...
+                        'inputs', {'F_mr_fr', 'F_mr_fl'}, 'outputs', {'a_sf'});
+check(isequal(lists.H, res.H) && isequal(lists.summary.coherence.band_hz(:), [2; 20]), ...
+      'list options take vectors and cells');
+
+% --- messages name the options as written here ----------------------------------------------
+expect_error(@() mrsusp_identify(rec_file, 'window_length', 'abc'), 'mrsusp:EINVAL', ...
+             {'window_length: ', 'abc'}, 'a bad value: the option named window_length');
+try
+  mrsusp_identify(rec_file, 'window_length', 'abc');
+catch err
+  check(isempty(strfind(err.message, '--')), 'no CLI spelling (--window-length) in the message');
+end
+expect_error(@() mrsusp_identify(rec_file, 'help', true), 'mrsusp:EINVAL', ...
+             {'help', '''mrsusp identify --help'''}, 'help: no option; the CLI command as it is');
+try
+  mrsusp_simulate('o', fullfile(tmp, 'x.mat'));
+  check(false, 'simulate refuses o');
+catch err
+  check(~isempty(strfind(err.message, ': o: the recording is returned')) && ...
+        isempty(strfind(err.message, '-o')), 'simulate''s -o named o, as written here');
+end
+
 rmdir(tmp, 's');
 printf('test_mrsusp: all passed\n');

@@ -2,6 +2,7 @@
  * option engine, and the commands' steps returning their results. */
 #include "bind.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -76,6 +77,9 @@ mb_form mb_form_of(const cli_opt *o)
     case CLI_NAMES: return MB_JOINED;
     case CLI_REPEAT:
     case CLI_MODEL: return MB_REPEATED;
+    /* A CALL row's parser may append (--exclude): its help, which --help
+     * shows, is the table's only word on it. */
+    case CLI_CALL: return o->help && strstr(o->help, "repeatable") ? MB_REPEATED : MB_VALUE;
     default: return MB_VALUE;
     }
 }
@@ -99,6 +103,71 @@ const cli_opt *mb_find(const mb_call *c, const char *name)
         if (same_name(c->entries[i].opt, name))
             return c->entries[i].opt;
     return NULL;
+}
+
+void mb_names(const mb_call *c, const char *o_name, const char *msg, char *out, size_t cap)
+{
+    if (!cap)
+        return;
+    const size_t no = strlen(o_name);
+    size_t k = 0;
+    for (const char *m = msg; *m && k + 1 < cap;) {
+        const int start = m == msg || m[-1] == ' ' || m[-1] == ',' || m[-1] == '(';
+        if (c && start && m[0] == '-' && m[1] == '-') {
+            size_t n = 2;
+            while ((m[n] >= 'a' && m[n] <= 'z') || (m[n] >= '0' && m[n] <= '9') || m[n] == '-')
+                n++;
+            char name[64];
+            if (n > 2 && n - 2 < sizeof name) {
+                memcpy(name, m + 2, n - 2);
+                name[n - 2] = '\0';
+                const cli_opt *o = mb_find(c, name);
+                if (o && strcmp(name, "help") != 0) {
+                    for (size_t i = 0; i < n - 2 && k + 1 < cap; i++)
+                        out[k++] = name[i] == '-' ? '_' : name[i];
+                    m += n;
+                    continue;
+                }
+            }
+        }
+        if (c && start && m[0] == '-' && m[1] == 'o' && (m[2] == ' ' || m[2] == ':' || !m[2]) &&
+            mb_find(c, "o") && k + no < cap) {
+            memcpy(out + k, o_name, no);
+            k += no;
+            m += 2;
+            continue;
+        }
+        out[k++] = *m++;
+    }
+    out[k] = '\0';
+}
+
+void mb_error_names(const mb_call *c, const char *o_name, mrs_error *err)
+{
+    if (!err || !c || !err->msg[0])
+        return;
+    char msg[sizeof err->msg];
+    mb_names(c, o_name, err->msg, msg, sizeof msg);
+    memcpy(err->msg, msg, sizeof msg);
+}
+
+mrs_status mb_recording_fs(const mb_call *c, double rec_fs, double *fs, mrs_error *err)
+{
+    const cli_recording *r = c ? mb_group(c, CLI_RECORDING) : NULL;
+    const double given = r ? r->io.fs : 0.0;
+    const int has = rec_fs > 0.0 || rec_fs < 0.0; /* 0 and NaN: none */
+    if (!has && !(given > 0.0))
+        return mrs_error_set(err, MRS_EINVAL,
+                             r ? "recording: no sample rate: it has no fs, and the option fs "
+                                 "[Hz] is not given"
+                               : "recording: no sample rate: it has no fs");
+    if (has && given > 0.0 && fabs(rec_fs - given) > 1e-9 * fmax(fabs(rec_fs), given))
+        return mrs_error_set(err, MRS_EINVAL,
+                             "fs: %.17g Hz, but the recording's fs is %.17g Hz (the option is "
+                             "for a recording that states none)",
+                             given, rec_fs);
+    *fs = has ? rec_fs : given;
+    return MRS_OK;
 }
 
 mrs_status mb_give(mb_call *c, const char *name, const char *arg, mrs_error *err)
@@ -318,6 +387,7 @@ static mrs_status results(mb_call *c, const char *operand, const mrs_params *p, 
     if (!st && keep && oo.figures && o->render) {
         mrs_plot_render_options ro;
         mrs_plot_render_options_default(&ro);
+        ro.timeout_s = o->render_timeout; /* render_timeout, as the CLI's */
         mrs_plot_render_report rep;
         mrs_error e;
         mrs_error_clear(&e);
@@ -372,7 +442,16 @@ mrs_status mb_identify(mb_call *c, const char *path, const mrs_recording *rec,
     if (!s)
         return mrs_error_set(err, MRS_EINVAL, "identify: no pipeline options");
     mrs_status st = call_params(c, &p, err);
+    if (!st) /* the settings on their own first, as `mrsusp identify` */
+        st = mrs_ident_settings_validate(s, err);
     if (!st && !rec) {
+        /* As `mrsusp identify` reads it: --map onto the channels it uses,
+         * and only those read. */
+        cli_recording *r = mb_group(c, CLI_RECORDING);
+        if (r) {
+            cli_recording_know_ident(r, s);
+            cli_recording_need_ident(r, s);
+        }
         st = mb_read(c, path, read, err);
         rec = *read;
     }

@@ -48,16 +48,33 @@ void mb_end(mb_call *c);
 /* How a front end turns a value into the arguments of option @p o. */
 typedef enum mb_form {
     MB_FLAG,     /* no value: true gives the option, false leaves it out */
-    MB_VALUE,    /* one value: a number or a word */
+    MB_VALUE,    /* one value: a number or a word; a list is refused (the CLI
+                    would let the last one win) */
     MB_JOINED,   /* several values in one argument, joined with ',' (--inputs a,b) */
     MB_REPEATED  /* one option per value (--set k=v --set k2=v2; a mapping gives
-                    "key=value" each) */
+                    "key=value" each): the REPEAT and MODEL rows, and the CALL
+                    rows whose help says "repeatable" (fit's --exclude) */
 } mb_form;
 mb_form mb_form_of(const cli_opt *o);
 
 /* The row of option @p name: its long name with '-' or '_' ("f_hold",
  * "f-hold"), or "o"/"out" for -o. NULL when the command has none. */
 const cli_opt *mb_find(const mb_call *c, const char *name);
+
+/* @p msg with the options of @p c named as a front end's users write them:
+ * "--f-hold" as "f_hold" and "-o" as @p o_name ("out" in Python, "o" in
+ * Octave), when @p c has that option; --help stays as it is (no keyword of
+ * the bindings: "see 'mrsusp identify --help'" is a command to run). @p c
+ * NULL: unchanged. Truncated to @p cap bytes. */
+void mb_names(const mb_call *c, const char *o_name, const char *msg, char *out, size_t cap);
+/* The same on @p err's message, in place (NULL-safe). */
+void mb_error_names(const mb_call *c, const char *o_name, mrs_error *err);
+
+/* The sample rate of a recording given in memory: its own @p rec_fs (0 or
+ * NaN: it states none) or the call's fs option (after mb_apply), which must
+ * agree with it when both are given (@p c NULL: no option). MRS_EINVAL
+ * naming fs otherwise. */
+mrs_status mb_recording_fs(const mb_call *c, double rec_fs, double *fs, mrs_error *err);
 
 /* Give option @p name with the argument @p arg (copied; NULL: a flag), as
  * the next one on the command line. MRS_EINVAL naming it when the command

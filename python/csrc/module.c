@@ -22,40 +22,6 @@ static const char *status_name(mrs_status s)
     return (unsigned)s < MRS_STATUS_COUNT ? names[s] : "EUNKNOWN";
 }
 
-/* @p msg with "--opt-name" of @p c's options as "opt_name" and "-o" as
- * "out": the names a Python caller used. */
-static void python_names(const mb_call *c, const char *msg, char *out, size_t cap)
-{
-    size_t k = 0;
-    for (const char *m = msg; *m && k + 1 < cap;) {
-        if (c && m[0] == '-' && m[1] == '-' && (m == msg || m[-1] == ' ' || m[-1] == ',')) {
-            size_t n = 2;
-            while ((m[n] >= 'a' && m[n] <= 'z') || (m[n] >= '0' && m[n] <= '9') || m[n] == '-')
-                n++;
-            char name[64];
-            if (n - 2 < sizeof name) {
-                memcpy(name, m + 2, n - 2);
-                name[n - 2] = '\0';
-                if (mb_find(c, name)) {
-                    for (size_t i = 0; i < n - 2 && k + 1 < cap; i++)
-                        out[k++] = name[i] == '-' ? '_' : name[i];
-                    m += n;
-                    continue;
-                }
-            }
-        }
-        if (c && m[0] == '-' && m[1] == 'o' && (m[2] == ' ' || m[2] == ':' || !m[2]) &&
-            (m == msg || m[-1] == ' ') && k + 4 < cap) {
-            memcpy(out + k, "out", 3);
-            k += 3;
-            m += 2;
-            continue;
-        }
-        out[k++] = *m++;
-    }
-    out[k] = '\0';
-}
-
 PyObject *mrs_py_raise(const mrs_error *err, const mb_call *c, mrs_py_hooks *hooks)
 {
     if (hooks && hooks->exc_type) { /* the callback's own exception (KeyboardInterrupt...) */
@@ -67,7 +33,7 @@ PyObject *mrs_py_raise(const mrs_error *err, const mb_call *c, mrs_py_hooks *hoo
      * mrsusp.Error like any other stop (Ctrl-C raised KeyboardInterrupt
      * above). */
     char msg[2 * MRS_ERROR_MSG_SIZE];
-    python_names(c, err->msg[0] ? err->msg : mrs_strerror(err->code), msg, sizeof msg);
+    mb_names(c, "out", err->msg[0] ? err->msg : mrs_strerror(err->code), msg, sizeof msg);
     PyObject *e = PyObject_CallFunction(mrs_py_error, "s", msg);
     PyObject *st = e ? PyUnicode_FromString(status_name(err->code)) : NULL;
     if (st && PyObject_SetAttrString(e, "status", st) == 0)
@@ -197,7 +163,7 @@ static int give_text(mb_call *c, const char *name, PyObject *text)
     return rc;
 }
 
-/* One option per element (REPEATED; a CALL option given a list). A mapping
+/* One option per element (REPEATED). A mapping
  * gives "key=value" each, its values joined with ','. */
 static int give_each(mb_call *c, const char *name, PyObject *v)
 {
@@ -225,6 +191,27 @@ static int give_each(mb_call *c, const char *name, PyObject *v)
     return rc;
 }
 
+/* Several values (a list, a tuple, an array of one or more dimensions), not
+ * one: what only list and repeatable options take. */
+static int is_several(PyObject *v)
+{
+    if (PyUnicode_Check(v) || PyBytes_Check(v))
+        return 0;
+    if (PyArray_Check(v))
+        return PyArray_NDIM((PyArrayObject *)v) > 0;
+    return PySequence_Check(v) || PyAnySet_Check(v) || PyDict_Check(v);
+}
+
+/* A flag's value: True or False (a number, a numpy bool), not a string or a
+ * list. 1, 0, or -1 with the TypeError set (naming @p name). */
+static int flag_value(PyObject *v, const char *name)
+{
+    if (is_several(v) || PyUnicode_Check(v) || PyBytes_Check(v))
+        return PyErr_Format(PyExc_TypeError, "%s: a flag takes True or False, not %R", name, v),
+               -1;
+    return PyObject_IsTrue(v);
+}
+
 int mrs_py_give(mb_call *c, PyObject *kwargs, const char *const *skip)
 {
     if (!kwargs)
@@ -250,9 +237,7 @@ int mrs_py_give(mb_call *c, PyObject *kwargs, const char *const *skip)
         int rc = 0;
         switch (mb_form_of(o)) {
         case MB_FLAG: {
-            if (PyUnicode_Check(v) || PyBytes_Check(v))
-                return PyErr_Format(PyExc_TypeError, "%s: a flag takes True or False", name), -1;
-            int t = PyObject_IsTrue(v);
+            int t = flag_value(v, name);
             if (t < 0)
                 return -1;
             if (t) {
@@ -266,9 +251,13 @@ int mrs_py_give(mb_call *c, PyObject *kwargs, const char *const *skip)
         }
         case MB_JOINED: rc = give_text(c, name, joined(v, ",")); break;
         case MB_REPEATED: rc = give_each(c, name, v); break;
-        case MB_VALUE:
-            rc = (!PyUnicode_Check(v) && PySequence_Check(v)) ? give_each(c, name, v)
-                                                              : give_text(c, name, arg_text(v));
+        case MB_VALUE: /* one value: the CLI would take a list's last one */
+            if (is_several(v))
+                return PyErr_Format(PyExc_TypeError,
+                                    "%s: takes one value (a number or a string), not %.200R",
+                                    name, v),
+                       -1;
+            rc = give_text(c, name, arg_text(v));
             break;
         }
         if (rc) {
@@ -405,6 +394,47 @@ static const char *mapped_str(PyObject *map, PyObject *key)
     return s ? s : "";
 }
 
+/* Channel @p name's samples as a 1-D float64 array (new reference), or NULL
+ * with a TypeError / ValueError naming the channel: real numbers only (a
+ * complex channel would lose its imaginary part), one dimension. */
+static PyArrayObject *channel_array(const char *name, PyObject *v)
+{
+    PyArrayObject *a = (PyArrayObject *)PyArray_FROM_O(v);
+    if (!a) {
+        PyObject *t, *val, *tb;
+        PyErr_Fetch(&t, &val, &tb);
+        PyErr_Format(PyExc_TypeError, "channel '%s': an array of numbers (%S)", name,
+                     val ? val : Py_None);
+        Py_XDECREF(t);
+        Py_XDECREF(val);
+        Py_XDECREF(tb);
+        return NULL;
+    }
+    const char *bad = PyArray_ISCOMPLEX(a) ? "complex: a channel is real (take .real or abs())"
+                      : !(PyArray_ISBOOL(a) || PyArray_ISINTEGER(a) || PyArray_ISFLOAT(a))
+                          ? "not numbers"
+                          : NULL;
+    if (bad) {
+        PyErr_Format(PyExc_TypeError, "channel '%s': %s; got an array of %S", name, bad,
+                     (PyObject *)PyArray_DESCR(a));
+        Py_DECREF(a);
+        return NULL;
+    }
+    if (PyArray_NDIM(a) != 1) {
+        PyObject *shape = PyObject_GetAttrString((PyObject *)a, "shape");
+        PyErr_Format(PyExc_ValueError, "channel '%s': one sample after the other (a 1-D array), "
+                                       "not an array of shape %S",
+                     name, shape ? shape : Py_None);
+        Py_XDECREF(shape);
+        Py_DECREF(a);
+        return NULL;
+    }
+    PyArrayObject *d = (PyArrayObject *)PyArray_FROMANY((PyObject *)a, NPY_DOUBLE, 1, 1,
+                                                        NPY_ARRAY_IN_ARRAY | NPY_ARRAY_FORCECAST);
+    Py_DECREF(a);
+    return d;
+}
+
 static int add_channels(mrs_recording **rec, PyObject *obj, double fs, PyObject *units)
 {
     PyObject *items = PyMapping_Items(obj);
@@ -417,12 +447,14 @@ static int add_channels(mrs_recording **rec, PyObject *obj, double fs, PyObject 
         PyObject *k = PyTuple_GET_ITEM(PyList_GET_ITEM(items, i), 0);
         PyObject *v = PyTuple_GET_ITEM(PyList_GET_ITEM(items, i), 1);
         const char *name = PyUnicode_Check(k) ? PyUnicode_AsUTF8(k) : NULL;
-        PyArrayObject *a = name ? (PyArrayObject *)PyArray_FROMANY(
-                                      v, NPY_DOUBLE, 1, 1, NPY_ARRAY_IN_ARRAY | NPY_ARRAY_FORCECAST)
-                                : NULL;
-        if (!a) {
+        if (!name) {
             if (!PyErr_Occurred())
-                PyErr_SetString(PyExc_TypeError, "channel names must be strings");
+                PyErr_Format(PyExc_TypeError, "recording: channel names are strings, not %R", k);
+            rc = -1;
+            break;
+        }
+        PyArrayObject *a = channel_array(name, v);
+        if (!a) {
             rc = -1;
             break;
         }
@@ -469,18 +501,44 @@ static int add_metadata(mrs_recording *rec, PyObject *meta)
     return rc;
 }
 
-mrs_recording *mrs_py_to_recording(PyObject *obj)
+mrs_recording *mrs_py_to_recording(PyObject *obj, const mb_call *c)
 {
-    if (!PyMapping_Check(obj) || PyUnicode_Check(obj))
-        return PyErr_SetString(PyExc_TypeError,
-                               "a recording (mrsusp.Recording or a mapping of channel arrays "
-                               "with .fs) or a file name"),
+    /* A dict (mrsusp.Recording is one) or a mapping with .items(); not a
+     * list or an array, whose "channels" would be numbers. */
+    if (!(PyDict_Check(obj) || (PyMapping_Check(obj) && !PySequence_Check(obj) &&
+                                PyObject_HasAttrString(obj, "items"))))
+        return PyErr_Format(PyExc_TypeError,
+                            "a recording (mrsusp.Recording, or a dict of channel name -> 1-D "
+                            "array with fs given) or a file name, not %.100s",
+                            Py_TYPE(obj)->tp_name),
                NULL;
-    PyObject *fso = PyObject_GetAttrString(obj, "fs");
-    double fs = fso ? PyFloat_AsDouble(fso) : -1.0;
-    Py_XDECREF(fso);
+    PyObject *fso = PyObject_HasAttrString(obj, "fs") ? PyObject_GetAttrString(obj, "fs") : NULL;
     if (PyErr_Occurred())
         return NULL;
+    double own_fs = 0.0; /* none: a plain dict, or Recording(fs=None) */
+    if (fso && fso != Py_None) {
+        if (PyBool_Check(fso) || !PyNumber_Check(fso) || PyUnicode_Check(fso)) {
+            PyErr_Format(PyExc_TypeError, "recording: fs is the sample rate [Hz], a number, not %R",
+                         fso);
+            Py_DECREF(fso);
+            return NULL;
+        }
+        own_fs = PyFloat_AsDouble(fso);
+        if (own_fs == -1.0 && PyErr_Occurred()) {
+            Py_DECREF(fso);
+            return NULL;
+        }
+    }
+    Py_XDECREF(fso);
+    double fs = 0.0;
+    mrs_error fe;
+    mrs_error_clear(&fe);
+    if (mb_recording_fs(c, own_fs, &fs, &fe)) {
+        char msg[2 * MRS_ERROR_MSG_SIZE];
+        mb_names(c, "out", fe.msg, msg, sizeof msg);
+        PyErr_SetString(PyExc_ValueError, msg);
+        return NULL;
+    }
     PyObject *units = PyObject_GetAttrString(obj, "units");
     PyObject *meta = PyObject_GetAttrString(obj, "metadata");
     PyObject *src = PyObject_GetAttrString(obj, "source");
@@ -540,7 +598,7 @@ static int io_extras(mb_call *c, PyObject *kwargs)
             continue;
         const char *name = IO_EXTRAS[i];
         if (strcmp(name, "split_matrix") == 0 || strcmp(name, "keep_units") == 0) {
-            int t = PyObject_IsTrue(v);
+            int t = flag_value(v, name);
             if (t < 0)
                 return -1;
             *(name[0] == 's' ? &io->split_matrix : &io->keep_units) = t;
@@ -664,7 +722,7 @@ static PyObject *py_write_recording(PyObject *self, PyObject *args, PyObject *kw
         return NULL;
     if (digits < 0 || digits > 17)
         return PyErr_Format(PyExc_ValueError, "digits: 1 to 17 (0: exact, 17)");
-    mrs_recording *rec = mrs_py_to_recording(obj);
+    mrs_recording *rec = mrs_py_to_recording(obj, NULL);
     if (!rec)
         return NULL;
     mrs_io_options io;
@@ -731,13 +789,14 @@ static PyObject *py_simulate(PyObject *self, PyObject *args, PyObject *kwargs)
 
 /* The recording of an identify or fit call: a file name (*pathobj, a new
  * bytes object holding it), or a recording (*rec). */
-static int recording_arg(PyObject *arg, PyObject **pathobj, mrs_recording **rec)
+static int recording_arg(PyObject *arg, const mb_call *c, PyObject **pathobj,
+                         mrs_recording **rec)
 {
     *pathobj = NULL;
     *rec = NULL;
     if (PyUnicode_Check(arg) || PyBytes_Check(arg) || PyObject_HasAttrString(arg, "__fspath__"))
         return PyUnicode_FSConverter(arg, pathobj) ? 0 : -1;
-    *rec = mrs_py_to_recording(arg);
+    *rec = mrs_py_to_recording(arg, c);
     return *rec ? 0 : -1;
 }
 
@@ -746,15 +805,14 @@ static PyObject *py_identify(PyObject *self, PyObject *args, PyObject *kwargs)
     (void)self;
     PyObject *arg, *pathobj;
     mrs_recording *rec;
-    if (!PyArg_ParseTuple(args, "O", &arg) || recording_arg(arg, &pathobj, &rec))
+    if (!PyArg_ParseTuple(args, "O", &arg))
         return NULL;
-    const char *path = pathobj ? PyBytes_AS_STRING(pathobj) : NULL;
     mb_call c;
-    if (start(&c, &CLI_IDENTIFY, kwargs, IO_EXTRAS)) {
-        mrs_recording_destroy(rec);
-        Py_XDECREF(pathobj);
+    if (start(&c, &CLI_IDENTIFY, kwargs, IO_EXTRAS))
         return NULL;
-    }
+    if (recording_arg(arg, &c, &pathobj, &rec)) /* after the options: their fs */
+        return mb_end(&c), NULL;
+    const char *path = pathobj ? PyBytes_AS_STRING(pathobj) : NULL;
     mrs_error e;
     mrs_error_clear(&e);
     mrs_recording *read = NULL;
@@ -783,19 +841,18 @@ static PyObject *py_fit(PyObject *self, PyObject *args, PyObject *kwargs)
     (void)self;
     PyObject *arg, *pathobj;
     mrs_recording *rec;
-    if (!PyArg_ParseTuple(args, "O", &arg) || recording_arg(arg, &pathobj, &rec))
+    if (!PyArg_ParseTuple(args, "O", &arg))
         return NULL;
-    const char *path = pathobj ? PyBytes_AS_STRING(pathobj) : NULL;
     static const char *const skip[] = {"progress", "split_matrix", "missing", "units",
                                        "keep_units", "time_channel", "delimiter", "decimal",
                                        NULL};
     PyObject *progress = kwargs ? PyDict_GetItemString(kwargs, "progress") : NULL;
     mb_call c;
-    if (start(&c, &CLI_FIT, kwargs, skip)) {
-        mrs_recording_destroy(rec);
-        Py_XDECREF(pathobj);
+    if (start(&c, &CLI_FIT, kwargs, skip))
         return NULL;
-    }
+    if (recording_arg(arg, &c, &pathobj, &rec)) /* after the options: their fs */
+        return mb_end(&c), NULL;
+    const char *path = pathobj ? PyBytes_AS_STRING(pathobj) : NULL;
     mrs_py_hooks h;
     mrs_py_hooks_init(&h, progress);
     mrs_error e;

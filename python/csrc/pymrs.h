@@ -50,9 +50,13 @@ int mrs_py_give(mb_call *c, PyObject *kwargs, const char *const *skip);
  * as long as any of them. Takes @p rec over (also on failure). */
 PyObject *mrs_py_from_recording(mrs_recording *rec);
 /* A new recording from a mapping of channel name -> 1-D array with the
- * attributes fs, units, metadata, source, t0 (mrsusp.Recording), each array
- * copied once. NULL with the exception set. */
-mrs_recording *mrs_py_to_recording(PyObject *obj);
+ * attributes fs, units, metadata, source, t0 (mrsusp.Recording; a plain
+ * dict has none), each array copied once. Its sample rate: its fs or the fs
+ * option of @p c (may be NULL), as mb_recording_fs(). Bad input raises
+ * TypeError (a list, a complex or non-numeric channel, a non-number fs) or
+ * ValueError (a channel not 1-D, no sample rate), naming the channel or
+ * fs; the library's refusals mrsusp.Error. NULL with the exception set. */
+mrs_recording *mrs_py_to_recording(PyObject *obj, const mb_call *c);
 
 /* numpy arrays of C data (copied once, owned by numpy). */
 PyObject *mrs_py_doubles(const double *x, size_t n);

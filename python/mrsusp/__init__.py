@@ -15,15 +15,20 @@ simulate --help``), spelled with ``_`` for ``-`` (``f_hold=12`` is
 read them, so they take the same values and give the same messages. A flag
 takes True; a list option (``inputs``, ``band``, ``mass``) takes a list or
 the comma-separated text; a repeatable option (``set``, ``map``,
-``params``) takes a list, and ``set`` and ``map`` also a dict
-(``set={"m_s": 460}``, ``map={"F_sa_fr": "ForceRight"}``). Parameter files
-and overrides apply in the order given, as on the command line.
+``params``, ``exclude``) takes a list, and ``set`` and ``map`` also a dict
+(``set={"m_s": 460}``, ``map={"F_sa_fr": "ForceRight"}``); every other
+option takes one value (a list is refused). Parameter files and overrides
+apply in the order given, as on the command line.
 
-Errors of the library raise :class:`Error` with its message, which names the
-file, line and column, channel, key or option at fault. Long calls release
-the GIL; Ctrl-C stops them (KeyboardInterrupt), and ``progress=callable``
-(``callable(fraction, stage)``; a true answer or an exception stops) reports
-on them.
+Arguments of the wrong kind raise TypeError (a list for a one-value option,
+a recording that is not a mapping of real 1-D arrays) or ValueError (a
+channel that is not 1-D, no sample rate), naming the argument, option or
+channel. Refusals and errors of the library raise :class:`Error` with its
+message, which names the file, line and column, channel, key or option at
+fault (options as keyword arguments: ``window_length``, ``out``). Long
+calls release the GIL; Ctrl-C stops them (KeyboardInterrupt), and
+``progress=callable`` (``callable(fraction, stage)``; a true answer or an
+exception stops) reports on them.
 
 Arrays: a recording read or simulated is numpy arrays over the library's own
 memory (no copy); results are copied once from the library's buffers.
@@ -54,7 +59,11 @@ class Recording(dict):
       the first sample [s] in the file's own time axis;
     - ``report`` (simulated recordings): what the simulation reported.
 
-    Build one by hand with ``Recording({"u": u, "y": y}, fs=1000.0)``.
+    Build one by hand with ``Recording({"u": u, "y": y}, fs=1000.0)``; the
+    functions also take a plain dict of channels, its sample rate then given
+    as the option ``fs`` (``identify({"u": u, "y": y}, fs=1000.0, ...)``),
+    as for a file that states none. Channels are real (a complex one is
+    refused) and 1-D.
     """
 
     def __init__(self, channels=(), fs=None, units=None, metadata=None, source=None, t0=0.0):

@@ -2,6 +2,7 @@
 one, with the CLI's rules and messages (named as keyword arguments)."""
 import re
 
+import numpy as np
 import pytest
 
 import mrsusp
@@ -74,3 +75,36 @@ def test_identify_options(sim_file):
     r = mrsusp.identify(sim_file, window_length="all", f0="exciter", band=(2, 20))
     assert r.window[1] == pytest.approx(12.0) and 11.5 < r.f0_hz < 12.1
     assert r.summary["coherence"]["band_hz"] == [2, 20]
+
+
+def test_one_value_options_refuse_lists(sim_file):
+    """An option that takes one value refuses a list (the CLI would let the
+    last one win); list and repeatable options take lists."""
+    with pytest.raises(TypeError, match=r"window_length: takes one value.*\[5, 8\]"):
+        mrsusp.identify(sim_file, window_length=[5, 8])
+    with pytest.raises(TypeError, match=r"nperseg: takes one value"):
+        mrsusp.identify(sim_file, nperseg=(512,))
+    with pytest.raises(TypeError, match=r"f0: takes one value"):
+        mrsusp.identify(sim_file, f0=["none"])
+    with pytest.raises(TypeError, match=r"seed: takes one value"):
+        mrsusp.simulate(**dict(SIM, seed=np.array([1, 2])))
+    with pytest.raises(TypeError, match=r"no_figures: a flag takes True or False"):
+        mrsusp.identify(sim_file, no_figures=[True])
+    with pytest.raises(TypeError, match=r"split_matrix: a flag takes True or False"):
+        mrsusp.read_recording(sim_file, split_matrix=[1])
+    # one value as a numpy scalar or 0-d array; lists where the option takes them
+    r = mrsusp.identify(sim_file, window_length=np.array(10.0), nperseg=np.int64(2048),
+                        band=[2, 20], inputs=("F_mr_fr", "F_mr_fl"), outputs=np.array(["a_sf"]))
+    assert r.window[1] == 10.0 and r.summary["coherence"]["band_hz"] == [2, 20]
+    forms = {o: f for o, f, doc in mrsusp.options("fit")}
+    assert forms["--exclude"] == "repeated"  # "repeatable" in its help: a list gives each
+    assert forms["--window-length"] == "value" and forms["--band"] == "joined"
+
+
+def test_messages_name_options_as_keywords(sim_file, tmp_path):
+    with pytest.raises(mrsusp.Error) as e:
+        mrsusp.identify(sim_file, help=True)
+    assert "(see 'mrsusp identify --help')" in str(e.value)  # a command to run, as it is
+    with pytest.raises(mrsusp.Error) as e:
+        mrsusp.identify(sim_file, window_length="abc")
+    assert str(e.value).startswith("window_length: ") and "--" not in str(e.value)
