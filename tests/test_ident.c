@@ -19,9 +19,12 @@
 #include "mrsusp/core.h"
 #include "mrsusp/ident.h"
 #include "mrsusp/io.h"
+#include "ident/ident_bins.h"
 
 
 #define PI 3.14159265358979323846
+/* Gain of the band-limited output noise of test_low_coherence_bins_ignored. */
+#define NOISE_GAIN 0.2
 
 /* A biquad b/a applied causally (direct form I), and its response. */
 typedef struct biquad {
@@ -341,6 +344,12 @@ static void test_resonance_found(void **state)
         size_t k = mrs_ident_bin(r, e->f);
         assert_true(r->h1->f[k] == e->f); /* not refined: the bin's frequency */
         assert_true(r->h1->valid[k] && !mrs_ident_bin_removed(r, k));
+        unsigned char *use = malloc(r->h1->nf);
+        mrs_ident_settings s;
+        mrs_ident_settings_default(&s);
+        assert_int_equal(mrs_ident_path_bins(r, &s, 1, use, NULL), MRS_OK);
+        assert_true(use[k]); /* the rule of stage 8 (ident_bins.h) */
+        free(use);
         assert_true(e->f >= 1.0 && e->f <= 25.0 && e->prominence_db >= 3.0);
         assert_true(e->abs_h == cabs(r->h1->H[r->h1->nf + k]));
         if (j)
@@ -811,6 +820,475 @@ static void test_f16_mat_equals_csv(void **state)
     mrs_recording_destroy(b);
 }
 
+/* ---- refused outputs and values that overflow the spectra ------------------- */
+
+/* Run the short settings with @p adjust applied; expect @p code, no result,
+ * the source and every string of @p named (NULL-terminated) in the message;
+ * the same status without an error record. */
+static void expect_refused(const mrs_recording *rec, const mrs_ident_settings *s,
+                           mrs_status code, const char *const *named)
+{
+    mrs_ident_result *r = (mrs_ident_result *)(uintptr_t)1;
+    mrs_error e;
+    mrs_status st = mrs_identify(rec, NULL, s, &r, &e);
+    if (st != code)
+        fail_msg("status %d, not %d: %s", (int)st, (int)code, st ? e.msg : "(no error)");
+    assert_null(r);
+    print_message("  %s\n", e.msg);
+    for (size_t i = 0; named[i]; i++)
+        if (!strstr(e.msg, named[i]))
+            fail_msg("message '%s' does not say '%s'", e.msg, named[i]);
+    r = (mrs_ident_result *)(uintptr_t)1;
+    assert_int_equal(mrs_identify(rec, NULL, s, &r, NULL), code);
+    assert_null(r);
+}
+
+/* A constant output (a dead sensor, all zero or a stuck 1) identified H = 0
+ * and coherence 0 with every bin valid: refused now, naming the output and
+ * the window, with and without harmonic removal and decimation (q = 4: the
+ * filtered constant deviates by rounding only), alone or as one of two
+ * outputs. */
+static void test_constant_output_refused(void **state)
+{
+    (void)state;
+    synth own, *S = &own; /* its own: a failure leaves the group's intact */
+    make_synth(S, 1000.0, 20.0, 11.9, 0);
+    mrs_recording_set_source(S->rec, "lab.csv", NULL);
+    mrs_error e;
+    double *d0 = NULL, *d1 = NULL;
+    if (mrs_recording_find(S->rec, "dead0") < 0) {
+        assert_int_equal(mrs_recording_add_channel(S->rec, "dead0", "m/s^2", NULL, &d0, &e), 0);
+        assert_int_equal(mrs_recording_add_channel(S->rec, "dead1", "m/s^2", NULL, &d1, &e), 0);
+        for (size_t i = 0; i < mrs_recording_length(S->rec); i++) {
+            d0[i] = 0.0;
+            d1[i] = 1.0;
+        }
+    }
+    static const char *const zero[] = {"lab.csv", "output 'dead0' is constant",
+                                       "window 0..10 s", NULL};
+    static const char *const one[] = {"lab.csv", "output 'dead1' is constant", NULL};
+    mrs_ident_settings s;
+    short_settings(&s);
+    s.output = "dead0";
+    expect_refused(S->rec, &s, MRS_ESINGULAR, zero);
+    s.f0_source = MRS_F0_NONE;
+    expect_refused(S->rec, &s, MRS_ESINGULAR, zero);
+    s.output = "dead1";
+    expect_refused(S->rec, &s, MRS_ESINGULAR, one);
+    s.f0_source = MRS_F0_FIXED;
+    s.fs_target = 250.0; /* q = 4 through the 100 Hz anti-alias filter */
+    expect_refused(S->rec, &s, MRS_ESINGULAR, one);
+    short_settings(&s);
+    s.outputs[0] = "a_sf";
+    s.outputs[1] = "dead1";
+    s.n_outputs = 2;
+    expect_refused(S->rec, &s, MRS_ESINGULAR, one);
+    mrs_recording_destroy(S->rec);
+}
+
+/* Every spectrum, H, coherence and correlation of @p r is finite. */
+static void assert_all_finite(const mrs_ident_result *r)
+{
+    const mrs_h1_result *h = r->h1;
+    const size_t nf = h->nf, m = r->m, p = r->p;
+    for (size_t k = 0; k < (m + p) * nf; k++)
+        assert_true(isfinite(r->psd_before[k]));
+    for (size_t k = 0; k < m * nf; k++)
+        assert_true(isfinite(h->psd_in[k]));
+    for (size_t k = 0; k < p * nf; k++)
+        assert_true(isfinite(h->psd_out[k]) && isfinite(h->coherence[k]));
+    for (size_t k = 0; k < m * p * nf; k++)
+        assert_true(isfinite(creal(h->H[k])) && isfinite(cimag(h->H[k])));
+    for (size_t k = 0; k < m * m; k++)
+        assert_true(isfinite(r->corr_before[k]) && isfinite(r->corr_after[k]) &&
+                    isfinite(r->xcorr_before[k]) && isfinite(r->xcorr_after[k]));
+}
+
+/* One huge but finite sample: 1e200 and 1e160 in the output made the PSD
+ * Inf and the coherence NaN (valid = 1, summary "mean": null), 1e100 gave a
+ * finite garbage result (|H| 1e96), 1e200 in an input was called
+ * "constant". All are refused as an overflow of the spectra, naming the
+ * channel, the value and its time (sample 5000 of 1 kHz: t = 5 s; 7000: 7 s),
+ * also when the anti-alias filter has spread the outlier (q = 4). Below the
+ * bound (1e69) the result stands and holds no NaN or Inf. */
+static void test_outlier_refused(void **state)
+{
+    (void)state;
+    synth own, *S = &own;
+    make_synth(S, 1000.0, 20.0, 11.9, 0);
+    mrs_recording_set_source(S->rec, "lab.csv", NULL);
+    double *a = mrs_recording_channel_data(S->rec, (size_t)mrs_recording_find(S->rec, "a_sf"));
+    double *fsa =
+        mrs_recording_channel_data(S->rec, (size_t)mrs_recording_find(S->rec, "F_sa_fr"));
+    const double keep_a = a[5000], keep_f = fsa[7000];
+    mrs_ident_settings s;
+    short_settings(&s);
+    static const char *const out200[] = {"lab.csv", "output 'a_sf' has an outlier of 1e+200",
+                                         "t = 5 s", "overflow the spectra", NULL};
+    static const char *const out160[] = {"output 'a_sf' has an outlier of 1e+160", "t = 5 s",
+                                         "overflow the spectra", NULL};
+    static const char *const out100[] = {"output 'a_sf' has an outlier of 1e+100", "t = 5 s",
+                                         "overflow the spectra", NULL};
+    a[5000] = 1e200;
+    expect_refused(S->rec, &s, MRS_ENUMERIC, out200);
+    s.f0_source = MRS_F0_NONE;
+    expect_refused(S->rec, &s, MRS_ENUMERIC, out200);
+    a[5000] = 1e160;
+    expect_refused(S->rec, &s, MRS_ENUMERIC, out160);
+    a[5000] = -1e100;
+    static const char *const neg100[] = {"outlier of -1e+100", "t = 5 s", NULL};
+    expect_refused(S->rec, &s, MRS_ENUMERIC, neg100);
+    a[5000] = 1e100;
+    s.fs_target = 250.0; /* filtered and decimated: the raw sample is named */
+    expect_refused(S->rec, &s, MRS_ENUMERIC, out100);
+    /* Below the bound: finite, a result. */
+    short_settings(&s);
+    a[5000] = 1e69;
+    mrs_ident_result *r = NULL;
+    mrs_error e;
+    if (mrs_identify(S->rec, NULL, &s, &r, &e))
+        fail_msg("identify with a 1e69 output sample: %s", e.msg);
+    assert_all_finite(r);
+    mrs_ident_result_free(r);
+    a[5000] = keep_a;
+    /* In the compensated input F_mr_fr = F_sa_fr + k_sa (z_sa_fr + ...). */
+    fsa[7000] = 1e200;
+    static const char *const in200[] = {"input 'F_mr_fr' has an outlier of 1e+200", "t = 7 s",
+                                        "overflow the spectra", NULL};
+    expect_refused(S->rec, &s, MRS_ENUMERIC, in200);
+    s.fs_target = 250.0;
+    expect_refused(S->rec, &s, MRS_ENUMERIC, in200);
+    /* Below the bound the outlier's spectrum dwarfs the other input's: S is
+     * ill-conditioned at every bin, and the message says why. */
+    short_settings(&s);
+    fsa[7000] = 1e69;
+    static const char *const in69[] = {"singular or ill-conditioned",
+                                       "the PSD of input 'F_mr_fr' reaches",
+                                       "an outlier in 'F_mr_fr'", NULL};
+    expect_refused(S->rec, &s, MRS_ESINGULAR, in69);
+    fsa[7000] = keep_f;
+    mrs_recording_destroy(S->rec);
+}
+
+/* The guarantee behind the bound: at a rate far below 1 Hz the densities
+ * (1/fs) overflow the products of spectra even for values under 1e70; the
+ * result is refused, naming the channel, instead of holding Inf or NaN. */
+static void test_overflow_at_low_rate(void **state)
+{
+    (void)state;
+    const double fs = 1e-30;
+    const size_t n = 4000;
+    mrs_error e;
+    mrs_recording *rec = mrs_recording_create(fs, n, &e);
+    assert_non_null(rec);
+    double *u, *y;
+    assert_int_equal(mrs_recording_add_channel(rec, "u", "N", NULL, &u, &e), 0);
+    assert_int_equal(mrs_recording_add_channel(rec, "y", "m", NULL, &y, &e), 0);
+    gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+    gsl_rng_set(rng, 11);
+    for (size_t i = 0; i < n; i++) {
+        u[i] = gsl_ran_gaussian(rng, 1.0);
+        y[i] = 0.5 * u[i] + gsl_ran_gaussian(rng, 0.1);
+    }
+    gsl_rng_free(rng);
+    u[1000] = y[1000] = 1e69;
+    mrs_ident_settings s;
+    mrs_ident_settings_default(&s);
+    s.inputs[0] = "u";
+    s.n_inputs = 1;
+    s.output = "y";
+    s.f0_source = MRS_F0_NONE;
+    s.window_length = 0.0;
+    s.band_lo = 0.0;
+    s.band_hi = 0.25 * fs;
+    static const char *const named[] = {"overflow the spectra", "outlier of 1e+69", NULL};
+    expect_refused(rec, &s, MRS_ENUMERIC, named);
+    mrs_recording_destroy(rec);
+}
+
+/* ---- the analysis rate in messages, and a band above its Nyquist frequency ---- */
+
+/* Two inputs and an output at @p fs, @p n samples of noise (a recording
+ * whose time was in ms: fs 1000 times too low). */
+static mrs_recording *low_rate_recording(double fs, size_t n)
+{
+    mrs_error e;
+    mrs_recording *rec = mrs_recording_create(fs, n, &e);
+    assert_non_null(rec);
+    mrs_recording_set_source(rec, "ms.csv", NULL);
+    double *u1, *u2, *a;
+    assert_int_equal(mrs_recording_add_channel(rec, "F_mr_fr", "N", NULL, &u1, &e), 0);
+    assert_int_equal(mrs_recording_add_channel(rec, "F_mr_fl", "N", NULL, &u2, &e), 0);
+    assert_int_equal(mrs_recording_add_channel(rec, "a_sf", "m/s^2", NULL, &a, &e), 0);
+    gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+    gsl_rng_set(rng, 5);
+    for (size_t i = 0; i < n; i++) {
+        u1[i] = gsl_ran_gaussian(rng, 10.0);
+        u2[i] = gsl_ran_gaussian(rng, 10.0);
+        a[i] = 0.01 * u1[i] - 0.02 * u2[i] + gsl_ran_gaussian(rng, 0.01);
+    }
+    gsl_rng_free(rng);
+    return rec;
+}
+
+/* f0 = 11.9 Hz above the Nyquist frequency: the message names the rate it
+ * was judged by and where it came from, decimated or not. */
+static void test_f0_range_names_rate(void **state)
+{
+    (void)state;
+    mrs_recording *rec = low_rate_recording(10.0, 2000);
+    mrs_ident_settings s;
+    mrs_ident_settings_default(&s);
+    s.window_length = 0.0;
+    static const char *const plain[] = {"ms.csv", "f0 = 11.9 Hz is outside",
+                                        "the recording's sample rate 10 Hz",
+                                        "time in seconds", NULL};
+    expect_refused(rec, &s, MRS_ERANGE, plain);
+    mrs_recording_destroy(rec);
+    rec = low_rate_recording(100.0, 4000);
+    s.fs_target = 20.0; /* q = 5 */
+    s.aa_cutoff = 8.0;
+    static const char *const dec[] = {
+        "the recording's sample rate 100 Hz (decimated to 20 Hz)", "(0.025, 10] Hz", NULL};
+    expect_refused(rec, &s, MRS_ERANGE, dec);
+    mrs_recording_destroy(rec);
+}
+
+/* The band 1-25 Hz with a 5 Hz Nyquist frequency ran silently: now a
+ * warning naming the rate, the peaks below 5 Hz; a band wholly above it is
+ * refused by the rate (it was "singular at every frequency" for want of
+ * bins). Within the Nyquist frequency no warning. */
+static void test_band_above_nyquist(void **state)
+{
+    (void)state;
+    mrs_recording *rec = low_rate_recording(10.0, 2000);
+    mrs_ident_settings s;
+    mrs_ident_settings_default(&s);
+    s.window_length = 0.0;
+    s.f0_source = MRS_F0_NONE;
+    mrs_ident_result *r = NULL;
+    mrs_error e;
+    if (mrs_identify(rec, NULL, &s, &r, &e))
+        fail_msg("identify: %s", e.msg);
+    int warned = 0;
+    for (size_t i = 0; i < r->n_warnings; i++)
+        if (strstr(r->warnings[i], "reaches above the Nyquist frequency 5 Hz of the "
+                                   "recording's sample rate 10 Hz") &&
+            strstr(r->warnings[i], "cover 1-5 Hz only")) {
+            warned = 1;
+            print_message("  warning: %s\n", r->warnings[i]);
+        }
+    assert_true(warned);
+    for (size_t j = 0; j < r->m * r->p; j++)
+        for (size_t i = 0; i < r->n_peaks[j]; i++)
+            assert_true(r->peaks[j][i].f <= 5.0);
+    mrs_ident_result_free(r);
+    s.band_lo = 6.0;
+    static const char *const above[] = {"ms.csv", "band 6-25 Hz lies at or above the Nyquist "
+                                        "frequency 5 Hz of the recording's sample rate 10 Hz",
+                                        NULL};
+    expect_refused(rec, &s, MRS_ERANGE, above);
+    s.band_lo = 5.0; /* the Nyquist bin alone: nothing to analyse either */
+    static const char *const at[] = {"at or above the Nyquist frequency 5 Hz", NULL};
+    expect_refused(rec, &s, MRS_ERANGE, at);
+    s.band_lo = 0.5;
+    s.band_hi = 4.5;
+    r = NULL;
+    assert_int_equal(mrs_identify(rec, NULL, &s, &r, &e), MRS_OK);
+    for (size_t i = 0; i < r->n_warnings; i++)
+        assert_null(strstr(r->warnings[i], "Nyquist"));
+    mrs_ident_result_free(r);
+    mrs_recording_destroy(rec);
+}
+
+/* ---- stage 8 ignores bins without a measurement ------------------------------- */
+
+/* Band-pass biquad at f0 with pole radius r: zeros at DC and Nyquist. */
+static biquad bandpass(double f0, double r, double fs)
+{
+    biquad q;
+    double w = 2.0 * PI * f0 / fs;
+    q.a[0] = 1.0;
+    q.a[1] = -2.0 * r * cos(w);
+    q.a[2] = r * r;
+    q.b[0] = 1.0 - r;
+    q.b[1] = 0.0;
+    q.b[2] = -(1.0 - r);
+    return q;
+}
+
+/* Output noise that swamps the path in 14-20 Hz (coherence far below the
+ * floor there, near 1 below 10 Hz): |H1| fluctuates by more than 3 dB from
+ * bin to bin there, which made peaks and minima of noise. Stage 8 skips the
+ * bins under the coherence floor (ident_bins.h) and still finds the 2 Hz
+ * resonance. */
+static void test_low_coherence_bins_ignored(void **state)
+{
+    (void)state;
+    const double fs = 1000.0;
+    const size_t n = 60000;
+    mrs_error e;
+    mrs_recording *rec = mrs_recording_create(fs, n, &e);
+    assert_non_null(rec);
+    double *u, *y;
+    assert_int_equal(mrs_recording_add_channel(rec, "u", "N", NULL, &u, &e), 0);
+    assert_int_equal(mrs_recording_add_channel(rec, "y", "m/s^2", NULL, &y, &e), 0);
+    gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+    gsl_rng_set(rng, 21);
+    double *v = malloc(n * sizeof *v), *nz = malloc(n * sizeof *nz), *w = malloc(n * sizeof *w);
+    for (size_t i = 0; i < n; i++) {
+        u[i] = gsl_ran_gaussian(rng, 1.0);
+        w[i] = gsl_ran_gaussian(rng, 1.0);
+    }
+    gsl_rng_free(rng);
+    biquad path = resonator(2.0, 0.999, 1.0, fs); /* zeta ~ 0.08 */
+    biquad_filter(&path, u, v, n);
+    biquad n1 = bandpass(15.5, 0.99, fs), n2 = bandpass(18.5, 0.99, fs);
+    biquad_filter(&n1, w, nz, n);
+    biquad_filter(&n2, nz, y, n);
+    for (size_t i = 0; i < n; i++)
+        y[i] = v[i] + NOISE_GAIN * y[i];
+    free(v);
+    free(nz);
+    free(w);
+    mrs_ident_settings s;
+    mrs_ident_settings_default(&s);
+    s.inputs[0] = "u";
+    s.n_inputs = 1;
+    s.output = "y";
+    s.f0_source = MRS_F0_NONE;
+    s.window_length = 0.0;
+    mrs_ident_result *r = NULL;
+    if (mrs_identify(rec, NULL, &s, &r, &e))
+        fail_msg("identify: %s", e.msg);
+    const mrs_h1_result *h = r->h1;
+    size_t low = 0;
+    for (size_t k = 0; k < h->nf; k++) {
+        if (h->f[k] >= 1.0 && h->f[k] <= 25.0 && h->coherence[k] < MRS_IDENT_PEAK_MIN_COHERENCE)
+            low++;
+        if (h->f[k] >= 1.0 && h->f[k] <= 8.0 && !(h->coherence[k] > 0.9))
+            fail_msg("coherence %.3g at %.3f Hz", h->coherence[k], h->f[k]);
+    }
+    print_message("  %zu bins of 1-25 Hz under the coherence floor, %.3g at 17 Hz\n", low,
+                  h->coherence[mrs_ident_bin(r, 17.0)]);
+    assert_true(low > 50);
+    /* noise alone: the estimate's bias with 8 overlapping segments, ~1/8 */
+    assert_true(h->coherence[mrs_ident_bin(r, 17.0)] < 0.3);
+    int resonance = 0;
+    for (size_t i = 0; i < r->n_peaks[0]; i++) {
+        const mrs_ident_extremum *x = &r->peaks[0][i];
+        size_t k = mrs_ident_bin(r, x->f);
+        print_message("  peak %.3f Hz, coherence %.3f\n", x->f, h->coherence[k]);
+        assert_true(h->coherence[k] >= MRS_IDENT_PEAK_MIN_COHERENCE);
+        if (fabs(x->f - 2.0) < 0.1)
+            resonance = 1;
+    }
+    for (size_t i = 0; i < r->n_minima[0]; i++) {
+        size_t k = mrs_ident_bin(r, r->minima[0][i].f);
+        print_message("  minimum %.3f Hz, coherence %.3f\n", r->minima[0][i].f, h->coherence[k]);
+        assert_true(h->coherence[k] >= MRS_IDENT_PEAK_MIN_COHERENCE);
+    }
+    assert_true(resonance);
+    mrs_ident_result_free(r);
+    mrs_recording_destroy(rec);
+}
+
+/* The rule's arguments. */
+static void test_path_bins_arguments(void **state)
+{
+    (void)state;
+    mrs_ident_settings s;
+    mrs_ident_settings_default(&s);
+    unsigned char use[4];
+    mrs_error e;
+    assert_int_equal(mrs_ident_path_bins(NULL, &s, 0, use, &e), MRS_EINVAL);
+    mrs_h1_result h = {0};
+    mrs_ident_result r = {0};
+    r.m = 2;
+    r.p = 1;
+    r.h1 = &h;
+    assert_int_equal(mrs_ident_path_bins(&r, NULL, 0, use, &e), MRS_EINVAL);
+    assert_int_equal(mrs_ident_path_bins(&r, &s, 0, NULL, &e), MRS_EINVAL);
+    assert_int_equal(mrs_ident_path_bins(&r, &s, 2, use, &e), MRS_EINVAL);
+    assert_non_null(strstr(e.msg, "path 2 out of range (2 paths)"));
+}
+
+/* The F-16 multisine excites 2-15 Hz only; outside it the input PSD lies
+ * 70-90 dB lower and |H| of noise over leakage peaked highest (16.38 Hz)
+ * and crowded modes out of the 16 peaks. Stage 8 and max |H| over the
+ * stage's bins keep to the excited band: the dominant mode at 7.32 Hz, the
+ * modes near 3.44, 5.20, 6.6 and 9.2 Hz among the peaks (one bin, 0.024 Hz,
+ * of the frequencies of the GVT literature at the Welch resolution: within
+ * 0.06 Hz). */
+static void test_f16_peaks_in_excited_band(void **state)
+{
+    (void)state;
+    mrs_recording *rec = NULL;
+    mrs_error e;
+    if (mrs_recording_read("../shared/data/f16-gvt/F16Data_FullMSine_Level1.csv", NULL, &rec,
+                           &e))
+        fail_msg("%s", e.msg);
+    mrs_ident_settings s;
+    mrs_ident_settings_default(&s);
+    s.inputs[0] = "Force";
+    s.n_inputs = 1;
+    s.outputs[0] = "Acceleration1";
+    s.outputs[1] = "Acceleration2";
+    s.outputs[2] = "Acceleration3";
+    s.n_outputs = 3;
+    s.f0_source = MRS_F0_NONE;
+    s.window_length = 0.0;
+    mrs_ident_result *r = NULL;
+    if (mrs_identify(rec, NULL, &s, &r, &e))
+        fail_msg("identify: %s", e.msg);
+    const mrs_h1_result *h = r->h1;
+    unsigned char *use = malloc(h->nf);
+    static const double modes[] = {3.44, 5.20, 6.6, 7.32, 9.2};
+    for (size_t j = 0; j < 3; j++) {
+        assert_int_equal(mrs_ident_path_bins(r, &s, j, use, &e), MRS_OK);
+        double best = -1.0, fbest = 0.0, old = -1.0, fold = 0.0;
+        for (size_t k = 0; k < h->nf; k++) {
+            double a = cabs(h->H[j * h->nf + k]);
+            if (use[k] && a > best) {
+                best = a;
+                fbest = h->f[k];
+            }
+            /* the rule before: valid bins of the band */
+            if (h->valid[k] && h->f[k] >= 1.0 && h->f[k] <= 25.0 && a > old) {
+                old = a;
+                fold = h->f[k];
+            }
+        }
+        print_message("  %s: max |H| %.4g at %.3f Hz (valid bins alone: %.4g at %.3f Hz); "
+                      "%zu peaks:",
+                      r->output_names[j], best, fbest, old, fold, r->n_peaks[j]);
+        for (size_t i = 0; i < r->n_peaks[j]; i++)
+            print_message(" %.3f", r->peaks[j][i].f);
+        print_message("; %zu minima:", r->n_minima[j]);
+        for (size_t i = 0; i < r->n_minima[j]; i++)
+            print_message(" %.3f", r->minima[j][i].f);
+        print_message("\n");
+        assert_true(fabs(fbest - 7.32) < 0.06);
+        for (size_t i = 0; i < r->n_peaks[j]; i++)
+            assert_true(r->peaks[j][i].f >= 2.0 && r->peaks[j][i].f <= 15.0);
+        for (size_t i = 0; i < r->n_minima[j]; i++)
+            assert_true(r->minima[j][i].f >= 2.0 && r->minima[j][i].f <= 15.0);
+    }
+    /* Every mode among the peaks of some path. */
+    for (size_t q = 0; q < sizeof modes / sizeof modes[0]; q++) {
+        int found = 0;
+        for (size_t j = 0; j < 3; j++)
+            for (size_t i = 0; i < r->n_peaks[j]; i++)
+                if (fabs(r->peaks[j][i].f - modes[q]) < 0.06)
+                    found = 1;
+        if (!found)
+            fail_msg("no peak near %.2f Hz", modes[q]);
+    }
+    free(use);
+    mrs_ident_result_free(r);
+    mrs_recording_destroy(rec);
+}
+
 int main(void)
 {
     const struct CMUnitTest two_paths_tests[] = {
@@ -831,6 +1309,12 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_f16_csv),
         cmocka_unit_test(test_f16_mat_equals_csv),
+        cmocka_unit_test(test_f16_peaks_in_excited_band),
+        cmocka_unit_test(test_overflow_at_low_rate),
+        cmocka_unit_test(test_f0_range_names_rate),
+        cmocka_unit_test(test_band_above_nyquist),
+        cmocka_unit_test(test_low_coherence_bins_ignored),
+        cmocka_unit_test(test_path_bins_arguments),
     };
     const struct CMUnitTest refused[] = {
         cmocka_unit_test(test_window_longer_than_record),
@@ -842,6 +1326,8 @@ int main(void)
         cmocka_unit_test(test_identical_inputs_refused),
         cmocka_unit_test(test_proportional_inputs_refused),
         cmocka_unit_test(test_constant_input_refused),
+        cmocka_unit_test(test_constant_output_refused),
+        cmocka_unit_test(test_outlier_refused),
         cmocka_unit_test(test_status_without_error_record),
         cmocka_unit_test(test_settings_validate),
     };

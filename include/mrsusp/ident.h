@@ -32,10 +32,12 @@
  *     every input pair, before and after step 4;
  *  6.–7. Welch spectra and the m-input H1 with multiple coherence;
  *  8. resonance peaks and minima of |H_b| in [band_lo, band_hi]
- *     (mrs_find_extrema(), dsp.h).
+ *     (mrs_find_extrema(), dsp.h), at the bins where input b's PSD lies
+ *     within 50 dB of its largest over the band and the multiple coherence
+ *     is at least 0.5 (so no peak sits where the input did not excite).
  *
- * Refused as singular (MRS_ESINGULAR, naming the inputs): an input that is
- * constant over the window, and inputs whose spectral matrix is singular or
+ * Refused as singular (MRS_ESINGULAR, naming the channels): an input or
+ * output that is constant over the window, and inputs whose spectral matrix is singular or
  * ill-conditioned at every bin of [band_lo, band_hi] (identical or
  * proportional inputs, or fewer Welch segments than inputs).
  */
@@ -108,8 +110,10 @@ typedef struct mrs_ident_settings {
     mrs_welch_options welch; /**< MATLAB defaults */
     mrs_h1_options h1;       /**< cond_max 1e12 */
     /* 8. Peak search band for resonances and minima of |H|. */
-    double band_lo;          /**< [Hz] (1) */
-    double band_hi;          /**< [Hz] (25) */
+    double band_lo;          /**< [Hz] (1); at or above the analysis Nyquist frequency
+                                  fs/2 mrs_identify() refuses the band (MRS_ERANGE) */
+    double band_hi;          /**< [Hz] (25); above fs/2 the result warns and covers
+                                  band_lo..fs/2 */
     double peak_prominence_db; /**< smallest prominence of a reported peak/minimum [dB] (3) */
 } mrs_ident_settings;
 
@@ -213,7 +217,7 @@ typedef struct mrs_ident_result {
      * sentence each (summary.json "warnings"; the CLI prints them): f0
      * against the exciter channels or the spectrum, a harmonic removal that
      * took little of the inputs' power, Welch segments too short for the
-     * band. */
+     * band, a band reaching above the Nyquist frequency. */
     char warnings[MRS_IDENT_MAX_WARNINGS][320];
     size_t n_warnings;
     /* Wall time of the stages [s] (CLOCK_MONOTONIC), for benchmarks. */
@@ -232,9 +236,13 @@ void mrs_ident_result_free(mrs_ident_result *res);
  * channel, the setting or the sizes at fault: missing channels
  * (MRS_ENOTFOUND), a window outside the record or too short for the Welch
  * settings (MRS_ESHORT), bad settings (MRS_EINVAL, as
- * mrs_ident_settings_validate()), NaN/Inf samples (MRS_EFORMAT), a constant
- * input or an input spectral matrix singular at every bin of the band
- * (MRS_ESINGULAR, naming the inputs), MRS_ENOMEM. Ill-conditioned
+ * mrs_ident_settings_validate()), NaN/Inf samples (MRS_EFORMAT), a value
+ * beyond 1e70 in the filtered window or any non-finite spectrum, H,
+ * coherence or correlation (MRS_ENUMERIC, naming the channel, the outlier
+ * and its time), a band_lo at or above the analysis Nyquist frequency or an
+ * f0 outside (fs/n, fs/2] (MRS_ERANGE, naming the recording's rate), a
+ * constant input or output or an input spectral matrix singular at every bin
+ * of the band (MRS_ESINGULAR, naming the channels), MRS_ENOMEM. Ill-conditioned
  * frequencies among well-conditioned ones are not an error: res->h1->valid
  * flags them. The status does not depend on whether @p err is NULL. On
  * error *out is NULL.

@@ -11,6 +11,7 @@
 #include "mrsusp/alloc.h"
 #include "mrsusp/io.h"
 #include "mrsusp/plot.h"
+#include "ident/ident_bins.h"
 
 
 static const char *f0_source_name(mrs_f0_source s)
@@ -326,22 +327,30 @@ static void summary_coherence(cJSON *root, const mrs_ident_result *r,
 }
 
 /* Stage 8: peaks, minima and the largest |H| of each path, keyed as the
- * paths of frf.csv (null when no bin of the band counts). */
-static void summary_extrema(cJSON *root, const mrs_ident_result *r,
-                            const mrs_ident_settings *s)
+ * paths of frf.csv (null when no bin counts). The largest |H| over the bins
+ * stage 8 searches (mrs_ident_path_bins: valid, in the band, off the removed
+ * bands, the input excited, the coherence above its floor): it follows
+ * the peaks' rule, not noise where nothing was excited. */
+static mrs_status summary_extrema(cJSON *root, const mrs_ident_result *r,
+                                  const mrs_ident_settings *s, mrs_error *err)
 {
     const mrs_h1_result *h = r->h1;
+    unsigned char *use = mrs_malloc(h->nf ? h->nf : 1);
+    if (!use)
+        return mrs_error_set(err, MRS_ENOMEM, "out of memory");
     cJSON *pk = cJSON_AddObjectToObject(root, "peaks");
     cJSON *mn = cJSON_AddObjectToObject(root, "minima");
     cJSON *mx = cJSON_AddObjectToObject(root, "max_abs_h");
-    for (size_t j = 0; j < r->m * r->p && pk && mn && mx; j++) {
+    mrs_status st = MRS_OK;
+    for (size_t j = 0; j < r->m * r->p && pk && mn && mx && !st; j++) {
         char key[160];
         path_key(r, j, key, sizeof key);
         cJSON_AddItemToObject(pk, key, extrema_json(r->peaks[j], r->n_peaks[j]));
         cJSON_AddItemToObject(mn, key, extrema_json(r->minima[j], r->n_minima[j]));
+        st = mrs_ident_path_bins(r, s, j, use, err);
         double best = NAN, fbest = NAN;
-        for (size_t k = 0; k < h->nf; k++) {
-            if (!in_statistics(r, s, k))
+        for (size_t k = 0; k < h->nf && !st; k++) {
+            if (!use[k])
                 continue;
             double a = cabs(h->H[j * h->nf + k]);
             if (a > best || isnan(best)) {
@@ -355,6 +364,8 @@ static void summary_extrema(cJSON *root, const mrs_ident_result *r,
             mrs_json_add_number(o, "f_hz", fbest, NULL);
         }
     }
+    mrs_free(use);
+    return st;
 }
 
 static mrs_status write_summary(const mrs_ident_result *r, const mrs_ident_settings *s,
@@ -383,8 +394,9 @@ static mrs_status write_summary(const mrs_ident_result *r, const mrs_ident_setti
     }
     summary_coherence(root, r, s);
     mrs_json_add_number(root, "invalid_bins", (double)r->h1->n_invalid, NULL);
-    summary_extrema(root, r, s);
-    mrs_status st = mrs_json_write(root, path, err);
+    mrs_status st = summary_extrema(root, r, s, err);
+    if (!st)
+        st = mrs_json_write(root, path, err);
     cJSON_Delete(root);
     return st;
 }

@@ -71,10 +71,19 @@ static mrs_status road_fundamental(ident_work *w, double *f0)
     if (st)
         return st;
     const double fs = w->fs;
-    if (!(*f0 > fs / (double)w->n && *f0 <= fs / 2.0))
+    if (!(*f0 > fs / (double)w->n && *f0 <= fs / 2.0)) {
+        /* The range follows from the rate, which follows from the file (a
+         * time column in ms makes it 1000 times too low): say which. */
+        char rate[160];
         return mrs_error_set(w->err, MRS_ERANGE,
-                             "%s: road fundamental f0 = %g Hz is outside (%g, %g] Hz", w->src, *f0,
-                             fs / (double)w->n, fs / 2.0);
+                             "%s: road fundamental f0 = %g Hz is outside (%g, %g] Hz, the "
+                             "frequencies a window of %zu samples at %s resolves%s",
+                             w->src, *f0, fs / (double)w->n, fs / 2.0, w->n,
+                             mrs_ident_rate_text(w, rate, sizeof rate),
+                             *f0 > fs / 2.0 ? " (is the recording's time in seconds? --f0 none "
+                                              "skips the harmonic removal)"
+                                            : "");
+    }
     if (!(s->band_halfwidth < *f0 / 2.0))
         return mrs_error_set(w->err, MRS_EINVAL,
                              "band half-width %g Hz must be below f0/2 = %g Hz",

@@ -31,6 +31,21 @@ mrs_status mrs_ident_plan_decimation(ident_work *w)
     return MRS_OK;
 }
 
+const char *mrs_ident_rate_text(const ident_work *w, char *buf, size_t size)
+{
+    if (w->q >= 2)
+        snprintf(buf, size, "the recording's sample rate %g Hz (decimated to %g Hz)", w->fs_in,
+                 w->fs);
+    else
+        snprintf(buf, size, "the recording's sample rate %g Hz", w->fs_in);
+    return buf;
+}
+
+const char *mrs_ident_channel_name(const ident_work *w, size_t c)
+{
+    return c < w->m ? w->s.inputs[c] : w->outputs[c - w->m];
+}
+
 /* ---- stage 3: spring compensation (which channels) -------------------------------- */
 
 /* The corner suffix of an input named F_mr_<corner>, or NULL. */
@@ -310,27 +325,81 @@ void mrs_ident_compensation_check(ident_work *w, size_t b)
         w->r->compensation_error[b] = sqrt(e2 / t2);
 }
 
-/* A constant input makes the input spectral matrix singular at every bin;
- * refuse it by name (the zero-variance rule of mrs_pearson, dsp.h). */
-static mrs_status check_input_varies(ident_work *w, size_t b)
+/* Largest |value| a channel may hold in the window. H1 and the coherence
+ * multiply two spectra (S_aa S_bb, |S_aY|^2; Pearson's sxx syy in stage 5),
+ * each a mean square of the samples, so fourth powers of the values appear:
+ * with |x| <= 1e70 and up to 1e9 samples those products stay below 1e298 <
+ * DBL_MAX (spectral densities at fs >= 1 Hz). No sensor reads 1e70 in any
+ * unit: a larger value is an outlier (a corrupt sample) that would turn the
+ * spectra into Inf and the coherence into NaN. Rates far below 1 Hz can still
+ * overflow: mrs_ident_check_spectra_finite catches that. */
+#define MAX_ABS_VALUE 1e70
+
+mrs_status mrs_ident_overflow_error(ident_work *w, size_t c, const char *what)
 {
-    const double *x = w->r->signal + b * w->n;
+    /* The channel as read (compensated inputs as their sum), over the span
+     * the filter read: an outlier in the margin rings into the window. */
+    const int comp = c < w->m && w->comp[c];
+    const double *x = c < w->m ? w->in_main[c] : w->y_in[c - w->m];
+    const double *z = comp ? w->in_z[c] : NULL;
+    const double k = comp ? w->k_sa[c] : 0.0, z0 = comp ? w->z_static[c] : 0.0;
+    double big = -1.0, val = 0.0;
+    size_t at = w->a;
+    for (size_t i = w->a; i < w->b_end; i++) {
+        double v = z ? x[i] + k * (z[i] + z0) : x[i];
+        double av = isfinite(v) ? fabs(v) : INFINITY;
+        if (av > big) {
+            big = av;
+            val = v;
+            at = i;
+        }
+    }
+    return mrs_error_set(w->err, MRS_ENUMERIC,
+                         "%s: %s '%s' has an outlier of %.6g at t = %.6g s: its values overflow "
+                         "the spectra (%s)",
+                         w->src, c < w->m ? "input" : "output", mrs_ident_channel_name(w, c),
+                         val, (double)at / w->fs_in, what);
+}
+
+/* Channel c of the filtered window: finite and below MAX_ABS_VALUE, else
+ * refused as an overflow; then not constant. A constant input makes the
+ * input spectral matrix singular at every bin, a constant output leaves
+ * nothing to identify (H = 0, the coherence 0/0): refused by name (the
+ * zero-variance rule of mrs_pearson, dsp.h, on the values scaled by their
+ * largest, so that no square overflows). */
+static mrs_status check_channel(ident_work *w, size_t c)
+{
+    const double *x = w->r->signal + c * w->n;
     double mean = 0.0, amax = 0.0, s = 0.0;
     for (size_t i = 0; i < w->n; i++) {
-        mean += x[i];
+        if (!isfinite(x[i]) || fabs(x[i]) > MAX_ABS_VALUE) {
+            char what[96];
+            snprintf(what, sizeof what, "|values| above %g make its spectra's products overflow",
+                     MAX_ABS_VALUE);
+            return mrs_ident_overflow_error(w, c, what);
+        }
         amax = fmax(amax, fabs(x[i]));
     }
-    mean /= (double)w->n;
-    for (size_t i = 0; i < w->n; i++)
-        s += (x[i] - mean) * (x[i] - mean);
-    const double tiny = 16.0 * DBL_EPSILON * amax;
+    if (amax > 0.0) {
+        for (size_t i = 0; i < w->n; i++)
+            mean += x[i] / amax;
+        mean /= (double)w->n;
+        for (size_t i = 0; i < w->n; i++)
+            s += (x[i] / amax - mean) * (x[i] / amax - mean);
+    }
+    const double tiny = 16.0 * DBL_EPSILON; /* relative to amax */
     if (s > (double)w->n * tiny * tiny && s > 0.0)
         return MRS_OK;
+    const double t0 = w->r->window_start, t1 = t0 + w->r->window_length;
+    if (c < w->m)
+        return mrs_error_set(w->err, MRS_ESINGULAR,
+                             "%s: input '%s' is constant over the analysis window %.6g..%.6g s: "
+                             "the input spectral matrix would be singular at every frequency",
+                             w->src, w->s.inputs[c], t0, t1);
     return mrs_error_set(w->err, MRS_ESINGULAR,
-                         "%s: input '%s' is constant over the analysis window %.6g..%.6g s: the "
-                         "input spectral matrix would be singular at every frequency",
-                         w->src, w->s.inputs[b], w->r->window_start,
-                         w->r->window_start + w->r->window_length);
+                         "%s: output '%s' is constant (%.6g) over the analysis window %.6g..%.6g "
+                         "s: H and the coherence would be 0 at every frequency (a dead sensor?)",
+                         w->src, w->outputs[c - w->m], x[0], t0, t1);
 }
 
 /* Stages 1-3: filter, decimate and window all channels together
@@ -371,7 +440,7 @@ mrs_status mrs_ident_filter_channels(ident_work *w)
                                  "%s: input '%s': the spring-compensated force F_sa + k_sa "
                                  "(z_sa + z_sa_static) is not finite",
                                  w->src, w->s.inputs[b]);
-    for (size_t b = 0; b < w->m && !st; b++)
-        st = check_input_varies(w, b);
+    for (size_t c = 0; c < nch && !st; c++)
+        st = check_channel(w, c);
     return st;
 }

@@ -62,6 +62,15 @@ typedef struct ident_work {
 
 /* The decimation factor q and the analysis rate fs_in / q (stage 1). */
 mrs_status mrs_ident_plan_decimation(ident_work *w);
+/* The analysis rate as messages name it, into buf: "the recording's sample
+ * rate X Hz", with " (decimated to Y Hz)" when q >= 2. Returns buf. */
+const char *mrs_ident_rate_text(const ident_work *w, char *buf, size_t size);
+/* Channel c's name (inputs, then outputs). */
+const char *mrs_ident_channel_name(const ident_work *w, size_t c);
+/* MRS_ENUMERIC: channel c's values overflow the spectra. The message names
+ * the channel, @p what was found, and the channel's largest value over the
+ * filtered span of the recording with its time (the outlier, if one is). */
+mrs_status mrs_ident_overflow_error(ident_work *w, size_t c, const char *what);
 /* The input and output channels, finite, and which inputs are compensated. */
 mrs_status mrs_ident_find_channels(ident_work *w);
 /* The analysis window (given, or the stable hold found in the exciters). */
@@ -84,6 +93,15 @@ mrs_status mrs_ident_remove_harmonics(ident_work *w);
 
 /* ident_checks.c: stage 8 and the plausibility warnings. */
 
+/* MRS_ERANGE when the peak-search band starts at or above the analysis
+ * Nyquist frequency (stage 1's rate: nothing of it can be analysed). */
+mrs_status mrs_ident_check_band_rate(ident_work *w);
+/* MRS_ENUMERIC, naming the channel, when a spectrum, H or the coherence of
+ * the result is not finite (stages 6-7 overflowed). */
+mrs_status mrs_ident_check_spectra_finite(ident_work *w);
+/* The same for the correlation figures of stage 5. */
+mrs_status mrs_ident_check_correlations_finite(ident_work *w);
+
 /* MRS_ESINGULAR, naming the inputs, when no bin of the band is usable. */
 mrs_status mrs_ident_check_band_valid(ident_work *w);
 /* Warnings (the result stands): a given f0 against the file's evidence, a
@@ -91,6 +109,8 @@ mrs_status mrs_ident_check_band_valid(ident_work *w);
 void mrs_ident_check_f0(ident_work *w);
 void mrs_ident_check_removal(ident_work *w);
 void mrs_ident_check_segments(ident_work *w);
+/* Warning: the band reaches above the analysis Nyquist frequency. */
+void mrs_ident_check_band_nyquist(ident_work *w);
 /* Peaks and minima of |H| of every path (stage 8). */
 mrs_status mrs_ident_find_peaks(ident_work *w);
 

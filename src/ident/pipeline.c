@@ -254,6 +254,8 @@ static mrs_status h1_peaks(ident_work *w, mrs_error *err)
     w->err = err;
     mrs_status st = spectra_h1(w);
     if (!st)
+        st = mrs_ident_check_spectra_finite(w);
+    if (!st)
         st = mrs_ident_check_band_valid(w);
     if (!st)
         st = mrs_ident_find_peaks(w);
@@ -281,7 +283,10 @@ static mrs_status analyse(ident_work *w, double *t0)
     if (!st)
         st = stage_pair(w, correlations_after, h1_peaks, &r->time_correlation,
                         &r->time_spectra);
+    if (!st)
+        st = mrs_ident_check_correlations_finite(w);
     if (!st) {
+        mrs_ident_check_band_nyquist(w);
         mrs_ident_check_f0(w);
         mrs_ident_check_removal(w);
         mrs_ident_check_segments(w);
@@ -368,6 +373,8 @@ mrs_status mrs_identify(const mrs_recording *rec, const mrs_params *p_in,
     w.src = mrs_recording_source(rec) ? mrs_recording_source(rec) : "recording";
 
     st = mrs_ident_plan_decimation(&w);
+    if (!st)
+        st = mrs_ident_check_band_rate(&w);
     if (!st)
         st = mrs_ident_find_channels(&w);
     if (!st)

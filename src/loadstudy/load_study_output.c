@@ -200,6 +200,13 @@ static void add_notes(mrs_json_builder *b, cJSON *notes, const mrs_load_study_re
                  ex->m_s, o->coherence_min, d->f_lo, d->f_hi, d->min_coherence, d->f_min, near);
         }
     }
+    /* The pipeline's warnings (also in each ident_<case>/summary.json): the verdicts
+     * above rest on its result. */
+    for (size_t c = 0; c <= r->n_masses; c++) {
+        const mrs_load_paths *ex = c == 0 ? &r->exp_unloaded : &r->exp_loaded[c - 1];
+        for (size_t k = 0; ex->ident && k < ex->ident->n_warnings; k++)
+            note(b, notes, "%g kg: identification: %s", ex->m_s, ex->ident->warnings[k]);
+    }
 }
 
 static void case_params(mrs_json_builder *b, cJSON *parent, const char *name,
