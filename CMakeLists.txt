@@ -59,6 +59,10 @@ pkg_check_modules(LIBCONFIG REQUIRED IMPORTED_TARGET libconfig)
 pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
 pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
 pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
+# zlib for `--compress` (MAT v5 miCOMPRESSED, channels compressed two at a
+# time, src/io/mat5.c); without it matio compresses, one variable after the
+# other, with its creation date in the header.
+pkg_check_modules(ZLIB IMPORTED_TARGET zlib)
 find_library(CSV_LIB csv REQUIRED)
 find_library(FFTW_THREADS_LIB fftw3_threads REQUIRED)
 find_library(M_LIB m REQUIRED)
@@ -75,6 +79,9 @@ set(MRS_EXTERNAL_LIB PkgConfig::GSL ${FFTW_THREADS_LIB} PkgConfig::FFTW PkgConfi
     PkgConfig::LIBCONFIG PkgConfig::CJSON ${CSV_LIB} Threads::Threads ${M_LIB} ${CMAKE_DL_LIBS})
 if(OpenMP_C_FOUND)
   list(APPEND MRS_EXTERNAL_LIB OpenMP::OpenMP_C)
+endif()
+if(ZLIB_FOUND)
+  list(APPEND MRS_EXTERNAL_LIB PkgConfig::ZLIB)
 endif()
 # Tests, benchmarks and fuzz targets also build MAT files with matio itself.
 set(MRS_EXTERNAL ${MRS_EXTERNAL_LIB} PkgConfig::MATIO)
@@ -142,6 +149,10 @@ target_link_libraries(mrsusp PUBLIC "$<BUILD_INTERFACE:${MRS_EXTERNAL_LIB}>")
 # matio's header, for the io module's types; its library through dlopen
 target_include_directories(mrs_io PRIVATE ${MATIO_INCLUDE_DIRS})
 target_compile_definitions(mrs_io PRIVATE MRS_MATIO_SONAME="${MRS_MATIO_SONAME}")
+if(ZLIB_FOUND)
+  target_compile_definitions(mrs_io PRIVATE MRS_HAVE_ZLIB=1)
+  target_include_directories(mrs_io PRIVATE ${ZLIB_INCLUDE_DIRS})
+endif()
 set_target_properties(mrsusp PROPERTIES EXPORT_NAME mrsusp_static)
 # The MPI part: only the sweep module talks to MPI (MRS_HAVE_MPI); what links
 # its objects links MPI (tests/sweep.cmake does the same for its tests; the

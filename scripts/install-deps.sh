@@ -10,7 +10,7 @@ set -eu
 # test the MEX functions; man-db and groff-base render the man pages in
 # their test.
 pkgs="build-essential cmake pkg-config libgsl-dev libfftw3-dev libnlopt-dev \
-libconfig-dev libmatio-dev libcsv-dev libcjson-dev libcmocka-dev gnuplot-nox \
+libconfig-dev libmatio-dev zlib1g-dev libcsv-dev libcjson-dev libcmocka-dev gnuplot-nox \
 python3-numpy python3-scipy clang libclang-rt-14-dev lcov valgrind \
 libopenmpi-dev openmpi-bin \
 python3-dev python3-pytest octave liboctave-dev fonts-freefont-otf man-db groff-base"

@@ -139,6 +139,10 @@ if mkdir -p "$T/ro" "$T/full" && mount -t tmpfs -o ro,size=1m tmpfs "$T/ro" 2>/d
     grep -qi 'space' "$T/stderr" && ok || bad "full disk: no 'space' in: $(cat "$T/stderr")"
     run_fail "full disk (MAT)" "$T/full/r.mat" "$T/full/r.mat" -- "$BIN" "${BIG[@]}" -o "$T/full/r.mat"
     [ -z "$(ls -A "$T/full")" ] && ok || bad "full disk left files: $(ls -A "$T/full")"
+    # v7.3: HDF5 out of space crashed at exit (SIGSEGV) after the message
+    run_fail "full disk (MAT v7.3)" "$T/full/r73.mat" "$T/full/r73.mat" -- "$BIN" "${BIG[@]}" --mat73 -o "$T/full/r73.mat"
+    grep -qi 'space' "$T/stderr" && ok || bad "full disk v7.3: no 'space' in: $(cat "$T/stderr")"
+    [ -z "$(ls -A "$T/full")" ] && ok || bad "full disk v7.3 left files: $(ls -A "$T/full")"
     # identify: the folder is created, its files do not fit
     "$BIN" identify "$T/short.csv" --window-length all -o "$T/full/id" >/dev/null 2>"$T/stderr"
     rc=$?

@@ -12,6 +12,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#if defined(__has_include)
+#if __has_include(<zlib.h>)
+#include <zlib.h>
+#endif
+#endif
 #include <cmocka.h>
 
 #include "mrsusp/alloc.h"
@@ -474,6 +479,79 @@ static void expect_fail(const char *path, const mrs_io_options *o, mrs_status co
     mrs_status st = mrs_recording_read(path, o, &r, &e);
     if (st != code || r != NULL || !strstr(e.msg, frag) || !strstr(e.msg, path))
         fail_msg("%s: code %d (want %d) '%s', want '%s'", path, st, code, e.msg, frag);
+}
+
+/* The compressed writer (--compress; zlib, two variables at a time): every
+ * miCOMPRESSED element inflates to exactly the plain file's miMATRIX element
+ * in the same order, the header is the plain one (no date), and the same
+ * recording gives the same bytes. (Without zlib at build time matio
+ * compresses, and this checks nothing of it.) */
+static void test_compressed_layout(void **state)
+{
+    (void)state;
+#if defined(__has_include)
+#if __has_include(<zlib.h>)
+    mrs_recording *a = make_rec();
+    char p1[128], p2[128];
+    path_in(p1, sizeof p1, "plain.mat");
+    path_in(p2, sizeof p2, "zlib.mat");
+    mrs_error e;
+    mrs_io_options o;
+    mrs_io_options_default(&o);
+    assert_int_equal(mrs_recording_write(a, p1, &o, &e), MRS_OK);
+    o.mat_version = MRS_MAT_V5;
+    assert_int_equal(mrs_recording_write(a, p2, &o, &e), MRS_OK);
+    size_t n1, n2;
+    unsigned char *b1 = slurp(p1, &n1), *b2 = slurp(p2, &n2);
+    char head[117];
+    memcpy(head, b2, 116);
+    head[116] = '\0';
+    if (!strstr(head, "Created by: mrsusp")) { /* matio's: not this writer */
+        free(b1);
+        free(b2);
+        mrs_recording_destroy(a);
+        skip();
+    }
+    assert_memory_equal(b1, b2, 128); /* the same header */
+    size_t at1 = 128, at2 = 128, elements = 0;
+    while (at2 < n2) {
+        uint32_t type, size;
+        memcpy(&type, b2 + at2, 4);
+        memcpy(&size, b2 + at2 + 4, 4);
+        assert_int_equal(type, 15); /* miCOMPRESSED */
+        assert_true(at2 + 8 + size <= n2);
+        uint32_t body;
+        memcpy(&body, b1 + at1 + 4, 4);
+        const size_t want = 8 + (size_t)body; /* the plain element, tag included */
+        unsigned char *out = malloc(want + 16);
+        assert_non_null(out);
+        uLongf got = (uLongf)(want + 16);
+        assert_int_equal(uncompress(out, &got, b2 + at2 + 8, size), Z_OK);
+        assert_int_equal((size_t)got, want);
+        assert_memory_equal(out, b1 + at1, want);
+        free(out);
+        at1 += want;
+        at2 += 8 + size;
+        elements++;
+    }
+    assert_int_equal(at1, n1); /* every plain element had its compressed one */
+    assert_true(elements >= mrs_recording_channel_count(a) + 2);
+    /* the same bytes again */
+    assert_int_equal(mrs_recording_write(a, p2, &o, &e), MRS_OK);
+    size_t n3;
+    unsigned char *b3 = slurp(p2, &n3);
+    assert_int_equal(n2, n3);
+    assert_memory_equal(b2, b3, n2);
+    free(b1);
+    free(b2);
+    free(b3);
+    mrs_recording_destroy(a);
+#else
+    skip();
+#endif
+#else
+    skip();
+#endif
 }
 
 static void test_malformed(void **state)
@@ -1245,7 +1323,7 @@ int main(void)
         cmocka_unit_test(test_extras_both_paths), cmocka_unit_test(test_lab_extras),
         cmocka_unit_test(test_channel_length_rule), cmocka_unit_test(test_int_counts_and_scale),
         cmocka_unit_test(test_octave_formats), cmocka_unit_test(test_unread_channels_and_old_notes),
-        cmocka_unit_test(test_alloc_failures_lab),
+        cmocka_unit_test(test_alloc_failures_lab), cmocka_unit_test(test_compressed_layout),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -22,6 +22,7 @@
 #include <fcntl.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
+#include <sys/statvfs.h>
 #include <unistd.h>
 
 #include "io_internal.h"
@@ -1682,6 +1683,35 @@ static mrs_status verify_written(const mrs_matio_api *mx, const char *tmp, const
 
 /* The recording through matio (v7.3, and v5 where the direct writer is not
  * available): every channel, fs, units, metadata. *nvars: variables written. */
+/* Room for a v7.3 file of the recording where @p tmp lies (its folder),
+ * before HDF5 writes it: HDF5 that runs out of space mid-file leaves its
+ * file open inside the library, and closing it at exit crashed the process
+ * (SIGSEGV in H5F__close_cb) after the error was printed. */
+static mrs_status room_for_v73(const mrs_recording *rec, const char *tmp, const char *path,
+                               mrs_error *err)
+{
+    char dir[4096];
+    snprintf(dir, sizeof dir, "%s", tmp);
+    char *sl = strrchr(dir, '/');
+    if (sl)
+        *(sl == dir ? sl + 1 : sl) = '\0';
+    else
+        snprintf(dir, sizeof dir, ".");
+    struct statvfs vf;
+    if (statvfs(dir, &vf) != 0)
+        return MRS_OK; /* unknown: HDF5 will tell */
+    const double need = 8.0 * (double)mrs_recording_length(rec) *
+                            (double)mrs_recording_channel_count(rec) +
+                        (double)(1u << 20); /* the channels, and HDF5's own structures */
+    const double have = (double)vf.f_bavail * (double)vf.f_frsize;
+    if (have < need)
+        return mrs_error_set(err, MRS_EIO,
+                             "%s: not enough space for the v7.3 file: about %.1f MB needed, "
+                             "%.1f MB free",
+                             path, need / 1e6, have / 1e6);
+    return MRS_OK;
+}
+
 static mrs_status write_matio(const mrs_matio_api *mx, const mrs_recording *rec,
                               const char *tmp, const char *path,
                               mrs_mat_version version, const char **a, const char **b,
@@ -1690,6 +1720,11 @@ static mrs_status write_matio(const mrs_matio_api *mx, const mrs_recording *rec,
     const size_t nch = mrs_recording_channel_count(rec), n = mrs_recording_length(rec);
     const size_t nmd = mrs_recording_meta_count(rec);
     enum mat_ft ft = version == MRS_MAT_V73 ? MAT_FT_MAT73 : MAT_FT_MAT5;
+    if (ft == MAT_FT_MAT73) {
+        mrs_status room = room_for_v73(rec, tmp, path, err);
+        if (room)
+            return room;
+    }
     enum matio_compression comp =
         version == MRS_MAT_V5_UNCOMPRESSED ? MAT_COMPRESSION_NONE : MAT_COMPRESSION_ZLIB;
     mrs_status st = MRS_OK;
