@@ -74,8 +74,10 @@ const cli_command CLI_IDENTIFY = {
         "spectra, m-input H1 and multiple coherence. Any recording with m inputs and\n"
         "p outputs works the same way (--inputs, --outputs).\n\n"
         "Writes DIR/frf.csv (f_Hz, then absH_X, argH_X_deg, reH_X, imH_X per input X,\n"
-        "coherence, valid, cond_S; with several outputs absH_X_to_Y... per output Y\n"
-        "and input X, and coherence_Y per output), DIR/summary.json, the figures\n"
+        "coherence, valid (1: the H1 estimate is usable), cond_S (the input spectral\n"
+        "matrix's condition number), removed (1: the bin lies in a removed harmonic\n"
+        "band); with several outputs absH_X_to_Y... per output Y and input X, and\n"
+        "coherence_Y per output), DIR/summary.json, the figures\n"
         "DIR/bode, coherence and psd (.png, .svg, with .csv data and .gp gnuplot\n"
         "script) labelled with the recording's channel names and units, DIR/params.cfg\n"
         "and DIR/command.txt.\n",
