@@ -7,6 +7,7 @@
 #define MRS_IO_MAT5_H
 
 #include <stddef.h>
+#include <stdio.h>
 #include <stdint.h>
 #include <sys/types.h>
 
@@ -80,6 +81,13 @@ int mrs_mat5_scan(int fd, off_t size, const void *map, mrs_mat5_item **items, si
  * MADV_POPULATE_READ; advice only, nothing elsewhere): a page at a time,
  * as touching them would, costs a fault per few pages. */
 void mrs_io_populate(const void *p, size_t bytes);
+
+/* MRS_EFORMAT naming @p path when the v5 file open on @p f ends inside an
+ * element, or holds a top-level element that is no variable (a truncated or
+ * short-written file, which matio reads as fewer variables); MRS_OK for
+ * whatever is not v5 (matio decides). *count (may be NULL): the top-level
+ * elements. Moves the file position. */
+mrs_status mrs_mat5_check_complete(FILE *f, const char *path, size_t *count, mrs_error *err);
 
 /* Read @p nbytes at @p at into @p dst (all of them, or -1 with errno;
  * a short file gives EIO). */
