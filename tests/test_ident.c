@@ -973,17 +973,25 @@ static void test_outlier_refused(void **state)
 /* The guarantee behind the bound: at a rate far below 1 Hz the densities
  * (1/fs) overflow the products of spectra even for values under 1e70; the
  * result is refused, naming the channel, instead of holding Inf or NaN. */
+/* A recording of an input u [N] and an output y [@p yunit], @p n samples at
+ * @p fs, to be filled (*u, *y). */
+static mrs_recording *uy_recording(double fs, size_t n, const char *yunit, double **u, double **y)
+{
+    mrs_error e;
+    mrs_recording *rec = mrs_recording_create(fs, n, &e);
+    assert_non_null(rec);
+    assert_int_equal(mrs_recording_add_channel(rec, "u", "N", NULL, u, &e), 0);
+    assert_int_equal(mrs_recording_add_channel(rec, "y", yunit, NULL, y, &e), 0);
+    return rec;
+}
+
 static void test_overflow_at_low_rate(void **state)
 {
     (void)state;
     const double fs = 1e-30;
     const size_t n = 4000;
-    mrs_error e;
-    mrs_recording *rec = mrs_recording_create(fs, n, &e);
-    assert_non_null(rec);
     double *u, *y;
-    assert_int_equal(mrs_recording_add_channel(rec, "u", "N", NULL, &u, &e), 0);
-    assert_int_equal(mrs_recording_add_channel(rec, "y", "m", NULL, &y, &e), 0);
+    mrs_recording *rec = uy_recording(fs, n, "m", &u, &y);
     gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
     gsl_rng_set(rng, 11);
     for (size_t i = 0; i < n; i++) {
@@ -1128,11 +1136,8 @@ static void test_low_coherence_bins_ignored(void **state)
     const double fs = 1000.0;
     const size_t n = 60000;
     mrs_error e;
-    mrs_recording *rec = mrs_recording_create(fs, n, &e);
-    assert_non_null(rec);
     double *u, *y;
-    assert_int_equal(mrs_recording_add_channel(rec, "u", "N", NULL, &u, &e), 0);
-    assert_int_equal(mrs_recording_add_channel(rec, "y", "m/s^2", NULL, &y, &e), 0);
+    mrs_recording *rec = uy_recording(fs, n, "m/s^2", &u, &y);
     gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
     gsl_rng_set(rng, 21);
     double *v = malloc(n * sizeof *v), *nz = malloc(n * sizeof *nz), *w = malloc(n * sizeof *w);
