@@ -148,10 +148,33 @@ static void warn_report(const mrs_sim_report *rep, const mrs_params *p)
                      rep->clipped[k], mrs_sim_sensor_name(k));
 }
 
+/* Non-zero when @p o is a row of the table @p rows (ends with a zero row). */
+static int row_of(const cli_opt *o, const cli_opt *rows)
+{
+    for (const cli_opt *r = rows; r->kind || r->name || r->short_name; r++)
+        if (o == r)
+            return 1;
+    return 0;
+}
+
 /* --replay REC -o DIR */
-static int run_replay(simulate_ctx *x, int argc, char **argv)
+static int run_replay(simulate_ctx *x, const cli_parsed *P, int argc, char **argv)
 {
     const char *cmd = "simulate";
+    /* the replay takes its inputs from REC: the protocol, the currents and
+     * the sensors of the options would be ignored without a word */
+    for (size_t k = 0; k < P->n_given; k++) {
+        const cli_opt *o = P->given[k].opt;
+        if (row_of(o, CLI_SIM_PROTOCOL) || row_of(o, CLI_SIM_CURRENTS) ||
+            row_of(o, CLI_SIM_SENSORS) || row_of(o, RECORDING_ROWS)) {
+            char l[64];
+            return cli_usage_error(cmd,
+                                   "%s does not apply to --replay: the protocol, currents and "
+                                   "sensors are the recording's (only the model and the "
+                                   "integration options are)",
+                                   cli_opt_label(o, l, sizeof l));
+        }
+    }
     mrs_error err = {0};
     mrs_params p;
     if (cli_model_params(&x->mo, &p, &err))
@@ -205,7 +228,7 @@ static int run(simulate_ctx *x, const cli_parsed *P, int argc, char **argv)
 {
     const char *cmd = "simulate";
     if (x->replay)
-        return run_replay(x, argc, argv);
+        return run_replay(x, P, argc, argv);
     const char *ext = strrchr(x->out, '.');
     if (!ext || (strcasecmp(ext, ".csv") != 0 && strcasecmp(ext, ".mat") != 0))
         return cli_usage_error(cmd, "-o %s: the output must end in .csv or .mat", x->out);
