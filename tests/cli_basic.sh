@@ -19,6 +19,8 @@ expect_fail "unknown command" 2 "unknown command 'bogus'" -- "$BIN" bogus
 # --- params ----------------------------------------------------------------
 check "params prints the defaults" eval '"$BIN" params >"$T/p.cfg" && grep -q "^k_t_fl = 110000" "$T/p.cfg"'
 check "params -o" "$BIN" params --set c_us=450 --set k_t_fr=80000 -o "$T/p2.cfg"
+expect_fail "params --keys with -o" 2 "give one of them" -- "$BIN" params --keys -o "$T/keys.cfg"
+expect_absent "params --keys with -o: no file" "$T/keys.cfg"
 params_load_back() {
   "$BIN" params --params "$T/p2.cfg" >"$T/p3.cfg" && grep -q '^c_us_rl = 450' "$T/p3.cfg" &&
     grep -q '^k_t_fr = 80000' "$T/p3.cfg"

@@ -81,6 +81,8 @@ EOF
         --controllers passive,fxlms --passive-step 0.7 --linear-duration 0 --loaded-mass 0 \
         --no-figures
     expect_absent "control --frf: no identification folder" "$T/f/identification"
+    expect_fail "control --frf with an experiment option" 2 "which --frf replaces" -- \
+      "$BIN" control -o "$T/f2x" --frf "$T/c/spath/frf.csv" --config 3
     $PY - "$T/f/summary.json" "$T/c/summary.json" <<'EOF' && ok || bad "control --frf summary"
 import json, sys
 f = json.load(open(sys.argv[1]))

@@ -184,8 +184,18 @@ const cli_command CLI_CONTROL = {
     .init = init,
 };
 
-static int run(control_ctx *x, int argc, char **argv)
+static int run(control_ctx *x, const cli_parsed *P, int argc, char **argv)
 {
+    /* with --frf there is no identification experiment: its options would
+     * be ignored without a word */
+    for (size_t k = 0; x->o.frf_path && k < P->n_given; k++)
+        if (P->given[k].base == CCTX(o.ident_sim)) {
+            char l[64];
+            return cli_usage_error("control",
+                                   "%s is an option of the identification experiment, which "
+                                   "--frf replaces",
+                                   cli_opt_label(P->given[k].opt, l, sizeof l));
+        }
     const char *cmd = "control";
     mrs_error err = {0};
     mrs_params p;
@@ -227,7 +237,7 @@ int mrs_cmd_control(int argc, char **argv)
     cli_parsed P;
     int rc = cli_parse(&CLI_CONTROL, argc, argv, x, &P);
     if (!rc)
-        rc = run(x, argc, argv);
+        rc = run(x, &P, argc, argv);
     cli_parsed_free(&P);
     mrs_free(x);
     return rc == CLI_SHOWN_HELP ? CLI_EXIT_OK : rc;

@@ -49,6 +49,10 @@ const cli_command CLI_PARAMS = {
 static int run(const params_ctx *x, int argc, char **argv)
 {
     const char *cmd = "params";
+    if (x->keys && x->out) /* the list goes to stdout: -o would be ignored */
+        return cli_usage_error(cmd, "--keys prints the list of keys; -o %s writes a parameter "
+                                    "file: give one of them",
+                               x->out);
     if (x->keys) {
         for (size_t i = 0; i < mrs_params_key_count(); i++)
             printf("%-10s %s\n", mrs_params_key_name(i), mrs_params_key_doc(i));
