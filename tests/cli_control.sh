@@ -114,7 +114,7 @@ expect_fail "mu out of range" 2 "mu = 5 outside (0, 1]" -- "$BIN" control -o "$T
 expect_fail "an empty controller list" 2 "names no controller" -- "$BIN" control -o "$T/bad_none" --controllers ""
 expect_fail "a duration within the running RMS window" 2 "must exceed the running RMS window of 4 s" -- \
   timeout 1 "$BIN" control -o "$T/bad_dur" --duration 4
-expect_fail "record rate not a divisor" 2 "record_fs: 3000 Hz" -- \
+expect_fail "record rate not a divisor" 2 "--record-fs 3000: 3000 Hz does not divide" -- \
     "$BIN" control -o "$T/bad3" --record-fs 3000
 expect_fail "missing FRF" 1 "$T/none.csv" -- "$BIN" control -o "$T/bad4" --frf "$T/none.csv"
 expect_absent "missing FRF: no folder" "$T/bad4"

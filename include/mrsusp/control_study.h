@@ -146,6 +146,15 @@ typedef struct mrs_control_study_result {
 } mrs_control_study_result;
 
 /**
+ * Check @p o (NULL: defaults) against the parameters @p p without running
+ * anything, as mrs_control_study_run() does first: MRS_EINVAL naming the
+ * field (an unknown controller, a duration within the running window, ...).
+ */
+mrs_status mrs_control_study_options_validate(const mrs_params *p,
+                                              const mrs_control_study_options *o,
+                                              mrs_error *err);
+
+/**
  * Run the study for the design parameters @p p (the plant of every run but
  * the loaded ones), with @p o (NULL: defaults), writing the recordings and the
  * identification's outputs into the existing folder @p dir as it goes; *out

@@ -184,6 +184,11 @@ const cli_command CLI_CONTROL = {
     .init = init,
 };
 
+static mrs_status check_options(void *ctx, void *user, mrs_error *err)
+{
+    return mrs_control_study_options_validate(user, &((control_ctx *)ctx)->o, err);
+}
+
 static int run(control_ctx *x, const cli_parsed *P, int argc, char **argv)
 {
     /* with --frf there is no identification experiment: its options would
@@ -201,6 +206,8 @@ static int run(control_ctx *x, const cli_parsed *P, int argc, char **argv)
     mrs_params p;
     if (cli_model_params(&x->mo, &p, &err))
         return cli_fail(cmd, &err);
+    if (check_options(x, &p, &err)) /* naming the options given, before anything runs */
+        return cli_settings_error(P, NULL, check_options, &p, &err);
     mrs_output_dir *od = NULL;
     int rc = cli_output_open(cmd, &x->out, &od, argc, argv);
     if (rc)

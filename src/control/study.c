@@ -55,9 +55,17 @@ void mrs_control_study_result_free(mrs_control_study_result *r)
     mrs_free(r);
 }
 
-static mrs_status validate(const mrs_params *p, const mrs_control_study_options *o,
-                           mrs_error *err)
+mrs_status mrs_control_study_options_validate(const mrs_params *p,
+                                              const mrs_control_study_options *o,
+                                              mrs_error *err)
 {
+    mrs_control_study_options def;
+    if (!o) {
+        mrs_control_study_options_default(&def);
+        o = &def;
+    }
+    if (!p)
+        return mrs_error_set(err, MRS_EINVAL, "control study: NULL parameters");
     mrs_status st = mrs_params_validate(p, err);
     if (st)
         return st;
@@ -178,7 +186,7 @@ mrs_status mrs_control_study_run(const mrs_params *p, const mrs_control_study_op
         mrs_control_study_options_default(&od);
         o = &od;
     }
-    mrs_status st = validate(p, o, err);
+    mrs_status st = mrs_control_study_options_validate(p, o, err);
     if (st)
         return st;
     mrs_control_study_result *r = mrs_calloc(1, sizeof *r);
