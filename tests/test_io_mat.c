@@ -1121,7 +1121,7 @@ static void test_int_counts_and_scale(void **state)
     assert_null(note_of(r, "skipped")); /* the scales are used, not skipped */
     mrs_error e;
     assert_int_equal(mrs_recording_check_unit(r, "z_sa_fr", &e), MRS_EFORMAT);
-    assert_non_null(strstr(e.msg, "channel 'z_sa_fr' is in 'counts'"));
+    assert_non_null(strstr(e.msg, "channel 'z_sa_fr' holds integer counts without a scale"));
     assert_int_equal(mrs_recording_check_unit(r, "F_sa_fr", &e), MRS_OK);
     mrs_recording_destroy(r);
     /* --units says what the counts are */

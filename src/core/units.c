@@ -204,6 +204,12 @@ mrs_status mrs_recording_check_unit(const mrs_recording *rec, const char *name, 
     double scale;
     const char *si;
     const char *src = mrs_recording_source(rec);
+    if (strcmp(u, "counts") == 0) /* a MAT reader's integer channel without a scale */
+        return mrs_error_set(err, MRS_EFORMAT,
+                             "%s%schannel '%s' holds integer counts without a scale (a "
+                             "NAME_scale variable beside it in the file): give its unit with "
+                             "--units NAME=UNIT (the file's name)",
+                             src ? src : "", src ? ": " : "", name);
     if (mrs_unit_to_si(u, &scale, &si) != MRS_OK)
         return mrs_error_set(err, MRS_EFORMAT,
                              "%s%schannel '%s' is in '%s', a unit mrsusp cannot convert to %s "
