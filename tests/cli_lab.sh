@@ -260,4 +260,8 @@ no_tmp "no temporary file left" "$T"
 check "identify of a clipped recording: exit 0" test $? -eq 0
 check "identify of a clipped recording: the clipping named" \
   grep -q "samples of sensor channel z_sa_fl were clipped" "$T/err"
+# the CSV dialect's options on a MAT file: refused, not ignored
+expect_fail "--delimiter on a MAT file" 2 "--delimiter is for CSV files" -- \
+  "$BIN" identify "$T/cfg4.mat" --delimiter ';' --no-figures -o "$T/delim_mat"
+expect_absent "--delimiter on a MAT file: no folder" "$T/delim_mat"
 summary cli_lab

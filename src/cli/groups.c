@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 
 #include "mrsusp/ident.h"
 #include "mrsusp/plot.h"
@@ -565,6 +566,11 @@ mrs_status cli_recording_read(const cli_recording *r, const char *path, mrs_reco
         st = check_map_file_targets(r, err);
     if (st)
         return st;
+    /* the CSV dialect's options on a MAT file would be ignored without a word */
+    const char *ext = path ? strrchr(path, '.') : NULL;
+    if (ext && strcasecmp(ext, ".mat") == 0 && (r->io.delimiter || r->io.decimal))
+        return mrs_error_set(err, MRS_EINVAL, "%s is for CSV files; %s is a MAT file",
+                             r->io.delimiter ? "--delimiter" : "--decimal", path);
     mrs_io_options io = r->io;
     char tbuf[128];
     for (size_t k = 0; k < r->n_maps && !io.time_channel; k++)
