@@ -14,6 +14,7 @@
 #define MRSUSP_H
 
 #include "mrsusp/version.h"
+#include "mrsusp/cplx.h"
 
 #include "mrsusp/status.h"
 #include "mrsusp/alloc.h"

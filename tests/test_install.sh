@@ -71,6 +71,17 @@ version_only() {
       -L"$P/$LIBDIR" -lmrsusp -Wl,-rpath,"$P/$LIBDIR" && "$T/c_version"
 }
 check "version.h alone: mrs_version() and mrs_version_number()" version_only
+# C++: the headers declare their complex values as mrs_complex
+# (std::complex<double> there); a program calls a function that takes them
+cxx_consumer() {
+  command -v c++ >/dev/null || return 0
+  printf '#include <mrsusp.h>\n#include <cstdio>\nint main() { mrs_complex a(1.0, 1.0), b(1.0, -1.0); std::printf("%%g\\n", mrs_load_phase_change_deg(a, b)); return 0; }\n' |
+    c++ -std=c++17 -Wall -Wextra -Wpedantic -Werror -I"$P/include" -x c++ - -o "$T/cxx" \
+      -L"$P/$LIBDIR" -lmrsusp -Wl,-rpath,"$P/$LIBDIR" && "$T/cxx" >"$T/cxx.out" &&
+    awk '{ exit !($1 + 0 > 89.999 && $1 + 0 < 90.001 || $1 + 0 < -89.999 && $1 + 0 > -90.001) }' "$T/cxx.out" ||
+    { echo "C++ consumer printed: $(cat "$T/cxx.out" 2>/dev/null)" >&2; return 1; }
+}
+check "a C++ program includes <mrsusp.h> and passes std::complex values" cxx_consumer
 
 # --- the reference: the installed CLI on the same run ------------------------------------
 if "$P/bin/mrsusp" simulate --protocol hold --hold 12 --settle 2 --fs 2000 --seed 3 -o "$T/rec.mat" 2>"$T/err" &&

@@ -29,7 +29,7 @@
 #ifndef MRSUSP_CONTROL_H
 #define MRSUSP_CONTROL_H
 
-#include <complex.h>
+#include "mrsusp/cplx.h"
 #include <stddef.h>
 
 #include "mrsusp/core.h"
@@ -68,7 +68,7 @@ void mrs_wk_filter_reset(mrs_wk_filter *w);
 /** One sample through the filter (no allocation). */
 double mrs_wk_filter_step(mrs_wk_filter *w, double x);
 /** Frequency response of the digital filter at @p f_hz. */
-double complex mrs_wk_filter_response(const mrs_wk_filter *w, double f_hz);
+mrs_complex mrs_wk_filter_response(const mrs_wk_filter *w, double f_hz);
 
 /**
  * Wk-weighted RMS of x[0..n) at @p fs: the signal filtered from its first

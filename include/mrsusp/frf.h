@@ -56,7 +56,7 @@
 #ifndef MRSUSP_FRF_H
 #define MRSUSP_FRF_H
 
-#include <complex.h>
+#include "mrsusp/cplx.h"
 #include <stddef.h>
 
 #include "mrsusp/ident.h"
@@ -83,7 +83,7 @@ typedef struct mrs_frf {
     size_t p;              /**< outputs, 1..MRS_FRF_MAX_OUTPUTS */
     size_t nf;             /**< bins, >= 1 */
     double *f;             /**< [nf] frequencies [Hz], finite, strictly increasing */
-    double complex *H;     /**< [m·p·nf] H[(b·p + o)·nf + k] (mrs_frf_index()): response of
+    mrs_complex *H;     /**< [m·p·nf] H[(b·p + o)·nf + k] (mrs_frf_index()): response of
                                 output o to input b [unit of o / unit of b], finite */
     double *coherence;     /**< [p·nf] multiple coherence γ² of output o, coherence[o·nf + k]
                                 [1]; NaN where unknown */

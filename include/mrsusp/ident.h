@@ -44,7 +44,7 @@
 #ifndef MRSUSP_IDENT_H
 #define MRSUSP_IDENT_H
 
-#include <complex.h>
+#include "mrsusp/cplx.h"
 #include <stddef.h>
 
 #include "mrsusp/dsp.h"

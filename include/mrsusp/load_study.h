@@ -45,7 +45,7 @@
 #ifndef MRSUSP_LOAD_STUDY_H
 #define MRSUSP_LOAD_STUDY_H
 
-#include <complex.h>
+#include "mrsusp/cplx.h"
 #include <stddef.h>
 
 #include "mrsusp/dsp.h"
@@ -115,7 +115,7 @@ typedef struct mrs_load_paths {
     double m_s, I_sp, I_sr;       /**< body mass [kg] and inertias [kg m²] of this case */
     size_t nf;                    /**< number of frequencies */
     double *f;                    /**< [nf] frequencies [Hz] */
-    double complex *H;            /**< [2·nf] H[b·nf + k], b = 0 right (fr), 1 left (fl)
+    mrs_complex *H;            /**< [2·nf] H[b·nf + k], b = 0 right (fr), 1 left (fl)
                                        [m s⁻² N⁻¹] */
     double *coherence;            /**< [nf] multiple coherence γ² (experiment); NULL (linear) */
     unsigned char *valid;         /**< [nf] 1: H usable (experiment: well conditioned and not
@@ -207,7 +207,7 @@ mrs_status mrs_load_compare_paths(const mrs_load_paths *unloaded, const mrs_load
 
 /** arg(@p b) − arg(@p a) in degrees, wrapped to (−180, 180] (computed as
  *  arg(b·conj a), so no unwrapping is involved); NaN if either is 0. */
-double mrs_load_phase_change_deg(double complex a, double complex b);
+double mrs_load_phase_change_deg(mrs_complex a, mrs_complex b);
 
 /* ---- files and figures -------------------------------------------------- */
 

@@ -23,7 +23,7 @@
 #ifndef MRSUSP_MIMO_H1_H
 #define MRSUSP_MIMO_H1_H
 
-#include <complex.h>
+#include "mrsusp/cplx.h"
 #include <stddef.h>
 
 #include "mrsusp/status.h"
@@ -54,7 +54,7 @@ typedef struct mrs_h1_result {
     size_t p;              /**< number of outputs */
     size_t nf;             /**< number of bins (mrs_welch_nfreq()) */
     double *f;             /**< [nf] frequencies f_k [Hz] */
-    double complex *H;     /**< [m·p·nf] H[(b·p + o)·nf + k]: response of output o to input b,
+    mrs_complex *H;     /**< [m·p·nf] H[(b·p + o)·nf + k]: response of output o to input b,
                                 [unit_Y / unit_U_b]; 0 at invalid bins */
     double *coherence;     /**< [p·nf] multiple coherence γ²_o(f) in [0,1] (up to rounding),
                                 coherence[o·nf + k]; 0 at invalid bins or where S_YY = 0 */

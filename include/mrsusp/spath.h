@@ -96,7 +96,7 @@
 #ifndef MRSUSP_SPATH_H
 #define MRSUSP_SPATH_H
 
-#include <complex.h>
+#include "mrsusp/cplx.h"
 #include <stddef.h>
 
 #include "mrsusp/core.h"
@@ -158,8 +158,8 @@ typedef struct mrs_spath_model {
     size_t nsos;                                  /**< sections; 0: b, a only */
     double sos[MRS_SPATH_MAX_SECTIONS][6];        /**< [b0 b1 b2 1 a1 a2] in u = z⁻¹ */
     size_t n_poles, n_zeros;                      /**< finite poles (= na), finite zeros (≤ nb) */
-    double complex poles[MRS_SPATH_MAX_ORDER];    /**< z-plane, conjugate pairs adjacent */
-    double complex zeros[MRS_SPATH_MAX_ORDER];    /**< z-plane, conjugate pairs adjacent */
+    mrs_complex poles[MRS_SPATH_MAX_ORDER];    /**< z-plane, conjugate pairs adjacent */
+    mrs_complex zeros[MRS_SPATH_MAX_ORDER];    /**< z-plane, conjugate pairs adjacent */
     double gain;                                  /**< first non-zero b coefficient */
 
     /* modes (IIR) */
@@ -252,8 +252,8 @@ typedef struct mrs_spath_trial {
 typedef struct mrs_spath_errors {
     size_t n;                    /**< bins of the caller's grid */
     double *f;                   /**< [Hz], n */
-    double complex *H_ref;       /**< the reference (copied), n */
-    double complex *H_model;     /**< the model's response, n */
+    mrs_complex *H_ref;       /**< the reference (copied), n */
+    mrs_complex *H_model;     /**< the model's response, n */
     double *magnitude_error_db;  /**< 20 log10(|H_model|/|H_ref|); NaN where not used */
     double *phase_error_deg;     /**< arg H_model − arg H_ref wrapped to (−180, 180];
                                       NaN where not used */
@@ -312,7 +312,7 @@ void mrs_spath_fit_report_free(mrs_spath_fit_report *r);
  *         and the order); MRS_ENOMEM; MRS_EINTERRUPTED (progress callback).
  *         On error @p model and @p report are zeroed.
  */
-mrs_status mrs_spath_fit(const double *f_hz, const double complex *H, const unsigned char *use,
+mrs_status mrs_spath_fit(const double *f_hz, const mrs_complex *H, const unsigned char *use,
                          const double *coherence, size_t n, const mrs_spath_options *opt,
                          mrs_spath_model *model, mrs_spath_fit_report *report, mrs_error *err);
 
@@ -326,7 +326,7 @@ mrs_status mrs_spath_fit(const double *f_hz, const double complex *H, const unsi
  * for a NULL or malformed model; MRS_ENOMEM.
  */
 mrs_status mrs_spath_evaluate(const mrs_spath_model *m, const double *f_hz,
-                              const double complex *H_ref, const unsigned char *use,
+                              const mrs_complex *H_ref, const unsigned char *use,
                               const double *coherence, size_t n, const mrs_spath_options *opt,
                               mrs_spath_errors *out, mrs_error *err);
 
@@ -368,7 +368,7 @@ mrs_status mrs_spath_model_from_fir(const double *h, size_t taps, double fs, uns
 
 /** Frequency response at f_hz[0..n) (Hz). Uses the sections when nsos > 0. */
 void mrs_spath_response(const mrs_spath_model *m, const double *f_hz, size_t n,
-                        double complex *H);
+                        mrs_complex *H);
 
 /**
  * Modes of the poles of @p m (see the file comment) into @p modes (capacity

@@ -44,7 +44,7 @@
 #ifndef MRSUSP_WELCH_H
 #define MRSUSP_WELCH_H
 
-#include <complex.h>
+#include "mrsusp/cplx.h"
 #include <stddef.h>
 
 #include "mrsusp/status.h"
@@ -141,7 +141,7 @@ mrs_status mrs_welch_psd(const mrs_welch *w, size_t a, double *pxx, mrs_error *e
 
 /** Cross-spectrum S_ab = ⟨conj(A) B⟩ (see the convention above; equals
  *  scipy csd(a,b) and MATLAB cpsd(b,a)) into @p sab (nfreq values). */
-mrs_status mrs_welch_csd(const mrs_welch *w, size_t a, size_t b, double complex *sab,
+mrs_status mrs_welch_csd(const mrs_welch *w, size_t a, size_t b, mrs_complex *sab,
                          mrs_error *err);
 
 /** Ordinary (magnitude-squared) coherence |S_ab|²/(S_aa S_bb) in [0,1]
