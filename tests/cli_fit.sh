@@ -107,6 +107,9 @@ fit_fails 1 "the road that drove the car is unknown" "$T/rep4" simulate --replay
 fit_fails 1 "the road that drove the car is unknown" "$T/b0" fit "$T/noroad.csv" -o "$T/b0" \
     --window-length 2
 fit_fails 2 "--drive" "$T/rep5" simulate --replay "$T/alt.mat" --drive measured -o "$T/rep5"
+# a zoom beyond the record is moved, and said so
+"$M" simulate --replay "$T/alt.mat" --zoom 1000,1 --no-figures -o "$T/rep8" 2> "$T/rep8.err"
+check "replay: a zoom beyond the record is named" grep -q "zoom 1000,1 lies beyond the compared record" "$T/rep8.err"
 # the recording's protocol, currents and sensors: options for them would be ignored
 fit_fails 2 "--fs does not apply to --replay" "$T/rep6" simulate --replay "$T/alt.mat" --fs 2000 -o "$T/rep6"
 fit_fails 2 "--config does not apply to --replay" "$T/rep7" simulate --replay "$T/alt.mat" --config 3 -o "$T/rep7"

@@ -1,4 +1,5 @@
 /* mrsusp simulate: the identification experiment on the simulator (SPEC §4). */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -217,6 +218,13 @@ static int run_replay(simulate_ctx *x, const cli_parsed *P, int argc, char **arg
         cli_recording_notes(cmd, rec);
     if (!rc && res.drive.source == MRS_DRIVE_ESTIMATE)
         cli_warn(cmd, "%s", res.drive.note);
+    /* a zoom the record cannot hold was moved: say where to */
+    if (!rc && x->zoom[0] >= 0.0 &&
+        (fabs(res.zoom_from - (mrs_recording_t0(rec) + x->zoom[0])) > 1e-9 ||
+         res.zoom_to - res.zoom_from < x->zoom[1] - 1e-9))
+        cli_warn(cmd, "--zoom %g,%g lies beyond the compared record (%g to %g s): the zoomed "
+                 "overlay shows %g to %g s",
+                 x->zoom[0], x->zoom[1], res.t_from, res.t_to, res.zoom_from, res.zoom_to);
     mrs_free(cl);
     mrs_replay_result_free(&res);
     mrs_recording_destroy(sim);
