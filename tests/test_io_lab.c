@@ -418,6 +418,31 @@ static void test_ignore_time(void **state)
     mrs_channel_map_destroy(m);
 }
 
+/* A row of units under the header (DAQ exports): the units of the channels
+ * the header left without one, the row not a sample; a unit that
+ * contradicts the header's is refused; a row that is not all units is data,
+ * judged as ever. */
+static void test_units_row(void **state)
+{
+    (void)state;
+    mrs_recording *r = read_ok("urow.csv", "t,F_sa_fr,a_sf,x\ns,kN,g,\n0,1.5,1,7\n0.5,2,0.5,8\n", NULL);
+    assert_int_equal(mrs_recording_length(r), 2);
+    assert_true(mrs_recording_fs(r) == 2.0);
+    assert_true(chan(r, "F_sa_fr")[0] == 1500.0);
+    assert_true(chan(r, "a_sf")[1] == 0.5 * 9.80665);
+    assert_true(chan(r, "x")[0] == 7.0);
+    assert_string_equal(mrs_recording_channel_unit(r, 1), "N");
+    mrs_recording_destroy(r);
+    r = read_ok("urow2.csv", "# fs = 10\r\nF_sa_fr;z_sa_fr [mm]\r\n[kN];[mm]\r\n1,5;2\r\n", NULL);
+    assert_true(chan(r, "F_sa_fr")[0] == 1500.0);
+    assert_true(fabs(chan(r, "z_sa_fr")[0] - 0.002) < 1e-15);
+    mrs_recording_destroy(r);
+    expect_fail("urow3.csv", "# fs = 10\nF_sa_fr [N]\nkN\n1\n", NULL, MRS_EFORMAT,
+                ":3:1: the units row says 'kN' for channel 'F_sa_fr', its header 'N'");
+    expect_fail("urow4.csv", "# fs = 10\nF_sa_fr,b\nkN,lbf\n1,2\n", NULL, MRS_EFORMAT,
+                ":3:1: not a number: 'kN' in channel 'F_sa_fr'");
+}
+
 static void test_unknown_units_refused_where_used(void **state)
 {
     (void)state;
@@ -467,7 +492,7 @@ int main(void)
         cmocka_unit_test(test_gap_named_at_its_line),
         cmocka_unit_test(test_missing_samples),
         cmocka_unit_test(test_units_to_si),
-        cmocka_unit_test(test_unit_spellings), cmocka_unit_test(test_unwanted_columns), cmocka_unit_test(test_ignore_time), cmocka_unit_test(test_unknown_units_refused_where_used),
+        cmocka_unit_test(test_unit_spellings), cmocka_unit_test(test_unwanted_columns), cmocka_unit_test(test_ignore_time), cmocka_unit_test(test_units_row), cmocka_unit_test(test_unknown_units_refused_where_used),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -156,7 +156,10 @@ mrs_status mrs_recording_write(const mrs_recording *rec, const char *path,
  *   `# key = value` metadata lines (before the header; `#` lines without `=`
  *   are comments), a header of channel names, optionally `name [unit]`
  *   (also `name (unit)`, `name {unit}`, `name / unit` for a unit mrsusp
- *   converts; Latin-1 µ and ² too) and quoted, then one numeric row per sample. Accepted quirks: UTF-8 BOM, CRLF,
+ *   converts; Latin-1 µ and ² too) and quoted, optionally a row of units
+ *   under it (`s,kN,mm`, `[s];[kN]`: every cell empty or a unit mrsusp
+ *   converts; it gives the channels the header left without one, and must
+ *   agree with the header's), then one numeric row per sample. Accepted quirks: UTF-8 BOM, CRLF,
  *   quoted header/cells, a trailing comma on every line (empty last column),
  *   a sample-rate column `fs`/`Fs` filled on the first data row only (becomes
  *   the recording's fs and is dropped), blank lines at the end.

@@ -105,4 +105,10 @@ mrs_status mrs_csv_header_line(ctx *c, struct csv_parser *p);
 /* The decimal mark, decided on the first data row. */
 void mrs_csv_choose_decimal(ctx *c);
 
+/* The line after the header as a row of units (`s,kN,mm`, or `[s],[kN]`):
+ * 1 when every field is empty or a unit mrsusp converts and one is not
+ * empty (the units then go to the channels the header left without one),
+ * 0 when it is no such row (data), -1 on an error (set). */
+int mrs_csv_units_row(ctx *c);
+
 #endif

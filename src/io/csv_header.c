@@ -301,6 +301,65 @@ static int ieq_fs(const char *s)
     return (s[0] == 'f' || s[0] == 'F') && (s[1] == 's' || s[1] == 'S') && !s[2];
 }
 
+int mrs_csv_units_row(ctx *c)
+{
+    const char *s = c->line, *end = c->line + c->linelen;
+    if (c->o.csv_table || memchr(s, '"', c->linelen))
+        return 0; /* (a quoted row is data here) */
+    const char *f[512];
+    size_t fl[512], n = 0;
+    int any = 0;
+    for (const char *p = s; n < 512;) {
+        const char *q = memchr(p, c->delim, (size_t)(end - p));
+        if (!q)
+            q = end;
+        const char *u = p;
+        size_t ul = (size_t)(q - p);
+        if (ul && u[ul - 1] == '\r')
+            ul--;
+        trim(&u, &ul);
+        if (ul >= 2 && ((u[0] == '[' && u[ul - 1] == ']') || (u[0] == '(' && u[ul - 1] == ')'))) {
+            u++;
+            ul -= 2;
+            trim(&u, &ul);
+        }
+        if (ul && !known_unit(u, ul))
+            return 0;
+        any |= ul != 0;
+        f[n] = u;
+        fl[n++] = ul;
+        if (q == end)
+            break;
+        p = q + 1;
+    }
+    if (!any || n != c->nf)
+        return 0;
+    for (size_t j = 0; j < n; j++) {
+        const long k = c->map[j];
+        if (k < 0 || !fl[j])
+            continue;
+        if (c->units[k][0]) {
+            if (strlen(c->units[k]) != fl[j] || strncmp(c->units[k], f[j], fl[j]) != 0) {
+                c->st = mrs_error_set(c->err, MRS_EFORMAT,
+                                      "%s:%zu:%zu: the units row says '%.*s' for channel '%s', "
+                                      "its header '%s'",
+                                      c->src, c->lineno, mrs_csv_field_col(s, c->linelen, j, c->delim),
+                                      (int)fl[j], f[j], c->names[k], c->units[k]);
+                return -1;
+            }
+            continue;
+        }
+        char *un = dupn(f[j], fl[j]);
+        if (!un) {
+            c->st = mrs_error_set(c->err, MRS_ENOMEM, "%s: out of memory", c->src);
+            return -1;
+        }
+        mrs_free(c->units[k]);
+        c->units[k] = un;
+    }
+    return 1;
+}
+
 mrs_status mrs_csv_header_line(ctx *c, struct csv_parser *p)
 {
     const char *ctl = mrs_csv_find_ctrl(c->line, c->linelen);

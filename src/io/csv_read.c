@@ -787,7 +787,7 @@ mrs_status mrs_csv_read_stream(FILE *f, const char *name, const mrs_io_options *
     csv_set_realloc_func(&p, mrs_realloc);
     csv_set_free_func(&p, mrs_free);
     size_t blank_at = 0;
-    int header_done = 0;
+    int header_done = 0, units_row_done = 0;
     /* the file's size, when it is one (a stream may be a pipe): the columns'
      * first size; consumed counts the bytes of the lines so far */
     struct stat sb;
@@ -887,6 +887,15 @@ mrs_status mrs_csv_read_stream(FILE *f, const char *name, const mrs_io_options *
                                  "before the header)",
                                  c.src, c.lineno);
             break;
+        }
+        if (c.n == 0 && !units_row_done) {
+            /* a row of units under the header (DAQ exports: "s,kN,mm") */
+            units_row_done = 1;
+            const int ur = mrs_csv_units_row(&c);
+            if (ur < 0)
+                break;
+            if (ur > 0)
+                continue;
         }
         if (c.n == 0) {
             c.first_data_line = c.lineno;
