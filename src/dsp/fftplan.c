@@ -93,7 +93,8 @@ static uint64_t hash_cpu(uint64_t h)
 {
 #if defined(__x86_64__) || defined(__i386__)
     unsigned r[4] = {0, 0, 0, 0};
-    const unsigned max = __get_cpuid_max(0, NULL);
+    /* (clang declares it int, GCC unsigned) */
+    const unsigned max = (unsigned)__get_cpuid_max(0, NULL);
     static const unsigned leaves[] = {0, 1, 7};
     for (size_t i = 0; i < sizeof leaves / sizeof leaves[0]; i++) {
         if (leaves[i] > max)
