@@ -49,6 +49,18 @@ void mrs_io_options_resolve(const mrs_io_options *opt, mrs_io_options *dst)
         dst->max_samples = SIZE_MAX / sizeof(double);
 }
 
+int mrs_io_listed(const char *list, const char *name, size_t n)
+{
+    for (const char *p = list; p && *p;) {
+        const char *c = strchr(p, ',');
+        const size_t len = c ? (size_t)(c - p) : strlen(p);
+        if (len == n && strncmp(p, name, n) == 0)
+            return 1;
+        p = c ? c + 1 : NULL;
+    }
+    return 0;
+}
+
 int mrs_io_fs_agree(double a, double b, double rel)
 {
     return fabs(a - b) <= rel * fmax(fabs(a), fabs(b));

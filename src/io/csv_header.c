@@ -225,22 +225,6 @@ static void header_unit(const char *s, size_t len, const char **u, size_t *ul, s
     }
 }
 
-/* Non-zero when @p name is an item of the comma-separated @p list. */
-static int listed(const char *list, const char *name)
-{
-    const size_t n = strlen(name);
-    for (const char *p = list; *p;) {
-        const char *e = strchr(p, ',');
-        const size_t len = e ? (size_t)(e - p) : strlen(p);
-        if (len == n && strncmp(p, name, n) == 0)
-            return 1;
-        if (!e)
-            break;
-        p = e + 1;
-    }
-    return 0;
-}
-
 /*
  * Columns the caller does not want (o.channels) read past, whatever they
  * hold: a comment column with words, or an empty cell of an unused channel,
@@ -256,7 +240,7 @@ static int skip_unwanted(ctx *c)
         return 0;
     int any = 0;
     for (size_t k = 0; k < c->nch && !any; k++)
-        any = (long)k != c->t_ch && listed(list, c->names[k]);
+        any = (long)k != c->t_ch && mrs_io_listed(list, c->names[k], strlen(c->names[k]));
     if (!any)
         return 0;
     size_t kept = 0, sl = 0;
@@ -272,7 +256,7 @@ static int skip_unwanted(ctx *c)
         const long k = c->map[j];
         if (k < 0)
             continue;
-        if ((long)k == c->t_ch || listed(list, c->names[k])) {
+        if ((long)k == c->t_ch || mrs_io_listed(list, c->names[k], strlen(c->names[k]))) {
             if (k == c->t_ch)
                 c->t_ch = (long)kept;
             c->names[kept] = c->names[k];

@@ -47,6 +47,10 @@ void mrs_io_options_resolve(const mrs_io_options *opt, mrs_io_options *dst);
 /** Relative agreement test for two sample rates. */
 int mrs_io_fs_agree(double a, double b, double rel);
 
+/* Non-zero when @p name (its first @p n bytes) is an entry of the
+ * comma-separated @p list (mrs_io_options.channels; NULL: none). */
+int mrs_io_listed(const char *list, const char *name, size_t n);
+
 /** Strictly increasing, uniform t (see io.h), the column @p name. Returns
  *  MRS_OK and *fs_t, or an error naming the column and the sample via
  *  @p where (formats the location). */

@@ -493,19 +493,6 @@ static size_t scale_base(const char *name, int *is_offset)
     return 0;
 }
 
-/* @p name (its first @p n bytes) is an entry of the comma-separated @p list. */
-static int listed(const char *list, const char *name, size_t n)
-{
-    for (const char *p = list; p && *p;) {
-        const char *c = strchr(p, ',');
-        const size_t len = c ? (size_t)(c - p) : strlen(p);
-        if (len == n && strncmp(p, name, n) == 0)
-            return 1;
-        p = c ? c + 1 : NULL;
-    }
-    return 0;
-}
-
 /* @p entry (of @p n bytes) is NAME_k, k digits, for the matrix @p name. */
 static int split_name_of(const char *entry, size_t n, const char *name)
 {
@@ -525,7 +512,7 @@ static int desc_wanted(const mat_rd *m, const var_desc *d)
     const char *list = m->o.channels;
     if (!list)
         return 0;
-    if (listed(list, d->name, strlen(d->name)))
+    if (mrs_io_listed(list, d->name, strlen(d->name)))
         return 1;
     if (d->rows <= 1 || d->cols <= 1)
         return 0;

@@ -301,7 +301,7 @@ static mrs_status lock_folder(const char *dir, int *fd, mrs_error *err)
     return MRS_OK;
 }
 
-static int ends_with(const char *s, const char *end)
+int sw_ends_with(const char *s, const char *end)
 {
     size_t n = strlen(s), m = strlen(end);
     return n >= m && strcmp(s + n - m, end) == 0;
@@ -318,7 +318,7 @@ static void clean_stale(const char *dir)
     if (!d)
         return;
     for (struct dirent *e; (e = readdir(d)) != NULL;) {
-        if (!ends_with(e->d_name, ".tmp") && !ends_with(e->d_name, ".old"))
+        if (!sw_ends_with(e->d_name, ".tmp") && !sw_ends_with(e->d_name, ".old"))
             continue;
         char p[4096 + 256];
         snprintf(p, sizeof p, "%s/%s", cases, e->d_name);

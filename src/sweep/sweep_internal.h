@@ -193,6 +193,8 @@ int sw_case_present(const char *dir, const char *id);
 int sw_case_matches(const char *dir, const char *id, const char *text, char *why, size_t cap);
 /* Remove a folder tree (no symbolic links followed); 0 or -1. */
 int sw_remove_tree(const char *path);
+/* Non-zero when @p s ends with @p end. */
+int sw_ends_with(const char *s, const char *end);
 /* Replace every occurrence of @p from in @p msg by @p to (in place, cut to cap). */
 void sw_replace_all(char *msg, size_t cap, const char *from, const char *to);
 

@@ -647,12 +647,6 @@ static mrs_status band_group(const mrs_sweep *s, const char *dir, const char *fi
 
 /* ---- all of it ------------------------------------------------------------------------- */
 
-static int has_suffix(const char *s, const char *end)
-{
-    const size_t n = strlen(s), m = strlen(end);
-    return n >= m && strcmp(s + n - m, end) == 0;
-}
-
 /* The figures of an earlier run of this folder, when this run draws none
  * (--no-figures, or the study not finished): beside the new results.csv
  * they showed the old numbers. Only the figures' own files go (data,
@@ -664,8 +658,8 @@ static void clear_figures(const char *fig_dir)
         return;
     for (struct dirent *e; (e = readdir(d)) != NULL;) {
         const char *nm = e->d_name;
-        if (!has_suffix(nm, ".csv") && !has_suffix(nm, ".gp") && !has_suffix(nm, ".png") &&
-            !has_suffix(nm, ".svg"))
+        if (!sw_ends_with(nm, ".csv") && !sw_ends_with(nm, ".gp") && !sw_ends_with(nm, ".png") &&
+            !sw_ends_with(nm, ".svg"))
             continue;
         char p[4096 + 256];
         snprintf(p, sizeof p, "%s/%s", fig_dir, nm);
